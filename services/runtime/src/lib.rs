@@ -1,0 +1,135 @@
+//! # cairn-runtime: what every Cairn process is built on
+//!
+//! A [`Runtime`] is one process's membership of a deployment: an iceoryx2 node whose config keeps
+//! the deployment's shared memory apart ([`Deployment`]), and the writer id stamped on every sample
+//! it publishes. From it come typed [`Publisher`]s and [`Subscriber`]s for the channels of
+//! `shared_types::channels`, each paired with an event service so readers block instead of
+//! spinning. Around that: the absolute-clock [`PeriodicTimer`], [`TickStats`], real-time setup
+//! ([`rt`]), TOML config loading ([`config`]), and the process shell ([`process`]: logging,
+//! SIGTERM/SIGINT, systemd).
+//!
+//! This crate owns no algorithm and no channel name.
+#![warn(missing_docs)]
+
+pub mod channel;
+pub mod clock;
+pub mod config;
+pub mod deployment;
+pub mod process;
+pub mod rt;
+pub mod stats;
+
+pub use channel::{ChannelOpenError, PublishError, Publisher, ReceiveStats, Received, Subscriber};
+pub use clock::{monotonic_ns, PeriodicTimer, Tick};
+pub use deployment::{Deployment, DeploymentNameError};
+pub use stats::{Percentiles, TickStats, TickSummary};
+
+pub use iceoryx2;
+
+use iceoryx2::prelude::*;
+use shared_types::{Channel, Sample};
+
+/// Creating a [`Runtime`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeInitError {
+    /// The deployment name is unusable.
+    #[error(transparent)]
+    Deployment(#[from] DeploymentNameError),
+    /// The node name is unusable.
+    #[error("node name `{0}` is invalid")]
+    NodeName(String),
+    /// iceoryx2 refused to create the node.
+    #[error("cannot create the iceoryx2 node `{name}`: {reason}")]
+    Node {
+        /// Node name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+}
+
+/// One process's membership of a deployment.
+pub struct Runtime {
+    deployment: Deployment,
+    node: Node<ipc::Service>,
+    writer_id: u64,
+}
+
+impl Runtime {
+    /// Joins the deployment named by `CAIRN_DEPLOYMENT` as node `name`.
+    pub fn from_env(name: &str) -> Result<Self, RuntimeInitError> {
+        Self::new(Deployment::from_env()?, name)
+    }
+
+    /// Joins `deployment` as node `name`.
+    pub fn new(deployment: Deployment, name: &str) -> Result<Self, RuntimeInitError> {
+        let node_name = NodeName::new(name).map_err(|_| RuntimeInitError::NodeName(name.to_string()))?;
+        // Signals are ours to handle (`process::Shutdown`); an explicit config means iceoryx2
+        // never searches for, nor warns about, a config file.
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(deployment.config())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| RuntimeInitError::Node { name: name.to_string(), reason: format!("{e:?}") })?;
+        let writer_id = writer_id_for(std::process::id(), monotonic_ns());
+        Ok(Self { deployment, node, writer_id })
+    }
+
+    /// The deployment joined.
+    pub fn deployment(&self) -> &Deployment {
+        &self.deployment
+    }
+
+    /// The iceoryx2 node, for what the helpers do not cover (discovery, WaitSets).
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// The id stamped as `writer_id` on every sample this process publishes.
+    pub fn writer_id(&self) -> u64 {
+        self.writer_id
+    }
+
+    /// A publisher on `channel`.
+    pub fn publisher<T: Sample>(&self, channel: &'static Channel<T>) -> Result<Publisher<T>, ChannelOpenError> {
+        Publisher::open(&self.node, channel, self.writer_id)
+    }
+
+    /// A subscriber on `channel` with the registry's queue depth.
+    pub fn subscriber<T: Sample>(&self, channel: &'static Channel<T>) -> Result<Subscriber<T>, ChannelOpenError> {
+        Subscriber::open(&self.node, channel, channel.spec.buffer)
+    }
+
+    /// A subscriber on `channel` queueing at most `buffer` samples (1 for latest-value readers).
+    pub fn subscriber_with_buffer<T: Sample>(&self, channel: &'static Channel<T>, buffer: usize) -> Result<Subscriber<T>, ChannelOpenError> {
+        Subscriber::open(&self.node, channel, buffer)
+    }
+
+    /// Removes the shared-memory resources of dead nodes of this deployment; returns how many
+    /// dead nodes were found and how many were cleaned.
+    pub fn clean_dead_nodes(&self) -> (usize, usize) {
+        let mut found = 0;
+        let mut cleaned = 0;
+        let _ = Node::<ipc::Service>::list(self.deployment.config(), |state| {
+            if let NodeState::Dead(view) = state {
+                found += 1;
+                if view.try_remove_stale_resources().is_ok() {
+                    cleaned += 1;
+                }
+            }
+            CallbackProgression::Continue
+        });
+        (found, cleaned)
+    }
+}
+
+/// A writer id from a pid and a start time: distinct for every process instance (so readers see
+/// a restart as a new writer), never 0.
+pub fn writer_id_for(pid: u32, start_ns: u64) -> u64 {
+    // splitmix64 finaliser: cheap and well mixed.
+    let mut z = (u64::from(pid) << 40) ^ start_ns ^ 0x9E37_79B9_7F4A_7C15;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    (z ^ (z >> 31)).max(1)
+}

@@ -1,0 +1,87 @@
+//! The process shell around a pure core: logging, shutdown signals and systemd notification.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Initialises `tracing` to stderr (filter from `CAIRN_LOG`, default `info`) and quietens
+/// iceoryx2's own logger to warnings (override with `CAIRN_IOX_LOG=trace|debug|info|warn|error`).
+pub fn init_logging() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_env("CAIRN_LOG").unwrap_or_else(|_| EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+    quieten_iceoryx2();
+}
+
+/// Sets iceoryx2's log level from `CAIRN_IOX_LOG`, default warnings and errors only.
+pub fn quieten_iceoryx2() {
+    use iceoryx2::prelude::LogLevel;
+    let level = match std::env::var("CAIRN_IOX_LOG").as_deref() {
+        Ok("trace") => LogLevel::Trace,
+        Ok("debug") => LogLevel::Debug,
+        Ok("info") => LogLevel::Info,
+        Ok("error") => LogLevel::Error,
+        _ => LogLevel::Warn,
+    };
+    iceoryx2::prelude::set_log_level(level);
+}
+
+/// Set when SIGTERM or SIGINT arrives; loops poll it and wind down cleanly.
+#[derive(Debug, Clone)]
+pub struct Shutdown {
+    flag: Arc<AtomicBool>,
+}
+
+impl Shutdown {
+    /// Installs handlers for SIGTERM and SIGINT.
+    pub fn install() -> std::io::Result<Self> {
+        let flag = Arc::new(AtomicBool::new(false));
+        signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&flag))?;
+        signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&flag))?;
+        Ok(Self { flag })
+    }
+
+    /// Whether a shutdown was requested.
+    pub fn requested(&self) -> bool {
+        self.flag.load(Ordering::Relaxed)
+    }
+
+    /// Requests shutdown from within the process.
+    pub fn request(&self) {
+        self.flag.store(true, Ordering::Relaxed);
+    }
+}
+
+/// systemd notification (`Type=notify`, `WatchdogSec=`); a no-op outside systemd.
+#[derive(Debug, Clone, Copy)]
+pub struct Systemd {
+    watchdog_period_ns: Option<u64>,
+    last_ping_ns: u64,
+}
+
+impl Systemd {
+    /// Reads `NOTIFY_SOCKET` and `WATCHDOG_USEC` from the environment.
+    pub fn from_env() -> Self {
+        let watchdog_period_ns = sd_notify::watchdog_enabled().map(|d| d.as_nanos() as u64 / 2);
+        Self { watchdog_period_ns, last_ping_ns: 0 }
+    }
+
+    /// Tells systemd the process is ready.
+    pub fn ready(&self) {
+        let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
+    }
+
+    /// Pings the watchdog at half its interval; call from the main loop with the current time.
+    pub fn keep_alive(&mut self, now_ns: u64) {
+        if let Some(period) = self.watchdog_period_ns {
+            if now_ns.saturating_sub(self.last_ping_ns) >= period {
+                let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
+                self.last_ping_ns = now_ns;
+            }
+        }
+    }
+
+    /// Tells systemd the process is stopping.
+    pub fn stopping(&self) {
+        let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
+    }
+}
