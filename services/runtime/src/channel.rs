@@ -15,7 +15,7 @@ use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample as IoxSample;
-use shared_types::{Channel, ChannelSpec, Header, Sample, SampleValidateError};
+use shared_types::{ChannelSpec, Header, Sample, SampleValidateError};
 
 use crate::clock::monotonic_ns;
 
@@ -71,6 +71,15 @@ fn open_err(channel: &'static str, what: &'static str) -> impl FnOnce(&dyn core:
     move |e| ChannelOpenError { channel, what, reason: format!("{e:?}") }
 }
 
+/// A channel opened as a type other than its registered one would never connect: refuse it.
+fn check_type<T: Sample>(spec: &ChannelSpec) -> Result<(), ChannelOpenError> {
+    if spec.type_name == T::TYPE_NAME {
+        Ok(())
+    } else {
+        Err(ChannelOpenError { channel: spec.name, what: "type", reason: format!("channel carries {}, not {}", spec.type_name, T::TYPE_NAME) })
+    }
+}
+
 fn service_name(spec: &ChannelSpec) -> Result<ServiceName, ChannelOpenError> {
     ServiceName::new(spec.name).map_err(|e| open_err(spec.name, "service name")(&e))
 }
@@ -79,7 +88,7 @@ fn service_name(spec: &ChannelSpec) -> Result<ServiceName, ChannelOpenError> {
 /// process opens it with the same settings.
 pub(crate) fn open_pubsub<T: Sample>(
     node: &Node<ipc::Service>,
-    spec: &'static ChannelSpec,
+    spec: &ChannelSpec,
 ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>, ChannelOpenError> {
     node.service_builder(&service_name(spec)?)
         .publish_subscribe::<T>()
@@ -95,7 +104,7 @@ pub(crate) fn open_pubsub<T: Sample>(
 /// Opens (or creates) the event service paired with `spec`.
 pub(crate) fn open_event(
     node: &Node<ipc::Service>,
-    spec: &'static ChannelSpec,
+    spec: &ChannelSpec,
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, ChannelOpenError> {
     node.service_builder(&service_name(spec)?)
         .event()
@@ -108,7 +117,7 @@ pub(crate) fn open_event(
 
 /// Writes samples of `T` on one channel.
 pub struct Publisher<T: Sample> {
-    spec: &'static ChannelSpec,
+    spec: ChannelSpec,
     publisher: IoxPublisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
     writer_id: u64,
@@ -116,13 +125,13 @@ pub struct Publisher<T: Sample> {
 }
 
 impl<T: Sample> Publisher<T> {
-    pub(crate) fn open(node: &Node<ipc::Service>, channel: &'static Channel<T>, writer_id: u64) -> Result<Self, ChannelOpenError> {
-        let spec = &channel.spec;
-        let publisher = open_pubsub::<T>(node, spec)?
+    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, writer_id: u64) -> Result<Self, ChannelOpenError> {
+        check_type::<T>(&spec)?;
+        let publisher = open_pubsub::<T>(node, &spec)?
             .publisher_builder()
             .create()
             .map_err(|e| open_err(spec.name, "publisher")(&e))?;
-        let notifier = open_event(node, spec)?
+        let notifier = open_event(node, &spec)?
             .notifier_builder()
             .create()
             .map_err(|e| open_err(spec.name, "notifier")(&e))?;
@@ -130,8 +139,8 @@ impl<T: Sample> Publisher<T> {
     }
 
     /// The channel written.
-    pub fn spec(&self) -> &'static ChannelSpec {
-        self.spec
+    pub fn spec(&self) -> &ChannelSpec {
+        &self.spec
     }
 
     /// Samples sent so far.
@@ -219,7 +228,7 @@ impl<T: Sample> Received<T> {
 
 /// Reads samples of `T` from one channel.
 pub struct Subscriber<T: Sample> {
-    spec: &'static ChannelSpec,
+    spec: ChannelSpec,
     subscriber: IoxSubscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     last_writer: u64,
@@ -228,14 +237,14 @@ pub struct Subscriber<T: Sample> {
 }
 
 impl<T: Sample> Subscriber<T> {
-    pub(crate) fn open(node: &Node<ipc::Service>, channel: &'static Channel<T>, buffer: usize) -> Result<Self, ChannelOpenError> {
-        let spec = &channel.spec;
-        let subscriber = open_pubsub::<T>(node, spec)?
+    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, buffer: usize) -> Result<Self, ChannelOpenError> {
+        check_type::<T>(&spec)?;
+        let subscriber = open_pubsub::<T>(node, &spec)?
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, spec.buffer))
             .create()
             .map_err(|e| open_err(spec.name, "subscriber")(&e))?;
-        let listener = open_event(node, spec)?
+        let listener = open_event(node, &spec)?
             .listener_builder()
             .create()
             .map_err(|e| open_err(spec.name, "listener")(&e))?;
@@ -243,8 +252,8 @@ impl<T: Sample> Subscriber<T> {
     }
 
     /// The channel read.
-    pub fn spec(&self) -> &'static ChannelSpec {
-        self.spec
+    pub fn spec(&self) -> &ChannelSpec {
+        &self.spec
     }
 
     /// Counts so far.

@@ -27,7 +27,7 @@ pub use stats::{Percentiles, TickStats, TickSummary};
 pub use iceoryx2;
 
 use iceoryx2::prelude::*;
-use shared_types::{Channel, Sample};
+use shared_types::{Channel, ChannelSpec, Sample};
 
 /// Creating a [`Runtime`] failed.
 #[derive(Debug, thiserror::Error)]
@@ -92,18 +92,31 @@ impl Runtime {
     }
 
     /// A publisher on `channel`.
-    pub fn publisher<T: Sample>(&self, channel: &'static Channel<T>) -> Result<Publisher<T>, ChannelOpenError> {
-        Publisher::open(&self.node, channel, self.writer_id)
+    pub fn publisher<T: Sample>(&self, channel: &Channel<T>) -> Result<Publisher<T>, ChannelOpenError> {
+        Publisher::open(&self.node, channel.spec, self.writer_id)
     }
 
     /// A subscriber on `channel` with the registry's queue depth.
-    pub fn subscriber<T: Sample>(&self, channel: &'static Channel<T>) -> Result<Subscriber<T>, ChannelOpenError> {
-        Subscriber::open(&self.node, channel, channel.spec.buffer)
+    pub fn subscriber<T: Sample>(&self, channel: &Channel<T>) -> Result<Subscriber<T>, ChannelOpenError> {
+        Subscriber::open(&self.node, channel.spec, channel.spec.buffer)
     }
 
     /// A subscriber on `channel` queueing at most `buffer` samples (1 for latest-value readers).
-    pub fn subscriber_with_buffer<T: Sample>(&self, channel: &'static Channel<T>, buffer: usize) -> Result<Subscriber<T>, ChannelOpenError> {
-        Subscriber::open(&self.node, channel, buffer)
+    pub fn subscriber_with_buffer<T: Sample>(&self, channel: &Channel<T>, buffer: usize) -> Result<Subscriber<T>, ChannelOpenError> {
+        Subscriber::open(&self.node, channel.spec, buffer)
+    }
+
+    /// A subscriber for a channel known only at run time (discovered by the recorder or named on
+    /// the command line), after dispatching on its type with `shared_types::visit_type`. Refused
+    /// when `T` is not the type `spec` carries.
+    pub fn subscriber_for_spec<T: Sample>(&self, spec: ChannelSpec, buffer: usize) -> Result<Subscriber<T>, ChannelOpenError> {
+        Subscriber::open(&self.node, spec, buffer)
+    }
+
+    /// A publisher for a channel known only at run time (`cairn bench`, tools); as
+    /// [`subscriber_for_spec`](Self::subscriber_for_spec).
+    pub fn publisher_for_spec<T: Sample>(&self, spec: ChannelSpec) -> Result<Publisher<T>, ChannelOpenError> {
+        Publisher::open(&self.node, spec, self.writer_id)
     }
 
     /// Removes the shared-memory resources of dead nodes of this deployment; returns how many
