@@ -7,6 +7,7 @@
 //! after validating them, and counts sequence gaps and invalid samples for the process's status.
 //! Neither allocates after creation.
 
+use std::cell::Cell;
 use std::time::Duration;
 
 use iceoryx2::port::listener::Listener;
@@ -231,9 +232,11 @@ pub struct Subscriber<T: Sample> {
     spec: ChannelSpec,
     subscriber: IoxSubscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
-    last_writer: u64,
-    last_seq: u64,
-    stats: ReceiveStats,
+    // Cells let `receive` take `&self`, so a subscriber's listener can stay attached to a
+    // WaitSet (which borrows it) while samples are read.
+    last_writer: Cell<u64>,
+    last_seq: Cell<u64>,
+    stats: Cell<ReceiveStats>,
 }
 
 impl<T: Sample> Subscriber<T> {
@@ -248,7 +251,7 @@ impl<T: Sample> Subscriber<T> {
             .listener_builder()
             .create()
             .map_err(|e| open_err(spec.name, "listener")(&e))?;
-        Ok(Self { spec, subscriber, listener, last_writer: 0, last_seq: 0, stats: ReceiveStats::default() })
+        Ok(Self { spec, subscriber, listener, last_writer: Cell::new(0), last_seq: Cell::new(0), stats: Cell::new(ReceiveStats::default()) })
     }
 
     /// The channel read.
@@ -257,8 +260,8 @@ impl<T: Sample> Subscriber<T> {
     }
 
     /// Counts so far.
-    pub fn stats(&self) -> &ReceiveStats {
-        &self.stats
+    pub fn stats(&self) -> ReceiveStats {
+        self.stats.get()
     }
 
     /// The listener woken on every publish: attach it to a `WaitSet` to wait on several channels.
@@ -268,26 +271,29 @@ impl<T: Sample> Subscriber<T> {
 
     /// The next valid sample, if one is queued. Invalid samples are counted and skipped, never
     /// returned.
-    pub fn receive(&mut self) -> Option<Received<T>> {
+    pub fn receive(&self) -> Option<Received<T>> {
         loop {
             let sample = match self.subscriber.receive() {
                 Ok(Some(s)) => s,
                 _ => return None,
             };
             let payload = sample.payload();
+            let mut stats = self.stats.get();
             if let Err(e) = payload.validate() {
-                self.stats.invalid += 1;
-                self.stats.last_invalid = Some(e);
+                stats.invalid += 1;
+                stats.last_invalid = Some(e);
+                self.stats.set(stats);
                 continue;
             }
-            self.track(payload.header());
-            self.stats.received += 1;
+            self.track(payload.header(), &mut stats);
+            stats.received += 1;
+            self.stats.set(stats);
             return Some(Received { sample });
         }
     }
 
     /// Drains the queue and returns the newest valid sample, if any arrived.
-    pub fn latest(&mut self) -> Option<Received<T>> {
+    pub fn latest(&self) -> Option<Received<T>> {
         let mut newest = None;
         while let Some(s) = self.receive() {
             newest = Some(s);
@@ -306,15 +312,15 @@ impl<T: Sample> Subscriber<T> {
         let _ = self.listener.try_wait(|_| {});
     }
 
-    fn track(&mut self, h: &Header) {
-        if h.writer_id != self.last_writer {
-            if self.last_writer != 0 {
-                self.stats.writer_changes += 1;
+    fn track(&self, h: &Header, stats: &mut ReceiveStats) {
+        if h.writer_id != self.last_writer.get() {
+            if self.last_writer.get() != 0 {
+                stats.writer_changes += 1;
             }
-            self.last_writer = h.writer_id;
-        } else if h.seq > self.last_seq + 1 {
-            self.stats.gaps += h.seq - self.last_seq - 1;
+            self.last_writer.set(h.writer_id);
+        } else if h.seq > self.last_seq.get() + 1 {
+            stats.gaps += h.seq - self.last_seq.get() - 1;
         }
-        self.last_seq = h.seq;
+        self.last_seq.set(h.seq);
     }
 }

@@ -14,7 +14,7 @@ fn samples_arrive_stamped_and_wake_the_reader() {
     let d = deployment("wake");
     {
         let b = Runtime::new(d.clone(), "reader").unwrap();
-        let mut reader = b.subscriber(&PULSE_FAST).unwrap();
+        let reader = b.subscriber(&PULSE_FAST).unwrap();
         let dw = d.clone();
         let (tx, rx) = std::sync::mpsc::channel();
         let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
@@ -58,7 +58,7 @@ fn an_invalid_sample_is_refused_by_the_publisher_and_never_sent() {
     let d = deployment("nan");
     {
         let rt = Runtime::new(d.clone(), "controller").unwrap();
-        let mut reader = rt.subscriber(&JOINT_COMMAND).unwrap();
+        let reader = rt.subscriber(&JOINT_COMMAND).unwrap();
         let mut writer = rt.publisher(&JOINT_COMMAND).unwrap();
         let err = writer
             .publish(|c| {
