@@ -48,6 +48,7 @@ pub mod data;
 pub mod forward_kinematics;
 pub mod input;
 pub mod model;
+pub mod report;
 pub mod rnea;
 pub mod spatial;
 pub mod urdf;
