@@ -1,0 +1,378 @@
+//! Launch files (`deploy/launch/*.toml`): which processes a deployment runs, how they restart,
+//! which channels each must publish and by when, and what is critical.
+//!
+//! Loading resolves every command to an executable and every channel name against the registry,
+//! so a typo fails at start with the key that holds it, not at the first restart.
+
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+
+use cairn_runtime::config::{self, ConfigLoadError, ConfigValueError, ValidateConfig};
+use serde::Deserialize;
+use shared_types::ChannelSpec;
+
+/// A launch file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaunchFile {
+    /// Deployment name (iceoryx2 prefix); `CAIRN_DEPLOYMENT` overrides it.
+    pub deployment: String,
+    /// Rate of the periodic health sample, Hz (misses and state changes publish at once too).
+    #[serde(default = "default_health_rate_hz")]
+    pub health_rate_hz: f64,
+    /// Period of child reaping, restart scheduling and dead-node scans, s. 5 ms keeps the
+    /// time from a death to its notice far below the 100 ms the brief allows.
+    #[serde(default = "default_housekeeping_period_s")]
+    pub housekeeping_period_s: f64,
+    /// The processes, started in this order and stopped in reverse.
+    #[serde(default, rename = "process")]
+    pub processes: Vec<ProcessEntry>,
+}
+
+fn default_health_rate_hz() -> f64 {
+    10.0
+}
+fn default_housekeeping_period_s() -> f64 {
+    0.005
+}
+
+/// One process of a launch file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessEntry {
+    /// Unique name (health, requests, logs).
+    pub name: String,
+    /// Executable: an absolute path, a path relative to the launch file, or a bare name looked
+    /// up beside the supervisor's own executable and then on `PATH`.
+    pub command: String,
+    /// Arguments.
+    #[serde(default)]
+    pub args: Vec<String>,
+    /// Extra environment variables.
+    #[serde(default)]
+    pub env: BTreeMap<String, String>,
+    /// Start with the deployment (false: only on a start or swap request).
+    #[serde(default = "default_true")]
+    pub autostart: bool,
+    /// Processes of one role are alternatives (planners); hot-swap moves "active" between them.
+    #[serde(default)]
+    pub role: Option<String>,
+    /// The death of a critical process engages the e-stop.
+    #[serde(default)]
+    pub critical: bool,
+    /// Restart policy.
+    #[serde(default)]
+    pub restart: RestartPolicy,
+    /// Time between SIGTERM and SIGKILL when stopping, s.
+    #[serde(default = "default_stop_timeout_s")]
+    pub stop_timeout_s: f64,
+    /// Channels this process must publish.
+    #[serde(default)]
+    pub publishes: Vec<PublishEntry>,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_stop_timeout_s() -> f64 {
+    2.0
+}
+
+/// When to restart a process that died.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RestartPolicy {
+    /// `always`, `on-failure` (non-zero exit or signal) or `never`.
+    #[serde(default)]
+    pub policy: RestartMode,
+    /// First back-off, s; doubled after each restart up to `max_backoff_s`.
+    #[serde(default = "default_initial_backoff_s")]
+    pub initial_backoff_s: f64,
+    /// Longest back-off, s.
+    #[serde(default = "default_max_backoff_s")]
+    pub max_backoff_s: f64,
+    /// A process that ran this long without dying starts again from the initial back-off, s.
+    #[serde(default = "default_stable_after_s")]
+    pub stable_after_s: f64,
+    /// Restarts allowed before giving up (0: unlimited).
+    #[serde(default)]
+    pub max_restarts: u32,
+}
+
+fn default_initial_backoff_s() -> f64 {
+    0.05
+}
+fn default_max_backoff_s() -> f64 {
+    5.0
+}
+fn default_stable_after_s() -> f64 {
+    10.0
+}
+
+impl Default for RestartPolicy {
+    fn default() -> Self {
+        Self {
+            policy: RestartMode::default(),
+            initial_backoff_s: default_initial_backoff_s(),
+            max_backoff_s: default_max_backoff_s(),
+            stable_after_s: default_stable_after_s(),
+            max_restarts: 0,
+        }
+    }
+}
+
+/// Restart modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartMode {
+    /// Restart whatever the exit.
+    #[default]
+    Always,
+    /// Restart after a non-zero exit or a signal.
+    OnFailure,
+    /// Never restart.
+    Never,
+}
+
+/// A channel a process must publish.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PublishEntry {
+    /// Channel name from the registry.
+    pub channel: String,
+    /// Deadline between samples, ms; defaults to the registry's.
+    pub deadline_ms: Option<f64>,
+    /// A miss engages the e-stop.
+    #[serde(default)]
+    pub critical: bool,
+}
+
+impl ValidateConfig for LaunchFile {
+    fn validate(&self) -> Result<(), ConfigValueError> {
+        cairn_runtime::Deployment::new(&self.deployment).map_err(|e| ConfigValueError::new("deployment", e.reason))?;
+        positive("health_rate_hz", self.health_rate_hz)?;
+        positive("housekeeping_period_s", self.housekeeping_period_s)?;
+        if self.processes.len() > shared_types::MAX_PROCESSES {
+            return Err(ConfigValueError::new("process", format!("at most {} processes are supported", shared_types::MAX_PROCESSES)));
+        }
+        let mut names = HashSet::new();
+        let mut watched = HashSet::new();
+        for (i, p) in self.processes.iter().enumerate() {
+            let key = |k: &str| format!("process[{i}].{k}");
+            if p.name.is_empty() || p.name.len() >= shared_types::PROCESS_NAME_CAPACITY {
+                return Err(ConfigValueError::new(key("name"), format!("must be 1 to {} bytes", shared_types::PROCESS_NAME_CAPACITY - 1)));
+            }
+            if !names.insert(p.name.as_str()) {
+                return Err(ConfigValueError::new(key("name"), format!("`{}` is used by an earlier process", p.name)));
+            }
+            if p.command.is_empty() {
+                return Err(ConfigValueError::new(key("command"), "is empty"));
+            }
+            positive(&key("stop_timeout_s"), p.stop_timeout_s)?;
+            positive(&key("restart.initial_backoff_s"), p.restart.initial_backoff_s)?;
+            positive(&key("restart.stable_after_s"), p.restart.stable_after_s)?;
+            if p.restart.max_backoff_s < p.restart.initial_backoff_s {
+                return Err(ConfigValueError::new(key("restart.max_backoff_s"), "is below restart.initial_backoff_s"));
+            }
+            for (j, c) in p.publishes.iter().enumerate() {
+                let ckey = format!("process[{i}].publishes[{j}]");
+                let spec = shared_types::channels::find(&c.channel)
+                    .ok_or_else(|| ConfigValueError::new(format!("{ckey}.channel"), format!("`{}` is not a registered channel", c.channel)))?;
+                let deadline = c.deadline_ms.map(|ms| ms * 1e6).unwrap_or(spec.deadline_ns as f64);
+                if !(deadline.is_finite() && deadline > 0.0) {
+                    return Err(ConfigValueError::new(format!("{ckey}.deadline_ms"), format!("`{}` has no registry deadline: give a positive deadline_ms", c.channel)));
+                }
+                // Alternatives of one role publish the same channels; other sharing is a mistake.
+                let owner = p.role.clone().unwrap_or_else(|| p.name.clone());
+                if !watched.insert((c.channel.clone(), owner.clone())) {
+                    return Err(ConfigValueError::new(format!("{ckey}.channel"), format!("`{}` is listed twice for `{owner}`", c.channel)));
+                }
+            }
+        }
+        if watched.len() > shared_types::MAX_CHANNELS {
+            return Err(ConfigValueError::new("process", format!("at most {} watched channels are supported", shared_types::MAX_CHANNELS)));
+        }
+        Ok(())
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), ConfigValueError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigValueError::new(key, format!("must be a positive number of seconds or Hz, got {v}")))
+    }
+}
+
+/// Loading a launch file failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchLoadError {
+    /// Reading, parsing or validating the TOML failed.
+    #[error(transparent)]
+    Config(#[from] ConfigLoadError),
+    /// A command does not name an executable.
+    #[error("launch file {path}: `process[{index}].command`: `{command}` of process `{process}` is not an executable file (looked in: {looked_in})")]
+    MissingBinary {
+        /// The launch file.
+        path: PathBuf,
+        /// Index of the process entry.
+        index: usize,
+        /// Process name.
+        process: String,
+        /// The command as written.
+        command: String,
+        /// Where it was looked for.
+        looked_in: String,
+    },
+}
+
+/// A process ready to launch: its entry with the command resolved.
+#[derive(Debug, Clone)]
+pub struct ProcessSpec {
+    /// The entry as written.
+    pub entry: ProcessEntry,
+    /// The executable.
+    pub executable: PathBuf,
+    /// Channels it must publish, with their registry entries and effective deadlines.
+    pub publishes: Vec<WatchSpec>,
+}
+
+/// A channel to watch for a process.
+#[derive(Debug, Clone, Copy)]
+pub struct WatchSpec {
+    /// Registry entry.
+    pub channel: &'static ChannelSpec,
+    /// Effective deadline, ns.
+    pub deadline_ns: u64,
+    /// A miss escalates to e-stop.
+    pub critical: bool,
+}
+
+/// A loaded, resolved launch file.
+#[derive(Debug, Clone)]
+pub struct Launch {
+    /// Where it came from.
+    pub path: PathBuf,
+    /// Deployment name.
+    pub deployment: String,
+    /// Health period, ns.
+    pub health_period_ns: u64,
+    /// Housekeeping period, ns.
+    pub housekeeping_period_ns: u64,
+    /// Processes in launch order.
+    pub processes: Vec<ProcessSpec>,
+}
+
+impl Launch {
+    /// Loads the launch file at `path`, resolving bare command names in `search_dirs` (then
+    /// `PATH`).
+    pub fn load(path: &Path, search_dirs: &[PathBuf]) -> Result<Self, LaunchLoadError> {
+        let file: LaunchFile = config::load(path)?;
+        Self::resolve(file, path, search_dirs)
+    }
+
+    /// Resolves a parsed launch file.
+    pub fn resolve(file: LaunchFile, path: &Path, search_dirs: &[PathBuf]) -> Result<Self, LaunchLoadError> {
+        let base = path.parent().unwrap_or(Path::new("."));
+        let mut processes = Vec::with_capacity(file.processes.len());
+        for (index, entry) in file.processes.into_iter().enumerate() {
+            let (executable, looked) = resolve_command(&entry.command, base, search_dirs);
+            let executable = executable.ok_or_else(|| LaunchLoadError::MissingBinary {
+                path: path.to_path_buf(),
+                index,
+                process: entry.name.clone(),
+                command: entry.command.clone(),
+                looked_in: looked.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+            })?;
+            let publishes = entry
+                .publishes
+                .iter()
+                .map(|c| {
+                    // Validated above: the channel exists and has a deadline.
+                    let channel = shared_types::channels::find(&c.channel).expect("validated channel");
+                    let deadline_ns = c.deadline_ms.map(|ms| (ms * 1e6) as u64).unwrap_or(channel.deadline_ns);
+                    WatchSpec { channel, deadline_ns, critical: c.critical }
+                })
+                .collect();
+            processes.push(ProcessSpec { entry, executable, publishes });
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            deployment: file.deployment,
+            health_period_ns: (1e9 / file.health_rate_hz) as u64,
+            housekeeping_period_ns: (file.housekeeping_period_s * 1e9) as u64,
+            processes,
+        })
+    }
+}
+
+fn is_executable(p: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    p.metadata().map(|m| m.is_file() && m.permissions().mode() & 0o111 != 0).unwrap_or(false)
+}
+
+fn resolve_command(command: &str, base: &Path, search_dirs: &[PathBuf]) -> (Option<PathBuf>, Vec<PathBuf>) {
+    let as_path = Path::new(command);
+    let candidates: Vec<PathBuf> = if as_path.is_absolute() {
+        vec![as_path.to_path_buf()]
+    } else if command.contains('/') {
+        vec![base.join(as_path)]
+    } else {
+        let path_dirs = std::env::var_os("PATH").map(|p| std::env::split_paths(&p).collect::<Vec<_>>()).unwrap_or_default();
+        search_dirs.iter().chain(path_dirs.iter()).map(|d| d.join(command)).collect()
+    };
+    let found = candidates.iter().find(|c| is_executable(c)).cloned();
+    let dirs = candidates.iter().map(|c| c.parent().map(Path::to_path_buf).unwrap_or_default()).collect();
+    (found, dirs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load_str(text: &str) -> Result<Launch, LaunchLoadError> {
+        let dir = std::env::temp_dir().join(format!("cairn-launch-{}-{}", std::process::id(), text.len()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("l.toml");
+        std::fs::write(&path, text).unwrap();
+        let r = Launch::load(&path, &[]);
+        let _ = std::fs::remove_dir_all(&dir);
+        r
+    }
+
+    const OK: &str = "deployment = \"t\"\n[[process]]\nname = \"a\"\ncommand = \"/bin/sh\"\n[[process.publishes]]\nchannel = \"test/pulse_fast\"\n";
+
+    #[test]
+    fn a_valid_launch_file_resolves_commands_and_deadlines() {
+        let l = load_str(OK).unwrap();
+        assert_eq!(l.processes[0].executable, PathBuf::from("/bin/sh"));
+        assert_eq!(l.processes[0].publishes[0].deadline_ns, 2_000_000);
+        assert_eq!(l.health_period_ns, 100_000_000);
+    }
+
+    #[test]
+    fn an_unknown_key_is_refused_naming_it() {
+        let e = load_str(&OK.replace("name = \"a\"", "name = \"a\"\nrestrat = 1")).unwrap_err().to_string();
+        assert!(e.contains("key `process[0]") && e.contains("unknown field `restrat`"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_binary_is_refused_naming_the_process() {
+        let e = load_str(&OK.replace("/bin/sh", "cairn-no-such-binary")).unwrap_err().to_string();
+        assert!(e.contains("`process[0].command`: `cairn-no-such-binary` of process `a` is not an executable file"), "{e}");
+    }
+
+    #[test]
+    fn an_unregistered_channel_and_a_duplicate_name_are_refused() {
+        let e = load_str(&OK.replace("test/pulse_fast", "test/nope")).unwrap_err().to_string();
+        assert!(e.contains("`process[0].publishes[0].channel`: `test/nope` is not a registered channel"), "{e}");
+        let twice = format!("{OK}[[process]]\nname = \"a\"\ncommand = \"/bin/sh\"\n");
+        assert!(load_str(&twice).unwrap_err().to_string().contains("`process[1].name`: `a` is used by an earlier process"));
+    }
+
+    #[test]
+    fn a_wrong_type_is_refused_naming_the_key() {
+        let e = load_str(&OK.replace("name = \"a\"", "name = \"a\"\nautostart = \"yes\"")).unwrap_err().to_string();
+        assert!(e.contains("key `process[0].autostart`: invalid type: string \"yes\", expected a boolean"), "{e}");
+    }
+}

@@ -1,0 +1,430 @@
+//! # cairn-supervisor: launch, liveness, deadlines, restart, hot-swap, e-stop
+//!
+//! The supervisor starts the processes of a launch file as its children, reaps them when they
+//! die, cleans the shared memory a dead process left behind, restarts it with back-off, and
+//! watches the channels each must publish: a channel past its deadline is reported in
+//! `supervisor/health` at once, and a critical one engages the e-stop on `supervisor/estop`,
+//! which the motor-driver obeys. Requests on `supervisor/request` start, stop or hot-swap a
+//! process, or re-arm.
+//!
+//! The rules (states, back-off, deadlines, swap readiness) are the pure [`table`]; this module is
+//! the shell that carries them out: one thread, waking on samples of the watched channels and
+//! requests (iceoryx2 WaitSet) or at the earliest deadline or housekeeping time.
+#![warn(missing_docs)]
+
+pub mod launch;
+pub mod spawn;
+pub mod table;
+pub mod taps;
+
+use std::process::Child;
+use std::time::Duration;
+
+use cairn_runtime::iceoryx2::prelude::*;
+use cairn_runtime::process::{Shutdown, Systemd};
+use cairn_runtime::{monotonic_ns, ChannelOpenError, PublishError, Publisher, Runtime};
+use shared_types::channels::{ESTOP, SUPERVISOR_HEALTH, SUPERVISOR_REPLY, SUPERVISOR_REQUEST};
+use shared_types::{text, EStop, SupervisorAction, SupervisorHealth, SupervisorReply};
+use tracing::{error, info, warn};
+
+use crate::launch::Launch;
+use crate::table::{ExitDecision, Table, WatchEvent};
+
+/// How long a hot-swap waits for the replacement to publish before giving up.
+pub const SWAP_TIMEOUT_NS: u64 = 10_000_000_000;
+/// How often the supervisor scans for dead nodes it did not start, ns.
+const DEAD_NODE_SCAN_NS: u64 = 1_000_000_000;
+/// E-stop repeat period, ns (latecomers learn the state within it).
+const ESTOP_PERIOD_NS: u64 = 100_000_000;
+
+/// Running the supervisor failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SupervisorRunError {
+    /// A channel could not be opened.
+    #[error(transparent)]
+    Channel(#[from] ChannelOpenError),
+    /// A watched channel could not be tapped.
+    #[error(transparent)]
+    Tap(#[from] taps::TapOpenError),
+    /// The WaitSet could not be set up.
+    #[error("cannot set up the wait set: {0}")]
+    WaitSet(String),
+    /// Publishing health or e-stop failed.
+    #[error(transparent)]
+    Publish(#[from] PublishError),
+}
+
+struct Swap {
+    request_id: u64,
+    old: usize,
+    new: usize,
+    since_ns: u64,
+    old_writers: Vec<(usize, u64)>,
+}
+
+struct Shell<'a> {
+    runtime: &'a Runtime,
+    table: Table,
+    children: Vec<Option<Child>>,
+    estop: Option<String>,
+    health: Publisher<SupervisorHealth>,
+    estop_pub: Publisher<EStop>,
+    replies: Publisher<SupervisorReply>,
+    swaps: Vec<Swap>,
+    dirty: bool,
+    observed: Box<SupervisorHealth>,
+}
+
+impl Shell<'_> {
+    fn start(&mut self, i: usize, now: u64) -> bool {
+        let is_restart = self.table.processes[i].state == shared_types::ProcessState::BackingOff;
+        let spec = &self.table.processes[i].spec;
+        match spawn::spawn(spec, self.runtime.deployment().name()) {
+            Ok(child) => {
+                info!(process = %spec.entry.name, pid = child.id(), restart = is_restart, "started");
+                self.table.on_spawned(i, child.id(), now, is_restart);
+                self.children[i] = Some(child);
+                self.dirty = true;
+                true
+            }
+            Err(e) => {
+                error!(process = %spec.entry.name, "cannot start {}: {e}", spec.executable.display());
+                // A spawn failure is handled like a death: back off and try again.
+                self.table.on_spawned(i, 0, now, is_restart);
+                self.table.processes[i].pid = None;
+                self.on_death(i, table::ExitKind::Code(127), now);
+                false
+            }
+        }
+    }
+
+    fn stop(&mut self, i: usize, now: u64) {
+        if let Some(pid) = self.table.begin_stop(i, now) {
+            info!(process = %self.table.processes[i].spec.entry.name, pid, "stopping");
+            spawn::signal_group(pid, libc::SIGTERM);
+        }
+        self.dirty = true;
+    }
+
+    fn on_death(&mut self, i: usize, exit: table::ExitKind, now: u64) {
+        let name = self.table.processes[i].spec.entry.name.clone();
+        let critical = self.table.processes[i].spec.entry.critical;
+        match self.table.on_exit(i, exit, now) {
+            ExitDecision::Stopped => info!(process = %name, ?exit, "stopped"),
+            ExitDecision::RestartAt(t) => warn!(process = %name, ?exit, "died; restarting in {} ms", (t - now) / 1_000_000),
+            ExitDecision::GiveUp => error!(process = %name, ?exit, "died; not restarting"),
+        }
+        if critical && !matches!(self.table.processes[i].state, shared_types::ProcessState::Stopped) {
+            self.engage_estop(format!("critical process {name} died"));
+        }
+        self.dirty = true;
+    }
+
+    fn engage_estop(&mut self, reason: String) {
+        if self.estop.is_none() {
+            error!("E-STOP: {reason}");
+            self.estop = Some(reason);
+            self.dirty = true;
+        }
+    }
+
+    fn reap(&mut self, now: u64) -> bool {
+        let mut any = false;
+        for i in 0..self.children.len() {
+            let exit = self.children[i].as_mut().and_then(spawn::try_reap);
+            if let Some(exit) = exit {
+                self.children[i] = None;
+                self.on_death(i, exit, now);
+                any = true;
+            }
+        }
+        any
+    }
+
+    fn housekeeping(&mut self, now: u64) {
+        if self.reap(now) {
+            // The dead child's node and ports are stale now: remove them before its restart
+            // opens the same services again.
+            let (found, cleaned) = self.runtime.clean_dead_nodes();
+            if found > 0 {
+                info!("removed stale resources of {cleaned} of {found} dead node(s)");
+            }
+        }
+        let due: Vec<usize> = self.table.due_restarts(now).collect();
+        for i in due {
+            self.start(i, now);
+        }
+        let kills: Vec<u32> = self.table.due_kills(now).collect();
+        for pid in kills {
+            warn!(pid, "did not stop in time: SIGKILL");
+            spawn::signal_group(pid, libc::SIGKILL);
+        }
+        self.progress_swaps(now);
+    }
+
+    fn reply(&mut self, request_id: u64, ok: bool, message: &str) {
+        if ok {
+            info!(request_id, "{message}");
+        } else {
+            warn!(request_id, "{message}");
+        }
+        let r = self.replies.publish(|r| {
+            r.request_id = request_id;
+            r.ok = u8::from(ok);
+            text::set(&mut r.message, message);
+        });
+        if let Err(e) = r {
+            error!("cannot reply: {e}");
+        }
+    }
+
+    fn handle_request(&mut self, req: &shared_types::SupervisorRequest, now: u64) {
+        let id = req.request_id;
+        let name = text::as_str(&req.process).unwrap_or("");
+        let action = SupervisorAction::from_code(req.action);
+        if action == Some(SupervisorAction::Rearm) {
+            let was = self.estop.take();
+            self.dirty = true;
+            return self.reply(id, true, if was.is_some() { "e-stop released" } else { "e-stop was not engaged" });
+        }
+        let Some(i) = self.table.process_index(name) else {
+            return self.reply(id, false, &format!("no process `{name}` in the launch file"));
+        };
+        let running = self.table.processes[i].pid.is_some();
+        match action {
+            Some(SupervisorAction::Start) if running => self.reply(id, true, &format!("{name} already runs")),
+            Some(SupervisorAction::Start) => {
+                let ok = self.start(i, now);
+                self.reply(id, ok, &format!("{} {name}", if ok { "started" } else { "could not start" }));
+            }
+            Some(SupervisorAction::Stop) => {
+                self.stop(i, now);
+                self.reply(id, true, &format!("stopping {name}"));
+            }
+            Some(SupervisorAction::Swap) => {
+                let new_name = text::as_str(&req.replacement).unwrap_or("");
+                let Some(j) = self.table.process_index(new_name) else {
+                    return self.reply(id, false, &format!("no replacement `{new_name}` in the launch file"));
+                };
+                if i == j || self.table.processes[i].spec.entry.role != self.table.processes[j].spec.entry.role {
+                    return self.reply(id, false, &format!("`{new_name}` is not an alternative to `{name}` (roles differ)"));
+                }
+                let old_writers = self.table.writers_of(i);
+                if self.table.processes[j].pid.is_none() && !self.start(j, now) {
+                    return self.reply(id, false, &format!("could not start {new_name}"));
+                }
+                info!("swap {name} -> {new_name}: waiting for {new_name} to publish");
+                self.swaps.push(Swap { request_id: id, old: i, new: j, since_ns: now, old_writers });
+            }
+            _ => self.reply(id, false, &format!("unknown action code {}", req.action)),
+        }
+    }
+
+    fn progress_swaps(&mut self, now: u64) {
+        let mut k = 0;
+        while k < self.swaps.len() {
+            let s = &self.swaps[k];
+            let (old, new, id) = (s.old, s.new, s.request_id);
+            if self.table.publishes_as_new_writer(new, s.since_ns, &s.old_writers) {
+                self.table.processes[new].active = true;
+                self.table.processes[old].active = false;
+                self.stop(old, now);
+                let msg = format!("swapped {} -> {}", self.table.processes[old].spec.entry.name, self.table.processes[new].spec.entry.name);
+                self.swaps.remove(k);
+                self.reply(id, true, &msg);
+            } else if now.saturating_sub(s.since_ns) > SWAP_TIMEOUT_NS || self.table.processes[new].pid.is_none() {
+                self.swaps.remove(k);
+                self.stop(new, now);
+                let msg = format!("swap abandoned: {} did not publish every channel within 10 s", self.table.processes[new].spec.entry.name);
+                self.reply(id, false, &msg);
+            } else {
+                k += 1;
+            }
+        }
+    }
+
+    fn publish_health(&mut self, observer: &mut dyn FnMut(&SupervisorHealth)) -> Result<(), PublishError> {
+        let table = &self.table;
+        let estop = self.estop.is_some();
+        let mut header = self.health.publish(|h| table.fill_health(estop, h))?;
+        // The sent sample belongs to shared memory now; the observer gets the same content.
+        table.fill_health(estop, &mut self.observed);
+        std::mem::swap(&mut self.observed.header, &mut header);
+        observer(&self.observed);
+        self.dirty = false;
+        Ok(())
+    }
+
+    fn publish_estop(&mut self) -> Result<(), PublishError> {
+        let reason = self.estop.clone();
+        self.estop_pub.publish(|e| {
+            e.engaged = u8::from(reason.is_some());
+            text::set(&mut e.reason, reason.as_deref().unwrap_or(""));
+        })?;
+        Ok(())
+    }
+}
+
+/// Runs the deployment of `launch` until `shutdown` is requested, then stops every child (in
+/// reverse launch order) and cleans up. `observer` sees every health sample published (for
+/// `cairn up`'s view); pass `&mut |_| {}` for none.
+pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &mut dyn FnMut(&SupervisorHealth)) -> Result<(), SupervisorRunError> {
+    let (found, cleaned) = runtime.clean_dead_nodes();
+    if found > 0 {
+        info!("removed stale resources of {cleaned} of {found} dead node(s) from an earlier run");
+    }
+    let mut shell = Shell {
+        runtime,
+        table: Table::new(launch),
+        children: (0..launch.processes.len()).map(|_| None).collect(),
+        estop: None,
+        health: runtime.publisher(&SUPERVISOR_HEALTH)?,
+        estop_pub: runtime.publisher(&ESTOP)?,
+        replies: runtime.publisher(&SUPERVISOR_REPLY)?,
+        swaps: Vec::new(),
+        dirty: true,
+        observed: bytemuck::allocation::zeroed_box(),
+    };
+    let requests = runtime.subscriber(&SUPERVISOR_REQUEST)?;
+    let taps = shell.table.channels.iter().map(|c| taps::open(runtime, c.spec)).collect::<Result<Vec<_>, _>>()?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?;
+    let mut guards = Vec::with_capacity(taps.len() + 1);
+    for t in &taps {
+        guards.push(waitset.attach_notification(t.listener()).map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?);
+    }
+    guards.push(waitset.attach_notification(requests.listener()).map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?);
+
+    let mut systemd = Systemd::from_env();
+    let now = monotonic_ns();
+    for i in 0..launch.processes.len() {
+        if launch.processes[i].entry.autostart {
+            shell.start(i, now);
+        }
+    }
+    systemd.ready();
+    let mut next_housekeeping = now;
+    let mut next_health = now;
+    let mut next_estop = now;
+    let mut next_dead_scan = now + DEAD_NODE_SCAN_NS;
+    let mut events = Vec::new();
+    shell.table.roll_rates(now);
+
+    while !shutdown.requested() {
+        let now = monotonic_ns();
+        let wake_at = [Some(next_housekeeping), Some(next_health), Some(next_estop), shell.table.next_deadline_ns().map(|d| d + 1)]
+            .into_iter()
+            .flatten()
+            .min()
+            .unwrap_or(now);
+        if wake_at > now {
+            // A failed or interrupted wait only means we look around earlier.
+            let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_nanos(wake_at - now));
+        }
+        let now = monotonic_ns();
+        for (c, tap) in taps.iter().enumerate() {
+            let table = &mut shell.table;
+            tap.drain(&mut |h| {
+                if let Some(ev) = table.on_sample(c, h, now) {
+                    events.push(ev);
+                }
+            });
+        }
+        while let Some(req) = requests.receive() {
+            shell.handle_request(&req, now);
+        }
+        requests.drain_wakeups();
+        shell.table.check_deadlines(now, &mut events);
+        for ev in events.drain(..) {
+            shell.dirty = true;
+            match ev {
+                WatchEvent::Missed { channel, due_ns, critical } => {
+                    let name = shell.table.channels[channel].spec.name;
+                    warn!(channel = name, late_us = (now - due_ns) / 1000, "deadline missed");
+                    if critical {
+                        shell.engage_estop(format!("deadline missed on {name}"));
+                    }
+                }
+                WatchEvent::Recovered { channel } => info!(channel = shell.table.channels[channel].spec.name, "samples again"),
+            }
+        }
+        if now >= next_housekeeping {
+            shell.housekeeping(now);
+            next_housekeeping = now + launch.housekeeping_period_ns;
+            systemd.keep_alive(now);
+        }
+        if now >= next_dead_scan {
+            let (found, cleaned) = runtime.clean_dead_nodes();
+            if found > 0 {
+                warn!("found {found} dead node(s) not started by this supervisor; removed the resources of {cleaned}");
+            }
+            next_dead_scan = now + DEAD_NODE_SCAN_NS;
+        }
+        let periodic = now >= next_health;
+        if periodic {
+            shell.table.roll_rates(now);
+            next_health = now + launch.health_period_ns;
+        }
+        if periodic || shell.dirty {
+            shell.publish_health(observer)?;
+        }
+        if now >= next_estop || shell.dirty {
+            shell.publish_estop()?;
+            next_estop = now + ESTOP_PERIOD_NS;
+        }
+    }
+
+    info!("shutting down: stopping every process");
+    systemd.stopping();
+    let now = monotonic_ns();
+    for i in (0..launch.processes.len()).rev() {
+        shell.stop(i, now);
+    }
+    while shell.children.iter().any(Option::is_some) {
+        std::thread::sleep(Duration::from_millis(5));
+        shell.housekeeping(monotonic_ns());
+    }
+    drop(guards);
+    let _ = shell.publish_health(observer);
+    let (found, _) = runtime.clean_dead_nodes();
+    if found > 0 {
+        info!("removed stale resources of {found} dead node(s)");
+    }
+    Ok(())
+}
+
+/// Starting the supervisor failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SupervisorStartError {
+    /// The launch file is unusable.
+    #[error(transparent)]
+    Launch(#[from] launch::LaunchLoadError),
+    /// The deployment or node could not be set up.
+    #[error(transparent)]
+    Runtime(#[from] cairn_runtime::RuntimeInitError),
+    /// Signal handlers could not be installed.
+    #[error("cannot install signal handlers: {0}")]
+    Signals(std::io::Error),
+    /// Running failed.
+    #[error(transparent)]
+    Run(#[from] SupervisorRunError),
+}
+
+/// Loads `launch_path` (commands found beside the running executable first), joins the
+/// deployment (`deployment`, else `CAIRN_DEPLOYMENT`, else the launch file's) and runs it until
+/// SIGTERM or SIGINT. What `cairn-supervisor` and `cairn up` both do.
+pub fn main_with(launch_path: &std::path::Path, deployment: Option<&str>, observer: &mut dyn FnMut(&SupervisorHealth)) -> Result<(), SupervisorStartError> {
+    let search: Vec<std::path::PathBuf> = std::env::current_exe().ok().and_then(|p| p.parent().map(|d| d.to_path_buf())).into_iter().collect();
+    let mut launch = Launch::load(launch_path, &search)?;
+    if let Some(name) = deployment.map(str::to_string).or_else(|| std::env::var(cairn_runtime::deployment::DEPLOYMENT_ENV).ok()) {
+        launch.deployment = name;
+    }
+    let deployment = cairn_runtime::Deployment::new(&launch.deployment).map_err(cairn_runtime::RuntimeInitError::from)?;
+    let runtime = Runtime::new(deployment, "supervisor")?;
+    let shutdown = Shutdown::install().map_err(SupervisorStartError::Signals)?;
+    info!(launch = %launch_path.display(), deployment = %launch.deployment, processes = launch.processes.len(), "supervisor up");
+    run(&launch, &runtime, &shutdown, observer)?;
+    Ok(())
+}
