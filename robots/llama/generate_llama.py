@@ -24,7 +24,7 @@ LIMITS = dict(
     hip_roll=(-0.44, 0.61), hip_pitch=(-0.87, 1.22), knee=(-2.09, 0.0)
 )
 # Joint effort (N m) and speed (rad/s) limits: see llama.toml, where they are derived.
-EFFORT = dict(hip_roll=120.0, hip_pitch=160.0, knee=160.0)
+EFFORT = dict(hip_roll=160.0, hip_pitch=160.0, knee=160.0)
 VELOCITY = 20.0
 
 

@@ -13,7 +13,7 @@
     <parent link="body"/>
     <child link="fl_hip"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.44" upper="0.61" effort="120.0" velocity="20.0"/>
+    <limit lower="-0.44" upper="0.61" effort="160.0" velocity="20.0"/>
   </joint>
   <link name="fl_hip">
     <inertial>
@@ -67,7 +67,7 @@
     <parent link="body"/>
     <child link="fr_hip"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.61" upper="0.44" effort="120.0" velocity="20.0"/>
+    <limit lower="-0.61" upper="0.44" effort="160.0" velocity="20.0"/>
   </joint>
   <link name="fr_hip">
     <inertial>
@@ -121,7 +121,7 @@
     <parent link="body"/>
     <child link="hl_hip"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.44" upper="0.61" effort="120.0" velocity="20.0"/>
+    <limit lower="-0.44" upper="0.61" effort="160.0" velocity="20.0"/>
   </joint>
   <link name="hl_hip">
     <inertial>
@@ -175,7 +175,7 @@
     <parent link="body"/>
     <child link="hr_hip"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.61" upper="0.44" effort="120.0" velocity="20.0"/>
+    <limit lower="-0.61" upper="0.44" effort="160.0" velocity="20.0"/>
   </joint>
   <link name="hr_hip">
     <inertial>

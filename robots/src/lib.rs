@@ -43,6 +43,7 @@
 
 pub mod aba;
 pub mod centroidal;
+pub mod config;
 pub mod crba;
 pub mod data;
 pub mod forward_kinematics;
