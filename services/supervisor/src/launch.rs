@@ -182,11 +182,10 @@ impl ValidateConfig for LaunchFile {
                 if !(deadline.is_finite() && deadline > 0.0) {
                     return Err(ConfigValueError::new(format!("{ckey}.deadline_ms"), format!("`{}` has no registry deadline: give a positive deadline_ms", c.channel)));
                 }
-                // Alternatives of one role publish the same channels; other sharing is a mistake.
-                let owner = p.role.clone().unwrap_or_else(|| p.name.clone());
-                if !watched.insert((c.channel.clone(), owner.clone())) {
-                    return Err(ConfigValueError::new(format!("{ckey}.channel"), format!("`{}` is listed twice for `{owner}`", c.channel)));
+                if p.publishes[..j].iter().any(|earlier| earlier.channel == c.channel) {
+                    return Err(ConfigValueError::new(format!("{ckey}.channel"), format!("`{}` is listed twice for `{}`", c.channel, p.name)));
                 }
+                watched.insert(c.channel.as_str());
             }
         }
         if watched.len() > shared_types::MAX_CHANNELS {
