@@ -116,6 +116,18 @@ pub(crate) fn open_event(
         .map_err(|e| open_err(spec.name, "event service")(&e))
 }
 
+/// Publishers and subscribers currently connected to an existing channel (for `cairn topics`).
+pub(crate) fn port_counts<T: Sample>(node: &Node<ipc::Service>, spec: &ChannelSpec) -> Result<(usize, usize), ChannelOpenError> {
+    check_type::<T>(spec)?;
+    let factory = node
+        .service_builder(&service_name(spec)?)
+        .publish_subscribe::<T>()
+        .open()
+        .map_err(|e| open_err(spec.name, "publish-subscribe service")(&e))?;
+    let dynamic = factory.dynamic_config();
+    Ok((dynamic.number_of_publishers(), dynamic.number_of_subscribers()))
+}
+
 /// Writes samples of `T` on one channel.
 pub struct Publisher<T: Sample> {
     spec: ChannelSpec,

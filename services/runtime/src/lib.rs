@@ -15,6 +15,7 @@ pub mod channel;
 pub mod clock;
 pub mod config;
 pub mod deployment;
+pub mod erased;
 pub mod process;
 pub mod rt;
 pub mod stats;
@@ -22,6 +23,7 @@ pub mod stats;
 pub use channel::{ChannelOpenError, PublishError, Publisher, ReceiveStats, Received, Subscriber};
 pub use clock::{monotonic_ns, PeriodicTimer, Tick};
 pub use deployment::{Deployment, DeploymentNameError};
+pub use erased::{AnySubscriber, AnySubscriberOpenError};
 pub use stats::{Percentiles, TickStats, TickSummary};
 
 pub use iceoryx2;
@@ -117,6 +119,23 @@ impl Runtime {
     /// [`subscriber_for_spec`](Self::subscriber_for_spec).
     pub fn publisher_for_spec<T: Sample>(&self, spec: ChannelSpec) -> Result<Publisher<T>, ChannelOpenError> {
         Publisher::open(&self.node, spec, self.writer_id)
+    }
+
+    /// A listener on the event service paired with `spec`, woken on every publish, owned apart
+    /// from any [`Subscriber`]: a process that multiplexes many channels in one `WaitSet` (the
+    /// recorder) attaches these while it reads its subscribers mutably, which the borrow of a
+    /// subscriber's own [`Subscriber::listener`] would forbid.
+    pub fn listener_for_spec(&self, spec: &ChannelSpec) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, ChannelOpenError> {
+        channel::open_event(&self.node, spec)?.listener_builder().create().map_err(|e| ChannelOpenError {
+            channel: spec.name,
+            what: "listener",
+            reason: format!("{e:?}"),
+        })
+    }
+
+    /// Publishers and subscribers connected to the existing channel `spec` (never creates it).
+    pub fn port_counts<T: Sample>(&self, spec: &ChannelSpec) -> Result<(usize, usize), ChannelOpenError> {
+        channel::port_counts::<T>(&self.node, spec)
     }
 
     /// Removes the shared-memory resources of dead nodes of this deployment; returns how many

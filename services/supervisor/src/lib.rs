@@ -45,7 +45,7 @@ pub enum SupervisorRunError {
     Channel(#[from] ChannelOpenError),
     /// A watched channel could not be tapped.
     #[error(transparent)]
-    Tap(#[from] taps::TapOpenError),
+    Tap(#[from] cairn_runtime::AnySubscriberOpenError),
     /// The WaitSet could not be set up.
     #[error("cannot set up the wait set: {0}")]
     WaitSet(String),
@@ -326,7 +326,7 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
         let now = monotonic_ns();
         for (c, tap) in taps.iter().enumerate() {
             let table = &mut shell.table;
-            tap.drain(&mut |h| {
+            taps::drain(tap.as_ref(), &mut |h| {
                 if let Some(ev) = table.on_sample(c, h, now) {
                     events.push(ev);
                 }
