@@ -363,3 +363,21 @@ fn write_subtree(t: &mut String, m: &Model, body: usize, depth: usize) {
         }
     }
 }
+
+/// The model `cairn dyn` works on: the URDF alone, or with a robot config whose feet become
+/// frames (the config's own `urdf` key is overridden by `urdf`). Returns the URDF's warnings too.
+pub fn load_dyn_model(
+    urdf: &std::path::Path,
+    config: Option<&std::path::Path>,
+) -> Result<(Model, Vec<crate::urdf::UrdfFinding>), crate::config::RobotLoadError> {
+    match config {
+        Some(c) => {
+            let robot = crate::config::load_robot(c, Some(urdf))?;
+            Ok((robot.model, robot.findings))
+        }
+        None => {
+            let loaded = crate::urdf::load_urdf_file(urdf)?;
+            Ok((loaded.model, loaded.findings))
+        }
+    }
+}

@@ -115,3 +115,23 @@ pub fn assert_close(what: &str, a: &[f64], b: &[f64], tol: f64) {
 pub fn mat_slice(m: &DMatrix<f64>) -> Vec<f64> {
     m.iter().copied().collect()
 }
+
+/// Path of an example binary of this crate. `cargo test` builds examples beside the test
+/// binaries; when a filtered run (`--test NAME`) did not, build it now.
+pub fn example_binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let path = dir.join("examples").join(name);
+    if !path.exists() {
+        let profile_release = dir.file_name().is_some_and(|n| n == "release");
+        let mut cmd = std::process::Command::new(env!("CARGO"));
+        cmd.args(["build", "--quiet", "-p", "cairn-robots", "--example", name]);
+        if profile_release {
+            cmd.arg("--release");
+        }
+        let status = cmd.status().expect("cargo runs");
+        assert!(status.success(), "building example {name} failed");
+    }
+    assert!(path.exists(), "example {name} not found at {}", path.display());
+    path
+}
