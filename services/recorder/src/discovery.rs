@@ -1,0 +1,123 @@
+//! Finding what to record: every publish-subscribe service of the deployment, matched against
+//! the channel registry and the sample types this build knows.
+//!
+//! [`list_services`] is the only part that touches shared memory (it reads the services'
+//! static configs); [`classify`] is pure and decides, per service, the [`ChannelSpec`] to
+//! subscribe with or why the service cannot be recorded.
+
+use iceoryx2::prelude::*;
+use iceoryx2::service::static_config::messaging_pattern::MessagingPattern;
+use shared_types::ChannelSpec;
+
+use crate::format::ChannelSource;
+
+/// A publish-subscribe service as found in the deployment.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DiscoveredService {
+    /// Service name.
+    pub name: String,
+    /// Payload type name.
+    pub type_name: String,
+    /// History a late subscriber receives.
+    pub history: usize,
+    /// Deepest queue a subscriber may ask for.
+    pub max_buffer: usize,
+}
+
+/// Listing the deployment's services failed.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("cannot list the services of the deployment: {reason}")]
+pub struct ServicesListError {
+    /// iceoryx2's reason.
+    pub reason: String,
+}
+
+/// Every publish-subscribe service of the deployment whose `config` is given.
+pub fn list_services(config: &iceoryx2::config::Config) -> Result<Vec<DiscoveredService>, ServicesListError> {
+    let mut out = Vec::new();
+    ipc::Service::list(config, |details| {
+        let s = &details.static_details;
+        if let MessagingPattern::PublishSubscribe(ps) = s.messaging_pattern() {
+            out.push(DiscoveredService {
+                name: s.name().as_str().to_string(),
+                type_name: ps.message_type_details().payload.type_name().to_string(),
+                history: ps.history_size(),
+                max_buffer: ps.subscriber_max_buffer_size(),
+            });
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ServicesListError { reason: format!("{e:?}") })?;
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(out)
+}
+
+/// What to do with a discovered service.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Plan {
+    /// Record it, subscribing as `spec` with a queue of `spec.buffer`.
+    Record {
+        /// The channel as the recorder opens it.
+        spec: ChannelSpec,
+        /// Whether `spec` is the registry's or built from the service.
+        source: ChannelSource,
+    },
+    /// Its type is not one this build knows, so it has no layout: report, do not record.
+    UnknownType,
+}
+
+/// Decides how to record `service`. A registry channel is opened with the registry's spec
+/// (queue depth sized for its rate); a channel outside the registry whose type is known, with
+/// the QoS found on the service and no rate or deadline.
+///
+/// The spec of a channel outside the registry holds its name as `&'static str`, as every
+/// `ChannelSpec` does: the name is leaked, once per such channel for the life of the process
+/// (the caller classifies each service once).
+pub fn classify(service: &DiscoveredService) -> Plan {
+    if let Some(spec) = shared_types::channels::find(&service.name) {
+        if spec.type_name == service.type_name {
+            return Plan::Record { spec: *spec, source: ChannelSource::Registry };
+        }
+    }
+    let Some(type_name) = shared_types::all_type_names().into_iter().find(|t| *t == service.type_name) else {
+        return Plan::UnknownType;
+    };
+    let spec = ChannelSpec {
+        name: Box::leak(service.name.clone().into_boxed_str()),
+        type_name,
+        rate_hz: 0.0,
+        deadline_ns: 0,
+        history: service.history,
+        buffer: service.max_buffer.max(1),
+        description: "",
+    };
+    Plan::Record { spec, source: ChannelSource::Discovered }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::channels::PULSE_FAST;
+
+    fn service(name: &str, type_name: &str) -> DiscoveredService {
+        DiscoveredService { name: name.to_string(), type_name: type_name.to_string(), history: 2, max_buffer: 32 }
+    }
+
+    #[test]
+    fn a_registry_channel_is_opened_with_the_registry_spec() {
+        let plan = classify(&service("test/pulse_fast", "cairn/Pulse/v1"));
+        assert_eq!(plan, Plan::Record { spec: PULSE_FAST.spec, source: ChannelSource::Registry });
+    }
+
+    #[test]
+    fn a_channel_outside_the_registry_keeps_the_qos_of_its_service() {
+        let Plan::Record { spec, source } = classify(&service("lab/extra_pulse", "cairn/Pulse/v1")) else { panic!("not recorded") };
+        assert_eq!(source, ChannelSource::Discovered);
+        assert_eq!((spec.name, spec.type_name, spec.history, spec.buffer, spec.rate_hz), ("lab/extra_pulse", "cairn/Pulse/v1", 2, 32, 0.0));
+    }
+
+    #[test]
+    fn a_service_of_an_unknown_type_is_not_recorded() {
+        assert_eq!(classify(&service("lab/blob", "someone/Blob/v3")), Plan::UnknownType);
+    }
+}

@@ -1,0 +1,459 @@
+//! The recording loop: the shell around [`RecordingWriter`] that owns the shared memory.
+//!
+//! One thread, one iceoryx2 node. It sleeps in a `WaitSet` on one listener per recorded channel
+//! plus an interval at the discovery period, and wakes for whichever comes first: a sample, the
+//! open chunk's flush deadline, the stats period, a discovery scan, the end of the run. Each
+//! wake drains every subscriber (so a channel whose publisher never notifies is still read at
+//! the discovery period) and stamps each sample with its receive time.
+//!
+//! The `WaitSet` borrows the listeners it watches, so a new channel cannot be added while it
+//! waits: discovery only decides what to open, the loop then leaves the `WaitSet`, opens the new
+//! subscribers and listeners and builds a new one. The listeners are owned apart from the
+//! subscribers (`Runtime::listener_for_spec`) so that subscribers can be read mutably meanwhile.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use cairn_runtime::iceoryx2::port::listener::Listener;
+use cairn_runtime::process::Shutdown;
+use cairn_runtime::{monotonic_ns, ChannelOpenError, Deployment, Runtime, RuntimeInitError, Subscriber};
+use iceoryx2::prelude::*;
+use shared_types::{channels, ChannelSpec, Header, Sample, SampleVisitor};
+
+use crate::discovery::{self, Plan, ServicesListError};
+use crate::format::ChannelSource;
+use crate::writer::{RecordedChannelInfo, RecordingWriteError, RecordingWriter, WriterSettings};
+use crate::RecorderConfig;
+
+/// How often a progress line is logged, ns.
+const PROGRESS_PERIOD_NS: u64 = 5_000_000_000;
+
+/// What a recording run needs.
+#[derive(Debug, Clone)]
+pub struct RecordOptions {
+    /// File, periods, compression.
+    pub config: RecorderConfig,
+    /// The deployment whose channels are recorded.
+    pub deployment: Deployment,
+    /// iceoryx2 node name. Default `recorder`.
+    pub node_name: String,
+    /// Stop after this long; `None` runs until shutdown is requested.
+    pub duration: Option<Duration>,
+    /// Publish counts on `recorder/stats`. Default true; an ad-hoc recording next to the
+    /// recorder service (`cairn record`) turns it off so the channel has one writer.
+    pub publish_stats: bool,
+}
+
+impl RecordOptions {
+    /// Options recording `deployment` with `config`, as the `cairn-recorder` service does.
+    pub fn new(deployment: Deployment, config: RecorderConfig) -> Self {
+        Self { config, deployment, node_name: "recorder".to_string(), duration: None, publish_stats: true }
+    }
+}
+
+/// A service that was found but is not recorded.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnrecordedService {
+    /// Service name.
+    pub name: String,
+    /// Payload type name.
+    pub type_name: String,
+    /// Why not: an unknown type, or the reason the subscriber could not be opened.
+    pub reason: String,
+}
+
+/// What a run recorded.
+#[derive(Debug, Clone)]
+pub struct RecordSummary {
+    /// The file written.
+    pub path: PathBuf,
+    /// Recorded channels with their final counts, in the order they were found.
+    pub channels: Vec<RecordedChannelInfo>,
+    /// Services found but not recorded (each reported once).
+    pub unrecorded: Vec<UnrecordedService>,
+    /// Size of the finished file, bytes.
+    pub bytes_written: u64,
+    /// Chunks flushed to disk.
+    pub flushes: u64,
+    /// Length of the run, s.
+    pub duration_s: f64,
+}
+
+impl RecordSummary {
+    /// Samples written, all channels.
+    pub fn written(&self) -> u64 {
+        self.channels.iter().map(|c| c.counts.written).sum()
+    }
+
+    /// Samples dropped, all channels.
+    pub fn dropped(&self) -> u64 {
+        self.channels.iter().map(|c| c.counts.dropped()).sum()
+    }
+}
+
+/// A recording run failed. Failures to record a single channel or sample are not errors: they
+/// are counted and reported in the [`RecordSummary`] and on `recorder/stats`.
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderRunError {
+    /// The node could not join the deployment.
+    #[error(transparent)]
+    Runtime(#[from] RuntimeInitError),
+    /// The output file could not be created.
+    #[error("cannot create {path}: {source}")]
+    CreateFile {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Starting or finishing the MCAP file failed.
+    #[error("recording to {path}: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        source: RecordingWriteError,
+    },
+    /// The finished file could not be written out to disk.
+    #[error("cannot close {path}: {source}")]
+    CloseFile {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The stats publisher could not be opened.
+    #[error(transparent)]
+    StatsChannel(#[from] ChannelOpenError),
+    /// The deployment's services could not be listed.
+    #[error(transparent)]
+    Discovery(#[from] ServicesListError),
+    /// The `WaitSet` could not be created, attached or waited on.
+    #[error("waiting for samples failed: {0}")]
+    Wait(String),
+}
+
+/// One recorded channel's subscriber, whatever its type.
+trait Tap {
+    /// Hands every queued sample to `sink` with its header and raw bytes.
+    fn drain(&mut self, sink: &mut dyn FnMut(&Header, &[u8]));
+    /// Samples lost before receipt: sequence jumps and samples refused by `validate()`.
+    fn lost(&self) -> u64;
+    /// Consumes the wake-ups of the subscriber's own listener, which the loop does not watch.
+    fn discard_own_wakeups(&self);
+}
+
+impl<T: Sample> Tap for Subscriber<T> {
+    fn drain(&mut self, sink: &mut dyn FnMut(&Header, &[u8])) {
+        while let Some(sample) = self.receive() {
+            sink(sample.header(), sample.bytes());
+        }
+    }
+
+    fn lost(&self) -> u64 {
+        let s = self.stats();
+        s.gaps + s.invalid
+    }
+
+    fn discard_own_wakeups(&self) {
+        self.drain_wakeups();
+    }
+}
+
+/// Opens a [`Tap`] for a channel known by its spec, dispatching on its type.
+struct OpenTap<'a> {
+    runtime: &'a Runtime,
+    spec: ChannelSpec,
+}
+
+impl SampleVisitor for OpenTap<'_> {
+    type Output = Result<Box<dyn Tap>, ChannelOpenError>;
+    fn visit<T: Sample>(self) -> Self::Output {
+        Ok(Box::new(self.runtime.subscriber_for_spec::<T>(self.spec, self.spec.buffer)?))
+    }
+}
+
+/// The recorded channels' subscribers, index for index with the writer's channels (their
+/// listeners are kept apart, borrowed by the `WaitSet` while the subscribers are read).
+struct Channels {
+    taps: Vec<Box<dyn Tap>>,
+    /// Every service name already recorded or reported as unknown.
+    handled: BTreeSet<String>,
+    /// Services whose subscriber could not be opened, by name, with the spec retried at every
+    /// scan (kept, so a discovered channel's leaked name is not leaked again).
+    failed: BTreeMap<String, (ChannelSpec, ChannelSource, UnrecordedService)>,
+    unknown: Vec<UnrecordedService>,
+}
+
+/// What the loop does next, with time injected: pure, so the schedule is testable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Schedule {
+    next_stats_ns: u64,
+    next_discovery_ns: u64,
+    next_progress_ns: u64,
+    stop_ns: Option<u64>,
+}
+
+impl Schedule {
+    /// How long the `WaitSet` may sleep at `now_ns`, given the writer's flush deadline.
+    fn timeout(&self, now_ns: u64, flush_deadline_ns: Option<u64>) -> Duration {
+        let next = [Some(self.next_stats_ns), Some(self.next_discovery_ns), flush_deadline_ns, self.stop_ns].into_iter().flatten().min();
+        Duration::from_nanos(next.unwrap_or(now_ns).saturating_sub(now_ns))
+    }
+}
+
+/// The next deadline of a periodic task that was due at `due_ns` and ran at `now_ns`: one
+/// period on, or one period from now after a stall (no burst of catch-up runs).
+fn next_period(due_ns: u64, period_ns: u64, now_ns: u64) -> u64 {
+    let next = due_ns + period_ns;
+    if next <= now_ns { now_ns + period_ns } else { next }
+}
+
+fn unix_now_ns() -> u128 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0)
+}
+
+/// Records every publish-subscribe channel of `options.deployment` to `options.config.output_path`
+/// until `shutdown` is requested or `options.duration` has passed, then finishes the file.
+pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary, RecorderRunError> {
+    let cfg = &options.config;
+    let path = cfg.output_path.clone();
+    let write_err = |source| RecorderRunError::Write { path: path.clone(), source };
+    let runtime = Runtime::new(options.deployment.clone(), &options.node_name)?;
+    let file = File::create(&path).map_err(|source| RecorderRunError::CreateFile { path: path.clone(), source })?;
+    let settings = WriterSettings { flush_period_ns: cfg.flush_period_ns(), compression_level: cfg.compression_level, chunk_size_bytes: cfg.chunk_size_bytes };
+    let start_ns = monotonic_ns();
+    let mut writer = RecordingWriter::create(BufWriter::new(file), settings, start_ns, unix_now_ns()).map_err(write_err)?;
+    let mut stats_pub = if options.publish_stats { Some(runtime.publisher(&channels::RECORDER_STATS)?) } else { None };
+    tracing::info!(path = %path.display(), deployment = options.deployment.name(), "recording");
+
+    let mut listeners: Vec<Listener<ipc::Service>> = Vec::new();
+    let mut chans = Channels { taps: Vec::new(), handled: BTreeSet::new(), failed: BTreeMap::new(), unknown: Vec::new() };
+    let mut sched = Schedule {
+        next_stats_ns: start_ns + cfg.stats_period_ns(),
+        next_discovery_ns: start_ns,
+        next_progress_ns: start_ns + PROGRESS_PERIOD_NS,
+        stop_ns: options.duration.map(|d| start_ns + d.as_nanos() as u64),
+    };
+    let mut to_open: Vec<(ChannelSpec, ChannelSource)> = Vec::new();
+    let mut warned_write = false;
+
+    'run: loop {
+        // Channels found by the last scan join before the next WaitSet is built.
+        let added = open_channels(&runtime, &mut writer, &mut chans, &mut listeners, to_open.drain(..), monotonic_ns()).map_err(write_err)?;
+        if added {
+            publish_stats(&mut stats_pub, &writer, &path);
+        }
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
+        let _tick = waitset.attach_interval(Duration::from_nanos(cfg.discovery_period_ns())).map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
+        let guards = listeners
+            .iter()
+            .map(|l| waitset.attach_notification(l))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
+        let mut fired: Vec<usize> = Vec::with_capacity(guards.len());
+        loop {
+            let timeout = sched.timeout(monotonic_ns(), writer.flush_deadline_ns());
+            fired.clear();
+            let woke = waitset.wait_and_process_once_with_timeout(
+                |id| {
+                    fired.extend(guards.iter().enumerate().filter(|(_, g)| id.has_event_from(g)).map(|(i, _)| i));
+                    CallbackProgression::Continue
+                },
+                timeout,
+            );
+            if let Err(e) = woke {
+                return Err(RecorderRunError::Wait(format!("{e:?}")));
+            }
+            // An unconsumed wake-up would leave its listener readable and the WaitSet spinning.
+            for &i in &fired {
+                let _ = listeners[i].try_wait(|_| {});
+            }
+            drain_all(&mut chans, &mut writer, &mut warned_write);
+
+            let now = monotonic_ns();
+            if writer.flush_due(now) {
+                if let Err(e) = writer.flush(now) {
+                    tracing::error!("flush failed: {e}");
+                }
+            }
+            if now >= sched.next_stats_ns {
+                sched.next_stats_ns = next_period(sched.next_stats_ns, cfg.stats_period_ns(), now);
+                publish_stats(&mut stats_pub, &writer, &path);
+                for tap in &chans.taps {
+                    tap.discard_own_wakeups();
+                }
+            }
+            if now >= sched.next_progress_ns {
+                sched.next_progress_ns = next_period(sched.next_progress_ns, PROGRESS_PERIOD_NS, now);
+                log_progress(&writer, now - start_ns);
+            }
+            if shutdown.requested() || sched.stop_ns.is_some_and(|t| now >= t) {
+                break 'run;
+            }
+            if now >= sched.next_discovery_ns {
+                sched.next_discovery_ns = next_period(sched.next_discovery_ns, cfg.discovery_period_ns(), now);
+                to_open = discover(&runtime, &mut writer, &mut chans, now)?;
+                if !to_open.is_empty() {
+                    continue 'run;
+                }
+            }
+        }
+    }
+
+    // What arrived since the last wake-up still goes in; then the summary and footer.
+    drain_all(&mut chans, &mut writer, &mut warned_write);
+    let channels = writer.channels().to_vec();
+    let flushes = writer.flushes();
+    let out = writer.finish().map_err(write_err)?;
+    let file = out.into_inner().map_err(|e| RecorderRunError::CloseFile { path: path.clone(), source: e.into_error() })?;
+    file.sync_all().map_err(|source| RecorderRunError::CloseFile { path: path.clone(), source })?;
+    let bytes_written = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let mut unrecorded = chans.unknown;
+    unrecorded.extend(chans.failed.into_values().map(|(_, _, u)| u));
+    let summary = RecordSummary { path, channels, unrecorded, bytes_written, flushes, duration_s: (monotonic_ns() - start_ns) as f64 / 1e9 };
+    tracing::info!(
+        path = %summary.path.display(),
+        channels = summary.channels.len(),
+        written = summary.written(),
+        dropped = summary.dropped(),
+        unrecorded = summary.unrecorded.len(),
+        bytes = summary.bytes_written,
+        "recording finished"
+    );
+    Ok(summary)
+}
+
+/// Drains every subscriber into the writer and refreshes its loss counts.
+fn drain_all(chans: &mut Channels, writer: &mut RecordingWriter<BufWriter<File>>, warned: &mut bool) {
+    for (i, tap) in chans.taps.iter_mut().enumerate() {
+        tap.drain(&mut |header, bytes| {
+            if let Err(e) = writer.record(i, header, bytes, monotonic_ns()) {
+                // Counted per sample; said once, or a full disk would flood the log.
+                if !std::mem::replace(warned, true) {
+                    tracing::error!("writing a sample failed, further failures are only counted: {e}");
+                }
+            }
+        });
+        writer.set_lost_before_receive(i, tap.lost());
+    }
+}
+
+/// Lists the services and returns those to open now; unknown types are reported once.
+fn discover(
+    runtime: &Runtime,
+    writer: &mut RecordingWriter<BufWriter<File>>,
+    chans: &mut Channels,
+    now_ns: u64,
+) -> Result<Vec<(ChannelSpec, ChannelSource)>, RecorderRunError> {
+    let mut to_open = Vec::new();
+    for service in discovery::list_services(runtime.deployment().config())? {
+        if chans.handled.contains(&service.name) {
+            continue;
+        }
+        if let Some((spec, source, _)) = chans.failed.get(&service.name) {
+            chans.handled.insert(service.name.clone());
+            to_open.push((*spec, *source));
+            continue;
+        }
+        match discovery::classify(&service) {
+            Plan::Record { spec, source } => {
+                chans.handled.insert(service.name.clone());
+                to_open.push((spec, source));
+            }
+            Plan::UnknownType => {
+                tracing::warn!(service = %service.name, type_name = %service.type_name, "not recorded: this build does not know the type");
+                chans.handled.insert(service.name.clone());
+                let reason = "unknown type".to_string();
+                if let Err(e) = writer.note_unrecorded(&service.name, &service.type_name, &reason, now_ns) {
+                    tracing::error!("cannot note the unrecorded service in the file: {e}");
+                }
+                chans.unknown.push(UnrecordedService { name: service.name, type_name: service.type_name, reason });
+            }
+        }
+    }
+    Ok(to_open)
+}
+
+/// Opens a subscriber and a listener for each planned channel and adds it to the file. A
+/// channel that cannot be opened is reported once and retried at the next scan. Returns whether
+/// any channel was added.
+fn open_channels(
+    runtime: &Runtime,
+    writer: &mut RecordingWriter<BufWriter<File>>,
+    chans: &mut Channels,
+    listeners: &mut Vec<Listener<ipc::Service>>,
+    plans: impl Iterator<Item = (ChannelSpec, ChannelSource)>,
+    now_ns: u64,
+) -> Result<bool, RecordingWriteError> {
+    let mut added = false;
+    for (spec, source) in plans {
+        let opened = shared_types::visit_type(spec.type_name, OpenTap { runtime, spec })
+            .unwrap_or_else(|| Err(ChannelOpenError { channel: spec.name, what: "type", reason: "unknown type".to_string() }))
+            .and_then(|tap| Ok((tap, runtime.listener_for_spec(&spec)?)));
+        match opened {
+            Ok((tap, listener)) => {
+                writer.add_channel(&spec, source)?;
+                chans.taps.push(tap);
+                listeners.push(listener);
+                chans.failed.remove(spec.name);
+                added = true;
+                tracing::info!(channel = spec.name, type_name = spec.type_name, source = source.as_str(), buffer = spec.buffer, "recording channel");
+            }
+            Err(e) => {
+                // Let the next scan try again.
+                chans.handled.remove(spec.name);
+                if !chans.failed.contains_key(spec.name) {
+                    tracing::warn!("not recorded for now: {e}");
+                    let reason = e.to_string();
+                    if let Err(e) = writer.note_unrecorded(spec.name, spec.type_name, &reason, now_ns) {
+                        tracing::error!("cannot note the unrecorded service in the file: {e}");
+                    }
+                    let unrecorded = UnrecordedService { name: spec.name.to_string(), type_name: spec.type_name.to_string(), reason };
+                    chans.failed.insert(spec.name.to_string(), (spec, source, unrecorded));
+                }
+            }
+        }
+    }
+    Ok(added)
+}
+
+fn publish_stats(publisher: &mut Option<cairn_runtime::Publisher<shared_types::RecorderStats>>, writer: &RecordingWriter<BufWriter<File>>, path: &std::path::Path) {
+    let Some(publisher) = publisher else { return };
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    if let Err(e) = publisher.publish(|s| writer.fill_stats(bytes, s)) {
+        tracing::warn!("cannot publish recorder stats: {e}");
+    }
+}
+
+fn log_progress(writer: &RecordingWriter<BufWriter<File>>, elapsed_ns: u64) {
+    let chans = writer.channels();
+    let written: u64 = chans.iter().map(|c| c.counts.written).sum();
+    let dropped: u64 = chans.iter().map(|c| c.counts.dropped()).sum();
+    tracing::info!(elapsed_s = elapsed_ns / 1_000_000_000, channels = chans.len(), written, dropped, flushes = writer.flushes(), "recording");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_loop_sleeps_until_the_earliest_deadline() {
+        let s = Schedule { next_stats_ns: 1_000, next_discovery_ns: 400, next_progress_ns: 5_000, stop_ns: None };
+        assert_eq!(s.timeout(100, None), Duration::from_nanos(300));
+        assert_eq!(s.timeout(100, Some(250)), Duration::from_nanos(150));
+        assert_eq!(s.timeout(500, None), Duration::ZERO);
+    }
+
+    #[test]
+    fn a_stalled_periodic_task_runs_once_and_not_in_a_burst() {
+        assert_eq!(next_period(1_000, 100, 1_050), 1_100);
+        assert_eq!(next_period(1_000, 100, 1_950), 2_050);
+    }
+}
