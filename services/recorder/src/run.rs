@@ -6,10 +6,9 @@
 //! wake drains every subscriber (so a channel whose publisher never notifies is still read at
 //! the discovery period) and stamps each sample with its receive time.
 //!
-//! The `WaitSet` borrows the listeners it watches, so a new channel cannot be added while it
-//! waits: discovery only decides what to open, the loop then leaves the `WaitSet`, opens the new
-//! subscribers and listeners and builds a new one. The listeners are owned apart from the
-//! subscribers (`Runtime::listener_for_spec`) so that subscribers can be read mutably meanwhile.
+//! The `WaitSet` borrows the subscribers whose listeners it watches (they are read through
+//! `&self`), so a new channel cannot be added while it waits: discovery only decides what to
+//! open, the loop then leaves the `WaitSet`, opens the new subscribers and builds a new one.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -17,11 +16,10 @@ use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use cairn_runtime::iceoryx2::port::listener::Listener;
 use cairn_runtime::process::Shutdown;
-use cairn_runtime::{monotonic_ns, ChannelOpenError, Deployment, Runtime, RuntimeInitError, Subscriber};
+use cairn_runtime::{monotonic_ns, AnySubscriber, ChannelOpenError, Deployment, Runtime, RuntimeInitError};
 use iceoryx2::prelude::*;
-use shared_types::{channels, ChannelSpec, Header, Sample, SampleVisitor};
+use shared_types::{channels, ChannelSpec, Header};
 
 use crate::discovery::{self, Plan, ServicesListError};
 use crate::format::ChannelSource;
@@ -136,50 +134,9 @@ pub enum RecorderRunError {
     Wait(String),
 }
 
-/// One recorded channel's subscriber, whatever its type.
-trait Tap {
-    /// Hands every queued sample to `sink` with its header and raw bytes.
-    fn drain(&mut self, sink: &mut dyn FnMut(&Header, &[u8]));
-    /// Samples lost before receipt: sequence jumps and samples refused by `validate()`.
-    fn lost(&self) -> u64;
-    /// Consumes the wake-ups of the subscriber's own listener, which the loop does not watch.
-    fn discard_own_wakeups(&self);
-}
-
-impl<T: Sample> Tap for Subscriber<T> {
-    fn drain(&mut self, sink: &mut dyn FnMut(&Header, &[u8])) {
-        while let Some(sample) = self.receive() {
-            sink(sample.header(), sample.bytes());
-        }
-    }
-
-    fn lost(&self) -> u64 {
-        let s = self.stats();
-        s.gaps + s.invalid
-    }
-
-    fn discard_own_wakeups(&self) {
-        self.drain_wakeups();
-    }
-}
-
-/// Opens a [`Tap`] for a channel known by its spec, dispatching on its type.
-struct OpenTap<'a> {
-    runtime: &'a Runtime,
-    spec: ChannelSpec,
-}
-
-impl SampleVisitor for OpenTap<'_> {
-    type Output = Result<Box<dyn Tap>, ChannelOpenError>;
-    fn visit<T: Sample>(self) -> Self::Output {
-        Ok(Box::new(self.runtime.subscriber_for_spec::<T>(self.spec, self.spec.buffer)?))
-    }
-}
-
-/// The recorded channels' subscribers, index for index with the writer's channels (their
-/// listeners are kept apart, borrowed by the `WaitSet` while the subscribers are read).
-struct Channels {
-    taps: Vec<Box<dyn Tap>>,
+/// What discovery has seen. The subscribers themselves are kept apart, index for index with
+/// the writer's channels, because the `WaitSet` borrows them while this is updated.
+struct Found {
     /// Every service name already recorded or reported as unknown.
     handled: BTreeSet<String>,
     /// Services whose subscriber could not be opened, by name, with the spec retried at every
@@ -230,8 +187,8 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
     let mut stats_pub = if options.publish_stats { Some(runtime.publisher(&channels::RECORDER_STATS)?) } else { None };
     tracing::info!(path = %path.display(), deployment = options.deployment.name(), "recording");
 
-    let mut listeners: Vec<Listener<ipc::Service>> = Vec::new();
-    let mut chans = Channels { taps: Vec::new(), handled: BTreeSet::new(), failed: BTreeMap::new(), unknown: Vec::new() };
+    let mut subs: Vec<Box<dyn AnySubscriber>> = Vec::new();
+    let mut found = Found { handled: BTreeSet::new(), failed: BTreeMap::new(), unknown: Vec::new() };
     let mut sched = Schedule {
         next_stats_ns: start_ns + cfg.stats_period_ns(),
         next_discovery_ns: start_ns,
@@ -243,7 +200,7 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
 
     'run: loop {
         // Channels found by the last scan join before the next WaitSet is built.
-        let added = open_channels(&runtime, &mut writer, &mut chans, &mut listeners, to_open.drain(..), monotonic_ns()).map_err(write_err)?;
+        let added = open_channels(&runtime, &mut writer, &mut found, &mut subs, to_open.drain(..), monotonic_ns()).map_err(write_err)?;
         if added {
             publish_stats(&mut stats_pub, &writer, &path);
         }
@@ -252,9 +209,9 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
             .create::<ipc::Service>()
             .map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
         let _tick = waitset.attach_interval(Duration::from_nanos(cfg.discovery_period_ns())).map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
-        let guards = listeners
+        let guards = subs
             .iter()
-            .map(|l| waitset.attach_notification(l))
+            .map(|s| waitset.attach_notification(s.listener()))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
         let mut fired: Vec<usize> = Vec::with_capacity(guards.len());
@@ -273,9 +230,9 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
             }
             // An unconsumed wake-up would leave its listener readable and the WaitSet spinning.
             for &i in &fired {
-                let _ = listeners[i].try_wait(|_| {});
+                subs[i].drain_wakeups();
             }
-            drain_all(&mut chans, &mut writer, &mut warned_write);
+            drain_all(&subs, &mut writer, &mut warned_write);
 
             let now = monotonic_ns();
             if writer.flush_due(now) {
@@ -286,9 +243,6 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
             if now >= sched.next_stats_ns {
                 sched.next_stats_ns = next_period(sched.next_stats_ns, cfg.stats_period_ns(), now);
                 publish_stats(&mut stats_pub, &writer, &path);
-                for tap in &chans.taps {
-                    tap.discard_own_wakeups();
-                }
             }
             if now >= sched.next_progress_ns {
                 sched.next_progress_ns = next_period(sched.next_progress_ns, PROGRESS_PERIOD_NS, now);
@@ -299,7 +253,7 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
             }
             if now >= sched.next_discovery_ns {
                 sched.next_discovery_ns = next_period(sched.next_discovery_ns, cfg.discovery_period_ns(), now);
-                to_open = discover(&runtime, &mut writer, &mut chans, now)?;
+                to_open = discover(&runtime, &mut writer, &mut found, now)?;
                 if !to_open.is_empty() {
                     continue 'run;
                 }
@@ -308,15 +262,15 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
     }
 
     // What arrived since the last wake-up still goes in; then the summary and footer.
-    drain_all(&mut chans, &mut writer, &mut warned_write);
+    drain_all(&subs, &mut writer, &mut warned_write);
     let channels = writer.channels().to_vec();
     let flushes = writer.flushes();
     let out = writer.finish().map_err(write_err)?;
     let file = out.into_inner().map_err(|e| RecorderRunError::CloseFile { path: path.clone(), source: e.into_error() })?;
     file.sync_all().map_err(|source| RecorderRunError::CloseFile { path: path.clone(), source })?;
     let bytes_written = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-    let mut unrecorded = chans.unknown;
-    unrecorded.extend(chans.failed.into_values().map(|(_, _, u)| u));
+    let mut unrecorded = found.unknown;
+    unrecorded.extend(found.failed.into_values().map(|(_, _, u)| u));
     let summary = RecordSummary { path, channels, unrecorded, bytes_written, flushes, duration_s: (monotonic_ns() - start_ns) as f64 / 1e9 };
     tracing::info!(
         path = %summary.path.display(),
@@ -331,17 +285,20 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
 }
 
 /// Drains every subscriber into the writer and refreshes its loss counts.
-fn drain_all(chans: &mut Channels, writer: &mut RecordingWriter<BufWriter<File>>, warned: &mut bool) {
-    for (i, tap) in chans.taps.iter_mut().enumerate() {
-        tap.drain(&mut |header, bytes| {
+fn drain_all(subs: &[Box<dyn AnySubscriber>], writer: &mut RecordingWriter<BufWriter<File>>, warned: &mut bool) {
+    for (i, sub) in subs.iter().enumerate() {
+        let mut sink = |header: &Header, bytes: &[u8]| {
             if let Err(e) = writer.record(i, header, bytes, monotonic_ns()) {
                 // Counted per sample; said once, or a full disk would flood the log.
                 if !std::mem::replace(warned, true) {
                     tracing::error!("writing a sample failed, further failures are only counted: {e}");
                 }
             }
-        });
-        writer.set_lost_before_receive(i, tap.lost());
+        };
+        while sub.receive_raw(&mut sink) {}
+        // Sequence jumps of a writer, and samples refused by `validate()`.
+        let stats = sub.stats();
+        writer.set_lost_before_receive(i, stats.gaps + stats.invalid);
     }
 }
 
@@ -349,32 +306,32 @@ fn drain_all(chans: &mut Channels, writer: &mut RecordingWriter<BufWriter<File>>
 fn discover(
     runtime: &Runtime,
     writer: &mut RecordingWriter<BufWriter<File>>,
-    chans: &mut Channels,
+    found: &mut Found,
     now_ns: u64,
 ) -> Result<Vec<(ChannelSpec, ChannelSource)>, RecorderRunError> {
     let mut to_open = Vec::new();
     for service in discovery::list_services(runtime.deployment().config())? {
-        if chans.handled.contains(&service.name) {
+        if found.handled.contains(&service.name) {
             continue;
         }
-        if let Some((spec, source, _)) = chans.failed.get(&service.name) {
-            chans.handled.insert(service.name.clone());
+        if let Some((spec, source, _)) = found.failed.get(&service.name) {
+            found.handled.insert(service.name.clone());
             to_open.push((*spec, *source));
             continue;
         }
         match discovery::classify(&service) {
             Plan::Record { spec, source } => {
-                chans.handled.insert(service.name.clone());
+                found.handled.insert(service.name.clone());
                 to_open.push((spec, source));
             }
             Plan::UnknownType => {
                 tracing::warn!(service = %service.name, type_name = %service.type_name, "not recorded: this build does not know the type");
-                chans.handled.insert(service.name.clone());
+                found.handled.insert(service.name.clone());
                 let reason = "unknown type".to_string();
                 if let Err(e) = writer.note_unrecorded(&service.name, &service.type_name, &reason, now_ns) {
                     tracing::error!("cannot note the unrecorded service in the file: {e}");
                 }
-                chans.unknown.push(UnrecordedService { name: service.name, type_name: service.type_name, reason });
+                found.unknown.push(UnrecordedService { name: service.name, type_name: service.type_name, reason });
             }
         }
     }
@@ -387,36 +344,32 @@ fn discover(
 fn open_channels(
     runtime: &Runtime,
     writer: &mut RecordingWriter<BufWriter<File>>,
-    chans: &mut Channels,
-    listeners: &mut Vec<Listener<ipc::Service>>,
+    found: &mut Found,
+    subs: &mut Vec<Box<dyn AnySubscriber>>,
     plans: impl Iterator<Item = (ChannelSpec, ChannelSource)>,
     now_ns: u64,
 ) -> Result<bool, RecordingWriteError> {
     let mut added = false;
     for (spec, source) in plans {
-        let opened = shared_types::visit_type(spec.type_name, OpenTap { runtime, spec })
-            .unwrap_or_else(|| Err(ChannelOpenError { channel: spec.name, what: "type", reason: "unknown type".to_string() }))
-            .and_then(|tap| Ok((tap, runtime.listener_for_spec(&spec)?)));
-        match opened {
-            Ok((tap, listener)) => {
+        match runtime.any_subscriber(spec, spec.buffer) {
+            Ok(sub) => {
                 writer.add_channel(&spec, source)?;
-                chans.taps.push(tap);
-                listeners.push(listener);
-                chans.failed.remove(spec.name);
+                subs.push(sub);
+                found.failed.remove(spec.name);
                 added = true;
                 tracing::info!(channel = spec.name, type_name = spec.type_name, source = source.as_str(), buffer = spec.buffer, "recording channel");
             }
             Err(e) => {
                 // Let the next scan try again.
-                chans.handled.remove(spec.name);
-                if !chans.failed.contains_key(spec.name) {
+                found.handled.remove(spec.name);
+                if !found.failed.contains_key(spec.name) {
                     tracing::warn!("not recorded for now: {e}");
                     let reason = e.to_string();
                     if let Err(e) = writer.note_unrecorded(spec.name, spec.type_name, &reason, now_ns) {
                         tracing::error!("cannot note the unrecorded service in the file: {e}");
                     }
                     let unrecorded = UnrecordedService { name: spec.name.to_string(), type_name: spec.type_name.to_string(), reason };
-                    chans.failed.insert(spec.name.to_string(), (spec, source, unrecorded));
+                    found.failed.insert(spec.name.to_string(), (spec, source, unrecorded));
                 }
             }
         }

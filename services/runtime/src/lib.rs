@@ -121,18 +121,6 @@ impl Runtime {
         Publisher::open(&self.node, spec, self.writer_id)
     }
 
-    /// A listener on the event service paired with `spec`, woken on every publish, owned apart
-    /// from any [`Subscriber`]: a process that multiplexes many channels in one `WaitSet` (the
-    /// recorder) attaches these while it reads its subscribers mutably, which the borrow of a
-    /// subscriber's own [`Subscriber::listener`] would forbid.
-    pub fn listener_for_spec(&self, spec: &ChannelSpec) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, ChannelOpenError> {
-        channel::open_event(&self.node, spec)?.listener_builder().create().map_err(|e| ChannelOpenError {
-            channel: spec.name,
-            what: "listener",
-            reason: format!("{e:?}"),
-        })
-    }
-
     /// Publishers and subscribers connected to the existing channel `spec` (never creates it).
     pub fn port_counts<T: Sample>(&self, spec: &ChannelSpec) -> Result<(usize, usize), ChannelOpenError> {
         channel::port_counts::<T>(&self.node, spec)
