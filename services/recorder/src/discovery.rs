@@ -70,6 +70,10 @@ pub enum Plan {
 /// (queue depth sized for its rate); a channel outside the registry whose type is known, with
 /// the QoS found on the service and no rate or deadline.
 ///
+/// The subscriber is opened with cairn-runtime's port limits (publishers, subscribers, nodes
+/// per service): a service created outside cairn-runtime with smaller limits refuses it, and is
+/// then reported as not recorded with iceoryx2's reason.
+///
 /// The spec of a channel outside the registry holds its name as `&'static str`, as every
 /// `ChannelSpec` does: the name is leaked, once per such channel for the life of the process
 /// (the caller classifies each service once).

@@ -33,7 +33,7 @@
 //! | schema encoding | `cairn-layout+json` ([`format::SCHEMA_ENCODING`]) |
 //! | schema data | `serde_json` of the type's `shared_types::schema::TypeDesc` |
 //! | channel topic | the channel (service) name, e.g. `test/pulse_fast` |
-//! | channel metadata | `type_name`, `rate_hz`, `deadline_ns`, `history`, `buffer`, `sample_size_bytes`, `source` (`registry` or `discovered`), `description` ([`format`]) |
+//! | channel metadata | `type_name`, `rate_hz`, `deadline_ns`, `history`, `buffer`, `sample_size_bytes`, `source` (`registry` or `discovered`), `description` ([`mod@format`]) |
 //! | message encoding | `cairn-raw-le` ([`format::MESSAGE_ENCODING`]): the `#[repr(C)]` bytes as they crossed shared memory |
 //! | log_time | when the recorder received the sample, `CLOCK_MONOTONIC` ns |
 //! | publish_time | the sample header's `stamp_ns` (the writer's `CLOCK_MONOTONIC`) |

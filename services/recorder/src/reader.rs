@@ -100,7 +100,7 @@ pub struct RecordedChannel {
     pub schema_encoding: String,
     /// Message encoding (`cairn-raw-le`).
     pub message_encoding: String,
-    /// Channel metadata (rate, QoS, source; see [`format`]).
+    /// Channel metadata (rate, QoS, source; see [`mod@crate::format`]).
     pub metadata: BTreeMap<String, String>,
     /// Whether the stored schema is this build's layout of the type, so the samples decode.
     pub layout_matches: bool,

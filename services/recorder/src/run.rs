@@ -23,7 +23,7 @@ use shared_types::{channels, ChannelSpec, Header};
 
 use crate::discovery::{self, Plan, ServicesListError};
 use crate::format::ChannelSource;
-use crate::writer::{RecordedChannelInfo, RecordingWriteError, RecordingWriter, WriterSettings};
+use crate::writer::{ChannelCounts, RecordedChannelInfo, RecordingWriteError, RecordingWriter, WriterSettings};
 use crate::RecorderConfig;
 
 /// How often a progress line is logged, ns.
@@ -81,14 +81,9 @@ pub struct RecordSummary {
 }
 
 impl RecordSummary {
-    /// Samples written, all channels.
-    pub fn written(&self) -> u64 {
-        self.channels.iter().map(|c| c.counts.written).sum()
-    }
-
-    /// Samples dropped, all channels.
-    pub fn dropped(&self) -> u64 {
-        self.channels.iter().map(|c| c.counts.dropped()).sum()
+    /// The counts of all channels together.
+    pub fn total(&self) -> ChannelCounts {
+        ChannelCounts::total(self.channels.iter().map(|c| &c.counts))
     }
 }
 
@@ -275,8 +270,8 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
     tracing::info!(
         path = %summary.path.display(),
         channels = summary.channels.len(),
-        written = summary.written(),
-        dropped = summary.dropped(),
+        written = summary.total().written,
+        dropped = summary.total().dropped(),
         unrecorded = summary.unrecorded.len(),
         bytes = summary.bytes_written,
         "recording finished"
@@ -387,9 +382,8 @@ fn publish_stats(publisher: &mut Option<cairn_runtime::Publisher<shared_types::R
 
 fn log_progress(writer: &RecordingWriter<BufWriter<File>>, elapsed_ns: u64) {
     let chans = writer.channels();
-    let written: u64 = chans.iter().map(|c| c.counts.written).sum();
-    let dropped: u64 = chans.iter().map(|c| c.counts.dropped()).sum();
-    tracing::info!(elapsed_s = elapsed_ns / 1_000_000_000, channels = chans.len(), written, dropped, flushes = writer.flushes(), "recording");
+    let t = ChannelCounts::total(chans.iter().map(|c| &c.counts));
+    tracing::info!(elapsed_s = elapsed_ns / 1_000_000_000, channels = chans.len(), written = t.written, dropped = t.dropped(), flushes = writer.flushes(), "recording");
 }
 
 #[cfg(test)]

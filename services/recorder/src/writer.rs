@@ -75,6 +75,16 @@ impl ChannelCounts {
     pub fn dropped(&self) -> u64 {
         self.lost_before_receive + self.write_failures
     }
+
+    /// The sum of several channels' counts.
+    pub fn total<'a>(counts: impl IntoIterator<Item = &'a ChannelCounts>) -> ChannelCounts {
+        counts.into_iter().fold(ChannelCounts::default(), |t, c| ChannelCounts {
+            received: t.received + c.received,
+            written: t.written + c.written,
+            write_failures: t.write_failures + c.write_failures,
+            lost_before_receive: t.lost_before_receive + c.lost_before_receive,
+        })
+    }
 }
 
 /// One recorded channel.

@@ -130,8 +130,13 @@ impl Fixture {
         Publishers { ready, go, done }
     }
 
-    fn recorder_pid(&self) -> i32 {
-        self.recorder.as_ref().unwrap().id() as i32
+    /// Stops the recorder with SIGTERM, as systemd or the supervisor would, and checks that it
+    /// exits with success.
+    fn terminate_recorder(&mut self) {
+        let pid = self.recorder.as_ref().unwrap().id() as i32;
+        // SAFETY: sending a signal to our own child process.
+        assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
+        assert!(self.wait_recorder(Duration::from_secs(10)), "the recorder failed; log:\n{}", self.recorder_log());
     }
 
     /// Waits for the recorder to exit; returns whether it exited with success.
@@ -179,7 +184,7 @@ impl Drop for Fixture {
 }
 
 /// Waits until `pred` holds for the newest recorder stats, or `timeout` passes.
-fn wait_stats(stats: &mut Subscriber<RecorderStats>, timeout: Duration, mut pred: impl FnMut(&RecorderStats) -> bool) -> Option<RecorderStats> {
+fn wait_stats(stats: &Subscriber<RecorderStats>, timeout: Duration, mut pred: impl FnMut(&RecorderStats) -> bool) -> Option<RecorderStats> {
     let deadline = Instant::now() + timeout;
     let mut last = None;
     while Instant::now() < deadline {
@@ -200,7 +205,7 @@ fn lists_all_pulses(s: &RecorderStats) -> bool {
 
 /// Starts the recorder and the publishers, and lets them publish once the recorder has
 /// subscribed to every pulse channel (their history is 0: earlier samples would never reach it).
-fn start(fx: &mut Fixture, stats: &mut Subscriber<RecorderStats>, duration: Option<Duration>) -> Publishers {
+fn start(fx: &mut Fixture, stats: &Subscriber<RecorderStats>, duration: Option<Duration>) -> Publishers {
     fx.start_recorder();
     let publishers = fx.start_publishers(duration);
     for _ in 0..PULSES.len() {
@@ -239,6 +244,11 @@ fn python_counts(path: &Path) -> Result<serde_json::Value, String> {
     Ok(serde_json::from_slice(&out.stdout).expect("mcap_counts.py prints JSON"))
 }
 
+/// Header sequence numbers of a channel as the crate's reader decoded them, in file order.
+fn decoded_seqs(ch: &cairn_recorder::RecordedChannel) -> Vec<u64> {
+    ch.messages.iter().map(|m| m.decoded.as_ref().expect("decoded")["header"]["seq"].as_u64().expect("a u64 seq")).collect()
+}
+
 /// Header sequence numbers of `topic` as the Python reader decoded them.
 fn python_seqs(py: &serde_json::Value, topic: &str) -> BTreeSet<u64> {
     py["topics"][topic]["seqs"].as_array().map(|a| a.iter().filter_map(|v| v.as_u64()).collect()).unwrap_or_default()
@@ -248,17 +258,15 @@ fn python_seqs(py: &serde_json::Value, topic: &str) -> BTreeSet<u64> {
 fn three_channels_for_ten_seconds_are_recorded_complete_and_read_back_by_both_readers() {
     let mut fx = Fixture::new("three");
     let rt = Runtime::new(fx.deployment.clone(), "rec-test").unwrap();
-    let mut stats = rt.subscriber(&RECORDER_STATS).unwrap();
-    let publishers = start(&mut fx, &mut stats, Some(Duration::from_secs(10)));
+    let stats = rt.subscriber(&RECORDER_STATS).unwrap();
+    let publishers = start(&mut fx, &stats, Some(Duration::from_secs(10)));
     let sent = publishers.sent(Duration::from_secs(20));
-    let last = wait_stats(&mut stats, Duration::from_secs(10), |s| {
+    let last = wait_stats(&stats, Duration::from_secs(10), |s| {
         PULSES.iter().zip(&sent).all(|(c, sent)| s.channel(c.spec.name).is_some_and(|st| st.received == sent.len() as u64))
     });
     let last = last.unwrap_or_else(|| panic!("the recorder stats never showed every sample received; log:\n{}", fx.recorder_log()));
 
-    // SAFETY: sending a signal to our own child process.
-    assert_eq!(unsafe { libc::kill(fx.recorder_pid(), libc::SIGTERM) }, 0);
-    assert!(fx.wait_recorder(Duration::from_secs(10)), "the recorder failed; log:\n{}", fx.recorder_log());
+    fx.terminate_recorder();
     fx.release_publishers();
 
     for (c, s) in PULSES.iter().zip(&sent) {
@@ -271,8 +279,7 @@ fn three_channels_for_ten_seconds_are_recorded_complete_and_read_back_by_both_re
     let mut figures = BTreeMap::new();
     for (c, s) in PULSES.iter().zip(&sent) {
         let ch = &rec.channels[c.spec.name];
-        let seqs: Vec<u64> = ch.messages.iter().map(|m| m.decoded.as_ref().unwrap()["header"]["seq"].as_u64().unwrap()).collect();
-        assert_eq!(seqs, s.iter().map(|(q, _)| *q).collect::<Vec<_>>(), "{}: sequence numbers in the file", c.spec.name);
+        assert_eq!(decoded_seqs(ch), s.iter().map(|(q, _)| *q).collect::<Vec<_>>(), "{}: sequence numbers in the file", c.spec.name);
         let counters: Vec<u64> = ch.messages.iter().map(|m| m.decoded.as_ref().unwrap()["counter"].as_u64().unwrap()).collect();
         assert_eq!(counters, (1..=s.len() as u64).collect::<Vec<_>>());
         figures.insert(c.spec.name, (s.len(), ch.messages.len()));
@@ -298,8 +305,8 @@ fn three_channels_for_ten_seconds_are_recorded_complete_and_read_back_by_both_re
 fn kill_9_after_five_seconds_loses_nothing_older_than_a_second_before_the_kill() {
     let mut fx = Fixture::new("kill");
     let rt = Runtime::new(fx.deployment.clone(), "rec-test").unwrap();
-    let mut stats = rt.subscriber(&RECORDER_STATS).unwrap();
-    let publishers = start(&mut fx, &mut stats, None);
+    let stats = rt.subscriber(&RECORDER_STATS).unwrap();
+    let publishers = start(&mut fx, &stats, None);
     std::thread::sleep(Duration::from_secs(5));
     let kill_ns = monotonic_ns();
     fx.recorder.as_mut().unwrap().kill().unwrap();
@@ -318,7 +325,7 @@ fn kill_9_after_five_seconds_loses_nothing_older_than_a_second_before_the_kill()
         let required: BTreeSet<u64> = s.iter().filter(|(_, stamp)| *stamp < bound_ns).map(|(q, _)| *q).collect();
         let before_kill = s.iter().filter(|(_, stamp)| *stamp < kill_ns).count();
         let ch = &rec.channels[c.spec.name];
-        let in_file: BTreeSet<u64> = ch.messages.iter().map(|m| m.decoded.as_ref().unwrap()["header"]["seq"].as_u64().unwrap()).collect();
+        let in_file: BTreeSet<u64> = decoded_seqs(ch).into_iter().collect();
         let missing: Vec<u64> = required.difference(&in_file).copied().collect();
         assert!(missing.is_empty(), "{}: {} samples older than 1 s before the kill are missing: {missing:?}", c.spec.name, missing.len());
         let newest = ch.messages.iter().map(|m| m.publish_time_ns).max().unwrap_or(0);
@@ -341,4 +348,41 @@ fn kill_9_after_five_seconds_loses_nothing_older_than_a_second_before_the_kill()
         Ok(py) => println!("python reader ended: {}", py["end"]),
         Err(why) => println!("SKIPPED the Python half: {why}"),
     }
+}
+
+#[test]
+fn a_channel_outside_the_registry_is_recorded_and_an_unknown_type_is_reported_once() {
+    use cairn_runtime::iceoryx2::prelude::ServiceName;
+    use shared_types::{ChannelSpec, Sample};
+
+    let mut fx = Fixture::new("found");
+    let rt = Runtime::new(fx.deployment.clone(), "rec-test").unwrap();
+    let stats = rt.subscriber(&RECORDER_STATS).unwrap();
+    let extra = ChannelSpec { name: "lab/extra_pulse", type_name: Pulse::TYPE_NAME, rate_hz: 0.0, deadline_ns: 0, history: 0, buffer: 64, description: "" };
+    let mut extra_pub = rt.publisher_for_spec::<Pulse>(extra).unwrap();
+    // A payload no Cairn build describes: a bare u64.
+    let raw = rt.node().service_builder(&ServiceName::new("lab/raw_u64").unwrap()).publish_subscribe::<u64>().open_or_create().unwrap();
+    let _raw_pub = raw.publisher_builder().create().unwrap();
+
+    fx.start_recorder();
+    let up = wait_stats(&stats, Duration::from_secs(10), |s| s.channel(extra.name).is_some());
+    assert!(up.is_some(), "the recorder never subscribed to {}; log:\n{}", extra.name, fx.recorder_log());
+    for i in 0..50u64 {
+        extra_pub.publish(|p| p.counter = i + 1).unwrap();
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let got = wait_stats(&stats, Duration::from_secs(5), |s| s.channel(extra.name).is_some_and(|c| c.received == 50));
+    assert!(got.is_some(), "not every sample of {} was received; log:\n{}", extra.name, fx.recorder_log());
+    fx.terminate_recorder();
+
+    let rec = read_recording(&fx.output).unwrap();
+    let ch = &rec.channels[extra.name];
+    assert_eq!(ch.messages.len(), 50);
+    assert_eq!((ch.metadata["source"].as_str(), ch.metadata["history"].as_str(), ch.metadata["buffer"].as_str()), ("discovered", "0", "64"));
+    assert!(!rec.channels.contains_key("lab/raw_u64"));
+    let notes: Vec<_> = rec.metadata.iter().filter(|(name, _)| name == "cairn.unrecorded_service").map(|(_, m)| m).collect();
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert_eq!((notes[0]["service"].as_str(), notes[0]["reason"].as_str()), ("lab/raw_u64", "unknown type"));
+    let log = fx.recorder_log();
+    assert_eq!(log.matches("not recorded").count(), 1, "reported once:\n{log}");
 }
