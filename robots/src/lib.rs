@@ -47,6 +47,7 @@ pub mod config;
 pub mod crba;
 pub mod data;
 pub mod forward_kinematics;
+pub mod ik;
 pub mod input;
 pub mod model;
 pub mod report;

@@ -266,11 +266,14 @@ pub fn exp6(xi: &Motion) -> Se3 {
     let theta = theta2.sqrt();
     let wx = crate::spatial::skew(&w);
     let wx2 = wx * wx;
-    // Taylor branches keep the coefficients accurate for tiny rotations.
-    let (a, b, c) = if theta < 1e-4 {
-        (1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
+    // Taylor branches for small angles, and 1 - cos written as 2 sin^2(theta/2), avoid the
+    // cancellation that would otherwise cost up to 1e-12 near theta = 1e-4.
+    let (a, b, c) = if theta < 1e-2 {
+        let t4 = theta2 * theta2;
+        (1.0 - theta2 / 6.0 + t4 / 120.0, 0.5 - theta2 / 24.0 + t4 / 720.0, 1.0 / 6.0 - theta2 / 120.0 + t4 / 5040.0)
     } else {
-        (theta.sin() / theta, (1.0 - theta.cos()) / theta2, (theta - theta.sin()) / (theta2 * theta))
+        let h = (0.5 * theta).sin();
+        (theta.sin() / theta, 2.0 * h * h / theta2, (theta - theta.sin()) / (theta2 * theta))
     };
     let i3 = nalgebra::Matrix3::identity();
     let r = i3 + wx * a + wx2 * b;
@@ -408,10 +411,18 @@ mod tests {
     }
 
     #[test]
-    fn exp6_of_a_small_twist_matches_the_large_angle_formula_at_the_branch_point() {
-        let lin = Vector3::new(0.3, -0.1, 0.2);
-        let a = exp6(&Motion::new(lin, Vector3::new(0.0, 0.99e-4, 0.0)));
-        let b = exp6(&Motion::new(lin, Vector3::new(0.0, 1.01e-4, 0.0)));
-        assert!((a.translation - b.translation).norm() < 1e-8);
+    fn exp6_matches_the_matrix_exponential_on_both_sides_of_the_small_angle_branch() {
+        for theta in [1e-7, 1e-4, 0.99e-2, 1.01e-2, 0.3, 2.5] {
+            let w = Vector3::new(0.36, -0.48, 0.8) * theta;
+            let lin = Vector3::new(0.3, -0.1, 0.2);
+            let m = exp6(&Motion::new(lin, w));
+            // The twist as a 4x4 matrix [[w]x v; 0 0], exponentiated by nalgebra.
+            let mut t = nalgebra::Matrix4::zeros();
+            t.fixed_view_mut::<3, 3>(0, 0).copy_from(&crate::spatial::skew(&w));
+            t.fixed_view_mut::<3, 1>(0, 3).copy_from(&lin);
+            let e = t.exp();
+            assert!((m.rotation - e.fixed_view::<3, 3>(0, 0)).amax() < 1e-14, "rotation at {theta}");
+            assert!((m.translation - e.fixed_view::<3, 1>(0, 3)).amax() < 1e-14, "translation at {theta}");
+        }
     }
 }

@@ -168,7 +168,7 @@ fn rkmk4_step(model: &Model, data: &mut Data, q: &[f64], v: &[f64], dt: f64, q_o
         out[..6].copy_from_slice(base.as_slice());
         out
     };
-    let mut acc = |qs: &[f64], vs: &[f64], data: &mut Data| {
+    let acc = |qs: &[f64], vs: &[f64], data: &mut Data| {
         aba(model, data, qs, vs, &zero_tau).unwrap();
         data.ddq.as_slice().to_vec()
     };
