@@ -16,7 +16,7 @@ use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use cairn_runtime::process::Shutdown;
+use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::{monotonic_ns, AnySubscriber, ChannelOpenError, Deployment, Runtime, RuntimeInitError};
 use iceoryx2::prelude::*;
 use shared_types::{channels, ChannelSpec, Header};
@@ -192,6 +192,8 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
     };
     let mut to_open: Vec<(ChannelSpec, ChannelSource)> = Vec::new();
     let mut warned_write = false;
+    // Under systemd with `WatchdogSec=` the loop pings the watchdog; elsewhere a no-op.
+    let mut systemd = Systemd::from_env();
 
     'run: loop {
         // Channels found by the last scan join before the next WaitSet is built.
@@ -230,6 +232,7 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
             drain_all(&subs, &mut writer, &mut warned_write);
 
             let now = monotonic_ns();
+            systemd.keep_alive(now);
             if writer.flush_due(now) {
                 if let Err(e) = writer.flush(now) {
                     tracing::error!("flush failed: {e}");

@@ -325,4 +325,21 @@ mod tests {
         let s = stats.channel("test/pulse_slow").unwrap();
         assert_eq!((s.received, s.written, s.dropped), (0, 0, 2));
     }
+
+    #[test]
+    fn the_same_samples_and_times_give_the_same_bytes() {
+        let record = || {
+            let mut w = RecordingWriter::create(Cursor::new(Vec::new()), SETTINGS, 10, 20).unwrap();
+            let ch = w.add_channel(&PULSE_FAST.spec, ChannelSource::Registry).unwrap();
+            for seq in 1..=100 {
+                let p = pulse(seq);
+                w.record(ch, &p.header, bytemuck::bytes_of(&p), seq * 1_000_000).unwrap();
+                if seq % 40 == 0 {
+                    w.flush(seq * 1_000_000).unwrap();
+                }
+            }
+            w.finish().unwrap().into_inner()
+        };
+        assert_eq!(record(), record());
+    }
 }
