@@ -77,6 +77,6 @@ pub mod run;
 pub mod writer;
 
 pub use config::RecorderConfig;
-pub use reader::{read_recording, read_recording_with, ReadOptions, RecordedChannel, RecordedMessage, Recording, RecordingEnd, RecordingReadError};
+pub use reader::{parse_recording, read_recording, read_recording_with, ReadOptions, RecordingParseError, RecordedChannel, RecordedMessage, Recording, RecordingEnd, RecordingReadError};
 pub use run::{run, RecordOptions, RecordSummary, RecorderRunError, UnrecordedService};
 pub use writer::{ChannelCounts, RecordedChannelInfo, RecordingWriteError, RecordingWriter, WriterSettings, FLUSH_HEADROOM_NS};

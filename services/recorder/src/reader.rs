@@ -41,6 +41,14 @@ pub enum RecordingReadError {
     },
 }
 
+/// Bytes held in memory are not an MCAP recording: not even its header is readable.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("not an MCAP file: {reason}")]
+pub struct RecordingParseError {
+    /// What the MCAP reader found.
+    pub reason: String,
+}
+
 /// How the file ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum RecordingEnd {
@@ -136,7 +144,7 @@ pub fn read_recording(path: &Path) -> Result<Recording, RecordingReadError> {
 /// Reads the recording at `path`.
 pub fn read_recording_with(path: &Path, options: ReadOptions) -> Result<Recording, RecordingReadError> {
     let bytes = std::fs::read(path).map_err(|source| RecordingReadError::Open { path: path.to_path_buf(), source })?;
-    parse_recording(&bytes, options).map_err(|reason| RecordingReadError::NotMcap { path: path.to_path_buf(), reason })
+    parse_recording(&bytes, options).map_err(|e| RecordingReadError::NotMcap { path: path.to_path_buf(), reason: e.reason })
 }
 
 struct Schema {
@@ -153,17 +161,18 @@ struct Linker {
 }
 
 /// Reads a recording held in memory; `Err` only when not even the MCAP header is readable.
-pub fn parse_recording(bytes: &[u8], options: ReadOptions) -> Result<Recording, String> {
+pub fn parse_recording(bytes: &[u8], options: ReadOptions) -> Result<Recording, RecordingParseError> {
+    let refuse = |reason: String| RecordingParseError { reason };
     let mut out = Recording { channels: BTreeMap::new(), metadata: Vec::new(), chunks: 0, end: RecordingEnd::Complete };
     let mut linker = Linker::default();
-    let mut records = mcap::read::LinearReader::new(bytes).map_err(|e| e.to_string())?;
+    let mut records = mcap::read::LinearReader::new(bytes).map_err(|e| refuse(e.to_string()))?;
     let mut header_seen = false;
     let mut data_ended = false;
     loop {
         let record = match records.next() {
             None => break,
             Some(Ok(r)) => r,
-            Some(Err(e)) if !header_seen => return Err(e.to_string()),
+            Some(Err(e)) if !header_seen => return Err(refuse(e.to_string())),
             Some(Err(e)) => {
                 let reason = e.to_string();
                 out.end = if data_ended { RecordingEnd::SummaryDamaged { reason } } else { RecordingEnd::Truncated { reason } };
@@ -205,7 +214,7 @@ pub fn parse_recording(bytes: &[u8], options: ReadOptions) -> Result<Recording, 
         }
     }
     if !header_seen {
-        return Err("no MCAP header".to_string());
+        return Err(refuse("no MCAP header".to_string()));
     }
     Ok(out)
 }
