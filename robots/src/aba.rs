@@ -21,7 +21,7 @@ use crate::spatial::Motion;
 /// `[force; torque]` applied to the base, base frame; usually zero). Result: `data.ddq` (nv),
 /// in the crate's velocity convention. Needs nothing up to date beforehand.
 pub fn aba(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     check_v("tau", model, tau)?;
     placements(model, data, q);

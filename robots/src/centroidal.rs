@@ -21,7 +21,7 @@ use crate::spatial::{Force, Motion};
 /// Centre of mass and its velocity. Inputs `q` (nq), `v` (nv). Results: `data.com` (m, world)
 /// and `data.vcom` (m/s, world). Also runs forward kinematics with v.
 pub fn center_of_mass(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     placements(model, data, q);
     velocities_accelerations(model, data, v, None);
@@ -82,7 +82,7 @@ pub fn jacobian_center_of_mass(model: &Model, data: &mut Data, q: &[f64]) -> Res
 /// Centroidal composite rigid-body algorithm. Inputs `q` (nq), `v` (nv). Results: `data.ag`
 /// (6 x nv), `data.hg = A_g v` and `data.com`. Needs nothing up to date beforehand.
 pub fn ccrba(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     placements(model, data, q);
     world_composite_inertias(model, data);
@@ -120,7 +120,7 @@ pub fn centroidal_momentum_time_variation(
     v: &[f64],
     a: &[f64],
 ) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     check_v("a", model, a)?;
     rnea_pass(model, data, q, v, Some(a), false);

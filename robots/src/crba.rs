@@ -14,7 +14,7 @@ use crate::model::Model;
 /// Mass matrix. Input `q` (nq). Result: `data.mass_matrix` (nv x nv, symmetric, both triangles).
 /// Needs nothing up to date beforehand.
 pub fn crba(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     placements(model, data, q);
     for (i, body) in model.bodies.iter().enumerate() {
         data.ycrb[i] = body.inertia;

@@ -13,7 +13,7 @@ use crate::spatial::Motion;
 
 /// Placements only: fills `data.parent_X_body` and `data.world_X_body` from `q` (length nq).
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     placements(model, data, q);
     Ok(())
 }
@@ -26,7 +26,7 @@ pub fn forward_kinematics_velocity(
     q: &[f64],
     v: &[f64],
 ) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     placements(model, data, q);
     velocities_accelerations(model, data, v, None);
@@ -43,7 +43,7 @@ pub fn forward_kinematics_acceleration(
     v: &[f64],
     a: &[f64],
 ) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     check_v("a", model, a)?;
     placements(model, data, q);

@@ -4,6 +4,7 @@
 //! index that does not fit the model, so they share this one enum instead of one identical enum
 //! per algorithm (a deliberate exception to the one-enum-per-operation house rule).
 
+use crate::data::Data;
 use crate::model::Model;
 
 /// A state vector or frame index passed to an algorithm does not fit the model.
@@ -18,6 +19,14 @@ pub enum DynamicsInputError {
         expected: usize,
         /// Length given.
         got: usize,
+    },
+    /// The `Data` was created for a different model.
+    #[error("data was created for another model ({bodies} bodies, frames or nv differ; this model has {expected_bodies} bodies): use Data::new(&model)")]
+    DataForAnotherModel {
+        /// Bodies the data was sized for.
+        bodies: usize,
+        /// Bodies of this model.
+        expected_bodies: usize,
     },
     /// A frame index is out of range.
     #[error("frame index {frame} is out of range: the model has {count} frames")]
@@ -52,9 +61,23 @@ pub(crate) fn check_len(argument: &'static str, x: &[f64], expected: usize) -> R
     }
 }
 
+/// Checks `q` and that `data` was sized for this model (a `Data` of another model would make
+/// the sweeps index out of bounds).
 #[inline]
-pub(crate) fn check_q(model: &Model, q: &[f64]) -> Result<(), DynamicsInputError> {
+pub(crate) fn check_q(model: &Model, data: &Data, q: &[f64]) -> Result<(), DynamicsInputError> {
+    check_data(model, data)?;
     check_len("q", q, model.nq)
+}
+
+#[inline]
+fn check_data(model: &Model, data: &Data) -> Result<(), DynamicsInputError> {
+    if data.v.len() != model.nbodies() || data.mass_matrix.nrows() != model.nv || data.world_X_frame.len() != model.frames.len() {
+        return Err(DynamicsInputError::DataForAnotherModel {
+            bodies: data.v.len(),
+            expected_bodies: model.nbodies(),
+        });
+    }
+    Ok(())
 }
 
 #[inline]
@@ -63,7 +86,8 @@ pub(crate) fn check_v(argument: &'static str, model: &Model, v: &[f64]) -> Resul
 }
 
 #[inline]
-pub(crate) fn check_frame(model: &Model, frame: usize) -> Result<(), DynamicsInputError> {
+pub(crate) fn check_frame(model: &Model, data: &Data, frame: usize) -> Result<(), DynamicsInputError> {
+    check_data(model, data)?;
     if frame < model.frames.len() {
         Ok(())
     } else {

@@ -17,7 +17,7 @@ use crate::spatial::Motion;
 /// (at the world origin) produced by a unit velocity of coordinate k. Input `q` (nq). Also
 /// updates the body placements and `data.world_X_frame`.
 pub fn compute_joint_jacobians(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     placements(model, data, q);
     crate::forward_kinematics::update_frame_placements(model, data);
     let base = data.world_X_body[0];
@@ -54,7 +54,7 @@ pub fn frame_jacobian(
     reference: ReferenceFrame,
     out: &mut DMatrix<f64>,
 ) -> Result<(), DynamicsInputError> {
-    check_frame(model, frame)?;
+    check_frame(model, data, frame)?;
     if out.nrows() != 6 || out.ncols() != model.nv {
         return Err(DynamicsInputError::WrongShape {
             argument: "out",
@@ -92,7 +92,7 @@ pub fn frame_jacobian(
 
 /// Spatial velocity of frame `frame` in `reference`. Needs forward kinematics with v.
 pub fn frame_velocity(model: &Model, data: &Data, frame: usize, reference: ReferenceFrame) -> Result<Motion, DynamicsInputError> {
-    check_frame(model, frame)?;
+    check_frame(model, data, frame)?;
     let f = &model.frames[frame];
     let v_local = f.body_X_frame.act_inv_motion(&data.v[f.body]);
     Ok(express_local(data, f, &v_local, reference))
@@ -109,7 +109,7 @@ pub fn frame_classical_acceleration(
     frame: usize,
     reference: ReferenceFrame,
 ) -> Result<Motion, DynamicsInputError> {
-    check_frame(model, frame)?;
+    check_frame(model, data, frame)?;
     let f = &model.frames[frame];
     let v_local = f.body_X_frame.act_inv_motion(&data.v[f.body]);
     let a_local = f.body_X_frame.act_inv_motion(&data.a[f.body]);

@@ -83,9 +83,7 @@ impl JointKind {
     pub fn transform(&self, q: f64) -> Se3 {
         match self {
             JointKind::FreeFlyer => Se3::identity(),
-            JointKind::Revolute { axis, .. } => {
-                Se3::new(*nalgebra::Rotation3::from_axis_angle(axis, q).matrix(), Vector3::zeros())
-            }
+            JointKind::Revolute { axis, .. } => Se3::new(rotation_about(axis, q), Vector3::zeros()),
             JointKind::Prismatic { axis } => Se3::new(nalgebra::Matrix3::identity(), axis.into_inner() * q),
         }
     }
@@ -248,6 +246,24 @@ impl Model {
         for b in &self.bodies[1..] {
             out[b.idx_q] = q[b.idx_q] + v[b.idx_v] * dt;
         }
+    }
+}
+
+/// Rotation by `angle` about a unit `axis`. Axis-aligned joints (nearly all URDF joints) skip
+/// the general Rodrigues formula: this is the innermost call of every sweep.
+#[inline]
+fn rotation_about(axis: &Unit<Vector3<f64>>, angle: f64) -> nalgebra::Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    let a = axis.as_ref();
+    if a.x == 1.0 {
+        nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
+    } else if a.y == 1.0 {
+        nalgebra::Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
+    } else if a.z == 1.0 {
+        nalgebra::Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+    } else {
+        // Rodrigues: R = c I + s [a]x + (1 - c) a a^T.
+        nalgebra::Matrix3::identity() * c + crate::spatial::skew(a) * s + a * a.transpose() * (1.0 - c)
     }
 }
 
@@ -423,6 +439,16 @@ mod tests {
             let e = t.exp();
             assert!((m.rotation - e.fixed_view::<3, 3>(0, 0)).amax() < 1e-14, "rotation at {theta}");
             assert!((m.translation - e.fixed_view::<3, 1>(0, 3)).amax() < 1e-14, "translation at {theta}");
+        }
+    }
+
+    #[test]
+    fn joint_rotation_matches_nalgebra_for_aligned_and_general_axes() {
+        for axis in [Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis(), Unit::new_normalize(Vector3::new(0.3, -0.5, 0.8))] {
+            for angle in [-2.0, 0.0, 0.7] {
+                let expected = nalgebra::Rotation3::from_axis_angle(&axis, angle);
+                assert!((rotation_about(&axis, angle) - expected.matrix()).amax() < 1e-15);
+            }
         }
     }
 }

@@ -16,7 +16,7 @@ use crate::spatial::{Force, Motion};
 /// Result: `data.tau` (nv), the generalised forces, the first six being the base wrench
 /// `[force; torque]` in the base frame. Needs nothing up to date beforehand.
 pub fn rnea(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     check_v("a", model, a)?;
     rnea_pass(model, data, q, v, Some(a), true);
@@ -27,7 +27,7 @@ pub fn rnea(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64]) -> 
 /// Nonlinear effects `C(q, v) v + g(q)` = RNEA with zero acceleration. Inputs `q` (nq), `v` (nv).
 /// Result: `data.nle` (nv). Needs nothing up to date beforehand.
 pub fn nonlinear_effects(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     check_v("v", model, v)?;
     rnea_pass(model, data, q, v, None, true);
     project_joint_forces(model, data, Target::Nle);
@@ -36,7 +36,7 @@ pub fn nonlinear_effects(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -
 
 /// Gravity vector `g(q)` into `data.nle` (RNEA with zero velocity and acceleration).
 pub fn generalized_gravity(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, q)?;
+    check_q(model, data, q)?;
     placements(model, data, q);
     for i in 0..model.nbodies() {
         data.v[i] = Motion::zero();

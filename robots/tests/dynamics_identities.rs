@@ -123,6 +123,10 @@ fn wrong_state_lengths_are_reported_by_argument_name() {
     let q = model.neutral();
     let err = aba(&model, &mut data, &q, &[0.0; 18], &[0.0; 12]).unwrap_err();
     assert!(err.to_string().contains("`tau` has length 12"), "{err}");
+    // Data sized for another model is refused instead of indexing out of bounds.
+    let mut a1_data = Data::new(&a1());
+    let err = crba(&model, &mut a1_data, &q).unwrap_err();
+    assert!(matches!(err, cairn_robots::DynamicsInputError::DataForAnotherModel { .. }), "{err}");
 }
 
 proptest! {
