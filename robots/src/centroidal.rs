@@ -12,7 +12,7 @@ use nalgebra::{Vector3, Vector6};
 
 use crate::data::Data;
 use crate::forward_kinematics::{placements, velocities_accelerations};
-use crate::input::{check_q, check_v, DynamicsInputError};
+use crate::input::{check_q, check_q_v_a, check_v, DynamicsInputError};
 use crate::jacobian::compute_joint_jacobians;
 use crate::model::Model;
 use crate::rnea::rnea_pass;
@@ -120,22 +120,26 @@ pub fn centroidal_momentum_time_variation(
     v: &[f64],
     a: &[f64],
 ) -> Result<(), DynamicsInputError> {
-    check_q(model, data, q)?;
-    check_v("v", model, v)?;
-    check_v("a", model, a)?;
+    check_q_v_a(model, data, q, v, a)?;
     rnea_pass(model, data, q, v, Some(a), false);
+    let com = com_from_placements(model, data);
+    data.com = com;
+    let f = data.world_X_body[0].act_force(&data.f[0]);
+    let n = f.angular - com.cross(&f.linear);
+    data.dhg = Vector6::new(f.linear.x, f.linear.y, f.linear.z, n.x, n.y, n.z);
+    Ok(())
+}
+
+/// Centre of mass in world from the body placements.
+#[inline]
+fn com_from_placements(model: &Model, data: &Data) -> Vector3<f64> {
     let mut mass = 0.0;
     let mut com = Vector3::zeros();
     for (i, body) in model.bodies.iter().enumerate() {
         mass += body.inertia.mass;
         com += data.world_X_body[i].act_point(&body.inertia.com) * body.inertia.mass;
     }
-    let com = com / mass;
-    data.com = com;
-    let f = data.world_X_body[0].act_force(&data.f[0]);
-    let n = f.angular - com.cross(&f.linear);
-    data.dhg = Vector6::new(f.linear.x, f.linear.y, f.linear.z, n.x, n.y, n.z);
-    Ok(())
+    com / mass
 }
 
 /// Subtree composite inertias in world frame into `data.world_ycrb`, masses into

@@ -7,7 +7,7 @@
 use nalgebra::Vector3;
 
 use crate::data::Data;
-use crate::input::{check_q, check_v, DynamicsInputError};
+use crate::input::{check_q, check_q_v_a, check_v, DynamicsInputError};
 use crate::model::{base_placement, Model};
 use crate::spatial::Motion;
 
@@ -43,9 +43,7 @@ pub fn forward_kinematics_acceleration(
     v: &[f64],
     a: &[f64],
 ) -> Result<(), DynamicsInputError> {
-    check_q(model, data, q)?;
-    check_v("v", model, v)?;
-    check_v("a", model, a)?;
+    check_q_v_a(model, data, q, v, a)?;
     placements(model, data, q);
     velocities_accelerations(model, data, v, Some(a));
     Ok(())

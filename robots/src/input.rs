@@ -94,3 +94,11 @@ pub(crate) fn check_frame(model: &Model, data: &Data, frame: usize) -> Result<()
         Err(DynamicsInputError::UnknownFrame { frame, count: model.frames.len() })
     }
 }
+
+/// Checks `data`, `q`, `v` and `a` at once (the common signature of second-order sweeps).
+#[inline]
+pub(crate) fn check_q_v_a(model: &Model, data: &Data, q: &[f64], v: &[f64], a: &[f64]) -> Result<(), DynamicsInputError> {
+    check_q(model, data, q)?;
+    check_v("v", model, v)?;
+    check_v("a", model, a)
+}

@@ -38,6 +38,13 @@
 //! `tools/pinocchio_crosscheck.py` holds us to it. The algorithms follow Featherstone,
 //! *Rigid Body Dynamics Algorithms* (2008), and Orin, Goswami and Lee (2013) for centroidal
 //! dynamics; each file cites its table. nalgebra supplies the fixed-size linear algebra.
+//!
+//! ## Also here
+//!
+//! - [`config`]: the robot TOML beside the URDF (feet, bus joint order, actuator parameters,
+//!   nominal stance), validated against the URDF with errors naming the key.
+//! - [`ik`]: leg inverse kinematics that reports unreachable targets.
+//! - [`report`]: the pure functions behind `cairn dyn` and `cairn check-urdf`.
 
 #![warn(missing_docs)]
 

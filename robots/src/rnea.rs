@@ -8,7 +8,7 @@ use nalgebra::{DVector, Vector3};
 
 use crate::data::Data;
 use crate::forward_kinematics::placements;
-use crate::input::{check_q, check_v, DynamicsInputError};
+use crate::input::{check_q, check_q_v_a, check_v, DynamicsInputError};
 use crate::model::Model;
 use crate::spatial::{Force, Motion};
 
@@ -16,9 +16,7 @@ use crate::spatial::{Force, Motion};
 /// Result: `data.tau` (nv), the generalised forces, the first six being the base wrench
 /// `[force; torque]` in the base frame. Needs nothing up to date beforehand.
 pub fn rnea(model: &Model, data: &mut Data, q: &[f64], v: &[f64], a: &[f64]) -> Result<(), DynamicsInputError> {
-    check_q(model, data, q)?;
-    check_v("v", model, v)?;
-    check_v("a", model, a)?;
+    check_q_v_a(model, data, q, v, a)?;
     rnea_pass(model, data, q, v, Some(a), true);
     project_joint_forces(model, data, Target::Tau);
     Ok(())

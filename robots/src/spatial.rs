@@ -142,12 +142,6 @@ pub struct Motion {
 }
 
 impl Motion {
-    /// The zero motion.
-    #[inline]
-    pub fn zero() -> Self {
-        Self { linear: Vector3::zeros(), angular: Vector3::zeros() }
-    }
-
     /// A motion from its two parts.
     #[inline]
     pub fn new(linear: Vector3<f64>, angular: Vector3<f64>) -> Self {
@@ -164,25 +158,6 @@ impl Motion {
             m.angular[k - 3] = 1.0;
         }
         m
-    }
-
-    /// From a 6-vector `[linear; angular]`.
-    #[inline]
-    pub fn from_vector(v: &Vector6<f64>) -> Self {
-        Self { linear: v.fixed_rows::<3>(0).into(), angular: v.fixed_rows::<3>(3).into() }
-    }
-
-    /// As a 6-vector `[linear; angular]`.
-    #[inline]
-    pub fn to_vector(&self) -> Vector6<f64> {
-        Vector6::new(
-            self.linear.x,
-            self.linear.y,
-            self.linear.z,
-            self.angular.x,
-            self.angular.y,
-            self.angular.z,
-        )
     }
 
     /// Motion cross product `self x m` (Featherstone's `crm`).
@@ -209,12 +184,6 @@ impl Motion {
         Motion { linear: self.linear * s, angular: self.angular * s }
     }
 
-    /// Sum of two motions expressed in the same frame.
-    #[inline]
-    pub fn add(&self, o: &Motion) -> Motion {
-        Motion { linear: self.linear + o.linear, angular: self.angular + o.angular }
-    }
-
     /// The power `f . m`.
     #[inline]
     pub fn dot_force(&self, f: &Force) -> f64 {
@@ -232,38 +201,43 @@ pub struct Force {
     pub angular: Vector3<f64>,
 }
 
-impl Force {
-    /// The zero force.
-    #[inline]
-    pub fn zero() -> Self {
-        Self { linear: Vector3::zeros(), angular: Vector3::zeros() }
-    }
+impl Force {}
 
-    /// As a 6-vector `[force; torque]`.
-    #[inline]
-    pub fn to_vector(&self) -> Vector6<f64> {
-        Vector6::new(
-            self.linear.x,
-            self.linear.y,
-            self.linear.z,
-            self.angular.x,
-            self.angular.y,
-            self.angular.z,
-        )
-    }
+/// Methods shared by the two 6-vector types: same layout, different meaning, so they stay
+/// distinct types (a motion cannot be added to a force) but share this code.
+macro_rules! six_vector_methods {
+    ($t:ident) => {
+        impl $t {
+            /// The zero vector.
+            #[inline]
+            pub fn zero() -> Self {
+                Self { linear: Vector3::zeros(), angular: Vector3::zeros() }
+            }
 
-    /// From a 6-vector `[force; torque]`.
-    #[inline]
-    pub fn from_vector(v: &Vector6<f64>) -> Self {
-        Self { linear: v.fixed_rows::<3>(0).into(), angular: v.fixed_rows::<3>(3).into() }
-    }
+            /// From a 6-vector `[linear; angular]`.
+            #[inline]
+            pub fn from_vector(v: &Vector6<f64>) -> Self {
+                Self { linear: v.fixed_rows::<3>(0).into(), angular: v.fixed_rows::<3>(3).into() }
+            }
 
-    /// Sum of two forces expressed in the same frame.
-    #[inline]
-    pub fn add(&self, o: &Force) -> Force {
-        Force { linear: self.linear + o.linear, angular: self.angular + o.angular }
-    }
+            /// As a 6-vector `[linear; angular]`.
+            #[inline]
+            pub fn to_vector(&self) -> Vector6<f64> {
+                let (l, a) = (&self.linear, &self.angular);
+                Vector6::new(l.x, l.y, l.z, a.x, a.y, a.z)
+            }
+
+            /// Sum of two vectors expressed in the same frame.
+            #[inline]
+            pub fn add(&self, o: &$t) -> $t {
+                $t { linear: self.linear + o.linear, angular: self.angular + o.angular }
+            }
+        }
+    };
 }
+
+six_vector_methods!(Motion);
+six_vector_methods!(Force);
 
 /// A rigid-body spatial inertia, stored as mass, centre of mass and rotational inertia about
 /// the centre of mass (the 10 inertial parameters), expressed in some frame.
