@@ -86,7 +86,7 @@ pub fn ccrba(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(),
     check_v("v", model, v)?;
     placements(model, data, q);
     world_composite_inertias(model, data);
-    let com = data.world_ycrb[0].com;
+    let com = data.world_ycrb[0].com();
     data.com = com;
     let base = data.world_X_body[0];
     for k in 0..6 {
@@ -146,12 +146,12 @@ fn com_from_placements(model: &Model, data: &Data) -> Vector3<f64> {
 /// `data.subtree_mass`. Needs the body placements.
 pub(crate) fn world_composite_inertias(model: &Model, data: &mut Data) {
     for (i, body) in model.bodies.iter().enumerate() {
-        data.world_ycrb[i] = data.world_X_body[i].act_inertia(&body.inertia);
+        data.world_ycrb[i] = body.origin_inertia.transformed(&data.world_X_body[i]);
     }
     for i in (1..model.nbodies()).rev() {
         let parent = model.bodies[i].parent.unwrap_or(0);
         let child = data.world_ycrb[i];
-        data.world_ycrb[parent] = data.world_ycrb[parent].add(&child);
+        data.world_ycrb[parent].add_assign(&child);
     }
     for i in 0..model.nbodies() {
         data.subtree_mass[i] = data.world_ycrb[i].mass;

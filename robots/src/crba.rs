@@ -17,7 +17,7 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsInp
     check_q(model, data, q)?;
     placements(model, data, q);
     for (i, body) in model.bodies.iter().enumerate() {
-        data.ycrb[i] = body.inertia;
+        data.ycrb[i] = body.origin_inertia;
     }
     let m = &mut data.mass_matrix;
     for i in (1..model.nbodies()).rev() {
@@ -46,8 +46,8 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsInp
             m[(vi, vj)] = mji;
         }
         let parent = body.parent.unwrap_or(0);
-        let carried = data.parent_X_body[i].act_inertia(&data.ycrb[i]);
-        data.ycrb[parent] = data.ycrb[parent].add(&carried);
+        let carried = data.ycrb[i].transformed(&data.parent_X_body[i]);
+        data.ycrb[parent].add_assign(&carried);
     }
     let base = data.ycrb[0].to_matrix();
     for r in 0..6 {

@@ -7,7 +7,7 @@
 use nalgebra::{DMatrix, DVector, Matrix6, Vector3, Vector6};
 
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Se3};
+use crate::spatial::{Force, Motion, OriginInertia, Se3};
 
 /// Results and scratch buffers for one [`Model`]. Create with [`Data::new`]; reuse across calls.
 #[derive(Clone, Debug)]
@@ -31,9 +31,9 @@ pub struct Data {
     /// Net spatial force transmitted by each joint, child body frame (RNEA).
     pub f: Vec<Force>,
     /// Composite rigid-body inertia of each subtree, body frame (CRBA).
-    pub ycrb: Vec<Inertia>,
+    pub ycrb: Vec<OriginInertia>,
     /// Composite rigid-body inertia of each subtree, world frame (centroidal algorithms).
-    pub world_ycrb: Vec<Inertia>,
+    pub world_ycrb: Vec<OriginInertia>,
     /// Articulated-body inertia of each body, body frame (ABA).
     pub ia: Vec<Matrix6<f64>>,
     /// Articulated bias force of each body, body frame, `[f; n]` (ABA).
@@ -88,8 +88,8 @@ impl Data {
             a_gf: vec![Motion::zero(); nb],
             c: vec![Motion::zero(); nb],
             f: vec![Force::zero(); nb],
-            ycrb: vec![Inertia::zero(); nb],
-            world_ycrb: vec![Inertia::zero(); nb],
+            ycrb: vec![OriginInertia::default(); nb],
+            world_ycrb: vec![OriginInertia::default(); nb],
             ia: vec![Matrix6::zeros(); nb],
             pa: vec![Vector6::zeros(); nb],
             u_col: vec![Vector6::zeros(); nb],

@@ -64,7 +64,7 @@ pub(crate) fn placements(model: &Model, data: &mut Data, q: &[f64]) {
     data.world_X_body[0] = base;
     for (i, body) in model.bodies.iter().enumerate().skip(1) {
         let parent = body.parent.unwrap_or(0);
-        let x = body.parent_X_joint.compose(&body.joint.transform(q[body.idx_q]));
+        let x = body.joint.placement(&body.parent_X_joint, body.placement_is_translation, q[body.idx_q]);
         data.parent_X_body[i] = x;
         data.world_X_body[i] = data.world_X_body[parent].compose(&x);
     }

@@ -11,7 +11,7 @@
 
 use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
 
-use crate::spatial::{Inertia, Motion, Se3};
+use crate::spatial::{Inertia, Motion, OriginInertia, Se3};
 
 /// Standard gravity used by default, m/s^2, along world -z (Pinocchio's default too).
 pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
@@ -88,6 +88,25 @@ impl JointKind {
         }
     }
 
+    /// `parent_X_body` of a one-dof joint at coordinate `q`, given the joint placement: the
+    /// same as `parent_X_joint.compose(&self.transform(q))`, with the zero parts skipped.
+    #[inline]
+    #[allow(non_snake_case)]
+    pub fn placement(&self, parent_X_joint: &Se3, placement_is_translation: bool, q: f64) -> Se3 {
+        match self {
+            JointKind::Revolute { axis, .. } => {
+                let r = rotation_about(axis, q);
+                let rotation = if placement_is_translation { r } else { parent_X_joint.rotation * r };
+                Se3::new(rotation, parent_X_joint.translation)
+            }
+            JointKind::Prismatic { axis } => Se3::new(
+                parent_X_joint.rotation,
+                parent_X_joint.translation + parent_X_joint.rotation * (axis.into_inner() * q),
+            ),
+            JointKind::FreeFlyer => *parent_X_joint,
+        }
+    }
+
     /// A short name for reports.
     pub fn type_name(&self) -> &'static str {
         match self {
@@ -126,8 +145,14 @@ pub struct Body {
     pub joint: JointKind,
     /// Placement of the joint frame in the parent body frame (identity for the base).
     pub parent_X_joint: Se3,
+    /// True when `parent_X_joint` has no rotation (most URDF joints): lets the kinematic sweep
+    /// skip a 3x3 product. Set by the builder.
+    pub placement_is_translation: bool,
     /// Inertia of the body (all merged links), in the body frame.
     pub inertia: Inertia,
+    /// The same inertia about the body origin, precomputed for composite-inertia sweeps; kept
+    /// equal to `inertia` by the builder (a model is not edited after loading).
+    pub origin_inertia: OriginInertia,
     /// First configuration coordinate of the joint.
     pub idx_q: usize,
     /// First velocity coordinate of the joint.
@@ -312,7 +337,9 @@ impl ModelBuilder {
             parent: None,
             joint: JointKind::FreeFlyer,
             parent_X_joint: Se3::identity(),
+            placement_is_translation: true,
             inertia,
+            origin_inertia: OriginInertia::from(&inertia),
             idx_q: 0,
             idx_v: 0,
             limits: None,
@@ -358,7 +385,9 @@ impl ModelBuilder {
             parent: Some(parent),
             joint,
             parent_X_joint,
+            placement_is_translation: parent_X_joint.rotation == nalgebra::Matrix3::identity(),
             inertia,
+            origin_inertia: OriginInertia::from(&inertia),
             idx_q: self.model.nq,
             idx_v: self.model.nv,
             limits,
@@ -382,6 +411,7 @@ impl ModelBuilder {
     pub fn merge_link(&mut self, body: usize, link_name: &str, inertia_in_body: &Inertia) {
         let b = &mut self.model.bodies[body];
         b.inertia = b.inertia.add(inertia_in_body);
+        b.origin_inertia = OriginInertia::from(&b.inertia);
         b.merged_links.push(link_name.to_string());
     }
 
@@ -448,6 +478,20 @@ mod tests {
             for angle in [-2.0, 0.0, 0.7] {
                 let expected = nalgebra::Rotation3::from_axis_angle(&axis, angle);
                 assert!((rotation_about(&axis, angle) - expected.matrix()).amax() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn joint_placement_equals_the_composed_transforms() {
+        let rotated = Se3::from_xyz_rpy([0.1, -0.2, 0.3], [0.3, 0.2, -0.1]);
+        let shifted = Se3::from_xyz_rpy([0.1, -0.2, 0.3], [0.0, 0.0, 0.0]);
+        let axis = Unit::new_normalize(Vector3::new(0.2, 0.9, -0.1));
+        for joint in [JointKind::Revolute { axis, bounded: true }, JointKind::Prismatic { axis }, JointKind::Revolute { axis: Vector3::y_axis(), bounded: true }] {
+            for (p, pure) in [(rotated, false), (shifted, true)] {
+                let fast = joint.placement(&p, pure, 0.7);
+                let slow = p.compose(&joint.transform(0.7));
+                assert!((fast.rotation - slow.rotation).amax() < 1e-15 && (fast.translation - slow.translation).amax() < 1e-15);
             }
         }
     }

@@ -317,6 +317,92 @@ impl Inertia {
     }
 }
 
+/// A spatial inertia stored about the expressing frame's origin: mass, first moment `h = m c`
+/// and rotational inertia about the origin. Sums of rigid bodies are plain component sums and
+/// a change of frame needs no centre of mass, which makes composite-inertia sweeps (CRBA,
+/// ccrba) cheaper than with [`Inertia`]. Same physical quantity as [`Inertia`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OriginInertia {
+    /// Mass, kg.
+    pub mass: f64,
+    /// First moment of mass `m c`, kg m.
+    pub first_moment: Vector3<f64>,
+    /// Rotational inertia about the origin, kg m^2.
+    pub rotational_origin: Matrix3<f64>,
+}
+
+impl Default for OriginInertia {
+    fn default() -> Self {
+        Self { mass: 0.0, first_moment: Vector3::zeros(), rotational_origin: Matrix3::zeros() }
+    }
+}
+
+impl From<&Inertia> for OriginInertia {
+    fn from(i: &Inertia) -> Self {
+        let h = i.com * i.mass;
+        // Parallel axis: I_o = I_c + m (|c|^2 1 - c c^T).
+        let rotational_origin = i.rotational_com + (Matrix3::identity() * i.com.norm_squared() - i.com * i.com.transpose()) * i.mass;
+        Self { mass: i.mass, first_moment: h, rotational_origin }
+    }
+}
+
+impl OriginInertia {
+    /// Centre of mass (origin for a massless body), m.
+    #[inline]
+    pub fn com(&self) -> Vector3<f64> {
+        if self.mass > 0.0 {
+            self.first_moment / self.mass
+        } else {
+            Vector3::zeros()
+        }
+    }
+
+    /// Adds `o` (expressed in the same frame).
+    #[inline]
+    pub fn add_assign(&mut self, o: &OriginInertia) {
+        self.mass += o.mass;
+        self.first_moment += o.first_moment;
+        self.rotational_origin += o.rotational_origin;
+    }
+
+    /// The same inertia expressed in frame a, given `a_X_b` (self is in b):
+    /// `I_a = X* I_b X*^T`, block by block.
+    #[inline]
+    pub fn transformed(&self, a_x_b: &Se3) -> OriginInertia {
+        let r = &a_x_b.rotation;
+        let t = &a_x_b.translation;
+        let hr = r * self.first_moment;
+        let m = self.mass;
+        // J' = R J R^T - m [t]x^2 - [Rh]x [t]x - [t]x [Rh]x, with [a]x [b]x = b a^T - (a.b) 1.
+        let rjr = r * self.rotational_origin * r.transpose();
+        let tt = t * t.transpose();
+        let th = t * hr.transpose();
+        let diag = m * t.norm_squared() + 2.0 * hr.dot(t);
+        let rotational_origin = rjr - tt * m - th - th.transpose() + Matrix3::identity() * diag;
+        OriginInertia { mass: m, first_moment: hr + t * m, rotational_origin }
+    }
+
+    /// The momentum `I * v` (both in the same frame).
+    #[inline]
+    pub fn mul_motion(&self, v: &Motion) -> Force {
+        Force {
+            linear: v.linear * self.mass - self.first_moment.cross(&v.angular),
+            angular: self.first_moment.cross(&v.linear) + self.rotational_origin * v.angular,
+        }
+    }
+
+    /// The 6x6 matrix mapping `[v; w]` to `[f; n]`.
+    pub fn to_matrix(&self) -> Matrix6<f64> {
+        let h = skew(&self.first_moment);
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * self.mass));
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-h));
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&h);
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rotational_origin);
+        m
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -350,6 +436,22 @@ mod tests {
         assert!((x.act_inertia(&i).to_matrix() - expected).norm() < 1e-13);
         let v = Motion::new(Vector3::new(0.2, 0.1, -0.3), Vector3::new(1.0, -2.0, 0.5));
         assert!((i.mul_motion(&v).to_vector() - i.to_matrix() * v.to_vector()).norm() < 1e-13);
+    }
+
+    #[test]
+    fn origin_inertia_is_the_same_matrix_and_transforms_the_same_way() {
+        let x = sample_x();
+        let i = Inertia::new(
+            1.7,
+            Vector3::new(-0.1, 0.25, 0.05),
+            Matrix3::new(0.2, 0.01, 0.0, 0.01, 0.3, -0.02, 0.0, -0.02, 0.25),
+        );
+        let o = OriginInertia::from(&i);
+        assert!((o.to_matrix() - i.to_matrix()).norm() < 1e-14);
+        assert!((o.transformed(&x).to_matrix() - x.act_inertia(&i).to_matrix()).norm() < 1e-13);
+        let v = Motion::new(Vector3::new(0.2, 0.1, -0.3), Vector3::new(1.0, -2.0, 0.5));
+        assert!((o.mul_motion(&v).to_vector() - i.mul_motion(&v).to_vector()).norm() < 1e-13);
+        assert!((o.com() - i.com).norm() < 1e-15);
     }
 
     #[test]
