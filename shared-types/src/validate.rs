@@ -112,18 +112,21 @@ impl Check {
 
     /// Every element of `values` must be finite.
     pub fn all_finite(&self, field: &'static str, values: &[f64]) -> Result<(), SampleValidateError> {
-        match values.iter().position(|v| !v.is_finite()) {
-            None => Ok(()),
-            Some(i) => Err(self.err(field, Some(i), Problem::NotFinite { value: values[i] })),
+        // Branch-free pass first (it vectorises); look for the culprit only when there is one.
+        if values.iter().fold(true, |ok, v| ok & v.is_finite()) {
+            return Ok(());
         }
+        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        Err(self.err(field, Some(i), Problem::NotFinite { value: values[i] }))
     }
 
     /// Every element of `values` (single precision) must be finite.
     pub fn all_finite_f32(&self, field: &'static str, values: &[f32]) -> Result<(), SampleValidateError> {
-        match values.iter().position(|v| !v.is_finite()) {
-            None => Ok(()),
-            Some(i) => Err(self.err(field, Some(i), Problem::NotFinite { value: f64::from(values[i]) })),
+        if values.iter().fold(true, |ok, v| ok & v.is_finite()) {
+            return Ok(());
         }
+        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        Err(self.err(field, Some(i), Problem::NotFinite { value: f64::from(values[i]) }))
     }
 
     /// `value` must be finite and within `[min, max]`.
@@ -137,6 +140,11 @@ impl Check {
 
     /// Every element of `values` must be finite and within `[min, max]`.
     pub fn all_in_range(&self, field: &'static str, values: &[f64], min: f64, max: f64) -> Result<(), SampleValidateError> {
+        // NaN fails both comparisons and infinities fail one, so this pass also checks finiteness
+        // (bounds are finite); it is branch-free and vectorises, the loop below runs on failure.
+        if values.iter().fold(true, |ok, &v| ok & (v >= min) & (v <= max)) && min.is_finite() && max.is_finite() {
+            return Ok(());
+        }
         for (i, &value) in values.iter().enumerate() {
             if !value.is_finite() {
                 return Err(self.err(field, Some(i), Problem::NotFinite { value }));

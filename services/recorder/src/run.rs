@@ -208,9 +208,11 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
         let _tick = waitset.attach_interval(Duration::from_nanos(cfg.discovery_period_ns())).map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
         let guards = subs
             .iter()
-            .map(|s| waitset.attach_notification(s.listener()))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
+            .map(|s| {
+                let l = s.listener().ok_or_else(|| RecorderRunError::Wait("a recorded channel was opened without a listener".into()))?;
+                waitset.attach_notification(l).map_err(|e| RecorderRunError::Wait(format!("{e:?}")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let mut fired: Vec<usize> = Vec::with_capacity(guards.len());
         loop {
             let timeout = sched.timeout(monotonic_ns(), writer.flush_deadline_ns());

@@ -133,6 +133,9 @@ pub struct Publisher<T: Sample> {
     spec: ChannelSpec,
     publisher: IoxPublisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
+    // Kept to count the channel's listeners: with none (every reader polls), the publish skips
+    // the wake-up, which costs about as much as the rest of a publish.
+    events: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
     writer_id: u64,
     seq: u64,
 }
@@ -144,11 +147,9 @@ impl<T: Sample> Publisher<T> {
             .publisher_builder()
             .create()
             .map_err(|e| open_err(spec.name, "publisher")(&e))?;
-        let notifier = open_event(node, &spec)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| open_err(spec.name, "notifier")(&e))?;
-        Ok(Self { spec, publisher, notifier, writer_id, seq: 0 })
+        let events = open_event(node, &spec)?;
+        let notifier = events.notifier_builder().create().map_err(|e| open_err(spec.name, "notifier")(&e))?;
+        Ok(Self { spec, publisher, notifier, events, writer_id, seq: 0 })
     }
 
     /// The channel written.
@@ -183,8 +184,10 @@ impl<T: Sample> Publisher<T> {
         payload.validate().map_err(|source| PublishError::Invalid { channel, source })?;
         sample.send().map_err(|e| PublishError::Send { channel, reason: send_reason(e) })?;
         self.seq += 1;
-        // A listener that cannot be woken still gets the sample at its next read; not an error.
-        let _ = self.notifier.notify();
+        if self.events.dynamic_config().number_of_listeners() > 0 {
+            // A listener that cannot be woken still gets the sample at its next read; not an error.
+            let _ = self.notifier.notify();
+        }
         Ok(header)
     }
 }
@@ -203,6 +206,17 @@ fn send_reason(e: iceoryx2::port::SendError) -> &'static str {
         iceoryx2::port::SendError::ConnectionCorrupted => "connection corrupted",
         _ => "send failed",
     }
+}
+
+/// How a subscriber learns of new samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// With a listener on the channel's event service: readers sleep until a publish wakes them
+    /// (iceoryx2 WaitSet or [`Subscriber::wait`]).
+    OnPublish,
+    /// Without: the reader polls (a periodic loop reading the latest value each tick, or a
+    /// busy-polling reader). Publishers then skip the wake-up system call for this reader.
+    Poll,
 }
 
 /// What a subscriber has seen: the basis of every reader's status fields.
@@ -243,7 +257,8 @@ impl<T: Sample> Received<T> {
 pub struct Subscriber<T: Sample> {
     spec: ChannelSpec,
     subscriber: IoxSubscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    // None for a polling subscriber: then no publisher pays a wake-up system call for it.
+    listener: Option<Listener<ipc::Service>>,
     // Cells let `receive` take `&self`, so a subscriber's listener can stay attached to a
     // WaitSet (which borrows it) while samples are read.
     last_writer: Cell<u64>,
@@ -252,17 +267,22 @@ pub struct Subscriber<T: Sample> {
 }
 
 impl<T: Sample> Subscriber<T> {
-    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, buffer: usize) -> Result<Self, ChannelOpenError> {
+    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, buffer: usize, wake: Wake) -> Result<Self, ChannelOpenError> {
         check_type::<T>(&spec)?;
         let subscriber = open_pubsub::<T>(node, &spec)?
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, spec.buffer))
             .create()
             .map_err(|e| open_err(spec.name, "subscriber")(&e))?;
-        let listener = open_event(node, &spec)?
-            .listener_builder()
-            .create()
-            .map_err(|e| open_err(spec.name, "listener")(&e))?;
+        let listener = match wake {
+            Wake::OnPublish => Some(
+                open_event(node, &spec)?
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| open_err(spec.name, "listener")(&e))?,
+            ),
+            Wake::Poll => None,
+        };
         Ok(Self { spec, subscriber, listener, last_writer: Cell::new(0), last_seq: Cell::new(0), stats: Cell::new(ReceiveStats::default()) })
     }
 
@@ -276,9 +296,10 @@ impl<T: Sample> Subscriber<T> {
         self.stats.get()
     }
 
-    /// The listener woken on every publish: attach it to a `WaitSet` to wait on several channels.
-    pub fn listener(&self) -> &Listener<ipc::Service> {
-        &self.listener
+    /// The listener woken on every publish, to attach to a `WaitSet` that waits on several
+    /// channels; `None` for a polling subscriber.
+    pub fn listener(&self) -> Option<&Listener<ipc::Service>> {
+        self.listener.as_ref()
     }
 
     /// The next valid sample, if one is queued. Invalid samples are counted and skipped, never
@@ -314,14 +335,32 @@ impl<T: Sample> Subscriber<T> {
     }
 
     /// Sleeps until a sample is published on the channel or `timeout` passes, then drains the
-    /// wake-ups. Returns whether a wake-up arrived; samples are then read with `receive`.
+    /// wake-ups. Returns whether a wake-up arrived; samples are then read with `receive`. A
+    /// polling subscriber checks its queue every 100 us instead.
     pub fn wait(&self, timeout: Duration) -> bool {
-        matches!(self.listener.timed_wait(|_| {}, timeout), Ok(n) if n > 0)
+        match &self.listener {
+            Some(l) => matches!(l.timed_wait(|_| {}, timeout), Ok(n) if n > 0),
+            None => {
+                let end = std::time::Instant::now() + timeout;
+                loop {
+                    if self.subscriber.has_samples().unwrap_or(false) {
+                        return true;
+                    }
+                    let left = end.saturating_duration_since(std::time::Instant::now());
+                    if left.is_zero() {
+                        return false;
+                    }
+                    std::thread::sleep(left.min(Duration::from_micros(100)));
+                }
+            }
+        }
     }
 
     /// Consumes pending wake-ups without blocking (after a `WaitSet` reported this listener).
     pub fn drain_wakeups(&self) {
-        let _ = self.listener.try_wait(|_| {});
+        if let Some(l) = &self.listener {
+            let _ = l.try_wait(|_| {});
+        }
     }
 
     fn track(&self, h: &Header, stats: &mut ReceiveStats) {

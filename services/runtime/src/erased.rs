@@ -13,8 +13,11 @@ use crate::Runtime;
 pub trait AnySubscriber {
     /// The channel read.
     fn spec(&self) -> &ChannelSpec;
-    /// The listener woken by every publish on the channel.
-    fn listener(&self) -> &Listener<ipc::Service>;
+    /// The listener woken by every publish on the channel (present: run-time typed subscribers
+    /// are opened with [`Wake::OnPublish`](crate::Wake)).
+    fn listener(&self) -> Option<&Listener<ipc::Service>>;
+    /// Sleeps until a publish or `timeout`; see [`Subscriber::wait`].
+    fn wait(&self, timeout: core::time::Duration) -> bool;
     /// Receives one valid sample and calls `f` with its header and raw bytes; false when none
     /// is queued.
     fn receive_raw(&self, f: &mut dyn FnMut(&Header, &[u8])) -> bool;
@@ -29,8 +32,12 @@ impl<T: Sample> AnySubscriber for Subscriber<T> {
         Subscriber::spec(self)
     }
 
-    fn listener(&self) -> &Listener<ipc::Service> {
+    fn listener(&self) -> Option<&Listener<ipc::Service>> {
         Subscriber::listener(self)
+    }
+
+    fn wait(&self, timeout: core::time::Duration) -> bool {
+        Subscriber::wait(self, timeout)
     }
 
     fn receive_raw(&self, f: &mut dyn FnMut(&Header, &[u8])) -> bool {

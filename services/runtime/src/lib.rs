@@ -20,7 +20,7 @@ pub mod process;
 pub mod rt;
 pub mod stats;
 
-pub use channel::{ChannelOpenError, PublishError, Publisher, ReceiveStats, Received, Subscriber};
+pub use channel::{ChannelOpenError, PublishError, Publisher, ReceiveStats, Received, Subscriber, Wake};
 pub use clock::{monotonic_ns, PeriodicTimer, Tick};
 pub use deployment::{Deployment, DeploymentNameError};
 pub use erased::{AnySubscriber, AnySubscriberOpenError};
@@ -98,21 +98,22 @@ impl Runtime {
         Publisher::open(&self.node, channel.spec, self.writer_id)
     }
 
-    /// A subscriber on `channel` with the registry's queue depth.
+    /// A subscriber on `channel` with the registry's queue depth, woken on every publish.
     pub fn subscriber<T: Sample>(&self, channel: &Channel<T>) -> Result<Subscriber<T>, ChannelOpenError> {
-        Subscriber::open(&self.node, channel.spec, channel.spec.buffer)
+        Subscriber::open(&self.node, channel.spec, channel.spec.buffer, Wake::OnPublish)
     }
 
-    /// A subscriber on `channel` queueing at most `buffer` samples (1 for latest-value readers).
-    pub fn subscriber_with_buffer<T: Sample>(&self, channel: &Channel<T>, buffer: usize) -> Result<Subscriber<T>, ChannelOpenError> {
-        Subscriber::open(&self.node, channel.spec, buffer)
+    /// A subscriber on `channel` queueing at most `buffer` samples (1 for latest-value readers),
+    /// woken as `wake` says.
+    pub fn subscriber_with<T: Sample>(&self, channel: &Channel<T>, buffer: usize, wake: Wake) -> Result<Subscriber<T>, ChannelOpenError> {
+        Subscriber::open(&self.node, channel.spec, buffer, wake)
     }
 
     /// A subscriber for a channel known only at run time (discovered by the recorder or named on
     /// the command line), after dispatching on its type with `shared_types::visit_type`. Refused
     /// when `T` is not the type `spec` carries.
     pub fn subscriber_for_spec<T: Sample>(&self, spec: ChannelSpec, buffer: usize) -> Result<Subscriber<T>, ChannelOpenError> {
-        Subscriber::open(&self.node, spec, buffer)
+        Subscriber::open(&self.node, spec, buffer, Wake::OnPublish)
     }
 
     /// A publisher for a channel known only at run time (`cairn bench`, tools); as

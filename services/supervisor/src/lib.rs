@@ -291,11 +291,12 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?;
+    let listeners = taps.iter().map(|t| t.listener()).chain([requests.listener()]);
     let mut guards = Vec::with_capacity(taps.len() + 1);
-    for t in &taps {
-        guards.push(waitset.attach_notification(t.listener()).map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?);
+    for l in listeners {
+        let l = l.ok_or_else(|| SupervisorRunError::WaitSet("a watched channel was opened without a listener".into()))?;
+        guards.push(waitset.attach_notification(l).map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?);
     }
-    guards.push(waitset.attach_notification(requests.listener()).map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?);
 
     let mut systemd = Systemd::from_env();
     let now = monotonic_ns();
