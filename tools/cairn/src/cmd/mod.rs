@@ -1,0 +1,38 @@
+//! One module per subcommand, plus what several share.
+
+pub mod bench;
+pub mod check_urdf;
+pub mod dyn_cmd;
+pub mod echo;
+pub mod hz;
+pub mod info;
+pub mod record;
+pub mod status;
+pub mod topics;
+pub mod up;
+
+use anyhow::Context;
+use cairn_runtime::{Deployment, Runtime};
+
+/// The deployment named by `--deployment`, `CAIRN_DEPLOYMENT` or the default.
+pub fn deployment(name: Option<&str>) -> anyhow::Result<Deployment> {
+    Ok(match name {
+        Some(n) => Deployment::new(n)?,
+        None => Deployment::from_env()?,
+    })
+}
+
+/// Joins the deployment as a short-lived CLI node.
+pub fn join(name: Option<&str>, role: &str) -> anyhow::Result<Runtime> {
+    let d = deployment(name)?;
+    let node = format!("cairn-{role}-{}", std::process::id());
+    Runtime::new(d, &node).context("joining the deployment")
+}
+
+/// The registry entry of `name`, or an error listing the known channels.
+pub fn channel(name: &str) -> anyhow::Result<&'static shared_types::ChannelSpec> {
+    shared_types::channels::find(name).ok_or_else(|| {
+        let known: Vec<&str> = shared_types::channels::ALL.iter().map(|c| c.name).collect();
+        anyhow::anyhow!("`{name}` is not a registered channel; known: {}", known.join(", "))
+    })
+}

@@ -1,0 +1,84 @@
+//! `cairn`: run a deployment and look inside it. Conventions follow the ros2 CLI where they fit
+//! (`topics`, `echo`, `hz`, `record`, `info`); every listing has `--json` for scripts.
+
+mod cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Cairn: autonomous quadruped locomotion over rough terrain.
+#[derive(Parser, Debug)]
+#[command(name = "cairn", version, about)]
+struct Cli {
+    /// Deployment to talk to (default: $CAIRN_DEPLOYMENT, else "default").
+    #[arg(long, global = true)]
+    deployment: Option<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a launch file under the supervisor in the foreground, with a health view.
+    Up(cmd::up::UpArgs),
+    /// Show the supervisor's health of every process and channel.
+    Status(cmd::status::StatusArgs),
+    /// List the channels of the deployment with type, rate, publishers and subscribers.
+    Topics(cmd::topics::TopicsArgs),
+    /// Print the samples of a channel as JSON lines.
+    Echo(cmd::echo::EchoArgs),
+    /// Measure the rate of a channel.
+    Hz(cmd::hz::HzArgs),
+    /// Record every channel of the deployment to an MCAP file.
+    Record(cmd::record::RecordArgs),
+    /// Summarise an MCAP recording: channels, counts, duration.
+    Info(cmd::info::InfoArgs),
+    /// Benchmarks.
+    Bench(cmd::bench::BenchArgs),
+    /// Rigid-body dynamics of a URDF at given states, as JSON.
+    Dyn(cmd::dyn_cmd::DynArgs),
+    /// Print a URDF's tree, masses, limits and validation findings.
+    CheckUrdf(cmd::check_urdf::CheckUrdfArgs),
+}
+
+fn main() -> ExitCode {
+    cairn_runtime::process::init_logging();
+    let cli = Cli::parse();
+    let deployment = cli.deployment.as_deref();
+    let result = match cli.command {
+        Command::Up(a) => cmd::up::run(a, deployment),
+        Command::Status(a) => cmd::status::run(a, deployment),
+        Command::Topics(a) => cmd::topics::run(a, deployment),
+        Command::Echo(a) => cmd::echo::run(a, deployment),
+        Command::Hz(a) => cmd::hz::run(a, deployment),
+        Command::Record(a) => cmd::record::run(a, deployment),
+        Command::Info(a) => cmd::info::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
+        Command::Dyn(a) => cmd::dyn_cmd::run(a),
+        Command::CheckUrdf(a) => cmd::check_urdf::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("cairn: {}", error_chain(&e));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The error and its causes, `: `-joined, skipping a cause its parent's message already quotes
+/// (our error types put their cause in the message, which `anyhow`'s `{:#}` would repeat).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !out.contains(&text) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&text);
+        }
+    }
+    out
+}
