@@ -99,9 +99,9 @@ pub fn ccrba(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> Result<(),
         set_centroidal_col(data, body.idx_v, &f, &com);
     }
     let mut hg = Vector6::zeros();
-    for c in 0..model.nv {
+    for (c, vc) in v.iter().enumerate() {
         for r in 0..6 {
-            hg[r] += data.ag[(r, c)] * v[c];
+            hg[r] += data.ag[(r, c)] * vc;
         }
     }
     data.hg = hg;

@@ -381,3 +381,47 @@ pub fn load_dyn_model(
         }
     }
 }
+
+/// The `cairn check-urdf --json` report: the same facts as [`check_urdf_report`] for scripts.
+/// Infinite limits (continuous joints) serialise as `null`.
+pub fn check_urdf_json(source: &str, loaded: &Result<LoadedUrdf, UrdfLoadError>) -> serde_json::Value {
+    use serde_json::json;
+    let loaded = match loaded {
+        Err(e) => return json!({ "source": source, "ok": false, "error": e.to_string() }),
+        Ok(l) => l,
+    };
+    let m = &loaded.model;
+    let bodies: Vec<serde_json::Value> = m
+        .bodies
+        .iter()
+        .map(|b| {
+            json!({
+                "link": b.name,
+                "joint": b.joint_name,
+                "joint_type": b.joint.type_name(),
+                "parent_link": b.parent.map(|p| m.bodies[p].name.clone()),
+                "mass_kg": b.inertia.mass,
+                "com_m": b.inertia.com.as_slice(),
+                "merged_links": b.merged_links,
+                "limits": b.limits.map(|l| json!({
+                    "lower": l.lower, "upper": l.upper, "effort": l.effort, "velocity": l.velocity
+                })),
+            })
+        })
+        .collect();
+    let findings: Vec<serde_json::Value> = loaded
+        .findings
+        .iter()
+        .map(|f| json!({ "element": f.element, "kind": format!("{:?}", f.kind), "message": f.message }))
+        .collect();
+    json!({
+        "source": source,
+        "ok": true,
+        "robot": m.name,
+        "nq": m.nq,
+        "nv": m.nv,
+        "total_mass_kg": m.total_mass(),
+        "bodies": bodies,
+        "findings": findings,
+    })
+}

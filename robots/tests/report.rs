@@ -3,7 +3,7 @@
 
 mod common;
 
-use cairn_robots::report::{check_urdf_report, dyn_report, DynReportError, DynSample, DynStates};
+use cairn_robots::report::{check_urdf_json, check_urdf_report, dyn_report, DynReportError, DynSample, DynStates};
 use cairn_robots::{load_urdf_file, Data};
 use common::*;
 
@@ -161,4 +161,20 @@ fn json_close(path: &str, a: &serde_json::Value, b: &serde_json::Value) {
         }
         _ => assert_eq!(a, b, "{path}"),
     }
+}
+
+#[test]
+fn check_urdf_json_carries_bodies_limits_and_findings_for_scripts() {
+    let path = robots_dir().join("fixtures/dummy_base.urdf");
+    let j = check_urdf_json("dummy_base.urdf", &load_urdf_file(&path));
+    assert_eq!(j["ok"], true);
+    assert_eq!(j["nv"], 7);
+    assert_eq!(j["bodies"][1]["joint"], "hip");
+    assert_eq!(j["bodies"][1]["parent_link"], "base_link");
+    assert_eq!(j["bodies"][1]["limits"]["upper"], 1.0);
+    assert_eq!(j["findings"][0]["element"], "link `base_link`");
+    assert_eq!(j["findings"][0]["kind"], "MasslessLink");
+    let broken = check_urdf_json("cycle.urdf", &load_urdf_file(robots_dir().join("fixtures/cycle.urdf")));
+    assert_eq!(broken["ok"], false);
+    assert!(broken["error"].as_str().unwrap().contains("cycle"), "{broken}");
 }

@@ -52,7 +52,8 @@ fn hot_algorithms_allocate_nothing_after_data_new() {
     let (q, v, a) = random_state(&model, 9);
     let foot = model.frame_id("fl_foot").unwrap();
     let mut jac = DMatrix::zeros(6, model.nv);
-    let checks: Vec<(&str, Box<dyn Fn(&mut Data, &mut DMatrix<f64>)>)> = vec![
+    type Check<'a> = (&'a str, Box<dyn Fn(&mut Data, &mut DMatrix<f64>) + 'a>);
+    let checks: Vec<Check> = vec![
         ("forward kinematics", Box::new(|d, _| forward_kinematics_acceleration(&model, d, &q, &v, &a).unwrap())),
         ("frame placements", Box::new(|d, _| update_frame_placements(&model, d))),
         ("crba", Box::new(|d, _| crba(&model, d, &q).unwrap())),

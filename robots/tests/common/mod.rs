@@ -84,16 +84,16 @@ pub fn random_tree(seed: u64, n: usize) -> Model {
 pub fn random_state(model: &Model, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let mut rng = Rng(seed ^ 0x5151);
     let mut q = vec![0.0; model.nq];
-    for k in 0..3 {
-        q[k] = rng.uniform(-1.0, 1.0);
+    for x in &mut q[..3] {
+        *x = rng.uniform(-1.0, 1.0);
     }
     let quat = nalgebra::UnitQuaternion::from_rotation_matrix(&rng.rotation());
     q[3] = quat.i;
     q[4] = quat.j;
     q[5] = quat.k;
     q[6] = quat.w;
-    for k in 7..model.nq {
-        q[k] = rng.uniform(-1.0, 1.0);
+    for x in &mut q[7..] {
+        *x = rng.uniform(-1.0, 1.0);
     }
     let v = (0..model.nv).map(|_| rng.uniform(-2.0, 2.0)).collect();
     let a = (0..model.nv).map(|_| rng.uniform(-3.0, 3.0)).collect();

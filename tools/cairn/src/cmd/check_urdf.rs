@@ -10,13 +10,21 @@ use std::path::PathBuf;
 pub struct CheckUrdfArgs {
     /// URDF file to check.
     pub file: PathBuf,
+    /// Print the report as JSON (bodies, limits, findings, or the error) instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Runs `cairn check-urdf`.
 pub fn run(args: CheckUrdfArgs) -> anyhow::Result<()> {
     let loaded = cairn_robots::load_urdf_file(&args.file);
-    let report = cairn_robots::report::check_urdf_report(&args.file.display().to_string(), &loaded);
-    print!("{}", report.text);
+    let source = args.file.display().to_string();
+    let report = cairn_robots::report::check_urdf_report(&source, &loaded);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&cairn_robots::report::check_urdf_json(&source, &loaded))?);
+    } else {
+        print!("{}", report.text);
+    }
     if !report.ok {
         anyhow::bail!("{} did not load", args.file.display());
     }
