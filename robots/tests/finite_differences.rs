@@ -222,8 +222,8 @@ fn check_energy_conservation(mut model: Model, seed: u64, steps: usize, dt: f64,
 
 #[test]
 fn llama_energy_is_conserved_when_aba_is_integrated_without_gravity() {
-    // 0.5 s at 1 ms with a fourth-order integrator: drift is O(dt^4), well below 1e-8.
-    check_energy_conservation(llama(), 11, 500, 1e-3, 1e-8);
+    // 0.5 s at 1 ms with a fourth-order integrator: measured drift 5.5e-13, checked at 1e-10.
+    check_energy_conservation(llama(), 11, 500, 1e-3, 1e-10);
 }
 
 #[test]
@@ -242,7 +242,7 @@ fn energy_integration_test_detects_a_wrong_dynamics_model() {
             std::mem::swap(&mut v, &mut v1);
         }
         let e1 = energy(&model, &mut data, &q, &v);
-        assert!(((e1 - e0) / e0).abs() < 1e-8);
+        assert!(((e1 - e0) / e0).abs() < 1e-10);
     });
     assert!(result.is_err(), "kinetic energy stayed constant under gravity: the check is blind");
 }
@@ -260,6 +260,7 @@ proptest! {
 
     #[test]
     fn random_tree_energy_is_conserved_without_gravity(seed in any::<u64>(), n in 1usize..8) {
-        check_energy_conservation(random_tree(seed, n), seed, 200, 5e-4, 1e-7);
+        // Measured drift below 3e-13 on sampled trees; checked at 1e-10.
+        check_energy_conservation(random_tree(seed, n), seed, 200, 5e-4, 1e-10);
     }
 }
