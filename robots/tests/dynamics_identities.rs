@@ -86,6 +86,14 @@ fn a1_dynamics_identities_hold_at_random_states() {
 }
 
 #[test]
+fn skewed_tree_fixture_dynamics_identities_hold_at_random_states() {
+    let model = cairn_robots::load_urdf_file(robots_dir().join("fixtures/skewed_tree.urdf")).unwrap().model;
+    for seed in 0..20 {
+        all_identities(&model, seed);
+    }
+}
+
+#[test]
 fn aba_with_zero_torque_and_no_velocity_makes_a_free_body_fall_with_gravity() {
     // A floating robot with no joint torques falls: the base's world acceleration is g and
     // the joints do not move (no velocity, so no coupling forces).

@@ -1,5 +1,6 @@
 //! Independent cross-check against Pinocchio (PyPI `pin`): runs tools/pinocchio_crosscheck.py
-//! on the LLAMA URDF and the A1 fixture; every quantity must agree to 1e-9 relative.
+//! on the LLAMA URDF, the A1 fixture and a synthetic tree with rpy origins, unaligned axes,
+//! prismatic and continuous joints; every quantity must agree to 1e-9 relative.
 //!
 //! Installs `pin` with pip when python3 cannot import it. Without network (pip fails) it says
 //! plainly why and returns, unless CAIRN_REQUIRE_PINOCCHIO=1, which makes that a failure (CI).
@@ -15,7 +16,7 @@ fn python_has_pinocchio() -> bool {
 }
 
 #[test]
-fn dynamics_agree_with_pinocchio_on_llama_and_a1() {
+fn dynamics_agree_with_pinocchio_on_llama_a1_and_a_skewed_tree() {
     let required = std::env::var("CAIRN_REQUIRE_PINOCCHIO").is_ok_and(|v| v == "1");
     if !python_has_pinocchio() {
         let pip = Command::new("python3").args(["-m", "pip", "install", "--quiet", "pin"]).output();
@@ -45,7 +46,9 @@ fn dynamics_agree_with_pinocchio_on_llama_and_a1() {
         .arg(robots_dir().join("llama/llama.urdf"))
         .args(["--feet", "fl_foot", "fr_foot", "hl_foot", "hr_foot", "--urdf"])
         .arg(robots_dir().join("fixtures/a1.urdf"))
-        .args(["--feet", "FR_foot", "FL_foot", "RR_foot", "RL_foot"])
+        .args(["--feet", "FR_foot", "FL_foot", "RR_foot", "RL_foot", "--urdf"])
+        .arg(robots_dir().join("fixtures/skewed_tree.urdf"))
+        .args(["--feet", "sensor", "link11", "link3"])
         .output()
         .expect("python3 runs");
     let stdout = String::from_utf8_lossy(&out.stdout);
