@@ -405,9 +405,6 @@ pub enum SupervisorStartError {
     /// The deployment or node could not be set up.
     #[error(transparent)]
     Runtime(#[from] cairn_runtime::RuntimeInitError),
-    /// Signal handlers could not be installed.
-    #[error("cannot install signal handlers: {0}")]
-    Signals(std::io::Error),
     /// Running failed.
     #[error(transparent)]
     Run(#[from] SupervisorRunError),
@@ -415,8 +412,9 @@ pub enum SupervisorStartError {
 
 /// Loads `launch_path` (commands found beside the running executable first), joins the
 /// deployment (`deployment`, else `CAIRN_DEPLOYMENT`, else the launch file's) and runs it until
-/// SIGTERM or SIGINT. What `cairn-supervisor` and `cairn up` both do.
-pub fn main_with(launch_path: &std::path::Path, deployment: Option<&str>, observer: &mut dyn FnMut(&SupervisorHealth)) -> Result<(), SupervisorStartError> {
+/// `shutdown` is requested (SIGTERM, SIGINT, or the caller). What `cairn-supervisor` and
+/// `cairn up` both do.
+pub fn main_with(launch_path: &std::path::Path, deployment: Option<&str>, shutdown: &Shutdown, observer: &mut dyn FnMut(&SupervisorHealth)) -> Result<(), SupervisorStartError> {
     let search: Vec<std::path::PathBuf> = std::env::current_exe().ok().and_then(|p| p.parent().map(|d| d.to_path_buf())).into_iter().collect();
     let mut launch = Launch::load(launch_path, &search)?;
     if let Some(name) = deployment.map(str::to_string).or_else(|| std::env::var(cairn_runtime::deployment::DEPLOYMENT_ENV).ok()) {
@@ -424,8 +422,7 @@ pub fn main_with(launch_path: &std::path::Path, deployment: Option<&str>, observ
     }
     let deployment = cairn_runtime::Deployment::new(&launch.deployment).map_err(cairn_runtime::RuntimeInitError::from)?;
     let runtime = Runtime::new(deployment, "supervisor")?;
-    let shutdown = Shutdown::install().map_err(SupervisorStartError::Signals)?;
     info!(launch = %launch_path.display(), deployment = %launch.deployment, processes = launch.processes.len(), "supervisor up");
-    run(&launch, &runtime, &shutdown, observer)?;
+    run(&launch, &runtime, shutdown, observer)?;
     Ok(())
 }

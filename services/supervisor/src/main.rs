@@ -19,7 +19,14 @@ struct Args {
 fn main() -> ExitCode {
     cairn_runtime::process::init_logging();
     let args = Args::parse();
-    match cairn_supervisor::main_with(&args.launch, args.deployment.as_deref(), &mut |_| {}) {
+    let shutdown = match cairn_runtime::process::Shutdown::install() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("cairn-supervisor: cannot install signal handlers: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match cairn_supervisor::main_with(&args.launch, args.deployment.as_deref(), &shutdown, &mut |_| {}) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("cairn-supervisor: {e}");

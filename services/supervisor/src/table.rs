@@ -342,15 +342,21 @@ impl Table {
         }
     }
 
-    /// Ends the rate window at `now_ns` (call at each periodic health).
+    /// Updates each channel's rate at `now_ns` (call at each periodic health). A rate is measured
+    /// over at least one second and three nominal periods, so a 1 Hz channel does not read as
+    /// 0 or 10 Hz at a 10 Hz health rate.
     pub fn roll_rates(&mut self, now_ns: u64) {
         for ch in &mut self.channels {
+            let min_window_ns = if ch.spec.rate_hz > 0.0 { 1_000_000_000u64.max((3e9 / ch.spec.rate_hz) as u64) } else { 1_000_000_000 };
             let dt = now_ns.saturating_sub(ch.window_start_ns);
-            if ch.window_start_ns > 0 && dt > 0 {
+            if ch.window_start_ns == 0 {
+                ch.window_start_ns = now_ns;
+                ch.window_samples = 0;
+            } else if dt >= min_window_ns {
                 ch.rate_hz = ch.window_samples as f64 * 1e9 / dt as f64;
+                ch.window_samples = 0;
+                ch.window_start_ns = now_ns;
             }
-            ch.window_samples = 0;
-            ch.window_start_ns = now_ns;
         }
     }
 
@@ -523,13 +529,18 @@ mod tests {
             t.on_sample(0, &header(i + 1, i + 2), 1 + (i + 1) * MS);
         }
         t.roll_rates(1 + 100 * MS);
+        assert_eq!(t.channels[0].rate_hz, 0.0, "a window shorter than a second gives no rate yet");
+        for i in 100..1000u64 {
+            t.on_sample(0, &header(i + 1, i + 2), 1 + (i + 1) * MS);
+        }
+        t.roll_rates(1 + 1000 * MS);
         let mut h: SupervisorHealth = bytemuck::Zeroable::zeroed();
         t.fill_health(true, &mut h);
         assert_eq!((h.process_len, h.channel_len, h.estop), (2, 1, 1));
         assert_eq!(h.process("fast").unwrap().pid, 10);
         let ch = h.channel("test/pulse_fast").unwrap();
         assert!((ch.rate_hz - 1000.0).abs() < 1e-6, "{}", ch.rate_hz);
-        assert_eq!(ch.samples, 100);
+        assert_eq!(ch.samples, 1000);
         assert!(shared_types::Validate::validate(&h).is_ok());
     }
 }

@@ -5,6 +5,7 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
 use cairn_runtime::monotonic_ns;
+use cairn_runtime::process::Shutdown;
 use shared_types::{text, ProcessState, SupervisorHealth};
 
 /// Arguments of `cairn up`.
@@ -16,6 +17,9 @@ pub struct UpArgs {
     /// No health view; logs only.
     #[arg(long)]
     pub quiet: bool,
+    /// Stop everything after this many seconds (default: run until Ctrl-C).
+    #[arg(long)]
+    pub duration_s: Option<f64>,
 }
 
 /// Runs `cairn up`.
@@ -35,7 +39,15 @@ pub fn run(args: UpArgs, deployment: Option<&str>) -> anyhow::Result<()> {
         out.push_str(&render(h));
         let _ = std::io::stderr().write_all(out.as_bytes());
     };
-    cairn_supervisor::main_with(&args.launch, deployment, &mut view)?;
+    let shutdown = Shutdown::install()?;
+    if let Some(d) = args.duration_s {
+        let timer = shutdown.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_secs_f64(d.max(0.0)));
+            timer.request();
+        });
+    }
+    cairn_supervisor::main_with(&args.launch, deployment, &shutdown, &mut view)?;
     Ok(())
 }
 

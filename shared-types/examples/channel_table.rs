@@ -1,0 +1,1 @@
+fn main() { print!("{}", shared_types::channels::markdown_table()); }
