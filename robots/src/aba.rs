@@ -61,9 +61,9 @@ pub fn aba(model: &Model, data: &mut Data, q: &[f64], v: &[f64], tau: &[f64]) ->
         data.u_bias[i] = ub;
         let ia_a: Matrix6<f64> = ia - u * u.transpose() * d_inv;
         let pa_a = data.pa[i] + ia_a * data.c[i].to_vector() + u * (ub * d_inv);
-        let xf = data.parent_X_body[i].to_dual_action_matrix();
-        data.ia[parent] += xf * ia_a * xf.transpose();
-        data.pa[parent] += xf * pa_a;
+        let x = &data.parent_X_body[i];
+        data.ia[parent] += x.act_inertia_matrix(&ia_a);
+        data.pa[parent] += x.act_force(&crate::spatial::Force::from_vector(&pa_a)).to_vector();
     }
 
     // Root: IA_0 a_0 = -pA_0, IA_0 is a positive-definite 6x6 (a fixed-size Cholesky, no heap).

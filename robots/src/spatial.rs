@@ -118,6 +118,30 @@ impl Se3 {
         }
     }
 
+    /// Maps a 6x6 symmetric inertia (rigid or articulated, `[f; n] = I [v; w]`) expressed in b
+    /// to a: `X* I X*^T`, computed block by block (about half the work of two 6x6 products).
+    #[inline]
+    pub fn act_inertia_matrix(&self, i: &Matrix6<f64>) -> Matrix6<f64> {
+        let r = &self.rotation;
+        let rt = r.transpose();
+        let a: Matrix3<f64> = i.fixed_view::<3, 3>(0, 0).into();
+        let b: Matrix3<f64> = i.fixed_view::<3, 3>(0, 3).into();
+        let c: Matrix3<f64> = i.fixed_view::<3, 3>(3, 3).into();
+        let a2 = r * a * rt;
+        let b2 = r * b * rt;
+        let c2 = r * c * rt;
+        let t = skew(&self.translation);
+        // X* = [[R, 0], [T R, R]]: TL = A', TR = B' - A' T, BR = C' + T B' - B'^T T - T A' T.
+        let tr = b2 - a2 * t;
+        let br = c2 + t * b2 - b2.transpose() * t - t * a2 * t;
+        let mut out = Matrix6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&a2);
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&tr.transpose());
+        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&br);
+        out
+    }
+
     /// The 6x6 matrix mapping forces `[f; n]` from b to a (the dual action matrix).
     #[inline]
     pub fn to_dual_action_matrix(&self) -> Matrix6<f64> {
@@ -452,6 +476,16 @@ mod tests {
         let v = Motion::new(Vector3::new(0.2, 0.1, -0.3), Vector3::new(1.0, -2.0, 0.5));
         assert!((o.mul_motion(&v).to_vector() - i.mul_motion(&v).to_vector()).norm() < 1e-13);
         assert!((o.com() - i.com).norm() < 1e-15);
+    }
+
+    #[test]
+    fn blockwise_inertia_matrix_transform_equals_the_matrix_product() {
+        let x = sample_x();
+        // An articulated inertia is symmetric but not a rigid-body inertia: use a generic one.
+        let mut i = Matrix6::from_fn(|r, c| ((r * 7 + c * 3) % 11) as f64 * 0.1 - 0.4);
+        i = i * i.transpose() + Matrix6::identity();
+        let xf = x.to_dual_action_matrix();
+        assert!((x.act_inertia_matrix(&i) - xf * i * xf.transpose()).amax() < 1e-13);
     }
 
     #[test]
