@@ -7,7 +7,9 @@
 //! clamped to the joint limits. Either way an unreachable target, or one reachable only outside
 //! the joint limits, is reported as an error instead of returning a wrong posture.
 //!
-//! It reads the model and, for the numeric solver, uses a caller's [`Data`] as scratch.
+//! It reads the model and, for the numeric solver, uses a caller's [`Data`] as scratch. Unlike the
+//! dynamics sweeps it allocates a few small vectors per call: it plans postures, it is not part
+//! of the zero-allocation control-rate set.
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
