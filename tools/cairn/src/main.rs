@@ -24,6 +24,8 @@ enum Command {
     Up(cmd::up::UpArgs),
     /// Show the supervisor's health of every process and channel.
     Status(cmd::status::StatusArgs),
+    /// Ask the supervisor to start, stop or hot-swap a process, or to re-arm.
+    Request(cmd::request::RequestArgs),
     /// List the channels of the deployment with type, rate, publishers and subscribers.
     Topics(cmd::topics::TopicsArgs),
     /// Print the samples of a channel as JSON lines.
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Up(a) => cmd::up::run(a, deployment),
         Command::Status(a) => cmd::status::run(a, deployment),
+        Command::Request(a) => cmd::request::run(a, deployment),
         Command::Topics(a) => cmd::topics::run(a, deployment),
         Command::Echo(a) => cmd::echo::run(a, deployment),
         Command::Hz(a) => cmd::hz::run(a, deployment),

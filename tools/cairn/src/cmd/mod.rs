@@ -7,6 +7,7 @@ pub mod echo;
 pub mod hz;
 pub mod info;
 pub mod record;
+pub mod request;
 pub mod status;
 pub mod topics;
 pub mod up;

@@ -1,0 +1,89 @@
+//! `cairn request start|stop|swap|rearm`: ask the supervisor to act, and print its reply.
+
+use std::time::{Duration, Instant};
+
+use anyhow::bail;
+use shared_types::channels::{SUPERVISOR_REPLY, SUPERVISOR_REQUEST};
+use shared_types::{text, SupervisorAction};
+
+/// Arguments of `cairn request`.
+#[derive(clap::Args, Debug)]
+pub struct RequestArgs {
+    #[command(subcommand)]
+    pub action: Action,
+    /// How long to wait for the supervisor's reply, s (a swap waits up to 10 s for the
+    /// replacement to publish).
+    #[arg(long, default_value_t = 15.0, global = true)]
+    pub timeout_s: f64,
+}
+
+/// What to ask for.
+#[derive(clap::Subcommand, Debug)]
+pub enum Action {
+    /// Start a process of the launch file.
+    Start {
+        /// Process name.
+        process: String,
+    },
+    /// Stop a process (it is not restarted).
+    Stop {
+        /// Process name.
+        process: String,
+    },
+    /// Hot-swap: start REPLACEMENT, wait until it publishes, make it active, stop PROCESS.
+    Swap {
+        /// The running process.
+        process: String,
+        /// The alternative of the same role that replaces it.
+        replacement: String,
+    },
+    /// Release the e-stop.
+    Rearm,
+}
+
+/// Runs `cairn request`.
+pub fn run(args: RequestArgs, deployment: Option<&str>) -> anyhow::Result<()> {
+    let (action, process, replacement) = match &args.action {
+        Action::Start { process } => (SupervisorAction::Start, process.as_str(), ""),
+        Action::Stop { process } => (SupervisorAction::Stop, process.as_str(), ""),
+        Action::Swap { process, replacement } => (SupervisorAction::Swap, process.as_str(), replacement.as_str()),
+        Action::Rearm => (SupervisorAction::Rearm, "", ""),
+    };
+    for (what, name) in [("process", process), ("replacement", replacement)] {
+        if name.len() >= shared_types::PROCESS_NAME_CAPACITY {
+            bail!("{what} name `{name}` is longer than {} bytes", shared_types::PROCESS_NAME_CAPACITY - 1);
+        }
+    }
+    let rt = super::join(deployment, "request")?;
+    let replies = rt.subscriber(&SUPERVISOR_REPLY)?;
+    let mut requests = rt.publisher(&SUPERVISOR_REQUEST)?;
+    let request_id = rt.writer_id() ^ cairn_runtime::monotonic_ns();
+    let end = Instant::now() + Duration::from_secs_f64(args.timeout_s);
+    // The supervisor's subscriber may connect a moment after ours: wait until it is there.
+    while rt.any_port_counts(&SUPERVISOR_REQUEST.spec).and_then(Result::ok).is_none_or(|(_, subs)| subs == 0) {
+        if Instant::now() >= end {
+            bail!("no supervisor listens in deployment `{}` (is `cairn up` running?)", rt.deployment().name());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    requests.publish(|r| {
+        r.request_id = request_id;
+        r.action = action.code();
+        text::set(&mut r.process, process);
+        text::set(&mut r.replacement, replacement);
+    })?;
+    while Instant::now() < end {
+        while let Some(r) = replies.receive() {
+            if r.request_id == request_id {
+                let msg = text::as_str(&r.message).unwrap_or("");
+                if r.ok == 1 {
+                    println!("{msg}");
+                    return Ok(());
+                }
+                bail!("the supervisor refused: {msg}");
+            }
+        }
+        replies.wait(Duration::from_millis(100));
+    }
+    bail!("no reply from the supervisor within {} s", args.timeout_s)
+}

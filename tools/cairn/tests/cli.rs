@@ -1,0 +1,102 @@
+//! The `cairn` CLI end to end: `cairn up` runs a launch file; `status`, `topics`, `echo`, `hz`
+//! and `request` talk to it; `record` and `info` write and read a recording.
+
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use cairn_tests::{poll, signal, Scope};
+
+const LAUNCH: &str = r#"
+deployment = "placeholder"
+[[process]]
+name = "medium"
+command = "cairn-pulse"
+args = ["--channel", "test/pulse_medium"]
+[[process.publishes]]
+channel = "test/pulse_medium"
+[[process]]
+name = "slow"
+command = "cairn-pulse"
+args = ["--channel", "test/pulse_slow"]
+[[process.publishes]]
+channel = "test/pulse_slow"
+"#;
+
+fn cairn(scope: &Scope, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cairn")).arg("--deployment").arg(scope.deployment.name()).args(args).output().unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn the_cli_runs_a_deployment_and_looks_inside_it() {
+    let mut scope = Scope::new("cli");
+    let launch = scope.write("launch.toml", LAUNCH);
+    let mut up = Command::new(env!("CARGO_BIN_EXE_cairn"));
+    up.args(["--deployment", scope.deployment.name(), "up", "--quiet"]).arg(&launch);
+    let up_pid = scope.spawn(up);
+
+    let running = poll(Duration::from_secs(10), || {
+        let o = cairn(&scope, &["status", "--json", "--timeout-s", "0.5"]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).ok()?;
+        let procs = v["processes"].as_array()?;
+        (procs.len() == 2 && procs.iter().all(|p| p["state"] == 2)).then_some(v)
+    });
+    assert!(running.is_some(), "both processes running");
+
+    let topics = stdout(&cairn(&scope, &["topics"]));
+    assert!(topics.contains("test/pulse_medium") && topics.contains("cairn/Pulse/v1"), "{topics}");
+
+    let echo = cairn(&scope, &["echo", "test/pulse_slow", "-n", "2"]);
+    let lines: Vec<serde_json::Value> = stdout(&echo).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 2);
+    assert!(lines[1]["header"]["seq"].as_u64() > lines[0]["header"]["seq"].as_u64());
+
+    let hz = stdout(&cairn(&scope, &["hz", "test/pulse_medium", "-n", "1", "--window-s", "1"]));
+    let rate: f64 = hz.split(": ").nth(1).and_then(|r| r.split(' ').next()).and_then(|r| r.parse().ok()).unwrap_or(0.0);
+    assert!((80.0..120.0).contains(&rate), "100 Hz channel measured at {hz}");
+
+    let recording = scope.dir.join("cli.mcap");
+    let rec = cairn(&scope, &["record", "-o", recording.to_str().unwrap(), "--duration-s", "1.5"]);
+    assert!(rec.status.success(), "{}", String::from_utf8_lossy(&rec.stderr));
+    let info = cairn(&scope, &["info", "--json", recording.to_str().unwrap()]);
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["end"], "complete");
+    let medium = info["channels"].as_array().unwrap().iter().find(|c| c["topic"] == "test/pulse_medium").expect("recorded");
+    assert!(medium["messages"].as_u64().unwrap() > 100, "{medium}");
+
+    let stop = cairn(&scope, &["request", "stop", "slow"]);
+    assert!(stop.status.success(), "{}", String::from_utf8_lossy(&stop.stderr));
+    let stopped = poll(Duration::from_secs(5), || {
+        let v: serde_json::Value = serde_json::from_slice(&cairn(&scope, &["status", "--json"]).stdout).ok()?;
+        let slow = v["processes"].as_array()?.iter().find(|p| p["name"] == "slow")?.clone();
+        (slow["state"] == 0).then_some(slow)
+    });
+    assert!(stopped.is_some(), "slow stopped on request and not restarted");
+    let start = cairn(&scope, &["request", "start", "slow"]);
+    assert!(stdout(&start).contains("started slow"), "{}", String::from_utf8_lossy(&start.stderr));
+    let unknown = cairn(&scope, &["request", "stop", "nobody"]);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("no process `nobody` in the launch file"));
+
+    signal(up_pid, libc::SIGINT);
+    let status = scope.wait_exit(up_pid, Duration::from_secs(10)).expect("cairn up stops on Ctrl-C");
+    assert!(status.success(), "{status:?}");
+    assert!(scope.deployment.leftover_files().is_empty(), "left: {:?}", scope.deployment.leftover_files());
+}
+
+#[test]
+fn unknown_channels_and_missing_files_are_refused_clearly() {
+    let scope = Scope::new("cli-bad");
+    let o = cairn(&scope, &["echo", "no/such/channel"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`no/such/channel` is not a registered channel"));
+    let o = cairn(&scope, &["info", "/nonexistent/file.mcap"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/file.mcap"));
+    let o = cairn(&scope, &["status", "--timeout-s", "0.2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no health sample from a supervisor"));
+}
