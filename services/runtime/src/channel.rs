@@ -263,7 +263,18 @@ pub struct Subscriber<T: Sample> {
     // WaitSet (which borrows it) while samples are read.
     last_writer: Cell<u64>,
     last_seq: Cell<u64>,
-    stats: Cell<ReceiveStats>,
+    // Counters apart from the (larger, rarely written) last failure, to keep the hot path's
+    // copies small.
+    counts: Cell<ReceiveCounts>,
+    last_invalid: Cell<Option<SampleValidateError>>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct ReceiveCounts {
+    received: u64,
+    gaps: u64,
+    invalid: u64,
+    writer_changes: u64,
 }
 
 impl<T: Sample> Subscriber<T> {
@@ -283,7 +294,7 @@ impl<T: Sample> Subscriber<T> {
             ),
             Wake::Poll => None,
         };
-        Ok(Self { spec, subscriber, listener, last_writer: Cell::new(0), last_seq: Cell::new(0), stats: Cell::new(ReceiveStats::default()) })
+        Ok(Self { spec, subscriber, listener, last_writer: Cell::new(0), last_seq: Cell::new(0), counts: Cell::new(ReceiveCounts::default()), last_invalid: Cell::new(None) })
     }
 
     /// The channel read.
@@ -293,7 +304,8 @@ impl<T: Sample> Subscriber<T> {
 
     /// Counts so far.
     pub fn stats(&self) -> ReceiveStats {
-        self.stats.get()
+        let c = self.counts.get();
+        ReceiveStats { received: c.received, gaps: c.gaps, invalid: c.invalid, writer_changes: c.writer_changes, last_invalid: self.last_invalid.get() }
     }
 
     /// The listener woken on every publish, to attach to a `WaitSet` that waits on several
@@ -311,16 +323,16 @@ impl<T: Sample> Subscriber<T> {
                 _ => return None,
             };
             let payload = sample.payload();
-            let mut stats = self.stats.get();
+            let mut counts = self.counts.get();
             if let Err(e) = payload.validate() {
-                stats.invalid += 1;
-                stats.last_invalid = Some(e);
-                self.stats.set(stats);
+                counts.invalid += 1;
+                self.counts.set(counts);
+                self.last_invalid.set(Some(e));
                 continue;
             }
-            self.track(payload.header(), &mut stats);
-            stats.received += 1;
-            self.stats.set(stats);
+            self.track(payload.header(), &mut counts);
+            counts.received += 1;
+            self.counts.set(counts);
             return Some(Received { sample });
         }
     }
@@ -363,7 +375,7 @@ impl<T: Sample> Subscriber<T> {
         }
     }
 
-    fn track(&self, h: &Header, stats: &mut ReceiveStats) {
+    fn track(&self, h: &Header, stats: &mut ReceiveCounts) {
         if h.writer_id != self.last_writer.get() {
             if self.last_writer.get() != 0 {
                 stats.writer_changes += 1;

@@ -332,8 +332,8 @@ impl Table {
                 ch.late = true;
                 ch.misses += 1;
                 ch.last_miss_ns = now_ns;
-                for &o in &ch.owners.clone() {
-                    let p = &mut self.processes[o];
+                for k in 0..self.channels[c].owners.len() {
+                    let p = &mut self.processes[self.channels[c].owners[k]];
                     p.deadline_misses += 1;
                     p.last_deadline_miss_ns = now_ns;
                 }

@@ -1,0 +1,200 @@
+//! The process shell around [`Driver`]: opens the channels and the bus, enters motor mode
+//! (refusing to start when a motor does not answer), runs the periodic cycle, and exits motor
+//! mode on shutdown (SIGTERM, SIGINT).
+//!
+//! One cycle: read the newest command, e-stop and re-arm request; step the core with the replies
+//! of the last exchange; publish joint state and pass the IMU through; then exchange (send every
+//! motor its frame, collect replies until the reply deadline). Nothing here allocates in the
+//! loop except the log line of a safety transition or a bus error.
+
+use std::path::Path;
+
+use cairn_runtime::process::{Shutdown, Systemd};
+use cairn_runtime::{monotonic_ns, ChannelOpenError, PeriodicTimer, Runtime, RuntimeInitError, Wake};
+use shared_types::channels::{ESTOP, IMU, JOINT_COMMAND, JOINT_STATE, SIM_IMU, SUPERVISOR_REQUEST};
+use shared_types::{CanFrame, SupervisorAction};
+use tracing::{error, info, warn};
+
+use crate::bus::{Bus, BusExchangeError, Frames};
+use crate::config::{Backend, DriverConfigLoadError, DriverSetup};
+use crate::core::{DampReason, Driver, DriverCounters, DriverInput, DriverOutput, Safety};
+use crate::mit::MitSpecial;
+use crate::sim_bus::SimBus;
+use crate::socketcan_bus::{SocketCanBus, SocketCanOpenError};
+
+/// Start-up was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum DriverStartError {
+    /// Motors did not answer "enter motor mode".
+    #[error("refusing to start: {} motor(s) did not answer \"enter motor mode\" within {timeout_ms} ms: {}", joints.len(), joints.join(", "))]
+    MotorsSilent {
+        /// The silent motors, as `joint (bus B id I)`.
+        joints: Vec<String>,
+        /// How long start-up waited.
+        timeout_ms: u64,
+    },
+    /// The bus failed during start-up.
+    #[error("refusing to start: {0}")]
+    Bus(#[from] BusExchangeError),
+}
+
+/// Running the driver process failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DriverRunError {
+    /// The configuration is wrong.
+    #[error(transparent)]
+    Config(#[from] DriverConfigLoadError),
+    /// The runtime could not join the deployment.
+    #[error(transparent)]
+    Runtime(#[from] RuntimeInitError),
+    /// A channel could not be opened.
+    #[error(transparent)]
+    Channel(#[from] ChannelOpenError),
+    /// A CAN interface could not be opened.
+    #[error(transparent)]
+    SocketCan(#[from] SocketCanOpenError),
+    /// Start-up was refused.
+    #[error(transparent)]
+    Start(#[from] DriverStartError),
+    /// The signal handlers could not be installed.
+    #[error("cannot install signal handlers: {0}")]
+    Signals(std::io::Error),
+}
+
+/// What a run did, for the final log line and the tests.
+#[derive(Debug, Clone, Copy)]
+pub struct RunSummary {
+    /// The core's counts.
+    pub counters: DriverCounters,
+    /// Exchanges that failed.
+    pub bus_errors: u64,
+    /// Replies dropped as late.
+    pub late_frames: u64,
+    /// Ticks that started a period or more late.
+    pub overruns: u64,
+}
+
+/// The process: loads `config_path`, joins the deployment of `CAIRN_DEPLOYMENT` and runs until
+/// SIGTERM or SIGINT.
+pub fn run_process(config_path: &Path) -> Result<RunSummary, DriverRunError> {
+    let setup = DriverSetup::load(config_path)?;
+    let shutdown = Shutdown::install().map_err(DriverRunError::Signals)?;
+    let runtime = Runtime::from_env("motor-driver")?;
+    match setup.config.backend {
+        Backend::Sim => {
+            let bus = SimBus::open(&runtime)?;
+            run(&setup, &runtime, bus, true, &shutdown)
+        }
+        Backend::Socketcan => {
+            let bus = SocketCanBus::open(&setup.config.interfaces)?;
+            run(&setup, &runtime, bus, false, &shutdown)
+        }
+    }
+}
+
+fn reason_text(s: Safety) -> &'static str {
+    match s {
+        Safety::Waiting => "waiting for the first command (damping)",
+        Safety::Armed => "armed",
+        Safety::Damping(DampReason::CommandTimeout) => "damping: command timeout",
+        Safety::Damping(DampReason::EStop) => "damping: e-stop",
+        Safety::Damping(DampReason::MotorLost { .. }) => "damping: critical motor lost",
+    }
+}
+
+/// Runs the driver over `bus` until `shutdown` is requested; `imu_passthrough` republishes the
+/// simulator's IMU on `IMU`.
+pub fn run<B: Bus<Frame = CanFrame>>(
+    setup: &DriverSetup,
+    runtime: &Runtime,
+    mut bus: B,
+    imu_passthrough: bool,
+    shutdown: &Shutdown,
+) -> Result<RunSummary, DriverRunError> {
+    let mut driver = Driver::new(setup.params.clone());
+    let n = driver.motors();
+    let commands = runtime.subscriber_with(&JOINT_COMMAND, JOINT_COMMAND.spec.buffer, Wake::Poll)?;
+    let estops = runtime.subscriber_with(&ESTOP, ESTOP.spec.buffer, Wake::Poll)?;
+    let requests = runtime.subscriber_with(&SUPERVISOR_REQUEST, SUPERVISOR_REQUEST.spec.buffer, Wake::Poll)?;
+    let imu_in = if imu_passthrough { Some(runtime.subscriber_with(&SIM_IMU, SIM_IMU.spec.buffer, Wake::Poll)?) } else { None };
+    let mut state_pub = runtime.publisher(&JOINT_STATE)?;
+    let mut imu_pub = runtime.publisher(&IMU)?;
+
+    let mut frames = Frames::default();
+    let mut replies = Frames::default();
+    let startup_ns = setup.config.startup_timeout_ms * 1_000_000;
+    driver.special_frames(MitSpecial::EnterMotorMode, &mut frames);
+    bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut replies).map_err(DriverStartError::from)?;
+    let silent = driver.silent_motors(replies.as_slice());
+    if !silent.is_empty() {
+        // Leave the motors that did answer as we found them.
+        driver.special_frames(MitSpecial::ExitMotorMode, &mut frames);
+        let _ = bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut Frames::default());
+        let joints = silent
+            .iter()
+            .map(|&i| {
+                let a = &driver.params().actuators[i];
+                format!("{} (bus {} id {})", a.joint, a.bus, a.can_id)
+            })
+            .collect();
+        return Err(DriverStartError::MotorsSilent { joints, timeout_ms: setup.config.startup_timeout_ms }.into());
+    }
+    info!("{n} motors in motor mode; cycle {} us, backend {:?}", setup.period_ns / 1000, setup.config.backend);
+
+    let mut systemd = Systemd::from_env();
+    systemd.ready();
+    let mut timer = PeriodicTimer::new(setup.period_ns);
+    let mut out = DriverOutput::default();
+    let mut last_safety = driver.safety();
+    let mut invalid_seen = 0;
+    let mut bus_errors = 0u64;
+    let reply_ns = setup.config.reply_timeout_us * 1000;
+    while !shutdown.requested() {
+        let tick = timer.wait();
+        let command = commands.latest();
+        let invalid = commands.stats().invalid;
+        let estop = estops.latest().map(|e| e.engaged != 0);
+        let mut rearm = false;
+        while let Some(r) = requests.receive() {
+            rearm |= SupervisorAction::from_code(r.action) == Some(SupervisorAction::Rearm);
+        }
+        let input = DriverInput {
+            now_ns: tick.woke_ns,
+            command: command.as_deref(),
+            commands_refused_upstream: invalid - invalid_seen,
+            estop,
+            rearm,
+            replies: replies.as_slice(),
+        };
+        invalid_seen = invalid;
+        driver.step(&input, &mut out);
+        drop(command);
+        if let Err(e) = state_pub.publish(|s| *s = out.state) {
+            warn!("joint state not published: {e}");
+        }
+        if let Some(imu) = imu_in.as_ref().and_then(|s| s.latest()) {
+            let _ = imu_pub.publish(|m| *m = *imu);
+        }
+        if out.safety != last_safety {
+            info!("{}", reason_text(out.safety));
+            last_safety = out.safety;
+        }
+        if let Err(e) = bus.exchange(out.frames.as_slice(), n, monotonic_ns() + reply_ns, &mut replies) {
+            bus_errors += 1;
+            // Powers of two: the first errors in full, then ever more rarely, never a flood.
+            if bus_errors.is_power_of_two() {
+                error!("bus exchange failed ({bus_errors} so far): {e}");
+            }
+        }
+        systemd.keep_alive(tick.woke_ns);
+    }
+
+    systemd.stopping();
+    driver.special_frames(MitSpecial::ExitMotorMode, &mut frames);
+    if let Err(e) = bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut replies) {
+        error!("exit motor mode failed: {e}");
+    }
+    let summary = RunSummary { counters: driver.counters(), bus_errors, late_frames: bus.late_frames(), overruns: timer.overruns() };
+    info!("motors out of motor mode; {summary:?}");
+    Ok(summary)
+}

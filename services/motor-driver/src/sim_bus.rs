@@ -1,0 +1,72 @@
+//! The `sim` backend: the same CAN frames, carried over the simulator's shared-memory bus
+//! channels. A cycle's command frames go out as one `CAN_TX` batch (a lockstep simulator advances
+//! one control period when it arrives); the simulated motors' replies come back on `CAN_RX`.
+
+use std::time::Duration;
+
+use cairn_runtime::{ChannelOpenError, Publisher, Runtime, Subscriber, Wake};
+use shared_types::channels::{CAN_RX, CAN_TX};
+use shared_types::{CanFrame, CanFrameBatch, MAX_CAN_FRAMES};
+
+use crate::bus::{Bus, BusReceiveError, BusSendError, Frames};
+
+/// The simulator's bus.
+pub struct SimBus {
+    tx: Publisher<CanFrameBatch>,
+    rx: Subscriber<CanFrameBatch>,
+    late: u64,
+}
+
+impl SimBus {
+    /// Opens `CAN_TX` for writing and `CAN_RX` for reading (woken on publish, so the wait for
+    /// replies sleeps instead of spinning).
+    pub fn open(runtime: &Runtime) -> Result<Self, ChannelOpenError> {
+        Ok(Self { tx: runtime.publisher(&CAN_TX)?, rx: runtime.subscriber_with(&CAN_RX, CAN_RX.spec.buffer, Wake::OnPublish)?, late: 0 })
+    }
+
+    /// Batches the simulator refused by validation so far.
+    pub fn invalid_batches(&self) -> u64 {
+        self.rx.stats().invalid
+    }
+}
+
+impl Bus for SimBus {
+    type Frame = CanFrame;
+
+    fn send(&mut self, frames: &[CanFrame]) -> Result<(), BusSendError> {
+        // Replies still queued belong to an earlier cycle whose deadline passed: drop them, so a
+        // late reply is never taken for a fresh one.
+        while let Some(b) = self.rx.receive() {
+            self.late += u64::from(b.len);
+        }
+        let n = frames.len().min(MAX_CAN_FRAMES);
+        self.tx
+            .publish(|b| {
+                b.len = n as u32;
+                b.frames[..n].copy_from_slice(&frames[..n]);
+            })
+            .map(|_| ())
+            .map_err(|e| BusSendError::Io { bus: 0, interface: CAN_TX.spec.name.to_string(), reason: e.to_string() })
+    }
+
+    fn receive_until(&mut self, deadline_ns: u64, expected: usize, replies: &mut Frames) -> Result<usize, BusReceiveError> {
+        let start = replies.len();
+        loop {
+            while let Some(b) = self.rx.receive() {
+                let n = (b.len as usize).min(MAX_CAN_FRAMES);
+                for f in &b.frames[..n] {
+                    replies.push(*f);
+                }
+            }
+            let now = cairn_runtime::monotonic_ns();
+            if replies.len() - start >= expected || replies.remaining() == 0 || now >= deadline_ns {
+                return Ok(replies.len() - start);
+            }
+            self.rx.wait(Duration::from_nanos(deadline_ns - now));
+        }
+    }
+
+    fn late_frames(&self) -> u64 {
+        self.late
+    }
+}

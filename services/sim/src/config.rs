@@ -1,0 +1,355 @@
+//! The simulator's TOML config (`services/sim/sim.toml` mirrors [`SimConfig::default`]).
+//!
+//! Owns the schema and its validation; every key has its unit in its name and its default, with
+//! where the number comes from, beside its definition. It does not own the robot's parameters
+//! (those are the robot TOML's, read through `cairn-robots`) nor the terrain (courses).
+
+use std::path::{Path, PathBuf};
+
+use cairn_runtime::config::{ConfigValueError, ValidateConfig};
+use serde::Deserialize;
+
+/// The robot config used when none is given: LLAMA, beside its URDF in `robots/llama`.
+pub fn default_robot_config() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/llama/llama.toml")
+}
+
+/// The directory of the six named courses.
+pub fn courses_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("courses")
+}
+
+/// Everything the simulator can be told.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Robot TOML (beside its URDF); a relative path is taken from the config file's directory.
+    /// Default: `robots/llama/llama.toml` of this workspace.
+    pub robot_config: PathBuf,
+    /// Control period, ns: one `Sim::step` advances this much. Default 1 ms (the controller's
+    /// 1 kHz, DESIGN.md section 1).
+    pub control_period_ns: u64,
+    /// Seed of every random number (noise, randomised courses). Default 1.
+    pub seed: u64,
+    /// Physics engine settings.
+    pub physics: PhysicsConfig,
+    /// Collision shapes of the robot.
+    pub shapes: ShapesConfig,
+    /// Actuator model settings that the robot TOML does not carry.
+    pub actuators: ActuatorSimConfig,
+    /// Clock mode.
+    pub clock: ClockConfig,
+    /// IMU model.
+    pub imu: ImuConfig,
+    /// LIDAR model.
+    pub lidar: LidarConfig,
+    /// Fall detector.
+    pub fall: FallConfig,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            robot_config: default_robot_config(),
+            control_period_ns: 1_000_000,
+            seed: 1,
+            physics: PhysicsConfig::default(),
+            shapes: ShapesConfig::default(),
+            actuators: ActuatorSimConfig::default(),
+            clock: ClockConfig::default(),
+            imu: ImuConfig::default(),
+            lidar: LidarConfig::default(),
+            fall: FallConfig::default(),
+        }
+    }
+}
+
+/// rapier3d settings.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsConfig {
+    /// Physics steps per control period. Default 1 (a 1 ms step; see the README for the
+    /// measurements behind the choice).
+    pub steps_per_control_period: u32,
+    /// Solver substeps per physics step (rapier's `num_solver_iterations`). Default 4.
+    pub substeps: u32,
+    /// Contact softness natural frequency, Hz. Default 240: measured 0.08 mm steady
+    /// penetration under the 72 kg robot, where rapier's 60 Hz default gave 1.3 mm.
+    pub contact_natural_frequency_hz: f64,
+    /// Contact softness damping ratio. Default 10 (rapier's default).
+    pub contact_damping_ratio: f64,
+    /// Gravity along world -z, m/s^2. Default 9.81 (the robot model's).
+    pub gravity_m_s2: f64,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self { steps_per_control_period: 1, substeps: 4, contact_natural_frequency_hz: 240.0, contact_damping_ratio: 10.0, gravity_m_s2: 9.81 }
+    }
+}
+
+/// Collision shapes: spheres at the feet, capsules along shins and thighs, a box for the body.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShapesConfig {
+    /// Foot sphere radius, m; the sphere's lowest point is the foot frame. Default 0.025
+    /// (a rubber point foot).
+    pub foot_radius_m: f64,
+    /// Shin capsule radius, m. Default 0.03.
+    pub shin_radius_m: f64,
+    /// Thigh capsule radius, m. Default 0.045.
+    pub thigh_radius_m: f64,
+    /// Body box size (x, y, z), m, centred on the base frame. Default 1.2 x 0.3 x 0.2: it
+    /// spans the hip roll axes at x +-0.52 m and stays inside the hips at y +-0.175 m.
+    pub body_size_m: [f64; 3],
+    /// Friction coefficient of the robot's shapes (combined with the surface's by taking the
+    /// smaller, so a surface's friction governs). Default 1.0.
+    pub robot_friction: f64,
+}
+
+impl Default for ShapesConfig {
+    fn default() -> Self {
+        Self { foot_radius_m: 0.025, shin_radius_m: 0.03, thigh_radius_m: 0.045, body_size_m: [1.2, 0.3, 0.2], robot_friction: 1.0 }
+    }
+}
+
+/// Actuator model settings beside the robot TOML's (torque, speed, friction, inertia, ranges).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuatorSimConfig {
+    /// Joint speed, as a fraction of the speed limit, up to which full torque is available
+    /// when motoring; above it the available torque falls linearly to zero at the speed limit
+    /// (a DC motor's torque-speed line with a current limit). Default 0.5 (assumed).
+    pub torque_speed_corner_fraction: f64,
+    /// Below this joint speed the breakaway (stiction) level bounds friction; above it the
+    /// Coulomb level. rad/s. Default 0.01.
+    pub stiction_speed_rad_s: f64,
+    /// Encoder counts per motor revolution. Default 16384 (a 14-bit magnetic encoder, as on
+    /// the Mini Cheetah actuator).
+    pub encoder_counts_per_rev: u32,
+    /// CAN id on which the motors reply (their data's first byte names the motor). Default 0,
+    /// the reference firmware's master id.
+    pub reply_can_id: u32,
+}
+
+impl Default for ActuatorSimConfig {
+    fn default() -> Self {
+        Self { torque_speed_corner_fraction: 0.5, stiction_speed_rad_s: 0.01, encoder_counts_per_rev: 16384, reply_can_id: 0 }
+    }
+}
+
+/// How simulated time relates to the wall clock.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ClockMode {
+    /// Advance one control period when that period's command arrives (or the timeout passes).
+    #[default]
+    Lockstep,
+    /// Advance on the wall clock at the control rate; late commands are late.
+    Realtime,
+}
+
+/// The shell's clock.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClockConfig {
+    /// `lockstep` or `realtime`. Default `lockstep` (tests and benchmarks).
+    pub mode: ClockMode,
+    /// Lockstep: how long to wait for a period's command before stepping without one (counted
+    /// as a missed command), ms. Default 100.
+    pub lockstep_timeout_ms: u64,
+    /// Stop after this many control periods; 0 runs until SIGTERM. Default 0.
+    pub max_steps: u64,
+}
+
+impl Default for ClockConfig {
+    fn default() -> Self {
+        Self { mode: ClockMode::Lockstep, lockstep_timeout_ms: 100, max_steps: 0 }
+    }
+}
+
+/// IMU noise model (white noise plus a bias random walk per axis), at the base frame.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImuConfig {
+    /// Gyro white noise, rad/s per sample. Default 0.002 (MEMS tactical-grade class at 1 kHz).
+    pub gyro_noise_rad_s: f64,
+    /// Gyro bias random walk, rad/s per sqrt(s). Default 1e-4.
+    pub gyro_bias_walk_rad_s_sqrt_s: f64,
+    /// Accelerometer white noise, m/s^2 per sample. Default 0.02.
+    pub accel_noise_m_s2: f64,
+    /// Accelerometer bias random walk, m/s^2 per sqrt(s). Default 1e-3.
+    pub accel_bias_walk_m_s2_sqrt_s: f64,
+    /// Orientation white noise (small rotation angle per axis), rad. Default 1e-3.
+    pub orientation_noise_rad: f64,
+}
+
+impl Default for ImuConfig {
+    fn default() -> Self {
+        Self { gyro_noise_rad_s: 0.002, gyro_bias_walk_rad_s_sqrt_s: 1e-4, accel_noise_m_s2: 0.02, accel_bias_walk_m_s2_sqrt_s: 1e-3, orientation_noise_rad: 1e-3 }
+    }
+}
+
+/// A Hokuyo UTM-30LX-EW class scanner on a spinning mount.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LidarConfig {
+    /// Simulate the LIDAR at all. Default true.
+    pub enabled: bool,
+    /// Field of view of one scan line, deg. Default 270 (UTM-30LX-EW).
+    pub fov_deg: f64,
+    /// Angle between beams, deg. Default 0.25 (UTM-30LX-EW).
+    pub step_deg: f64,
+    /// Scan lines per second. Default 40 (UTM-30LX-EW).
+    pub scans_per_s: f64,
+    /// Shortest and longest range, m. Default 0.1 and 30 (UTM-30LX-EW).
+    pub range_min_m: f64,
+    /// Longest range, m.
+    pub range_max_m: f64,
+    /// Range noise standard deviation, m. Default 0.01: three sigma is the +-30 mm of the data
+    /// sheet.
+    pub range_noise_std_m: f64,
+    /// Two halves of a beam footprint further apart in range than this give a mixed
+    /// ("flying") return between them, m. Default 0.05.
+    pub mixed_pixel_gap_m: f64,
+    /// Beam divergence, deg: the footprint is sampled at +-half of it. Default 0.25.
+    pub beam_divergence_deg: f64,
+    /// Mount rotation speed, rev/s; one half turn of a 270 deg scanner covers the sphere and
+    /// makes one published sweep. Default 0.5 (a sweep per second: the POINT_CLOUD rate).
+    pub mount_rev_per_s: f64,
+    /// Mount pose on the base: position (m) and roll-pitch-yaw (rad). The mount spins about its
+    /// own z axis; the scan plane contains that axis. Default 0.45 m ahead, 0.15 m up, pitched
+    /// 0.4 rad down towards the ground ahead.
+    pub mount_xyz_m: [f64; 3],
+    /// Mount orientation, roll-pitch-yaw, rad.
+    pub mount_rpy_rad: [f64; 3],
+}
+
+impl Default for LidarConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            fov_deg: 270.0,
+            step_deg: 0.25,
+            scans_per_s: 40.0,
+            range_min_m: 0.1,
+            range_max_m: 30.0,
+            range_noise_std_m: 0.01,
+            mixed_pixel_gap_m: 0.05,
+            beam_divergence_deg: 0.25,
+            mount_rev_per_s: 0.5,
+            mount_xyz_m: [0.45, 0.0, 0.15],
+            mount_rpy_rad: [0.0, 0.4, 0.0],
+        }
+    }
+}
+
+/// Fall detector bounds.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct FallConfig {
+    /// The base below this height above the terrain under it is a fall, m. Default 0.25
+    /// (under half the nominal 0.59 m).
+    pub min_base_height_m: f64,
+    /// Tilt of the base z axis from vertical beyond this is a fall, rad. Default 0.8 (46 deg).
+    pub max_tilt_rad: f64,
+}
+
+impl Default for FallConfig {
+    fn default() -> Self {
+        Self { min_base_height_m: 0.25, max_tilt_rad: 0.8 }
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), ConfigValueError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigValueError::new(key, format!("must be positive, got {v}")))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), ConfigValueError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigValueError::new(key, format!("must be zero or positive, got {v}")))
+    }
+}
+
+impl ValidateConfig for SimConfig {
+    fn validate(&self) -> Result<(), ConfigValueError> {
+        if self.control_period_ns == 0 {
+            return Err(ConfigValueError::new("control_period_ns", "must be positive"));
+        }
+        let p = &self.physics;
+        if p.steps_per_control_period == 0 || !self.control_period_ns.is_multiple_of(u64::from(p.steps_per_control_period)) {
+            return Err(ConfigValueError::new("physics.steps_per_control_period", "must be positive and divide control_period_ns"));
+        }
+        if p.substeps == 0 {
+            return Err(ConfigValueError::new("physics.substeps", "must be positive"));
+        }
+        positive("physics.contact_natural_frequency_hz", p.contact_natural_frequency_hz)?;
+        positive("physics.contact_damping_ratio", p.contact_damping_ratio)?;
+        non_negative("physics.gravity_m_s2", p.gravity_m_s2)?;
+        let s = &self.shapes;
+        positive("shapes.foot_radius_m", s.foot_radius_m)?;
+        positive("shapes.shin_radius_m", s.shin_radius_m)?;
+        positive("shapes.thigh_radius_m", s.thigh_radius_m)?;
+        for v in s.body_size_m {
+            positive("shapes.body_size_m", v)?;
+        }
+        non_negative("shapes.robot_friction", s.robot_friction)?;
+        let a = &self.actuators;
+        if !(a.torque_speed_corner_fraction > 0.0 && a.torque_speed_corner_fraction < 1.0) {
+            return Err(ConfigValueError::new("actuators.torque_speed_corner_fraction", "must be in (0, 1)"));
+        }
+        positive("actuators.stiction_speed_rad_s", a.stiction_speed_rad_s)?;
+        if a.encoder_counts_per_rev < 2 {
+            return Err(ConfigValueError::new("actuators.encoder_counts_per_rev", "must be at least 2"));
+        }
+        if a.reply_can_id > 0x7FF {
+            return Err(ConfigValueError::new("actuators.reply_can_id", "must fit an 11-bit CAN id"));
+        }
+        let i = &self.imu;
+        non_negative("imu.gyro_noise_rad_s", i.gyro_noise_rad_s)?;
+        non_negative("imu.gyro_bias_walk_rad_s_sqrt_s", i.gyro_bias_walk_rad_s_sqrt_s)?;
+        non_negative("imu.accel_noise_m_s2", i.accel_noise_m_s2)?;
+        non_negative("imu.accel_bias_walk_m_s2_sqrt_s", i.accel_bias_walk_m_s2_sqrt_s)?;
+        non_negative("imu.orientation_noise_rad", i.orientation_noise_rad)?;
+        let l = &self.lidar;
+        positive("lidar.fov_deg", l.fov_deg)?;
+        positive("lidar.step_deg", l.step_deg)?;
+        positive("lidar.scans_per_s", l.scans_per_s)?;
+        positive("lidar.range_min_m", l.range_min_m)?;
+        if !(l.range_max_m > l.range_min_m) {
+            return Err(ConfigValueError::new("lidar.range_max_m", "must exceed range_min_m"));
+        }
+        non_negative("lidar.range_noise_std_m", l.range_noise_std_m)?;
+        positive("lidar.mixed_pixel_gap_m", l.mixed_pixel_gap_m)?;
+        non_negative("lidar.beam_divergence_deg", l.beam_divergence_deg)?;
+        positive("lidar.mount_rev_per_s", l.mount_rev_per_s)?;
+        if l.fov_deg > 360.0 || (l.fov_deg / l.step_deg) as usize + 1 > 4096 {
+            return Err(ConfigValueError::new("lidar.step_deg", "at most 4096 beams in at most 360 deg"));
+        }
+        positive("fall.min_base_height_m", self.fall.min_base_height_m)?;
+        positive("fall.max_tilt_rad", self.fall.max_tilt_rad)?;
+        Ok(())
+    }
+}
+
+impl SimConfig {
+    /// Loads `path` (validated), resolving `robot_config` against the file's directory.
+    pub fn load(path: &Path) -> Result<Self, cairn_runtime::config::ConfigLoadError> {
+        let mut c: SimConfig = cairn_runtime::config::load(path)?;
+        if c.robot_config.is_relative() {
+            c.robot_config = path.parent().unwrap_or(Path::new(".")).join(&c.robot_config);
+        }
+        Ok(c)
+    }
+
+    /// The physics step, s.
+    pub fn physics_step_s(&self) -> f64 {
+        self.control_period_ns as f64 * 1e-9 / f64::from(self.physics.steps_per_control_period)
+    }
+}

@@ -1,0 +1,425 @@
+//! The rapier3d world: terrain colliders from a course, and the robot as one reduced-coordinate
+//! multibody with a free-floating base, built from the same URDF and TOML as `robots/`.
+//!
+//! Owns the mapping from the robot model (bodies, joints, feet) to rapier handles and degrees of
+//! freedom, joint torques applied as equal and opposite body torques (rapier has no joint-torque
+//! API: `+tau axis` on the child and `-tau axis` on the parent projects onto exactly `tau` on
+//! that joint's coordinate), and the contact queries behind ground truth. It knows nothing of
+//! buses, sensors or clocks.
+
+use cairn_robots::config::Robot;
+use cairn_robots::model::JointKind;
+use cairn_robots::spatial::Se3;
+use rapier3d_f64::prelude::*;
+use rapier3d_f64::math::{Mat3, Pose, Rotation, Vector};
+
+use crate::config::{PhysicsConfig, ShapesConfig};
+use crate::course::Course;
+
+/// Collision group of terrain colliders.
+pub const TERRAIN: Group = Group::GROUP_1;
+/// Collision group of the robot's colliders.
+pub const ROBOT: Group = Group::GROUP_2;
+/// Collision group of free objects (tests).
+pub const OBJECT: Group = Group::GROUP_3;
+
+/// Why the world could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldBuildError {
+    /// A joint type the simulator does not support.
+    #[error("joint `{joint}` is {kind}: the simulator supports revolute and continuous joints")]
+    UnsupportedJoint {
+        /// The joint.
+        joint: String,
+        /// Its type.
+        kind: &'static str,
+    },
+    /// A foot that is not below a thigh and a shin.
+    #[error("foot `{foot}` is not on the third body of a leg (body, hip, thigh, shin)")]
+    FootNotOnLeg {
+        /// The foot.
+        foot: String,
+    },
+    /// A height field that parry refused.
+    #[error("height field {index}: {message}")]
+    HeightField {
+        /// Index in the course.
+        index: usize,
+        /// parry's message.
+        message: String,
+    },
+    /// More joints or feet than the samples carry.
+    #[error("{what}: {got}, at most {max}")]
+    TooMany {
+        /// Joints or feet.
+        what: &'static str,
+        /// How many the robot has.
+        got: usize,
+        /// How many fit.
+        max: usize,
+    },
+}
+
+/// A nalgebra vector as rapier's.
+pub fn vec3(v: &nalgebra::Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+/// A placement `a_X_b` as rapier's pose of b in a.
+pub fn pose_of(x: &Se3) -> Pose {
+    let r = &x.rotation;
+    let m = Mat3::from_cols(Vector::new(r[(0, 0)], r[(1, 0)], r[(2, 0)]), Vector::new(r[(0, 1)], r[(1, 1)], r[(2, 1)]), Vector::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]));
+    Pose::from_parts(vec3(&x.translation), Rotation::from_mat3(&m).normalize())
+}
+
+/// Roll-pitch-yaw (fixed axes x, y, z) as a rotation.
+pub fn rpy(r: [f64; 3]) -> Rotation {
+    Rotation::from_rotation_z(r[2]) * Rotation::from_rotation_y(r[1]) * Rotation::from_rotation_x(r[0])
+}
+
+fn groups(member: Group, filter: Group) -> InteractionGroups {
+    InteractionGroups::new(member, filter, InteractionTestMode::And)
+}
+
+/// Rapier's integration parameters for `physics` at step `dt_s`. Contact recycling is off:
+/// it keeps contact depths stale while a pair moves little, and ground truth reports them.
+pub fn integration_parameters(physics: &PhysicsConfig, dt_s: f64) -> IntegrationParameters {
+    let mut p = IntegrationParameters { dt: dt_s, ..IntegrationParameters::default() };
+    p.num_solver_iterations = physics.substeps as usize;
+    p.contact_softness = SpringCoefficients::new(physics.contact_natural_frequency_hz, physics.contact_damping_ratio);
+    p.static_contact_softness = p.contact_softness;
+    p.contact_recycling = false;
+    p
+}
+
+/// Adds the course's terrain as fixed colliders in the terrain group. Returns their handles.
+pub fn add_terrain(world: &mut PhysicsWorld, course: &Course) -> Result<Vec<ColliderHandle>, WorldBuildError> {
+    let terrain = |c: ColliderBuilder, friction: f64| {
+        c.friction(friction).friction_combine_rule(CoefficientCombineRule::Min).collision_groups(groups(TERRAIN, ROBOT | OBJECT))
+    };
+    let mut out = Vec::new();
+    if let Some(g) = &course.ground {
+        // A slab 400 m wide: unbounded for any run, and thick enough that nothing tunnels.
+        let c = terrain(ColliderBuilder::cuboid(200.0, 200.0, 0.5), g.friction).translation(Vector::new(0.0, 0.0, g.height_m - 0.5));
+        out.push(world.colliders.insert(c));
+    }
+    for b in &course.boxes {
+        let pose = Pose::from_parts(Vector::from(b.center_m), rpy(b.rpy_rad));
+        let c = terrain(ColliderBuilder::cuboid(b.size_m[0] / 2.0, b.size_m[1] / 2.0, b.size_m[2] / 2.0), b.friction).position(pose);
+        out.push(world.colliders.insert(c));
+    }
+    for r in &course.ramps {
+        // A slab 0.2 m thick whose top face starts at the bottom edge and rises at the angle.
+        let a = r.angle_deg.to_radians();
+        let slope_len = r.length_m / a.cos();
+        let thick = 0.2;
+        let rot = Rotation::from_rotation_z(r.yaw_rad) * Rotation::from_rotation_y(-a);
+        let centre_local = Vector::new(slope_len / 2.0, 0.0, -thick / 2.0);
+        let pose = Pose::from_parts(Vector::from(r.bottom_center_m) + rot * centre_local, rot);
+        let c = terrain(ColliderBuilder::cuboid(slope_len / 2.0, r.width_m / 2.0, thick / 2.0), r.friction).position(pose);
+        out.push(world.colliders.insert(c));
+    }
+    for (index, h) in course.height_fields.iter().enumerate() {
+        let (n, m) = (h.heights_m.len(), h.heights_m[0].len());
+        let mut vertices = Vec::with_capacity(n * m);
+        for (i, row) in h.heights_m.iter().enumerate() {
+            for (j, z) in row.iter().enumerate() {
+                vertices.push(Vector::new(h.origin_m[0] + i as f64 * h.cell_m, h.origin_m[1] + j as f64 * h.cell_m, h.origin_m[2] + z));
+            }
+        }
+        let mut indices = Vec::with_capacity(2 * (n - 1) * (m - 1));
+        for i in 0..n - 1 {
+            for j in 0..m - 1 {
+                let k = |a: usize, b: usize| (a * m + b) as u32;
+                // Counter-clockwise seen from above, so the faces' normals point up.
+                indices.push([k(i, j), k(i + 1, j), k(i + 1, j + 1)]);
+                indices.push([k(i, j), k(i + 1, j + 1), k(i, j + 1)]);
+            }
+        }
+        let shape = ColliderBuilder::trimesh(vertices, indices).map_err(|e| WorldBuildError::HeightField { index, message: e.to_string() })?;
+        out.push(world.colliders.insert(terrain(shape, h.friction)));
+    }
+    Ok(out)
+}
+
+/// A query filter that sees only the terrain.
+pub fn terrain_only<'a>() -> QueryFilter<'a> {
+    QueryFilter::default().groups(groups(Group::ALL, TERRAIN))
+}
+
+/// The terrain height under (x, y), cast from `from_z` down; `None` over the void.
+pub fn terrain_height(world: &PhysicsWorld, x: f64, y: f64, from_z: f64) -> Option<f64> {
+    let ray = Ray::new(Vector::new(x, y, from_z), Vector::new(0.0, 0.0, -1.0));
+    world.cast_ray(&ray, 1.0e3, true, terrain_only()).map(|(_, t)| from_z - t)
+}
+
+/// What a robot collider is, for contact reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// The body box.
+    Body,
+    /// A thigh capsule.
+    Thigh,
+    /// A shin capsule.
+    Shin,
+    /// A foot sphere, by foot index.
+    Foot(usize),
+}
+
+/// One actuated joint, in bus order.
+#[derive(Clone, Debug)]
+pub struct JointDof {
+    /// Joint name.
+    pub name: String,
+    /// Model body the joint moves.
+    pub body: usize,
+    /// Index of the joint's coordinate in the multibody's generalised coordinates.
+    pub dof: usize,
+    /// Multibody link id of the child body.
+    pub link: usize,
+    /// Joint axis in the child body's frame (unit).
+    pub axis_child: Vector,
+    /// Position limits, rad (infinite for continuous joints).
+    pub limits: [f64; 2],
+}
+
+/// The robot in the world.
+#[derive(Clone, Debug)]
+pub struct RobotPhysics {
+    /// Rigid body of each model body.
+    pub bodies: Vec<RigidBodyHandle>,
+    /// Parent model body of each model body.
+    pub parents: Vec<Option<usize>>,
+    /// The multibody's root handle (for lookups).
+    pub root_joint: MultibodyJointHandle,
+    /// Actuated joints in bus order.
+    pub joints: Vec<JointDof>,
+    /// Foot frames: model body and placement in it, in config order (the quadrant order).
+    pub feet: Vec<(usize, Se3)>,
+    /// Robot colliders and what each is.
+    pub parts: Vec<(ColliderHandle, Part)>,
+    /// Total mass, kg.
+    pub mass_kg: f64,
+}
+
+impl RobotPhysics {
+    /// Builds the robot as a multibody with its base at `world_pose_base` and its joints at
+    /// `q_rad` (bus order), at rest. Self-collision is off: robot colliders only meet terrain
+    /// and objects.
+    pub fn build(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, world_pose_base: Pose, q_rad: &[f64]) -> Result<Self, WorldBuildError> {
+        let model = &robot.model;
+        let n = robot.config.bus_joint_order.len();
+        if n > shared_types::MAX_JOINTS {
+            return Err(WorldBuildError::TooMany { what: "joints", got: n, max: shared_types::MAX_JOINTS });
+        }
+        if robot.foot_frames.len() > shared_types::LEGS {
+            return Err(WorldBuildError::TooMany { what: "feet", got: robot.foot_frames.len(), max: shared_types::LEGS });
+        }
+        // Joint coordinates by model body, from the bus-order q.
+        let mut q_body = vec![0.0; model.bodies.len()];
+        for (i, name) in robot.config.bus_joint_order.iter().enumerate() {
+            if let Some(b) = model.body_of_joint(name) {
+                q_body[b] = q_rad.get(i).copied().unwrap_or(0.0);
+            }
+        }
+        let mut bodies = Vec::with_capacity(model.bodies.len());
+        let mut world_poses: Vec<Pose> = Vec::with_capacity(model.bodies.len());
+        for (b, body) in model.bodies.iter().enumerate() {
+            let pose = match body.parent {
+                None => world_pose_base,
+                Some(p) => world_poses[p] * pose_of(&body.joint.placement(&body.parent_X_joint, body.placement_is_translation, q_body[b])),
+            };
+            world_poses.push(pose);
+            let i = &body.inertia;
+            let r = &i.rotational_com;
+            let inertia = Mat3::from_cols(Vector::new(r[(0, 0)], r[(1, 0)], r[(2, 0)]), Vector::new(r[(0, 1)], r[(1, 1)], r[(2, 1)]), Vector::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]));
+            let mprops = MassProperties::with_inertia_matrix(vec3(&i.com), i.mass, inertia);
+            let rb = RigidBodyBuilder::dynamic().pose(pose).additional_mass_properties(mprops).can_sleep(false);
+            bodies.push(world.bodies.insert(rb));
+        }
+        let mut root_joint = None;
+        let mut links = vec![None; model.bodies.len()];
+        for (b, body) in model.bodies.iter().enumerate().skip(1) {
+            let Some(p) = body.parent else { continue };
+            let axis = match body.joint {
+                JointKind::Revolute { axis, .. } => vec3(&axis.into_inner()),
+                other => return Err(WorldBuildError::UnsupportedJoint { joint: body.joint_name.clone(), kind: other.type_name() }),
+            };
+            // Rapier's revolute coordinate turns about the joint frame's x axis: align x with the
+            // URDF axis on both sides, so the coordinate is the URDF joint angle itself.
+            let align = Pose::from_rotation(Rotation::from_rotation_arc(Vector::X, axis));
+            let mut joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(pose_of(&body.parent_X_joint) * align)
+                .local_frame2(align)
+                .contacts_enabled(false);
+            if let Some(l) = body.limits {
+                if l.lower.is_finite() && l.upper.is_finite() {
+                    joint = joint.limits(JointAxis::AngX, [l.lower, l.upper]);
+                }
+            }
+            let h = world.multibody_joints.insert(bodies[p], bodies[b], joint.build(), true).ok_or(WorldBuildError::UnsupportedJoint { joint: body.joint_name.clone(), kind: "a loop" })?;
+            root_joint.get_or_insert(h);
+            links[b] = Some(h);
+        }
+        let root_joint = root_joint.ok_or(WorldBuildError::TooMany { what: "joints (none)", got: 0, max: 0 })?;
+        let mut joints = Vec::with_capacity(n);
+        {
+            let (mb, _) = world.multibody_joints.get_mut(root_joint).expect("just inserted");
+            for name in &robot.config.bus_joint_order {
+                let b = model.body_of_joint(name).expect("config validated against the model");
+                let link_id = world.multibody_joints.rigid_body_link(bodies[b]).expect("every joint body is a link").id;
+                let _ = &mb;
+                let axis = match model.bodies[b].joint {
+                    JointKind::Revolute { axis, .. } => vec3(&axis.into_inner()),
+                    _ => unreachable!("checked above"),
+                };
+                let limits = model.bodies[b].limits.map_or([f64::NEG_INFINITY, f64::INFINITY], |l| [l.lower, l.upper]);
+                joints.push(JointDof { name: name.clone(), body: b, dof: 0, link: link_id, axis_child: axis, limits });
+            }
+        }
+        let (mb, _) = world.multibody_joints.get_mut(root_joint).expect("just inserted");
+        for j in &mut joints {
+            j.dof = mb.link(j.link).expect("link exists").assembly_id();
+        }
+        // Start at q: the multibody's coordinates begin at zero; displace them to q and rerun
+        // its forward kinematics so bodies and coordinates agree.
+        let mut disp = vec![0.0; mb.ndofs()];
+        for (j, q) in joints.iter().zip(q_rad) {
+            disp[j.dof] = *q;
+        }
+        mb.apply_displacements(&disp);
+        // Rapier's joints damp at 0.1 N m s/rad by default; the actuator model owns all friction.
+        mb.damping_mut().fill(0.0);
+        mb.forward_kinematics(&world.bodies, true);
+        mb.update_rigid_bodies(&mut world.bodies, true);
+
+        // Collision shapes.
+        let member = groups(ROBOT, TERRAIN | OBJECT);
+        let shape = |c: ColliderBuilder| c.density(0.0).friction(shapes.robot_friction).friction_combine_rule(CoefficientCombineRule::Min).collision_groups(member);
+        let mut parts = Vec::new();
+        let [bx, by, bz] = shapes.body_size_m;
+        let c = world.colliders.insert_with_parent(shape(ColliderBuilder::cuboid(bx / 2.0, by / 2.0, bz / 2.0)), bodies[0], &mut world.bodies);
+        parts.push((c, Part::Body));
+        let mut feet = Vec::new();
+        for (k, &f) in robot.foot_frames.iter().enumerate() {
+            let frame = &model.frames[f];
+            let shin = frame.body;
+            let thigh = model.bodies[shin].parent.filter(|&t| t != 0).ok_or_else(|| WorldBuildError::FootNotOnLeg { foot: frame.name.clone() })?;
+            feet.push((shin, frame.body_X_frame));
+            let foot = vec3(&frame.body_X_frame.translation);
+            let up = if foot.length() > 0.0 { -foot.normalize() } else { Vector::Z };
+            let r = shapes.foot_radius_m;
+            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::ball(r)).translation(foot + up * r), bodies[shin], &mut world.bodies);
+            parts.push((c, Part::Foot(k)));
+            // The shin capsule stops two foot radii above the sole, so only the foot touches
+            // level ground.
+            let shin_end = foot + up * (2.0 * r + shapes.shin_radius_m);
+            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::capsule_from_endpoints(Vector::ZERO, shin_end, shapes.shin_radius_m)), bodies[shin], &mut world.bodies);
+            parts.push((c, Part::Shin));
+            let knee = vec3(&model.bodies[shin].parent_X_joint.translation);
+            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::capsule_from_endpoints(Vector::ZERO, knee, shapes.thigh_radius_m)), bodies[thigh], &mut world.bodies);
+            parts.push((c, Part::Thigh));
+        }
+        Ok(Self {
+            bodies,
+            parents: model.bodies.iter().map(|b| b.parent).collect(),
+            root_joint,
+            joints,
+            feet,
+            parts,
+            mass_kg: model.total_mass(),
+        })
+    }
+
+    /// The multibody.
+    pub fn multibody<'a>(&self, world: &'a PhysicsWorld) -> &'a Multibody {
+        world.multibody_joints.get(self.root_joint).expect("robot multibody").0
+    }
+
+    /// The multibody, mutably.
+    pub fn multibody_mut<'a>(&self, world: &'a mut PhysicsWorld) -> &'a mut Multibody {
+        world.multibody_joints.get_mut(self.root_joint).expect("robot multibody").0
+    }
+
+    /// Joint positions and velocities, bus order.
+    pub fn joint_state(&self, world: &PhysicsWorld, q: &mut [f64], qd: &mut [f64]) {
+        let mb = self.multibody(world);
+        let v = mb.generalized_velocity();
+        for (i, j) in self.joints.iter().enumerate() {
+            let link = mb.link(j.link).expect("link");
+            q[i] = link.joint().coords()[3];
+            qd[i] = v[j.dof];
+        }
+    }
+
+    /// Applies joint torques `tau` (bus order) for the next step: clears the robot's external
+    /// torques, then puts `+tau axis` on each child and `-tau axis` on its parent.
+    pub fn apply_joint_torques(&self, world: &mut PhysicsWorld, tau: &[f64]) {
+        for &h in &self.bodies {
+            world.bodies[h].reset_torques(true);
+        }
+        for (j, &t) in self.joints.iter().zip(tau) {
+            let child = self.bodies[j.body];
+            let axis_world = world.bodies[child].position().rotation * j.axis_child;
+            world.bodies[child].add_torque(axis_world * t, true);
+            if let Some(p) = self.parents[j.body] {
+                world.bodies[self.bodies[p]].add_torque(-axis_world * t, true);
+            }
+        }
+    }
+
+    /// World pose of model body `b`'s frame.
+    pub fn body_pose(&self, world: &PhysicsWorld, b: usize) -> Pose {
+        *world.bodies[self.bodies[b]].position()
+    }
+
+    /// World position of foot `k`'s frame (the sole).
+    pub fn foot_position(&self, world: &PhysicsWorld, k: usize) -> Vector {
+        let (b, x) = &self.feet[k];
+        self.body_pose(world, *b) * vec3(&x.translation)
+    }
+
+    /// Contact force the terrain and objects exert on robot collider `c` over the last step,
+    /// world frame, N: normal impulses plus friction, divided by the step.
+    pub fn contact_force(world: &PhysicsWorld, c: ColliderHandle) -> Vector {
+        let dt = world.integration_parameters.dt;
+        let mut total = Vector::ZERO;
+        for pair in world.narrow_phase.contact_pairs_with(c) {
+            let Some(rigid) = pair.contacts.rigid() else { continue };
+            // The solver's impulses push collider1 along -normal; flip for collider2.
+            let sign = if pair.collider1 == c { -1.0 } else { 1.0 };
+            for m in rigid.solver_manifolds() {
+                for p in &m.points {
+                    let d = &p.data;
+                    // The friction impulse's direction is only kept from the last substep
+                    // (`warmstart_tangent_world`); its size over the whole step is
+                    // `tangent_impulse`.
+                    let t = d.warmstart_tangent_world;
+                    let tangent = if t.length() > 0.0 { t.normalize() * d.tangent_impulse.norm() } else { Vector::ZERO };
+                    total += (m.data.normal * d.impulse + tangent) * sign;
+                }
+            }
+        }
+        total / dt
+    }
+
+    /// Deepest penetration of robot collider `c` into anything, m (zero when apart).
+    pub fn penetration(world: &PhysicsWorld, c: ColliderHandle) -> f64 {
+        let mut depth: f64 = 0.0;
+        for pair in world.narrow_phase.contact_pairs_with(c) {
+            if let Some((_, contact)) = pair.find_deepest_contact() {
+                depth = depth.max(-contact.dist);
+            }
+        }
+        depth
+    }
+
+    /// Whether robot collider `c` touches the terrain now.
+    pub fn touches_terrain(world: &PhysicsWorld, c: ColliderHandle) -> bool {
+        world.narrow_phase.contact_pairs_with(c).any(|pair| {
+            let other = if pair.collider1 == c { pair.collider2 } else { pair.collider1 };
+            let terrain = world.colliders.get(other).is_some_and(|o| o.collision_groups().memberships.contains(TERRAIN));
+            terrain && pair.has_any_active_contact()
+        })
+    }
+}
