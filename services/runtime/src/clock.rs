@@ -98,7 +98,8 @@ mod tests {
         let mut t = PeriodicTimer::new(1_000_000);
         let first = t.wait();
         let second = t.wait();
-        assert_eq!(second.scheduled_ns - first.scheduled_ns, 1_000_000 * (1 + second.missed));
+        // The second tick is scheduled after the periods the first one overran, if any.
+        assert_eq!(second.scheduled_ns - first.scheduled_ns, 1_000_000 * (1 + first.missed));
         assert!(second.woke_ns >= second.scheduled_ns);
     }
 }
