@@ -24,6 +24,18 @@ pub struct LaunchFile {
     /// time from a death to its notice far below the 100 ms the brief allows.
     #[serde(default = "default_housekeeping_period_s")]
     pub housekeeping_period_s: f64,
+    /// How long a hot-swap waits for the replacement to publish every channel before it is
+    /// abandoned, s.
+    #[serde(default = "default_swap_timeout_s")]
+    pub swap_timeout_s: f64,
+    /// Period of the scan for dead nodes the supervisor did not start (their stale shared
+    /// memory is removed), s.
+    #[serde(default = "default_dead_node_scan_period_s")]
+    pub dead_node_scan_period_s: f64,
+    /// Period at which the e-stop state is repeated, s (a restarted motor-driver learns it
+    /// within one period).
+    #[serde(default = "default_estop_period_s")]
+    pub estop_period_s: f64,
     /// The processes, started in this order and stopped in reverse.
     #[serde(default, rename = "process")]
     pub processes: Vec<ProcessEntry>,
@@ -31,6 +43,15 @@ pub struct LaunchFile {
 
 fn default_health_rate_hz() -> f64 {
     10.0
+}
+fn default_swap_timeout_s() -> f64 {
+    10.0
+}
+fn default_dead_node_scan_period_s() -> f64 {
+    1.0
+}
+fn default_estop_period_s() -> f64 {
+    0.1
 }
 fn default_housekeeping_period_s() -> f64 {
     0.005
@@ -152,6 +173,9 @@ impl ValidateConfig for LaunchFile {
         cairn_runtime::Deployment::new(&self.deployment).map_err(|e| ConfigValueError::new("deployment", e.reason))?;
         positive("health_rate_hz", self.health_rate_hz)?;
         positive("housekeeping_period_s", self.housekeeping_period_s)?;
+        positive("swap_timeout_s", self.swap_timeout_s)?;
+        positive("dead_node_scan_period_s", self.dead_node_scan_period_s)?;
+        positive("estop_period_s", self.estop_period_s)?;
         if self.processes.len() > shared_types::MAX_PROCESSES {
             return Err(ConfigValueError::new("process", format!("at most {} processes are supported", shared_types::MAX_PROCESSES)));
         }
@@ -258,6 +282,12 @@ pub struct Launch {
     pub health_period_ns: u64,
     /// Housekeeping period, ns.
     pub housekeeping_period_ns: u64,
+    /// Hot-swap timeout, ns.
+    pub swap_timeout_ns: u64,
+    /// Dead-node scan period, ns.
+    pub dead_node_scan_period_ns: u64,
+    /// E-stop repeat period, ns.
+    pub estop_period_ns: u64,
     /// Processes in launch order.
     pub processes: Vec<ProcessSpec>,
 }
@@ -300,6 +330,9 @@ impl Launch {
             deployment: file.deployment,
             health_period_ns: (1e9 / file.health_rate_hz) as u64,
             housekeeping_period_ns: (file.housekeeping_period_s * 1e9) as u64,
+            swap_timeout_ns: (file.swap_timeout_s * 1e9) as u64,
+            dead_node_scan_period_ns: (file.dead_node_scan_period_s * 1e9) as u64,
+            estop_period_ns: (file.estop_period_s * 1e9) as u64,
             processes,
         })
     }

@@ -30,12 +30,6 @@ use tracing::{error, info, warn};
 use crate::launch::Launch;
 use crate::table::{ExitDecision, Table, WatchEvent};
 
-/// How long a hot-swap waits for the replacement to publish before giving up.
-pub const SWAP_TIMEOUT_NS: u64 = 10_000_000_000;
-/// How often the supervisor scans for dead nodes it did not start, ns.
-const DEAD_NODE_SCAN_NS: u64 = 1_000_000_000;
-/// E-stop repeat period, ns (latecomers learn the state within it).
-const ESTOP_PERIOD_NS: u64 = 100_000_000;
 
 /// Running the supervisor failed.
 #[derive(Debug, thiserror::Error)]
@@ -71,6 +65,7 @@ struct Shell<'a> {
     estop_pub: Publisher<EStop>,
     replies: Publisher<SupervisorReply>,
     swaps: Vec<Swap>,
+    swap_timeout_ns: u64,
     dirty: bool,
     observed: Box<SupervisorHealth>,
 }
@@ -232,10 +227,10 @@ impl Shell<'_> {
                 let msg = format!("swapped {} -> {}", self.table.processes[old].spec.entry.name, self.table.processes[new].spec.entry.name);
                 self.swaps.remove(k);
                 self.reply(id, true, &msg);
-            } else if now.saturating_sub(s.since_ns) > SWAP_TIMEOUT_NS || self.table.processes[new].pid.is_none() {
+            } else if now.saturating_sub(s.since_ns) > self.swap_timeout_ns || self.table.processes[new].pid.is_none() {
                 self.swaps.remove(k);
                 self.stop(new, now);
-                let msg = format!("swap abandoned: {} did not publish every channel within 10 s", self.table.processes[new].spec.entry.name);
+                let msg = format!("swap abandoned: {} did not publish every channel within {} s", self.table.processes[new].spec.entry.name, self.swap_timeout_ns as f64 * 1e-9);
                 self.reply(id, false, &msg);
             } else {
                 k += 1;
@@ -282,6 +277,7 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
         estop_pub: runtime.publisher(&ESTOP)?,
         replies: runtime.publisher(&SUPERVISOR_REPLY)?,
         swaps: Vec::new(),
+        swap_timeout_ns: launch.swap_timeout_ns,
         dirty: true,
         observed: bytemuck::allocation::zeroed_box(),
     };
@@ -309,7 +305,7 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
     let mut next_housekeeping = now;
     let mut next_health = now;
     let mut next_estop = now;
-    let mut next_dead_scan = now + DEAD_NODE_SCAN_NS;
+    let mut next_dead_scan = now + launch.dead_node_scan_period_ns;
     let mut events = Vec::new();
     shell.table.roll_rates(now);
 
@@ -361,7 +357,7 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
             if found > 0 {
                 warn!("found {found} dead node(s) not started by this supervisor; removed the resources of {cleaned}");
             }
-            next_dead_scan = now + DEAD_NODE_SCAN_NS;
+            next_dead_scan = now + launch.dead_node_scan_period_ns;
         }
         let periodic = now >= next_health;
         if periodic {
@@ -373,7 +369,7 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
         }
         if now >= next_estop || shell.dirty {
             shell.publish_estop()?;
-            next_estop = now + ESTOP_PERIOD_NS;
+            next_estop = now + launch.estop_period_ns;
         }
     }
 
