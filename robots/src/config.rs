@@ -97,6 +97,15 @@ pub struct ActuatorAssignment {
     pub bus: u8,
     /// Device id on that bus.
     pub bus_id: u8,
+    /// Sign from motor to joint: +1 when the motor turns the joint's positive way, -1 when it is
+    /// mounted mirrored. Default +1 (no mirroring), the motor-driver applies it to position,
+    /// velocity and torque.
+    #[serde(default = "default_direction")]
+    pub direction: i8,
+}
+
+fn default_direction() -> i8 {
+    1
 }
 
 /// Nominal standing posture.
@@ -214,6 +223,9 @@ impl RobotConfig {
             let t = self.actuator_types.get(&a.actuator_type).ok_or_else(|| {
                 invalid(format!("{key}.actuator_type"), format!("`{}` is not a key of actuator_types", a.actuator_type))
             })?;
+            if a.direction != 1 && a.direction != -1 {
+                return Err(invalid(format!("{key}.direction"), format!("must be 1 or -1, got {}", a.direction)));
+            }
             if !ids.insert((a.bus, a.bus_id)) {
                 return Err(invalid(format!("{key}.bus_id"), format!("bus {} id {} is used twice", a.bus, a.bus_id)));
             }

@@ -110,3 +110,19 @@ fn a_missing_config_file_names_the_path() {
     assert!(matches!(err, RobotLoadError::Config(RobotConfigLoadError::Io { .. })));
     assert!(err.to_string().contains("/nonexistent/robot.toml"), "{err}");
 }
+
+#[test]
+fn a_motor_direction_other_than_plus_or_minus_one_is_an_error_naming_the_key() {
+    let text = llama_toml().replacen("bus = 0\nbus_id = 2\n", "bus = 0\nbus_id = 2\ndirection = 0\n", 1);
+    let err = validate(&text).unwrap_err();
+    assert_eq!(err.to_string(), "robot config key `actuators.fl_hip_pitch.direction`: must be 1 or -1, got 0");
+}
+
+#[test]
+fn a_mirrored_motor_loads_with_direction_minus_one_and_others_default_to_plus_one() {
+    let text = llama_toml().replacen("bus = 0\nbus_id = 2\n", "bus = 0\nbus_id = 2\ndirection = -1\n", 1);
+    validate(&text).unwrap();
+    let cfg = RobotConfig::from_toml_str(&text, "test.toml").unwrap();
+    assert_eq!(cfg.actuators["fl_hip_pitch"].direction, -1);
+    assert_eq!(cfg.actuators["fl_knee"].direction, 1);
+}

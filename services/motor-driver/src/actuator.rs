@@ -1,10 +1,17 @@
 //! The map between joints and motors: where each motor sits on which bus, and how joint-side set
-//! points and readings become the motor-side values its MIT frames carry (gear ratio and
-//! direction).
+//! points and readings become the values its MIT frames carry (direction, and the gear ratio when
+//! the frames are at the motor side).
 //!
 //! The robot TOML gives the MIT ranges at the joint side (`actuator_types.*.mit`, chosen to cover
-//! the joint's torque and speed limits). A frame carries motor-side values: the motor turns
-//! `gear_ratio` times for one joint turn and gives `1 / gear_ratio` of the joint torque, so
+//! the joint's torque and speed limits). Which side the frames are at depends on the motor
+//! controller's firmware ([`WireSide`]):
+//!
+//! - `joint` (default): the controller reports at the actuator output, after its gearbox, as the
+//!   Mini Cheetah firmware and the simulator's motors do. The TOML's ranges are the wire's;
+//!   only the direction applies.
+//! - `motor`: a bare MIT controller on the rotor, behind a gearbox it knows nothing of. The
+//!   rotor turns `gear_ratio` times for one joint turn and gives `1 / gear_ratio` of the joint
+//!   torque:
 //!
 //! | quantity | motor side |
 //! | --- | --- |
@@ -12,17 +19,29 @@
 //! | torque | `direction * joint / gear_ratio` |
 //! | kp, kd | `joint / gear_ratio^2` |
 //!
-//! and the motor-side ranges are the joint ranges mapped the same way. Because the map is linear,
-//! a field's quantisation step is the same fraction of its range on both sides, so a joint-side
-//! round trip is within one joint-side step. Both ends of the bus use this module: the driver
-//! ([`Actuator::command_to_motor`], [`Actuator::reply_to_joint`]) and the simulator's motors
-//! ([`Actuator::command_to_joint`], [`Actuator::reading_to_motor`]), so they cannot disagree.
+//! and the wire ranges are the joint ranges mapped the same way. The map is linear, so a field's
+//! quantisation step is the same fraction of its range on both sides and a joint-side round
+//! trip is within one joint-side step. Both ends of the bus can use this module: the driver
+//! ([`Actuator::command_to_motor`], [`Actuator::reply_to_joint`]) and a simulated motor
+//! ([`Actuator::command_to_joint`], [`Actuator::reading_to_motor`]).
 //!
 //! This module owns no safety logic and no I/O.
 
 use cairn_robots::config::RobotConfig;
 
 use crate::mit::{MitCommand, MitReply, MitScale, Range};
+
+/// Which side of the gearbox the MIT frames' values are at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WireSide {
+    /// At the joint (the controller applies its gear ratio itself); the default, as the
+    /// robot TOML's ranges and the simulator's motors are joint side.
+    #[default]
+    Joint,
+    /// At the rotor: the driver maps through the gear ratio.
+    Motor,
+}
 
 /// A joint-side reading of one motor: what a reply frame says about the joint.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -46,11 +65,13 @@ pub struct Actuator {
     pub can_id: u8,
     /// Motor turns per joint turn.
     pub gear_ratio: f64,
+    /// Which side the frames are at.
+    pub wire: WireSide,
     /// +1 or -1, motor to joint.
     pub direction: f64,
     /// The MIT ranges at the joint side, as configured.
     pub joint_scale: MitScale,
-    /// The MIT ranges at the motor side: what the frames encode.
+    /// The MIT ranges the frames encode (at the side `wire` says).
     pub motor_scale: MitScale,
 }
 
@@ -98,8 +119,11 @@ fn map_range(r: Range, factor: f64) -> Range {
 
 impl Actuator {
     /// An actuator with the given joint-side ranges.
-    pub fn new(joint: &str, bus: u8, can_id: u8, gear_ratio: f64, direction: f64, joint_scale: MitScale) -> Self {
-        let n = gear_ratio;
+    pub fn new(joint: &str, bus: u8, can_id: u8, gear_ratio: f64, direction: f64, joint_scale: MitScale, wire: WireSide) -> Self {
+        let n = match wire {
+            WireSide::Joint => 1.0,
+            WireSide::Motor => gear_ratio,
+        };
         let motor_scale = MitScale {
             position_rad: map_range(joint_scale.position_rad, direction * n),
             velocity_rad_s: map_range(joint_scale.velocity_rad_s, direction * n),
@@ -107,11 +131,11 @@ impl Actuator {
             kd_nms_per_rad: map_range(joint_scale.kd_nms_per_rad, 1.0 / (n * n)),
             torque_nm: map_range(joint_scale.torque_nm, direction / n),
         };
-        Self { joint: joint.to_string(), bus, can_id, gear_ratio, direction, joint_scale, motor_scale }
+        Self { joint: joint.to_string(), bus, can_id, gear_ratio, wire, direction, joint_scale, motor_scale }
     }
 
-    /// One actuator per joint of `config.bus_joint_order`, in that order.
-    pub fn from_robot(config: &RobotConfig) -> Result<Vec<Actuator>, ActuatorMapError> {
+    /// One actuator per joint of `config.bus_joint_order`, in that order, frames at `wire`.
+    pub fn from_robot(config: &RobotConfig, wire: WireSide) -> Result<Vec<Actuator>, ActuatorMapError> {
         if config.bus_joint_order.len() > shared_types::MAX_JOINTS {
             return Err(ActuatorMapError::TooManyJoints { count: config.bus_joint_order.len(), max: shared_types::MAX_JOINTS });
         }
@@ -133,14 +157,22 @@ impl Actuator {
                     torque_nm: r(t.mit.torque_range_nm),
                 };
                 scale.validate().map_err(|field| ActuatorMapError::BadRange { actuator_type: a.actuator_type.clone(), field })?;
-                Ok(Actuator::new(joint, a.bus, a.bus_id, t.gear_ratio, f64::from(a.direction), scale))
+                Ok(Actuator::new(joint, a.bus, a.bus_id, t.gear_ratio, f64::from(a.direction), scale, wire))
             })
             .collect()
     }
 
-    /// A joint-side set point as the motor-side command its frame carries.
+    /// Wire units per joint unit of position (1 at the joint side, the gear ratio at the rotor).
+    fn ratio(&self) -> f64 {
+        match self.wire {
+            WireSide::Joint => 1.0,
+            WireSide::Motor => self.gear_ratio,
+        }
+    }
+
+    /// A joint-side set point as the command its frame carries.
     pub fn command_to_motor(&self, joint: &MitCommand) -> MitCommand {
-        let (n, d) = (self.gear_ratio, self.direction);
+        let (n, d) = (self.ratio(), self.direction);
         MitCommand {
             position_rad: d * n * joint.position_rad,
             velocity_rad_s: d * n * joint.velocity_rad_s,
@@ -150,9 +182,9 @@ impl Actuator {
         }
     }
 
-    /// A decoded motor-side command back at the joint side (the simulated motor's view).
+    /// A decoded command back at the joint side (the simulated motor's view).
     pub fn command_to_joint(&self, motor: &MitCommand) -> MitCommand {
-        let (n, d) = (self.gear_ratio, self.direction);
+        let (n, d) = (self.ratio(), self.direction);
         MitCommand {
             position_rad: d * motor.position_rad / n,
             velocity_rad_s: d * motor.velocity_rad_s / n,
@@ -162,15 +194,15 @@ impl Actuator {
         }
     }
 
-    /// A decoded motor-side reply at the joint side.
+    /// A decoded reply at the joint side.
     pub fn reply_to_joint(&self, reply: &MitReply) -> JointReading {
-        let (n, d) = (self.gear_ratio, self.direction);
+        let (n, d) = (self.ratio(), self.direction);
         JointReading { q_rad: d * reply.position_rad / n, qd_rad_s: d * reply.velocity_rad_s / n, tau_nm: d * reply.torque_nm * n }
     }
 
-    /// A joint-side reading as the motor-side reply a motor sends (the simulated motor's side).
+    /// A joint-side reading as the reply a motor sends (the simulated motor's side).
     pub fn reading_to_motor(&self, reading: &JointReading) -> MitReply {
-        let (n, d) = (self.gear_ratio, self.direction);
+        let (n, d) = (self.ratio(), self.direction);
         MitReply {
             motor_id: self.can_id,
             position_rad: d * n * reading.q_rad,
@@ -189,29 +221,40 @@ mod tests {
     fn llama() -> Vec<Actuator> {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/llama/llama.toml");
         let cfg = RobotConfig::from_file(std::path::Path::new(path)).expect("llama.toml parses");
-        Actuator::from_robot(&cfg).expect("llama actuators")
+        Actuator::from_robot(&cfg, WireSide::Joint).expect("llama actuators")
     }
 
     fn within(a: f64, b: f64, step: f64) -> bool {
         (a - b).abs() <= step * (1.0 + 1e-9)
     }
 
+    fn with(a: &Actuator, direction: f64, wire: WireSide) -> Actuator {
+        Actuator::new(&a.joint, a.bus, a.can_id, a.gear_ratio, direction, a.joint_scale, wire)
+    }
+
     #[test]
-    fn the_llama_map_has_twelve_motors_in_bus_order_with_motor_side_ranges_through_the_gear() {
+    fn the_llama_map_has_twelve_motors_in_bus_order_with_the_toml_ranges_on_the_wire() {
         let a = llama();
         assert_eq!(a.len(), 12);
         assert_eq!((a[2].joint.as_str(), a[2].bus, a[2].can_id), ("fl_knee", 0, 3));
         assert_eq!((a[6].joint.as_str(), a[6].bus, a[6].can_id), ("hl_hip_roll", 1, 1));
-        // Joint torque +-180 N m through a 9:1 gear is +-20 N m at the motor, position +-12.5 rad
-        // is +-112.5 rad of rotor travel.
-        assert_eq!(a[0].motor_scale.torque_nm, Range::new(-20.0, 20.0));
-        assert_eq!(a[0].motor_scale.position_rad, Range::new(-112.5, 112.5));
-        assert!((a[0].motor_scale.kp_nm_per_rad.max - 500.0 / 81.0).abs() < 1e-12);
+        assert_eq!(a[0].motor_scale, a[0].joint_scale);
+        assert_eq!(a[0].joint_scale.torque_nm, Range::new(-180.0, 180.0));
+    }
+
+    #[test]
+    fn motor_side_frames_carry_rotor_values_through_the_gear() {
+        let a = with(&llama()[0], 1.0, WireSide::Motor);
+        // Joint torque +-180 N m through a 9:1 gear is +-20 N m at the rotor, position +-12.5 rad
+        // is +-112.5 rad of rotor travel, stiffness 500 N m/rad is 500/81 at the rotor.
+        assert_eq!(a.motor_scale.torque_nm, Range::new(-20.0, 20.0));
+        assert_eq!(a.motor_scale.position_rad, Range::new(-112.5, 112.5));
+        assert!((a.motor_scale.kp_nm_per_rad.max - 500.0 / 81.0).abs() < 1e-12);
     }
 
     #[test]
     fn a_mirrored_motor_flips_position_velocity_and_torque_but_not_gains() {
-        let a = Actuator::new("j", 0, 1, 9.0, -1.0, MitScale::MINI_CHEETAH);
+        let a = Actuator::new("j", 0, 1, 9.0, -1.0, MitScale::MINI_CHEETAH, WireSide::Motor);
         let joint = MitCommand { position_rad: 0.5, velocity_rad_s: -2.0, kp_nm_per_rad: 81.0, kd_nms_per_rad: 8.1, torque_nm: 9.0 };
         let m = a.command_to_motor(&joint);
         assert_eq!((m.position_rad, m.velocity_rad_s, m.kp_nm_per_rad, m.torque_nm), (-4.5, 18.0, 1.0, -1.0));
@@ -224,11 +267,10 @@ mod tests {
         // Acceptance 1 over the LLAMA ranges of the robot TOML, through gear and direction.
         #[test]
         fn a_llama_joint_command_round_trips_through_the_frame_within_one_joint_side_step(
-            joint in 0usize..12, mirrored in any::<bool>(),
+            joint in 0usize..12, mirrored in any::<bool>(), rotor in any::<bool>(),
             p in -12.5f64..12.5, v in -25.0f64..25.0, kp in 0.0f64..500.0, kd in 0.0f64..5.0, t in -180.0f64..180.0,
         ) {
-            let base = &llama()[joint];
-            let a = Actuator::new(&base.joint, base.bus, base.can_id, base.gear_ratio, if mirrored { -1.0 } else { 1.0 }, base.joint_scale);
+            let a = with(&llama()[joint], if mirrored { -1.0 } else { 1.0 }, if rotor { WireSide::Motor } else { WireSide::Joint });
             let cmd = MitCommand { position_rad: p, velocity_rad_s: v, kp_nm_per_rad: kp, kd_nms_per_rad: kd, torque_nm: t };
             let f = encode_command(&a.motor_scale, a.bus, u32::from(a.can_id), &a.command_to_motor(&cmd)).unwrap();
             let MitFrame::Command(m) = decode_command(&a.motor_scale, u32::from(a.can_id), &f).unwrap() else { panic!("special") };
@@ -243,9 +285,10 @@ mod tests {
 
         #[test]
         fn a_llama_joint_reading_round_trips_through_the_reply_within_one_joint_side_step(
-            joint in 0usize..12, q in -12.5f64..12.5, qd in -25.0f64..25.0, tau in -180.0f64..180.0,
+            joint in 0usize..12, mirrored in any::<bool>(), rotor in any::<bool>(),
+            q in -12.5f64..12.5, qd in -25.0f64..25.0, tau in -180.0f64..180.0,
         ) {
-            let a = &llama()[joint];
+            let a = &with(&llama()[joint], if mirrored { -1.0 } else { 1.0 }, if rotor { WireSide::Motor } else { WireSide::Joint });
             let r = JointReading { q_rad: q, qd_rad_s: qd, tau_nm: tau };
             let f = encode_reply(&a.motor_scale, a.bus, 0, &a.reading_to_motor(&r)).unwrap();
             let m = decode_reply(&a.motor_scale, &f).unwrap();
@@ -258,8 +301,10 @@ mod tests {
         }
 
         #[test]
-        fn a_llama_command_beyond_the_ranges_saturates_at_the_joint_side_ends(x in prop_oneof![-1e9f64..-500.0, 500.0f64..1e9]) {
-            let a = &llama()[4];
+        fn a_llama_command_beyond_the_ranges_saturates_at_the_joint_side_ends(
+            x in prop_oneof![-1e9f64..-500.0, 500.0f64..1e9], mirrored in any::<bool>(), rotor in any::<bool>(),
+        ) {
+            let a = &with(&llama()[4], if mirrored { -1.0 } else { 1.0 }, if rotor { WireSide::Motor } else { WireSide::Joint });
             let cmd = MitCommand { position_rad: x, velocity_rad_s: x, kp_nm_per_rad: x, kd_nms_per_rad: x, torque_nm: x };
             let f = encode_command(&a.motor_scale, a.bus, u32::from(a.can_id), &a.command_to_motor(&cmd)).unwrap();
             let MitFrame::Command(m) = decode_command(&a.motor_scale, u32::from(a.can_id), &f).unwrap() else { panic!("special") };

@@ -12,7 +12,7 @@ use cairn_robots::config::{load_robot, RobotLoadError};
 use cairn_runtime::config::{ConfigLoadError, ConfigValueError, ValidateConfig};
 use serde::Deserialize;
 
-use crate::actuator::{Actuator, ActuatorMapError};
+use crate::actuator::{Actuator, ActuatorMapError, WireSide};
 use crate::core::{DriverParams, JointLimits};
 
 /// Which bus the driver talks over.
@@ -50,6 +50,12 @@ pub struct DriverConfig {
     /// Bus backend. Default `sim`.
     #[serde(default)]
     pub backend: Backend,
+    /// Which side of the gearbox the motor controllers' frames are at. Default `joint`: the
+    /// robot TOML's MIT ranges are joint side, as the Mini Cheetah firmware reports at the
+    /// actuator output, and the simulator's motors do the same; `motor` for bare controllers on
+    /// the rotor (the driver then maps through `gear_ratio`). Must match the firmware.
+    #[serde(default)]
+    pub frame_side: WireSide,
     /// SocketCAN interface per bus index. Default `["can0", "can1"]`: the robot config puts the
     /// front legs on bus 0 and the hind legs on bus 1.
     #[serde(default = "default_interfaces")]
@@ -214,7 +220,7 @@ impl DriverSetup {
         let config: DriverConfig = cairn_runtime::config::load(path)?;
         let robot_path = path.parent().unwrap_or(Path::new(".")).join(&config.robot_config);
         let robot = load_robot(&robot_path, None)?;
-        let actuators = Actuator::from_robot(&robot.config)?;
+        let actuators = Actuator::from_robot(&robot.config, config.frame_side)?;
         let invalid = |source| DriverConfigLoadError::Invalid { path: path.to_path_buf(), source };
         let names: Vec<&str> = actuators.iter().map(|a| a.joint.as_str()).collect();
         for joint in config.limits.keys() {

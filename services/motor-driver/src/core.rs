@@ -238,6 +238,8 @@ impl Driver {
     }
 
     /// One control cycle.
+    // Indexing by joint reads several per-joint arrays in step; iterators would hide that.
+    #[allow(clippy::needless_range_loop)]
     pub fn step(&mut self, input: &DriverInput<'_>, out: &mut DriverOutput) {
         let n = self.motors();
         self.counters.cycles += 1;
