@@ -1,1 +1,28 @@
-//! placeholder
+//! # cairn-sim: the simulated robot
+//!
+//! Stands in for the robot and its sensors on a machine with no robot, and is the default of
+//! the demo and of every closed-loop test. It publishes what hardware would: motor replies as
+//! raw MIT-mode CAN frames (answering the motor-driver's command frames through the one shared
+//! codec), IMU samples with noise and bias, LIDAR sweeps from ray casts; and, for tests and
+//! evaluation only, ground truth, which no controller may read.
+//!
+//! - [`sim`]: the pure core, [`Sim::step`] (time injected, one seeded RNG, deterministic).
+//! - [`world`]: rapier3d-f64 physics: the URDF robot as a multibody, terrain from a course.
+//! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers.
+//! - [`imu`], [`lidar`]: sensors.
+//! - [`course`]: course files, their seeded variants, top-view pictures.
+//! - [`config`]: `sim.toml`; [`run`]: the process shell (channels and clocks).
+#![warn(missing_docs)]
+
+pub mod actuator;
+pub mod config;
+pub mod course;
+pub mod imu;
+pub mod lidar;
+pub mod motor;
+pub mod sim;
+pub mod world;
+
+pub use config::SimConfig;
+pub use course::Course;
+pub use sim::{Sim, SimBuildError, SimOutput};

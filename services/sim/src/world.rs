@@ -61,7 +61,7 @@ pub enum WorldBuildError {
 }
 
 /// A nalgebra vector as rapier's.
-pub fn vec3(v: &nalgebra::Vector3<f64>) -> Vector {
+pub fn vec3(v: &::nalgebra::Vector3<f64>) -> Vector {
     Vector::new(v.x, v.y, v.z)
 }
 
@@ -83,12 +83,16 @@ fn groups(member: Group, filter: Group) -> InteractionGroups {
 
 /// Rapier's integration parameters for `physics` at step `dt_s`. Contact recycling is off:
 /// it keeps contact depths stale while a pair moves little, and ground truth reports them.
+/// Friction is solved in the biased pass as well (see the measurement below).
 pub fn integration_parameters(physics: &PhysicsConfig, dt_s: f64) -> IntegrationParameters {
     let mut p = IntegrationParameters { dt: dt_s, ..IntegrationParameters::default() };
     p.num_solver_iterations = physics.substeps as usize;
     p.contact_softness = SpringCoefficients::new(physics.contact_natural_frequency_hz, physics.contact_damping_ratio);
     p.static_contact_softness = p.contact_softness;
     p.contact_recycling = false;
+    // Friction in the biased pass too: without it a standing robot's feet crept 0.45 mm in 6 s
+    // (friction only cancels velocity, never the drift); with it, 7 um.
+    p.friction_in_bias_pass = true;
     p
 }
 
@@ -151,6 +155,30 @@ pub fn terrain_only<'a>() -> QueryFilter<'a> {
 pub fn terrain_height(world: &PhysicsWorld, x: f64, y: f64, from_z: f64) -> Option<f64> {
     let ray = Ray::new(Vector::new(x, y, from_z), Vector::new(0.0, 0.0, -1.0));
     world.cast_ray(&ray, 1.0e3, true, terrain_only()).map(|(_, t)| from_z - t)
+}
+
+/// Applies torque `tau` about a revolute joint whose axis is `axis_child` in the child's frame:
+/// `+tau axis` on the child and `-tau axis` on the parent (none for a fixed parent), which the
+/// multibody projects onto exactly `tau` on the joint's coordinate and nothing else.
+pub fn apply_joint_torque(bodies: &mut RigidBodySet, parent: Option<RigidBodyHandle>, child: RigidBodyHandle, axis_child: Vector, tau: f64) {
+    let axis_world = bodies[child].position().rotation * axis_child;
+    bodies[child].add_torque(axis_world * tau, true);
+    if let Some(p) = parent {
+        bodies[p].add_torque(-axis_world * tau, true);
+    }
+}
+
+/// Adds a free dynamic box (an object, not terrain) at `pose` with half extents `half_m`,
+/// mass `mass_kg` and friction `friction`. For tests and scenes.
+pub fn add_free_box(world: &mut PhysicsWorld, pose: Pose, half_m: Vector, mass_kg: f64, friction: f64) -> RigidBodyHandle {
+    let rb = world.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).can_sleep(false));
+    let c = ColliderBuilder::cuboid(half_m.x, half_m.y, half_m.z)
+        .mass(mass_kg)
+        .friction(friction)
+        .friction_combine_rule(CoefficientCombineRule::Min)
+        .collision_groups(groups(OBJECT, Group::ALL));
+    world.colliders.insert_with_parent(c, rb, &mut world.bodies);
+    rb
 }
 
 /// What a robot collider is, for contact reports.
@@ -264,11 +292,9 @@ impl RobotPhysics {
         let root_joint = root_joint.ok_or(WorldBuildError::TooMany { what: "joints (none)", got: 0, max: 0 })?;
         let mut joints = Vec::with_capacity(n);
         {
-            let (mb, _) = world.multibody_joints.get_mut(root_joint).expect("just inserted");
             for name in &robot.config.bus_joint_order {
                 let b = model.body_of_joint(name).expect("config validated against the model");
                 let link_id = world.multibody_joints.rigid_body_link(bodies[b]).expect("every joint body is a link").id;
-                let _ = &mb;
                 let axis = match model.bodies[b].joint {
                     JointKind::Revolute { axis, .. } => vec3(&axis.into_inner()),
                     _ => unreachable!("checked above"),
@@ -331,6 +357,16 @@ impl RobotPhysics {
         })
     }
 
+    /// The lowest point of any foot sphere, world z, m.
+    pub fn lowest_foot_z(&self, world: &PhysicsWorld) -> f64 {
+        self.parts
+            .iter()
+            .filter(|(_, p)| matches!(p, Part::Foot(_)))
+            .filter_map(|(c, _)| world.colliders.get(*c))
+            .map(|c| c.compute_aabb().mins.z)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The multibody.
     pub fn multibody<'a>(&self, world: &'a PhysicsWorld) -> &'a Multibody {
         world.multibody_joints.get(self.root_joint).expect("robot multibody").0
@@ -353,18 +389,14 @@ impl RobotPhysics {
     }
 
     /// Applies joint torques `tau` (bus order) for the next step: clears the robot's external
-    /// torques, then puts `+tau axis` on each child and `-tau axis` on its parent.
+    /// torques, then applies each joint's torque with [`apply_joint_torque`].
     pub fn apply_joint_torques(&self, world: &mut PhysicsWorld, tau: &[f64]) {
         for &h in &self.bodies {
             world.bodies[h].reset_torques(true);
         }
         for (j, &t) in self.joints.iter().zip(tau) {
-            let child = self.bodies[j.body];
-            let axis_world = world.bodies[child].position().rotation * j.axis_child;
-            world.bodies[child].add_torque(axis_world * t, true);
-            if let Some(p) = self.parents[j.body] {
-                world.bodies[self.bodies[p]].add_torque(-axis_world * t, true);
-            }
+            let parent = self.parents[j.body].map(|p| self.bodies[p]);
+            apply_joint_torque(&mut world.bodies, parent, self.bodies[j.body], j.axis_child, t);
         }
     }
 
@@ -385,10 +417,9 @@ impl RobotPhysics {
         let dt = world.integration_parameters.dt;
         let mut total = Vector::ZERO;
         for pair in world.narrow_phase.contact_pairs_with(c) {
-            let Some(rigid) = pair.contacts.rigid() else { continue };
             // The solver's impulses push collider1 along -normal; flip for collider2.
             let sign = if pair.collider1 == c { -1.0 } else { 1.0 };
-            for m in rigid.solver_manifolds() {
+            for m in pair.solver_manifolds() {
                 for p in &m.points {
                     let d = &p.data;
                     // The friction impulse's direction is only kept from the last substep

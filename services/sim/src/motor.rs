@@ -1,0 +1,157 @@
+//! The simulated motor controllers on the simulated CAN buses: each decodes the command frames
+//! addressed to it with the motor-driver's own MIT codec and answers with a reply frame, as the
+//! reference firmware does.
+//!
+//! Owns each motor's protocol state (motor mode, zero offset, last command) and the bus
+//! counters. It does not move anything: [`SimMotor::torque`] turns a command into a requested
+//! torque, and the simulator applies it.
+//!
+//! Behaviour, as the Mini Cheetah firmware: a motor starts outside motor mode and gives no
+//! torque; `enter` starts it, `exit` stops it, `set zero` makes the present position zero. It
+//! answers every frame it accepts (commands and special frames) with its position, velocity
+//! and current-sensed torque. A frame for no motor on its bus, of the wrong length or with an
+//! extended id is ignored and counted. A motor keeps its last command when a period brings none
+//! (counted as missed while in motor mode).
+
+use cairn_motor_driver::mit::{self, MitCommand, MitFrame, MitReply, MitScale, MitSpecial};
+use shared_types::CanFrame;
+
+/// One simulated motor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimMotor {
+    /// Bus index.
+    pub bus: u8,
+    /// CAN id of its command frames, and the motor id in its replies.
+    pub id: u8,
+    /// Field ranges.
+    pub scale: MitScale,
+    /// In motor mode (torque on).
+    pub enabled: bool,
+    /// Joint position that reads as zero, rad.
+    pub zero_offset_rad: f64,
+    /// The command in force.
+    pub command: Option<MitCommand>,
+    got_command: bool,
+}
+
+/// Bus counters since start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BusStats {
+    /// Frames accepted (commands and special frames).
+    pub accepted: u64,
+    /// Replies sent.
+    pub replies: u64,
+    /// Frames addressed to no motor on their bus.
+    pub unknown_id: u64,
+    /// Frames a motor refused (wrong length, extended id).
+    pub malformed: u64,
+    /// Periods in which a motor in motor mode received no command.
+    pub missed_commands: u64,
+}
+
+/// What a motor measured, at the joint, before its reply is encoded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    /// Encoder position, rad (joint side, before the zero offset).
+    pub position_rad: f64,
+    /// Velocity, rad/s.
+    pub velocity_rad_s: f64,
+    /// Torque from motor current, N m (friction not included).
+    pub torque_nm: f64,
+}
+
+impl SimMotor {
+    /// A motor at rest, outside motor mode.
+    pub fn new(bus: u8, id: u8, scale: MitScale) -> Self {
+        Self { bus, id, scale, enabled: false, zero_offset_rad: 0.0, command: None, got_command: false }
+    }
+
+    /// The torque the command asks for at measured position `q_rad` (joint side, before the
+    /// zero offset) and velocity `qd_rad_s`: `kp (p - q) + kd (v - qd) + tau`; zero outside
+    /// motor mode.
+    pub fn torque(&self, q_rad: f64, qd_rad_s: f64) -> f64 {
+        match (self.enabled, &self.command) {
+            (true, Some(c)) => {
+                let q = q_rad - self.zero_offset_rad;
+                c.kp_nm_per_rad * (c.position_rad - q) + c.kd_nms_per_rad * (c.velocity_rad_s - qd_rad_s) + c.torque_nm
+            }
+            _ => 0.0,
+        }
+    }
+}
+
+/// Every simulated motor, in bus order of the joints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotorBus {
+    /// The motors, one per joint in bus order.
+    pub motors: Vec<SimMotor>,
+    /// CAN id the motors reply on.
+    pub reply_can_id: u32,
+    /// Counters.
+    pub stats: BusStats,
+}
+
+impl MotorBus {
+    /// A bus of `motors`, replying on `reply_can_id`.
+    pub fn new(motors: Vec<SimMotor>, reply_can_id: u32) -> Self {
+        Self { motors, reply_can_id, stats: BusStats::default() }
+    }
+
+    /// Delivers one period's frames: each motor decodes what is addressed to it and answers with
+    /// its state `measured[i]` (joint `i` in bus order). Replies are appended to `replies` in the
+    /// order the frames came.
+    pub fn deliver(&mut self, frames: &[CanFrame], measured: &[Measured], replies: &mut Vec<CanFrame>) {
+        for m in &mut self.motors {
+            m.got_command = false;
+        }
+        for f in frames {
+            let Some(i) = self.motors.iter().position(|m| m.bus == f.bus && u32::from(m.id) == f.id && f.extended == 0) else {
+                if f.extended != 0 {
+                    self.stats.malformed += 1;
+                } else {
+                    self.stats.unknown_id += 1;
+                }
+                continue;
+            };
+            let m = &mut self.motors[i];
+            let decoded = match mit::decode_command(&m.scale, u32::from(m.id), f) {
+                Ok(d) => d,
+                Err(_) => {
+                    self.stats.malformed += 1;
+                    continue;
+                }
+            };
+            self.stats.accepted += 1;
+            match decoded {
+                MitFrame::Command(c) => {
+                    m.command = Some(c);
+                    m.got_command = true;
+                }
+                MitFrame::Special(MitSpecial::EnterMotorMode) => m.enabled = true,
+                MitFrame::Special(MitSpecial::ExitMotorMode) => {
+                    m.enabled = false;
+                    m.command = None;
+                }
+                MitFrame::Special(MitSpecial::SetZero) => m.zero_offset_rad = measured[i].position_rad,
+            }
+            let s = &measured[i];
+            let reply = MitReply {
+                motor_id: m.id,
+                position_rad: s.position_rad - m.zero_offset_rad,
+                velocity_rad_s: s.velocity_rad_s,
+                torque_nm: s.torque_nm,
+            };
+            // A measured NaN cannot happen (physics is finite); if it ever did, no reply is
+            // better than a made-up one.
+            if let Ok(r) = mit::encode_reply(&m.scale, m.bus, self.reply_can_id, &reply) {
+                replies.push(r);
+                self.stats.replies += 1;
+            }
+        }
+        for m in &self.motors {
+            if m.enabled && !m.got_command {
+                self.stats.missed_commands += 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,286 @@
+//! The pure core: [`Sim`] owns the world, the robot, its actuators and motors, and the sensors,
+//! and [`Sim::step`] advances one control period from that period's bus frames.
+//!
+//! It never reads the wall clock: simulated time is the number of steps times the control
+//! period, and every random number comes from one ChaCha8 stream seeded from the config, so
+//! the same seed, course and frames give bit-identical outputs. It opens no channel (the
+//! shell in [`crate::run`] does).
+//!
+//! ## One period
+//!
+//! 1. The motors decode this period's frames and reply with the state measured at the start of
+//!    the period (encoder position, velocity, current-sensed torque): the controller sees the
+//!    robot one bus cycle late, as on hardware.
+//! 2. For each physics step of the period, each motor turns its command into a torque from its
+//!    own encoder reading, limited by the torque-speed curve; the joint's dry friction bound
+//!    (stiction at rest, Coulomb in motion), viscous damping and reflected rotor inertia are
+//!    handed to rapier, which treats them implicitly; rapier steps.
+//! 3. Ground truth, the fall detector, the IMU and the LIDAR read the new state.
+
+use cairn_robots::config::Robot;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d_f64::math::{Pose, Rotation, Vector};
+use rapier3d_f64::prelude::*;
+use shared_types::{CanFrame, GroundTruth, Imu, PointCloud, Pose as SamplePose};
+
+use crate::actuator::Actuator;
+use crate::config::SimConfig;
+use crate::course::Course;
+use crate::imu::ImuModel;
+use crate::lidar::Lidar;
+use crate::motor::{BusStats, Measured, MotorBus, SimMotor};
+use crate::world::{self, Part, RobotPhysics, WorldBuildError};
+
+/// Why a simulator could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SimBuildError {
+    /// The world could not be built.
+    #[error(transparent)]
+    World(#[from] WorldBuildError),
+    /// A joint's actuator is missing from the robot config (it validates this; kept for
+    /// configs built in code).
+    #[error("joint `{0}` has no actuator")]
+    NoActuator(String),
+    /// A joint's actuator id does not fit an 8-bit motor id.
+    #[error("joint `{joint}`: bus id {id} does not fit the 8-bit motor id of MIT replies")]
+    BadBusId {
+        /// The joint.
+        joint: String,
+        /// Its id.
+        id: u8,
+    },
+}
+
+/// What one step produces.
+pub struct SimOutput {
+    /// Reply frames of the motors, in the order of the commands.
+    pub replies: Vec<CanFrame>,
+    /// The IMU sample (header left for the publisher).
+    pub imu: Imu,
+    /// Ground truth (header left for the publisher).
+    pub ground_truth: GroundTruth,
+    /// The last completed LIDAR sweep.
+    pub cloud: Box<PointCloud>,
+    /// True when this step completed a sweep into `cloud`.
+    pub cloud_ready: bool,
+}
+
+impl Default for SimOutput {
+    fn default() -> Self {
+        Self {
+            replies: Vec::with_capacity(shared_types::MAX_CAN_FRAMES),
+            imu: bytemuck::Zeroable::zeroed(),
+            ground_truth: bytemuck::Zeroable::zeroed(),
+            cloud: bytemuck::allocation::zeroed_box(),
+            cloud_ready: false,
+        }
+    }
+}
+
+/// The simulated robot in its world.
+pub struct Sim {
+    config: SimConfig,
+    /// The rapier world (public for tests and tools that add objects or inspect contacts).
+    pub world: PhysicsWorld,
+    /// The robot's handles and joints.
+    pub robot: RobotPhysics,
+    actuators: Vec<Actuator>,
+    /// The simulated motors.
+    pub bus: MotorBus,
+    imu: ImuModel,
+    lidar: Option<Lidar>,
+    rng: ChaCha8Rng,
+    steps: u64,
+    fallen: bool,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tau: Vec<f64>,
+    measured: Vec<Measured>,
+}
+
+fn sample_pose(p: &Pose) -> SamplePose {
+    let q = p.rotation;
+    SamplePose { position_m: p.translation.to_array(), orientation_xyzw: [q.x, q.y, q.z, q.w] }
+}
+
+impl Sim {
+    /// A simulator of `robot` on `course`, the robot standing in its nominal stance above the
+    /// course's start, at rest, motors outside motor mode.
+    pub fn new(config: &SimConfig, robot: &Robot, course: &Course) -> Result<Self, SimBuildError> {
+        let mut w = PhysicsWorld::new();
+        w.gravity = Vector::new(0.0, 0.0, -config.physics.gravity_m_s2);
+        w.integration_parameters = world::integration_parameters(&config.physics, config.physics_step_s());
+        world::add_terrain(&mut w, course)?;
+        // Collision detection with no time passing: the terrain becomes queryable.
+        w.integration_parameters.dt = 0.0;
+        w.step();
+        w.integration_parameters.dt = config.physics_step_s();
+        let [x, y] = course.start.xy_m;
+        let ground = world::terrain_height(&w, x, y, 100.0).unwrap_or(0.0);
+        let q0: Vec<f64> = robot.config.bus_joint_order.iter().map(|j| robot.config.nominal_stance.joint_positions_rad.get(j).copied().unwrap_or(0.0)).collect();
+        // Spawn with the lowest foot point on the ground: the foot spheres' bottoms are not the
+        // foot frames once the shins tilt, so measure them on a scratch copy of the robot.
+        let rot = Rotation::from_rotation_z(course.start.yaw_rad);
+        let mut scratch = PhysicsWorld::new();
+        let lowest = RobotPhysics::build(&mut scratch, robot, &config.shapes, Pose::from_parts(Vector::ZERO, rot), &q0)?.lowest_foot_z(&scratch);
+        let base = Pose::from_parts(Vector::new(x, y, ground - lowest), rot);
+        let robot_physics = RobotPhysics::build(&mut w, robot, &config.shapes, base, &q0)?;
+        let mut actuators = Vec::new();
+        let mut motors = Vec::new();
+        for j in &robot.config.bus_joint_order {
+            let a = robot.config.actuators.get(j).ok_or_else(|| SimBuildError::NoActuator(j.clone()))?;
+            let t = robot.config.actuator_types.get(&a.actuator_type).ok_or_else(|| SimBuildError::NoActuator(j.clone()))?;
+            let act = Actuator::new(t, &config.actuators);
+            motors.push(SimMotor::new(a.bus, a.bus_id, act.scale));
+            actuators.push(act);
+        }
+        {
+            let mb = robot_physics.multibody_mut(&mut w);
+            for (j, a) in robot_physics.joints.iter().zip(&actuators) {
+                mb.damping_mut()[j.dof] = a.viscous_nm_s_per_rad;
+                mb.armature_mut()[j.dof] = a.reflected_inertia_kg_m2;
+            }
+        }
+        let n = actuators.len();
+        let lidar = config.lidar.enabled.then(|| Lidar::new(&config.lidar, config.control_period_ns));
+        let mut sim = Sim {
+            config: config.clone(),
+            world: w,
+            robot: robot_physics,
+            actuators,
+            bus: MotorBus::new(motors, config.actuators.reply_can_id),
+            imu: ImuModel::new(&config.imu),
+            lidar,
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            steps: 0,
+            fallen: false,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            tau: vec![0.0; n],
+            measured: vec![Measured { position_rad: 0.0, velocity_rad_s: 0.0, torque_nm: 0.0 }; n],
+        };
+        // Contacts for the first step's ground truth.
+        sim.world.integration_parameters.dt = 0.0;
+        sim.world.step();
+        sim.world.integration_parameters.dt = sim.config.physics_step_s();
+        Ok(sim)
+    }
+
+    /// Simulated time, ns since the start.
+    pub fn time_ns(&self) -> u64 {
+        self.steps * self.config.control_period_ns
+    }
+
+    /// Bus counters.
+    pub fn bus_stats(&self) -> BusStats {
+        self.bus.stats
+    }
+
+    /// The config the simulator runs with.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// Joint positions and velocities now, bus order.
+    pub fn joint_state(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.q.len();
+        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
+        self.robot.joint_state(&self.world, &mut q, &mut qd);
+        (q, qd)
+    }
+
+    /// The motor torques of the last physics step, bus order (what current sensing reports).
+    pub fn motor_torques(&self) -> &[f64] {
+        &self.tau
+    }
+
+    /// Advances one control period with this period's bus `frames`; fills `out`.
+    pub fn step(&mut self, frames: &[CanFrame], out: &mut SimOutput) {
+        self.robot.joint_state(&self.world, &mut self.q, &mut self.qd);
+        for (i, a) in self.actuators.iter().enumerate() {
+            self.measured[i] = Measured { position_rad: a.encoder(self.q[i]), velocity_rad_s: self.qd[i], torque_nm: self.tau[i] };
+        }
+        out.replies.clear();
+        self.bus.deliver(frames, &self.measured, &mut out.replies);
+        for _ in 0..self.config.physics.steps_per_control_period {
+            self.robot.joint_state(&self.world, &mut self.q, &mut self.qd);
+            for (i, (a, m)) in self.actuators.iter().zip(&self.bus.motors).enumerate() {
+                self.tau[i] = a.deliverable_torque(m.torque(a.encoder(self.q[i]), self.qd[i]), self.qd[i]);
+            }
+            let mb = self.robot.multibody_mut(&mut self.world);
+            for (j, (a, qd)) in self.robot.joints.iter().zip(self.actuators.iter().zip(&self.qd)) {
+                mb.frictions_mut()[j.dof] = a.dry_friction_nm(*qd);
+            }
+            self.robot.apply_joint_torques(&mut self.world, &self.tau);
+            self.world.step();
+        }
+        self.steps += 1;
+        self.fill_ground_truth(&mut out.ground_truth);
+        self.fill_imu(&mut out.imu);
+        out.cloud_ready = match &mut self.lidar {
+            Some(l) => l.step(&self.world, &self.robot, &mut self.rng, self.steps, &mut out.cloud),
+            None => false,
+        };
+    }
+
+    fn fill_ground_truth(&mut self, gt: &mut GroundTruth) {
+        let base_h = self.robot.bodies[0];
+        let rb = &self.world.bodies[base_h];
+        let pose = *rb.position();
+        gt.sim_time_ns = self.time_ns();
+        gt.world_pose_base = sample_pose(&pose);
+        gt.base_linear_velocity_world_m_s = rb.velocity_at_point(pose.translation).to_array();
+        gt.base_angular_velocity_world_rad_s = rb.angvel().to_array();
+        let n = self.q.len();
+        gt.joint_len = n as u32;
+        self.robot.joint_state(&self.world, &mut self.q, &mut self.qd);
+        gt.q_rad = [0.0; shared_types::MAX_JOINTS];
+        gt.qd_rad_s = [0.0; shared_types::MAX_JOINTS];
+        gt.q_rad[..n].copy_from_slice(&self.q);
+        gt.qd_rad_s[..n].copy_from_slice(&self.qd);
+        gt.foot_pos_world_m = [[0.0; 3]; shared_types::LEGS];
+        gt.foot_force_world_n = [[0.0; 3]; shared_types::LEGS];
+        let mut body_contact = false;
+        let mut thigh_or_body = false;
+        for &(c, part) in &self.robot.parts {
+            match part {
+                Part::Foot(k) => {
+                    gt.foot_pos_world_m[k] = self.robot.foot_position(&self.world, k).to_array();
+                    gt.foot_force_world_n[k] = RobotPhysics::contact_force(&self.world, c).to_array();
+                }
+                other => {
+                    if RobotPhysics::touches_terrain(&self.world, c) {
+                        body_contact = true;
+                        thigh_or_body |= matches!(other, Part::Body | Part::Thigh);
+                    }
+                }
+            }
+        }
+        gt.body_contact = u8::from(body_contact);
+        let p = pose.translation;
+        let height = world::terrain_height(&self.world, p.x, p.y, p.z).map_or(f64::INFINITY, |h| p.z - h);
+        let up = pose.rotation * Vector::Z;
+        let tilt = up.z.clamp(-1.0, 1.0).acos();
+        let f = &self.config.fall;
+        self.fallen |= thigh_or_body || height < f.min_base_height_m || tilt > f.max_tilt_rad;
+        gt.fallen = u8::from(self.fallen);
+    }
+
+    fn fill_imu(&mut self, imu: &mut Imu) {
+        let rb = &self.world.bodies[self.robot.bodies[0]];
+        let pose = *rb.position();
+        let r = self.imu.read(
+            &mut self.rng,
+            self.config.control_period_ns as f64 * 1e-9,
+            pose.rotation,
+            rb.angvel(),
+            rb.velocity_at_point(pose.translation),
+            self.world.gravity,
+        );
+        let q = r.orientation;
+        imu.orientation_world_xyzw = [q.x, q.y, q.z, q.w];
+        imu.angular_velocity_imu_rad_s = r.angular_velocity.to_array();
+        imu.linear_acceleration_imu_m_s2 = r.specific_force.to_array();
+    }
+}

@@ -1,0 +1,90 @@
+//! Acceptance 2 and 3: the simulated bus through the shared MIT codec, and lockstep determinism.
+
+mod common;
+
+use cairn_motor_driver::mit::{self, MitCommand};
+use cairn_sim::{Course, Sim, SimOutput};
+
+#[test]
+fn the_motors_answer_each_command_with_a_reply_the_driver_can_decode() {
+    let config = common::config();
+    let robot = common::llama();
+    let mut sim = Sim::new(&config, &robot, &Course::flat(0.8)).unwrap();
+    let mut out = SimOutput::default();
+    let motors = common::motors(&robot);
+    sim.step(&common::enter_frames(&robot), &mut out);
+    assert_eq!(out.replies.len(), motors.len(), "every special frame is answered");
+    let q = common::nominal_q(&robot);
+    let n = q.len();
+    sim.step(&common::hold_frames(&robot, &q, 500.0, 5.0, &vec![0.0; n]), &mut out);
+    assert_eq!(out.replies.len(), n);
+    for (reply, (i, &(bus, id, scale))) in out.replies.iter().zip(motors.iter().enumerate()) {
+        assert_eq!(reply.bus, bus);
+        assert_eq!(reply.id, config.actuators.reply_can_id);
+        let r = mit::decode_reply(&scale, reply).unwrap();
+        assert_eq!(u32::from(r.motor_id), id);
+        // Encoder count plus one 16-bit MIT step of the position range.
+        let tol = std::f64::consts::TAU / (16384.0 * 9.0) + scale.position_rad.step(16);
+        assert!((r.position_rad - q[i]).abs() <= tol + 1e-3, "motor {id}: {} vs {}", r.position_rad, q[i]);
+    }
+    // The torque in the reply is the motor's (current) torque, never the friction: a motor
+    // told 20 N m of feed-forward at rest reports 20 N m one period later.
+    let mut ff = vec![0.0; n];
+    ff[0] = 20.0;
+    let frames = common::hold_frames(&robot, &q, 0.0, 0.0, &ff);
+    sim.step(&frames, &mut out);
+    sim.step(&frames, &mut out);
+    let r = mit::decode_reply(&motors[0].2, &out.replies[0]).unwrap();
+    assert!((r.torque_nm - 20.0).abs() <= 2.0 * motors[0].2.torque_nm.step(12), "sensed {} N m", r.torque_nm);
+}
+
+#[test]
+fn corrupt_frames_are_ignored_and_counted() {
+    let config = common::config();
+    let robot = common::llama();
+    let mut sim = Sim::new(&config, &robot, &Course::flat(0.8)).unwrap();
+    let mut out = SimOutput::default();
+    let (bus, id, scale) = common::motors(&robot)[0];
+    let good = mit::encode_command(&scale, bus, id, &MitCommand::damping(1.0)).unwrap();
+    let mut short = good;
+    short.dlc = 6;
+    let mut stranger = good;
+    stranger.id = 0x55;
+    let mut extended = good;
+    extended.extended = 1;
+    sim.step(&[short, stranger, extended, good], &mut out);
+    assert_eq!(out.replies.len(), 1, "only the good frame is answered");
+    let s = sim.bus_stats();
+    assert_eq!((s.accepted, s.malformed, s.unknown_id, s.replies), (1, 2, 1, 1));
+}
+
+fn run(seed: u64, steps: usize) -> Vec<u8> {
+    let mut config = common::config();
+    config.seed = seed;
+    let (mut sim, robot, _) = common::standing(&config);
+    let mut out = SimOutput::default();
+    let q0 = common::nominal_q(&robot);
+    let n = q0.len();
+    let mut bytes = Vec::new();
+    for k in 0..steps {
+        // A command sequence that moves every joint, so contacts change.
+        let phase = k as f64 * 0.01;
+        let q: Vec<f64> = q0.iter().enumerate().map(|(i, q)| q + 0.1 * (phase + i as f64).sin()).collect();
+        sim.step(&common::hold_frames(&robot, &q, 400.0, 4.0, &vec![1.0; n]), &mut out);
+        bytes.extend_from_slice(bytemuck::bytes_of(&out.ground_truth));
+        bytes.extend_from_slice(bytemuck::bytes_of(&out.imu));
+        for r in &out.replies {
+            bytes.extend_from_slice(bytemuck::bytes_of(r));
+        }
+    }
+    bytes
+}
+
+#[test]
+fn two_lockstep_runs_with_one_seed_and_one_command_sequence_are_bit_identical() {
+    let a = run(7, 1500);
+    let b = run(7, 1500);
+    assert!(a == b, "ground truth, IMU or replies differ between identical runs");
+    // The seed reaches the noise: another seed gives other IMU samples.
+    assert!(run(8, 10) != a[..run(8, 10).len()], "the seed changes nothing");
+}
