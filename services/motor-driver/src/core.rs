@@ -12,9 +12,10 @@
 //! 2. Replies are matched to motors by bus and motor id; a motor without a reply in a cycle is
 //!    reported `REPLY_MISSING` with its last values, and a critical motor missing for
 //!    `motor_lost_after_periods` consecutive cycles latches damping of every motor.
-//! 3. A command that fails `validate()` or has the wrong joint count is refused and counted; the
-//!    motors are damped for that cycle (a refused command is not a valid one) and the command
-//!    timeout keeps running.
+//! 3. A command that fails `validate()` or has the wrong joint count is refused and counted (as
+//!    are those the transport's validation refused before they reached the core); the motors
+//!    are damped for that cycle (a refused command is not one to follow) and the command timeout
+//!    keeps running.
 //! 4. No valid command for `command_timeout_periods` consecutive cycles latches damping.
 //! 5. Latched damping ends only on a re-arm request, accepted when no e-stop is engaged, a valid
 //!    command is current and no critical motor is lost; a request that cannot be honoured yet
@@ -307,7 +308,12 @@ impl Driver {
                 self.counters.commands_refused += 1;
                 self.cycles_since_command = self.cycles_since_command.saturating_add(1);
             }
-            None => self.cycles_since_command = self.cycles_since_command.saturating_add(1),
+            None => {
+                // A command the transport refused stands for this cycle's command: damp as for
+                // one refused here.
+                refused = input.commands_refused_upstream > 0;
+                self.cycles_since_command = self.cycles_since_command.saturating_add(1);
+            }
         }
         let current = self.last_command.is_some() && self.cycles_since_command < self.p.command_timeout_periods;
 

@@ -173,9 +173,12 @@ fn an_invalid_command_is_refused_counted_and_never_encoded() {
         assert!(!rig.sent().iter().any(is_damping));
     }
     assert_eq!(rig.driver.counters().commands_refused, 4);
+    // Refused upstream (by the subscriber's validation): counted, and that cycle damps too.
     let input = DriverInput { commands_refused_upstream: 3, replies: rig.replies.as_slice(), ..Default::default() };
     rig.driver.step(&input, &mut rig.out);
     assert_eq!(rig.driver.counters().commands_refused, 7);
+    assert!(rig.all_damping());
+    assert_eq!(rig.step(Some(&good), None, false), Safety::Armed);
 }
 
 #[test]

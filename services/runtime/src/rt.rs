@@ -45,7 +45,9 @@ pub fn apply(config: &RealtimeConfig) -> RealtimeReport {
         } else {
             let param = libc::sched_param { sched_priority: i32::from(prio) };
             // SAFETY: `param` is a valid pointer for the call.
-            if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+            // Reset on fork: children a real-time process starts (the supervisor's) choose their
+            // own scheduling instead of inheriting this one.
+            if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK, &param) } == 0 {
                 report.applied.push(format!("SCHED_FIFO priority {prio}"));
             } else {
                 report.warnings.push(format!("SCHED_FIFO refused ({}): running with the default scheduler", errno()));

@@ -8,8 +8,7 @@
 //! holds the joint exactly still (stiction), with no chatter at zero speed, which an explicit
 //! `-sign(qd) F` would not.
 
-use cairn_motor_driver::mit::{MitScale, Range};
-use cairn_robots::config::{ActuatorType, MitRanges};
+use cairn_robots::config::ActuatorType;
 
 use crate::config::ActuatorSimConfig;
 
@@ -34,20 +33,6 @@ pub struct Actuator {
     pub reflected_inertia_kg_m2: f64,
     /// One encoder count at the joint, rad.
     pub encoder_step_rad: f64,
-    /// MIT-mode field ranges of the motor's frames.
-    pub scale: MitScale,
-}
-
-/// The MIT field ranges of a robot config's actuator type.
-pub fn mit_scale(m: &MitRanges) -> MitScale {
-    let r = |[lo, hi]: [f64; 2]| Range::new(lo, hi);
-    MitScale {
-        position_rad: r(m.position_range_rad),
-        velocity_rad_s: r(m.velocity_range_rad_s),
-        kp_nm_per_rad: r(m.kp_range_nm_per_rad),
-        kd_nms_per_rad: r(m.kd_range_nm_s_per_rad),
-        torque_nm: r(m.torque_range_nm),
-    }
 }
 
 impl Actuator {
@@ -63,7 +48,6 @@ impl Actuator {
             stiction_speed_rad_s: sim.stiction_speed_rad_s,
             reflected_inertia_kg_m2: t.rotor_inertia_kg_m2 * t.gear_ratio * t.gear_ratio,
             encoder_step_rad: std::f64::consts::TAU / (f64::from(sim.encoder_counts_per_rev) * t.gear_ratio),
-            scale: mit_scale(&t.mit),
         }
     }
 
@@ -101,6 +85,7 @@ impl Actuator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cairn_robots::config::MitRanges;
 
     fn qdd() -> Actuator {
         let t = ActuatorType {

@@ -12,24 +12,24 @@
 //! and current-sensed torque. A frame for no motor on its bus, of the wrong length or with an
 //! extended id is ignored and counted. A motor keeps its last command when a period brings none
 //! (counted as missed while in motor mode).
+//!
+//! Wire values are mapped to the joint with the motor-driver's own map (direction, and the
+//! gear ratio for motor-side firmware), so both ends of the bus share one codec and one map.
 
-use cairn_motor_driver::mit::{self, MitCommand, MitFrame, MitReply, MitScale, MitSpecial};
+use cairn_motor_driver::actuator::{Actuator as WireMap, JointReading};
+use cairn_motor_driver::mit::{self, MitCommand, MitFrame, MitSpecial};
 use shared_types::CanFrame;
 
 /// One simulated motor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimMotor {
-    /// Bus index.
-    pub bus: u8,
-    /// CAN id of its command frames, and the motor id in its replies.
-    pub id: u8,
-    /// Field ranges.
-    pub scale: MitScale,
+    /// Bus, CAN id, wire ranges and the wire-to-joint map, as the driver sees this motor.
+    pub wire: WireMap,
     /// In motor mode (torque on).
     pub enabled: bool,
     /// Joint position that reads as zero, rad.
     pub zero_offset_rad: f64,
-    /// The command in force.
+    /// The command in force, at the joint side.
     pub command: Option<MitCommand>,
     got_command: bool,
 }
@@ -62,8 +62,8 @@ pub struct Measured {
 
 impl SimMotor {
     /// A motor at rest, outside motor mode.
-    pub fn new(bus: u8, id: u8, scale: MitScale) -> Self {
-        Self { bus, id, scale, enabled: false, zero_offset_rad: 0.0, command: None, got_command: false }
+    pub fn new(wire: WireMap) -> Self {
+        Self { wire, enabled: false, zero_offset_rad: 0.0, command: None, got_command: false }
     }
 
     /// The torque the command asks for at measured position `q_rad` (joint side, before the
@@ -105,7 +105,7 @@ impl MotorBus {
             m.got_command = false;
         }
         for f in frames {
-            let Some(i) = self.motors.iter().position(|m| m.bus == f.bus && u32::from(m.id) == f.id && f.extended == 0) else {
+            let Some(i) = self.motors.iter().position(|m| m.wire.bus == f.bus && u32::from(m.wire.can_id) == f.id && f.extended == 0) else {
                 if f.extended != 0 {
                     self.stats.malformed += 1;
                 } else {
@@ -114,7 +114,7 @@ impl MotorBus {
                 continue;
             };
             let m = &mut self.motors[i];
-            let decoded = match mit::decode_command(&m.scale, u32::from(m.id), f) {
+            let decoded = match mit::decode_command(&m.wire.motor_scale, u32::from(m.wire.can_id), f) {
                 Ok(d) => d,
                 Err(_) => {
                     self.stats.malformed += 1;
@@ -124,7 +124,7 @@ impl MotorBus {
             self.stats.accepted += 1;
             match decoded {
                 MitFrame::Command(c) => {
-                    m.command = Some(c);
+                    m.command = Some(m.wire.command_to_joint(&c));
                     m.got_command = true;
                 }
                 MitFrame::Special(MitSpecial::EnterMotorMode) => m.enabled = true,
@@ -135,15 +135,10 @@ impl MotorBus {
                 MitFrame::Special(MitSpecial::SetZero) => m.zero_offset_rad = measured[i].position_rad,
             }
             let s = &measured[i];
-            let reply = MitReply {
-                motor_id: m.id,
-                position_rad: s.position_rad - m.zero_offset_rad,
-                velocity_rad_s: s.velocity_rad_s,
-                torque_nm: s.torque_nm,
-            };
+            let reply = m.wire.reading_to_motor(&JointReading { q_rad: s.position_rad - m.zero_offset_rad, qd_rad_s: s.velocity_rad_s, tau_nm: s.torque_nm });
             // A measured NaN cannot happen (physics is finite); if it ever did, no reply is
             // better than a made-up one.
-            if let Ok(r) = mit::encode_reply(&m.scale, m.bus, self.reply_can_id, &reply) {
+            if let Ok(r) = mit::encode_reply(&m.wire.motor_scale, m.wire.bus, self.reply_can_id, &reply) {
                 replies.push(r);
                 self.stats.replies += 1;
             }

@@ -24,6 +24,8 @@ use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::prelude::*;
 use shared_types::{CanFrame, GroundTruth, Imu, PointCloud, Pose as SamplePose};
 
+use cairn_motor_driver::actuator::{Actuator as WireMap, ActuatorMapError, WireSide};
+
 use crate::actuator::Actuator;
 use crate::config::SimConfig;
 use crate::course::Course;
@@ -42,14 +44,9 @@ pub enum SimBuildError {
     /// configs built in code).
     #[error("joint `{0}` has no actuator")]
     NoActuator(String),
-    /// A joint's actuator id does not fit an 8-bit motor id.
-    #[error("joint `{joint}`: bus id {id} does not fit the 8-bit motor id of MIT replies")]
-    BadBusId {
-        /// The joint.
-        joint: String,
-        /// Its id.
-        id: u8,
-    },
+    /// The motor-driver's joint-to-wire map refused the config.
+    #[error(transparent)]
+    Wire(#[from] ActuatorMapError),
 }
 
 /// What one step produces.
@@ -127,14 +124,13 @@ impl Sim {
         let base = Pose::from_parts(Vector::new(x, y, ground - lowest), rot);
         let robot_physics = RobotPhysics::build(&mut w, robot, &config.shapes, base, &q0)?;
         let mut actuators = Vec::new();
-        let mut motors = Vec::new();
         for j in &robot.config.bus_joint_order {
             let a = robot.config.actuators.get(j).ok_or_else(|| SimBuildError::NoActuator(j.clone()))?;
             let t = robot.config.actuator_types.get(&a.actuator_type).ok_or_else(|| SimBuildError::NoActuator(j.clone()))?;
-            let act = Actuator::new(t, &config.actuators);
-            motors.push(SimMotor::new(a.bus, a.bus_id, act.scale));
-            actuators.push(act);
+            actuators.push(Actuator::new(t, &config.actuators));
         }
+        // The simulator's motors report at the joint side, as the Mini Cheetah firmware does.
+        let motors = WireMap::from_robot(&robot.config, WireSide::Joint)?.into_iter().map(SimMotor::new).collect();
         {
             let mb = robot_physics.multibody_mut(&mut w);
             for (j, a) in robot_physics.joints.iter().zip(&actuators) {

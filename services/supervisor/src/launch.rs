@@ -36,6 +36,10 @@ pub struct LaunchFile {
     /// within one period).
     #[serde(default = "default_estop_period_s")]
     pub estop_period_s: f64,
+    /// Real-time setup of the supervisor itself (`[realtime]`: `lock_memory`, `fifo_priority`,
+    /// `cpu_affinity`); a deadline is only noticed as promptly as the supervisor is scheduled.
+    #[serde(default)]
+    pub realtime: cairn_runtime::rt::RealtimeConfig,
     /// The processes, started in this order and stopped in reverse.
     #[serde(default, rename = "process")]
     pub processes: Vec<ProcessEntry>,
@@ -288,6 +292,8 @@ pub struct Launch {
     pub dead_node_scan_period_ns: u64,
     /// E-stop repeat period, ns.
     pub estop_period_ns: u64,
+    /// Real-time setup of the supervisor.
+    pub realtime: cairn_runtime::rt::RealtimeConfig,
     /// Processes in launch order.
     pub processes: Vec<ProcessSpec>,
 }
@@ -333,6 +339,7 @@ impl Launch {
             swap_timeout_ns: (file.swap_timeout_s * 1e9) as u64,
             dead_node_scan_period_ns: (file.dead_node_scan_period_s * 1e9) as u64,
             estop_period_ns: (file.estop_period_s * 1e9) as u64,
+            realtime: file.realtime,
             processes,
         })
     }

@@ -3,7 +3,7 @@
 
 use cairn_motor_driver::mit::{self, MitCommand, MitSpecial};
 use cairn_robots::config::{load_robot, Robot};
-use cairn_sim::actuator::mit_scale;
+use cairn_motor_driver::actuator::{Actuator, WireSide};
 use cairn_sim::{Course, Sim, SimConfig, SimOutput};
 use shared_types::CanFrame;
 
@@ -20,15 +20,7 @@ pub fn config() -> SimConfig {
 
 /// (bus, id, scale) of each motor, bus order.
 pub fn motors(robot: &Robot) -> Vec<(u8, u32, mit::MitScale)> {
-    robot
-        .config
-        .bus_joint_order
-        .iter()
-        .map(|j| {
-            let a = &robot.config.actuators[j];
-            (a.bus, u32::from(a.bus_id), mit_scale(&robot.config.actuator_types[&a.actuator_type].mit))
-        })
-        .collect()
+    Actuator::from_robot(&robot.config, WireSide::Joint).unwrap().into_iter().map(|a| (a.bus, u32::from(a.can_id), a.motor_scale)).collect()
 }
 
 pub fn enter_frames(robot: &Robot) -> Vec<CanFrame> {

@@ -1,0 +1,362 @@
+//! The `cairn-motor-driver` process on the simulated bus (`CAN_TX`/`CAN_RX` in shared memory),
+//! against simulated motors built in this test on the driver's own codec (the `cairn-sim`
+//! binary does not speak the bus yet).
+//!
+//! The test is the simulated robot and the command publisher, in lockstep with the driver:
+//! every `CAN_TX` batch the driver sends is one control period. While answering batch `b` the
+//! test publishes what the driver should read at its next cycle (the command, e-stop, re-arm),
+//! before the replies the driver waits for, so every latency below is counted exactly in
+//! control periods, not in wall time.
+//!
+//! Acceptance 2 (follow, stop, e-stop, re-arm) and 3 (a NaN or oversize command never becomes a
+//! frame) of issue 5, plus start-up, IMU pass-through and the exit from motor mode on SIGTERM.
+
+mod common;
+
+use std::fs::File;
+use std::time::Duration;
+
+use cairn_motor_driver::actuator::{Actuator, JointReading};
+use cairn_motor_driver::mit::{decode_command, encode_reply, MitCommand, MitFrame, MitSpecial};
+use cairn_runtime::channel::{MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
+use cairn_runtime::iceoryx2::prelude::*;
+use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
+use cairn_tests::Scope;
+use shared_types::channels::{CAN_RX, CAN_TX, ESTOP, IMU, JOINT_COMMAND, JOINT_STATE, SIM_IMU, SUPERVISOR_REQUEST};
+use shared_types::joint_status::{CLAMPED, DAMPING};
+use shared_types::{CanFrame, CanFrameBatch, EStop, Imu, JointCommand, JointState, SupervisorAction, SupervisorRequest};
+use common::*;
+
+/// What one batch on the bus carried, decoded per motor at the joint side.
+#[derive(Debug, Clone)]
+enum Batch {
+    Special(MitSpecial),
+    Commands(Vec<MitCommand>),
+}
+
+/// Simulated motors: a joint moves half the way to its set point per period under stiffness,
+/// and coasts down under damping. Motors in `silent` never answer.
+struct Motors {
+    actuators: Vec<Actuator>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    silent: Vec<usize>,
+}
+
+impl Motors {
+    fn new(actuators: Vec<Actuator>) -> Self {
+        let n = actuators.len();
+        Self { actuators, q: (0..n).map(|i| stance(i).q_rad).collect(), qd: vec![0.0; n], silent: Vec::new() }
+    }
+
+    /// Decodes a batch, moves the joints, and returns the replies and what the batch carried.
+    fn answer(&mut self, frames: &[CanFrame], replies: &mut Vec<CanFrame>) -> Batch {
+        replies.clear();
+        let mut cmds = Vec::new();
+        let mut special = None;
+        for f in frames {
+            let i = self.actuators.iter().position(|a| a.bus == f.bus && u32::from(a.can_id) == f.id).expect("frame for a configured motor");
+            let a = &self.actuators[i];
+            let tau = match decode_command(&a.motor_scale, f.id, f).expect("a frame the motor decodes") {
+                MitFrame::Special(s) => {
+                    special = Some(s);
+                    0.0
+                }
+                MitFrame::Command(m) => {
+                    let c = a.command_to_joint(&m);
+                    let q0 = self.q[i];
+                    if c.kp_nm_per_rad > 1.0 {
+                        self.q[i] += 0.5 * (c.position_rad - q0);
+                        self.qd[i] = (self.q[i] - q0) / 1e-3;
+                    } else {
+                        self.qd[i] *= 0.5;
+                        self.q[i] += self.qd[i] * 1e-3;
+                    }
+                    cmds.push(c);
+                    c.kp_nm_per_rad * (c.position_rad - self.q[i]) + c.kd_nms_per_rad * (c.velocity_rad_s - self.qd[i]) + c.torque_nm
+                }
+            };
+            if !self.silent.contains(&i) {
+                let r = JointReading { q_rad: self.q[i], qd_rad_s: self.qd[i], tau_nm: tau.clamp(-160.0, 160.0) };
+                replies.push(encode_reply(&a.motor_scale, a.bus, 0, &a.reading_to_motor(&r)).unwrap());
+            }
+        }
+        match special {
+            Some(s) => Batch::Special(s),
+            None => Batch::Commands(cmds),
+        }
+    }
+}
+
+/// The test's side of the deployment.
+struct Bench {
+    _rt: Runtime,
+    tx: Subscriber<CanFrameBatch>,
+    rx: Publisher<CanFrameBatch>,
+    commands: Publisher<JointCommand>,
+    raw_commands: cairn_runtime::iceoryx2::port::publisher::Publisher<ipc::Service, JointCommand, ()>,
+    estop: Publisher<EStop>,
+    requests: Publisher<SupervisorRequest>,
+    sim_imu: Publisher<Imu>,
+    states: Subscriber<JointState>,
+    imu: Subscriber<Imu>,
+}
+
+impl Bench {
+    fn open(scope: &Scope) -> Self {
+        let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+        let spec = JOINT_COMMAND.spec;
+        // A publisher that skips validation, to put samples the runtime would refuse on the
+        // channel: what a buggy or corrupted writer would do.
+        let raw_commands = rt
+            .node()
+            .service_builder(&ServiceName::new(spec.name).unwrap())
+            .publish_subscribe::<JointCommand>()
+            .history_size(spec.history)
+            .subscriber_max_buffer_size(spec.buffer)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .unwrap()
+            .publisher_builder()
+            .create()
+            .unwrap();
+        Self {
+            tx: rt.subscriber_with(&CAN_TX, CAN_TX.spec.buffer, Wake::OnPublish).unwrap(),
+            rx: rt.publisher(&CAN_RX).unwrap(),
+            commands: rt.publisher(&JOINT_COMMAND).unwrap(),
+            raw_commands,
+            estop: rt.publisher(&ESTOP).unwrap(),
+            requests: rt.publisher(&SUPERVISOR_REQUEST).unwrap(),
+            sim_imu: rt.publisher(&SIM_IMU).unwrap(),
+            states: rt.subscriber_with(&JOINT_STATE, JOINT_STATE.spec.buffer, Wake::Poll).unwrap(),
+            imu: rt.subscriber_with(&IMU, IMU.spec.buffer, Wake::Poll).unwrap(),
+            _rt: rt,
+        }
+    }
+
+    /// The next batch the driver sends; `None` if none comes within 10 s (the driver died).
+    fn next_batch(&self) -> Option<Vec<CanFrame>> {
+        for _ in 0..1000 {
+            if let Some(b) = self.tx.receive() {
+                return Some(b.frames[..b.len as usize].to_vec());
+            }
+            self.tx.wait(Duration::from_millis(10));
+        }
+        None
+    }
+
+    fn reply(&mut self, frames: &[CanFrame]) {
+        self.rx
+            .publish(|b| {
+                b.len = frames.len() as u32;
+                b.frames[..frames.len()].copy_from_slice(frames);
+            })
+            .unwrap();
+    }
+
+    fn publish_raw(&self, c: JointCommand) {
+        self.raw_commands.loan_uninit().unwrap().write_payload(c).send().unwrap();
+    }
+}
+
+fn driver_config(scope: &Scope) -> std::path::PathBuf {
+    let robot = package_dir().join("../../robots/llama/llama.toml");
+    // Replies may wait up to 100 ms: the test process shares two cores with other builds, and a
+    // late simulated motor must not look like a lost one. Lockstep makes the wait harmless.
+    scope.write("driver.toml", &format!("robot_config = {:?}\nreply_timeout_us = 100000\nstartup_timeout_ms = 3000\n", robot.display().to_string()))
+}
+
+fn start_driver(scope: &mut Scope) -> (u32, std::path::PathBuf) {
+    let log = scope.dir.join("driver.log");
+    let mut cmd = scope.command("cairn-motor-driver");
+    cmd.arg("--config").arg(driver_config(scope)).stderr(File::create(&log).unwrap());
+    (scope.spawn(cmd), log)
+}
+
+/// The command the test publishes while answering batch `b`: LLAMA's stance with knees ramped
+/// by 1 mrad per batch (several quantisation steps), so each batch tells which command built it.
+fn ramp_command(b: usize) -> JointCommand {
+    let mut c = command(12, 0.0, 150.0);
+    for i in 0..12 {
+        c.q_des_rad[i] = stance(i).q_rad + if i % 3 == 2 { 0.3 - 0.001 * (b % 200) as f64 } else { 0.1 };
+    }
+    c
+}
+
+fn knee_target(c: &MitCommand) -> Option<usize> {
+    // Which ramp step a knee set point came from (inverse of `ramp_command`).
+    let k = ((-1.2 + 0.3 - c.position_rad) / 0.001).round();
+    (c.kp_nm_per_rad > 1.0 && (0.0..200.0).contains(&k)).then_some(k as usize)
+}
+
+fn all_damping(b: &Batch) -> bool {
+    matches!(b, Batch::Commands(c) if c.len() == 12 && c.iter().all(is_damping))
+}
+
+#[test]
+fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_rearms() {
+    let mut scope = Scope::new("driver-lockstep");
+    let mut bench = Bench::open(&scope);
+    let mut motors = Motors::new(llama_setup().params.actuators);
+    let (pid, log) = start_driver(&mut scope);
+
+    let mut batches: Vec<Batch> = Vec::new();
+    let mut states: Vec<Option<JointState>> = Vec::new();
+    let mut replies = Vec::new();
+    let mut command_of_batch: Vec<Option<usize>> = Vec::new();
+    const STOP: usize = 300;
+    const RESUME: usize = 322;
+    const REARM: usize = 335;
+    const ESTOP_ON: usize = 400;
+    const ESTOP_OFF: usize = 420;
+    const NAN: usize = 450;
+    const HUGE: usize = 460;
+    const CLAMP: usize = 470;
+    for b in 0..500 {
+        let frames = bench.next_batch().unwrap_or_else(|| panic!("no batch {b}: {}", std::fs::read_to_string(&log).unwrap_or_default()));
+        let batch = motors.answer(&frames, &mut replies);
+        // The state the driver published just before sending this batch.
+        states.push(bench.states.latest().map(|s| *s));
+        command_of_batch.push(match &batch {
+            Batch::Commands(c) if c.len() == 12 => knee_target(&c[2]),
+            _ => None,
+        });
+        batches.push(batch);
+        // What the driver reads at its next cycle.
+        let publishing = !(STOP..RESUME).contains(&b) && ![NAN, HUGE, CLAMP].contains(&b);
+        if publishing {
+            bench.commands.publish(|c| *c = ramp_command(b)).unwrap();
+        }
+        match b {
+            REARM | ESTOP_OFF => {
+                if b == ESTOP_OFF {
+                    bench.estop.publish(|e| e.engaged = 0).unwrap();
+                }
+                bench.requests.publish(|r| r.action = SupervisorAction::Rearm.code()).unwrap();
+            }
+            ESTOP_ON => {
+                bench.estop.publish(|e| e.engaged = 1).unwrap();
+            }
+            NAN => {
+                let mut c = ramp_command(b);
+                c.q_des_rad[4] = f64::NAN;
+                bench.publish_raw(c);
+            }
+            HUGE => {
+                let mut c = ramp_command(b);
+                c.tau_ff_nm[7] = 1e6;
+                bench.publish_raw(c);
+            }
+            CLAMP => {
+                let mut c = ramp_command(b);
+                c.tau_ff_nm[7] = 1000.0; // valid for the sample, six times the actuator's limit
+                bench.commands.publish(|s| *s = c).unwrap();
+            }
+            _ => {}
+        }
+        bench.sim_imu.publish(|m| {
+            m.orientation_world_xyzw = [0.0, 0.0, 0.0, 1.0];
+            m.angular_velocity_imu_rad_s = [b as f64 * 1e-3, 0.0, 0.0];
+        }).unwrap();
+        bench.reply(&replies);
+    }
+
+    // Start-up entered motor mode, then the first command armed the driver.
+    assert!(matches!(batches[0], Batch::Special(MitSpecial::EnterMotorMode)));
+    assert_eq!(command_of_batch[1], Some(0), "batch 1 carries the command published while answering batch 0");
+
+    // Joint states follow commands: after 300 periods each joint sits at its set point.
+    let s = states[STOP - 1].expect("joint state");
+    let c = ramp_command(STOP - 2);
+    for i in 0..12 {
+        assert!((s.q_rad[i] - c.q_des_rad[i]).abs() < 0.01, "joint {i}: q {} vs q_des {}", s.q_rad[i], c.q_des_rad[i]);
+        assert_eq!(s.status[i], 0, "joint {i} healthy");
+    }
+
+    // Stop: the last command (published answering STOP-1) is carried first by batch STOP; count
+    // the periods from there to the first all-damping batch.
+    let last = (STOP - 10..STOP + 20).find(|&k| command_of_batch[k] == Some((STOP - 1) % 200)).expect("last command carried");
+    let damped = (last..STOP + 20).find(|&k| all_damping(&batches[k])).expect("damping after the stop");
+    let stop_latency = damped - last;
+    println!("command stop -> damping: {stop_latency} control periods");
+    assert!(stop_latency <= 2, "damping {stop_latency} periods after the last command");
+    // It stays damped when commands resume, until the re-arm.
+    assert!((damped..=REARM).all(|k| all_damping(&batches[k])), "damping held until the re-arm");
+    assert!((damped..=REARM).all(|k| states[k].is_some_and(|s| s.status[..12].iter().all(|st| st & DAMPING != 0))));
+    assert_eq!(command_of_batch[REARM + 1], Some(REARM % 200), "re-arm restores control in the next period");
+
+    // E-stop: published answering ESTOP_ON, so the driver reads it at batch ESTOP_ON + 1.
+    let damped = (ESTOP_ON + 1..ESTOP_OFF).find(|&k| all_damping(&batches[k])).expect("damping after the e-stop");
+    let estop_latency = damped - ESTOP_ON;
+    println!("e-stop -> damping: {estop_latency} control periods");
+    assert!(estop_latency <= 2);
+    assert!((damped..=ESTOP_OFF).all(|k| all_damping(&batches[k])));
+    assert_eq!(command_of_batch[ESTOP_OFF + 1], Some(ESTOP_OFF % 200), "release and re-arm restore control");
+
+    // Acceptance 3: the NaN and the 1e6 N m command were refused; their cycles damp, and no
+    // frame ever carried a value beyond the limits.
+    assert!(all_damping(&batches[NAN + 1]) && all_damping(&batches[HUGE + 1]));
+    assert_eq!(command_of_batch[NAN + 2], Some((NAN + 1) % 200), "the next valid command is followed");
+    let Batch::Commands(clamped) = &batches[CLAMP + 1] else { panic!("commands") };
+    assert!((clamped[7].torque_nm - 160.0).abs() < 0.1, "clamped to the 160 N m limit: {}", clamped[7].torque_nm);
+    let status = states[CLAMP + 1].expect("state").status;
+    assert_eq!((status[7] & CLAMPED, status[6] & CLAMPED), (CLAMPED, 0));
+    let limits = llama_setup().params.limits;
+    for (k, b) in batches.iter().enumerate() {
+        if let Batch::Commands(cmds) = b {
+            for (i, c) in cmds.iter().enumerate() {
+                let l = &limits[i];
+                let step = 0.1;
+                assert!(c.torque_nm.abs() <= l.torque_nm + step, "batch {k} joint {i}: {c:?}");
+                assert!(c.position_rad >= l.position_rad[0] - 0.01 || is_damping(c), "batch {k} joint {i}: {c:?}");
+                assert!(c.position_rad <= l.position_rad[1] + 0.01 || is_damping(c), "batch {k} joint {i}: {c:?}");
+            }
+        }
+    }
+
+    // The IMU was passed through, re-stamped by the driver.
+    let imu = bench.imu.latest().expect("IMU passed through");
+    let b = (imu.angular_velocity_imu_rad_s[0] / 1e-3).round();
+    assert!((0.0..500.0).contains(&b) && imu.header.writer_id != bench._rt.writer_id());
+
+    // SIGTERM: the driver takes every motor out of motor mode and exits cleanly.
+    cairn_tests::signal(pid, libc::SIGTERM);
+    let exit = loop {
+        let frames = bench.next_batch().expect("exit frames");
+        if let Batch::Special(s) = motors.answer(&frames, &mut replies) {
+            assert_eq!(frames.len(), 12);
+            break s;
+        }
+        bench.reply(&replies);
+    };
+    bench.reply(&replies);
+    assert_eq!(exit, MitSpecial::ExitMotorMode);
+    let status = scope.wait_exit(pid, Duration::from_secs(10)).expect("driver exits");
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(status.success(), "{status:?}\n{text}");
+    // The two refused commands were counted (by the subscriber's validation).
+    assert!(text.contains("commands_refused: 2,"), "{text}");
+}
+
+#[test]
+fn the_driver_refuses_to_start_naming_the_motors_that_do_not_answer() {
+    let mut scope = Scope::new("driver-silent");
+    let mut bench = Bench::open(&scope);
+    let mut motors = Motors::new(llama_setup().params.actuators);
+    motors.silent = vec![2, 7];
+    let (pid, log) = start_driver(&mut scope);
+    let mut replies = Vec::new();
+    let frames = bench.next_batch().expect("enter motor mode");
+    assert!(matches!(motors.answer(&frames, &mut replies), Batch::Special(MitSpecial::EnterMotorMode)));
+    bench.reply(&replies);
+    // Then the driver leaves the answering motors as it found them.
+    let frames = bench.next_batch().expect("exit motor mode");
+    assert!(matches!(motors.answer(&frames, &mut replies), Batch::Special(MitSpecial::ExitMotorMode)));
+    bench.reply(&replies);
+    let status = scope.wait_exit(pid, Duration::from_secs(10)).expect("driver exits");
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(status.code(), Some(3), "{text}");
+    assert!(text.contains("2 motor(s) did not answer \"enter motor mode\" within 3000 ms: fl_knee (bus 0 id 3), hl_hip_pitch (bus 1 id 2)"), "{text}");
+}
