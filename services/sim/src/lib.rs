@@ -20,6 +20,7 @@ pub mod course;
 pub mod imu;
 pub mod lidar;
 pub mod motor;
+pub mod run;
 pub mod sim;
 pub mod world;
 

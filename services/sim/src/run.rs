@@ -1,0 +1,148 @@
+//! The process shell: opens the channels, runs the clock and moves samples between them and
+//! [`Sim::step`]: `CAN_TX` in; `CAN_RX`, `SIM_IMU`, `GROUND_TRUTH` and `POINT_CLOUD` out.
+//!
+//! Clocks ([`ClockMode`]):
+//! - `lockstep`: each `CAN_TX` batch is one control period's commands, and the sim steps as soon
+//!   as it arrives; when none comes within `lockstep_timeout_ms`, it steps without (the motors
+//!   count a missed command). Deterministic: simulated time never depends on the wall clock.
+//! - `realtime`: a periodic timer at the control rate; each tick takes every batch that arrived
+//!   since the last one (in order, so a motor's newest command wins) and steps. A late command
+//!   is late, as on hardware.
+//!
+//! Headers are stamped with the monotonic clock at publication; payloads come from the core.
+
+use std::time::Duration;
+
+use cairn_runtime::process::{Shutdown, Systemd};
+use cairn_runtime::{monotonic_ns, ChannelOpenError, PeriodicTimer, PublishError, Publisher, Runtime, Subscriber, Wake};
+use shared_types::channels::{CAN_RX, CAN_TX, GROUND_TRUTH, POINT_CLOUD, SIM_IMU};
+use shared_types::{CanFrame, CanFrameBatch, GroundTruth, Imu, PointCloud, MAX_CAN_FRAMES};
+
+use crate::config::{ClockConfig, ClockMode};
+use crate::motor::BusStats;
+use crate::sim::{Sim, SimOutput};
+
+/// Why the simulator's loop stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum SimRunError {
+    /// A channel could not be opened.
+    #[error(transparent)]
+    Open(#[from] ChannelOpenError),
+    /// A sample could not be published.
+    #[error(transparent)]
+    Publish(#[from] PublishError),
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// Control periods simulated.
+    pub steps: u64,
+    /// Lockstep periods stepped after the timeout, without a command batch.
+    pub timeouts: u64,
+    /// Sweeps published.
+    pub clouds: u64,
+    /// Bus counters of the motors.
+    pub bus: BusStats,
+    /// True when the fall detector fired.
+    pub fallen: bool,
+}
+
+struct Ports {
+    tx: Subscriber<CanFrameBatch>,
+    rx: Publisher<CanFrameBatch>,
+    imu: Publisher<Imu>,
+    truth: Publisher<GroundTruth>,
+    cloud: Publisher<PointCloud>,
+}
+
+impl Ports {
+    fn open(runtime: &Runtime, mode: ClockMode) -> Result<Self, ChannelOpenError> {
+        // Lockstep sleeps until a batch is published; realtime reads its queue each tick.
+        let wake = if mode == ClockMode::Lockstep { Wake::OnPublish } else { Wake::Poll };
+        Ok(Self {
+            tx: runtime.subscriber_with(&CAN_TX, CAN_TX.spec.buffer, wake)?,
+            rx: runtime.publisher(&CAN_RX)?,
+            imu: runtime.publisher(&SIM_IMU)?,
+            truth: runtime.publisher(&GROUND_TRUTH)?,
+            cloud: runtime.publisher(&POINT_CLOUD)?,
+        })
+    }
+
+    fn publish(&mut self, out: &SimOutput) -> Result<bool, PublishError> {
+        let now = monotonic_ns();
+        self.rx.publish_stamped(now, |b| {
+            let n = out.replies.len().min(MAX_CAN_FRAMES);
+            b.len = n as u32;
+            b.frames[..n].copy_from_slice(&out.replies[..n]);
+        })?;
+        self.imu.publish_stamped(now, |s| {
+            let h = s.header;
+            *s = out.imu;
+            s.header = h;
+        })?;
+        self.truth.publish_stamped(now, |s| {
+            let h = s.header;
+            *s = out.ground_truth;
+            s.header = h;
+        })?;
+        if out.cloud_ready {
+            self.cloud.publish_stamped(now, |s| {
+                let n = out.cloud.len as usize;
+                s.len = out.cloud.len;
+                s.world_pose_sensor = out.cloud.world_pose_sensor;
+                s.points_sensor[..n].copy_from_slice(&out.cloud.points_sensor[..n]);
+            })?;
+        }
+        Ok(out.cloud_ready)
+    }
+}
+
+/// Runs `sim` on the deployment's channels until `shutdown`, or `clock.max_steps` periods.
+pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shutdown, systemd: &mut Systemd) -> Result<RunSummary, SimRunError> {
+    let mut ports = Ports::open(runtime, clock.mode)?;
+    let mut out = SimOutput::default();
+    let mut frames: Vec<CanFrame> = Vec::with_capacity(4 * MAX_CAN_FRAMES);
+    let mut summary = RunSummary { steps: 0, timeouts: 0, clouds: 0, bus: BusStats::default(), fallen: false };
+    let period_ns = sim.config().control_period_ns;
+    let mut timer = PeriodicTimer::new(period_ns);
+    let timeout = Duration::from_millis(clock.lockstep_timeout_ms);
+    let mut waited_ns = 0u64;
+    systemd.ready();
+    while !shutdown.requested() && (clock.max_steps == 0 || summary.steps < clock.max_steps) {
+        frames.clear();
+        match clock.mode {
+            ClockMode::Lockstep => match ports.tx.receive() {
+                Some(batch) => {
+                    frames.extend_from_slice(&batch.frames[..batch.len as usize]);
+                    waited_ns = 0;
+                }
+                None => {
+                    let start = monotonic_ns();
+                    let woke = ports.tx.wait(timeout.saturating_sub(Duration::from_nanos(waited_ns)));
+                    waited_ns += monotonic_ns() - start;
+                    if woke && waited_ns < timeout.as_nanos() as u64 {
+                        continue;
+                    }
+                    waited_ns = 0;
+                    summary.timeouts += 1;
+                }
+            },
+            ClockMode::Realtime => {
+                timer.wait();
+                while let Some(batch) = ports.tx.receive() {
+                    frames.extend_from_slice(&batch.frames[..batch.len as usize]);
+                }
+            }
+        }
+        sim.step(&frames, &mut out);
+        summary.steps += 1;
+        if ports.publish(&out)? {
+            summary.clouds += 1;
+        }
+        systemd.keep_alive(monotonic_ns());
+    }
+    summary.bus = sim.bus_stats();
+    summary.fallen = out.ground_truth.fallen != 0;
+    Ok(summary)
+}

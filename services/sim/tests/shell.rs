@@ -1,0 +1,78 @@
+//! Acceptance (c): the `cairn-sim` process in lockstep, driven over shared memory by a test
+//! publisher of `CAN_TX` batches, answering on `CAN_RX` and publishing `GROUND_TRUTH`.
+
+mod common;
+
+use std::path::Path;
+use std::time::Duration;
+
+use cairn_motor_driver::mit;
+use cairn_runtime::{Runtime, Wake};
+use cairn_sim::SimConfig;
+use cairn_tests::{poll, Scope};
+use shared_types::channels::{CAN_RX, CAN_TX, GROUND_TRUTH, SIM_IMU};
+use shared_types::Validate;
+
+#[test]
+fn the_shipped_sim_toml_equals_the_built_in_defaults() {
+    let c = SimConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sim.toml")).unwrap();
+    assert_eq!(c, SimConfig::default());
+}
+
+#[test]
+fn a_lockstep_sim_process_steps_once_per_command_batch_and_answers_every_frame() {
+    let mut scope = Scope::new("sim-lockstep");
+    let steps = 50u64;
+    let config = scope.write(
+        "sim.toml",
+        &format!(
+            "robot_config = {:?}\n[clock]\nmode = \"lockstep\"\nlockstep_timeout_ms = 20000\nmax_steps = {steps}\n[lidar]\nenabled = false\n",
+            cairn_sim::config::default_robot_config()
+        ),
+    );
+    let mut cmd = scope.command(env!("CARGO_BIN_EXE_cairn-sim"));
+    cmd.arg("--config").arg(&config);
+    let pid = scope.spawn(cmd);
+    let runtime = Runtime::new(scope.deployment.clone(), "sim-test").unwrap();
+    let mut tx = runtime.publisher(&CAN_TX).unwrap();
+    let rx = runtime.subscriber_with(&CAN_RX, 256, Wake::OnPublish).unwrap();
+    let truth = runtime.subscriber_with(&GROUND_TRUTH, 256, Wake::Poll).unwrap();
+    let imu = runtime.subscriber_with(&SIM_IMU, 256, Wake::Poll).unwrap();
+    // Commands published before the simulator subscribes would be lost: wait for it.
+    poll(Duration::from_secs(20), || (runtime.port_counts::<shared_types::CanFrameBatch>(&CAN_TX.spec).ok()?.1 >= 1).then_some(()))
+        .expect("the simulator subscribes to CAN_TX");
+    let robot = common::llama();
+    let motors = common::motors(&robot);
+    let q = common::nominal_q(&robot);
+    let n = q.len();
+    let hold = common::hold_frames(&robot, &q, 500.0, 5.0, &vec![0.0; n]);
+    for k in 0..steps {
+        let frames = if k == 0 { common::enter_frames(&robot) } else { hold.clone() };
+        tx.publish(|b| {
+            b.len = frames.len() as u32;
+            b.frames[..frames.len()].copy_from_slice(&frames);
+        })
+        .unwrap();
+        let replies = poll(Duration::from_secs(20), || {
+            rx.receive().or_else(|| {
+                rx.wait(Duration::from_millis(10));
+                None
+            })
+        })
+        .unwrap_or_else(|| panic!("no CAN_RX batch for step {k}"));
+        replies.validate().unwrap();
+        assert_eq!(replies.len as usize, n, "step {k}: one reply per motor");
+        for (f, &(_, id, scale)) in replies.frames[..n].iter().zip(&motors) {
+            let r = mit::decode_reply(&scale, f).unwrap();
+            assert_eq!(u32::from(r.motor_id), id);
+        }
+        let gt = poll(Duration::from_secs(5), || truth.receive()).unwrap_or_else(|| panic!("no ground truth for step {k}"));
+        gt.validate().unwrap();
+        assert_eq!(gt.sim_time_ns, (k + 1) * 1_000_000, "one control period per batch");
+        assert_eq!(gt.joint_len as usize, n);
+        assert_eq!(gt.fallen, 0);
+        poll(Duration::from_secs(5), || imu.receive()).expect("an IMU sample per step").validate().unwrap();
+    }
+    let status = scope.wait_exit(pid, Duration::from_secs(20)).expect("exits after max_steps");
+    assert!(status.success(), "{status:?}");
+}
