@@ -211,7 +211,8 @@ pub struct Randomization {
     /// Roll and pitch change of each block and the angle of each ramp, deg.
     #[serde(default)]
     pub tilt_jitter_deg: f64,
-    /// Friction drawn in this range for every randomised element; none keeps each element's.
+    /// Friction drawn in this range for every randomised element and the floor; none keeps
+    /// each element's.
     #[serde(default)]
     pub friction_range: Option<[f64; 2]>,
 }
@@ -383,7 +384,11 @@ impl Course {
             }
             frictions.push(u(0.5) + 0.5);
         }
+        let ground_draw = u(0.5) + 0.5;
         if let Some([lo, hi]) = r.friction_range {
+            if let Some(g) = &mut out.ground {
+                g.friction = lo + ground_draw * (hi - lo);
+            }
             let mut f = frictions.into_iter().map(|t| lo + t * (hi - lo));
             let targets = out
                 .boxes

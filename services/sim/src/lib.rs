@@ -10,7 +10,7 @@
 //! - [`world`]: rapier3d-f64 physics: the URDF robot as a multibody, terrain from a course.
 //! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers.
 //! - [`imu`], [`lidar`]: sensors.
-//! - [`course`]: course files, their seeded variants, top-view pictures.
+//! - [`course`], [`render`]: course files, their seeded variants, top-view pictures.
 //! - [`config`]: `sim.toml`; [`run`]: the process shell (channels and clocks).
 #![warn(missing_docs)]
 
@@ -20,6 +20,7 @@ pub mod course;
 pub mod imu;
 pub mod lidar;
 pub mod motor;
+pub mod render;
 pub mod run;
 pub mod sim;
 pub mod world;
