@@ -104,6 +104,10 @@ pub struct DriverConfig {
     /// Tighter limits by joint name. Default none.
     #[serde(default)]
     pub limits: BTreeMap<String, LimitOverride>,
+    /// Real-time setup (locked memory, `SCHED_FIFO`, CPU affinity). Default none of them: tests
+    /// and laptops run unprivileged; the robot computer's config turns them on.
+    #[serde(default)]
+    pub realtime: cairn_runtime::rt::RealtimeConfig,
 }
 
 fn default_robot_config() -> PathBuf {

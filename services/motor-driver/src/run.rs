@@ -80,6 +80,13 @@ pub fn run_process(config_path: &Path) -> Result<RunSummary, DriverRunError> {
     let setup = DriverSetup::load(config_path)?;
     let shutdown = Shutdown::install().map_err(DriverRunError::Signals)?;
     let runtime = Runtime::from_env("motor-driver")?;
+    let rt = cairn_runtime::rt::apply(&setup.config.realtime);
+    for a in &rt.applied {
+        info!("real-time: {a}");
+    }
+    for w in &rt.warnings {
+        warn!("real-time: {w}");
+    }
     match setup.config.backend {
         Backend::Sim => {
             let bus = SimBus::open(&runtime)?;
@@ -161,7 +168,7 @@ pub fn run<B: Bus<Frame = CanFrame>>(
         let input = DriverInput {
             now_ns: tick.woke_ns,
             command: command.as_deref(),
-            commands_refused_upstream: invalid - invalid_seen,
+            commands_refused_upstream: invalid.saturating_sub(invalid_seen),
             estop,
             rearm,
             replies: replies.as_slice(),
