@@ -218,10 +218,11 @@ pub struct LidarConfig {
     /// makes one published sweep. Default 0.5 (a sweep per second: the POINT_CLOUD rate).
     pub mount_rev_per_s: f64,
     /// Mount pose on the base: position (m) and roll-pitch-yaw (rad). The mount spins about its
-    /// own z axis; the scan plane contains that axis. Default 0.45 m ahead, 0.15 m up, pitched
-    /// 0.4 rad down towards the ground ahead.
+    /// own z axis; the scan plane contains that axis. Default 0.7 m ahead (clear of the body's
+    /// front face at 0.6 m, so the ground ahead and below is in view), 0.2 m up, the spin axis
+    /// pitched to point forward (pi/2) as a Multisense-style spinning head.
     pub mount_xyz_m: [f64; 3],
-    /// Mount orientation, roll-pitch-yaw, rad.
+    /// Mount orientation, roll-pitch-yaw, rad (see `mount_xyz_m`).
     pub mount_rpy_rad: [f64; 3],
 }
 
@@ -238,8 +239,8 @@ impl Default for LidarConfig {
             mixed_pixel_gap_m: 0.05,
             beam_divergence_deg: 0.25,
             mount_rev_per_s: 0.5,
-            mount_xyz_m: [0.45, 0.0, 0.15],
-            mount_rpy_rad: [0.0, 0.4, 0.0],
+            mount_xyz_m: [0.7, 0.0, 0.2],
+            mount_rpy_rad: [0.0, std::f64::consts::FRAC_PI_2, 0.0],
         }
     }
 }

@@ -1,12 +1,16 @@
 //! The spinning LIDAR: a Hokuyo UTM-30LX-EW class line scanner (270 deg, 0.25 deg steps,
 //! 40 lines/s, 0.1-30 m, range noise) on a mount turning about an axis that lies in the scan
-//! plane, so half a turn covers the sphere. Beams are ray-cast with parry (through rapier's
+//! plane. Beams fan out from the spin axis (angle 0) to +-fov/2, so the scanner's 90 deg blind
+//! wedge points back along the axis and half a turn covers all but a 45 deg cone about it; the
+//! default mount points the axis forward, so that cone is behind the sensor, inside the robot. Beams are ray-cast with parry (through rapier's
 //! query pipeline) against everything in the world: terrain, objects and the robot itself.
 //!
 //! Mixed ("flying") points: a real beam has a footprint, and where it straddles a depth edge the
-//! receiver sees both surfaces and reports a range between them. Each beam is cast as the two
-//! halves of its footprint (`+-beam_divergence_deg / 2`); when their ranges differ by more
-//! than `mixed_pixel_gap_m`, the return is a uniformly drawn mix of the two.
+//! receiver sees both surfaces and reports a range between them. Each beam is cast at its centre
+//! and at the two edges of its footprint (`+-beam_divergence_deg / 2`); when the edges differ
+//! by more than `mixed_pixel_gap_m` and the centre is not midway between them (as it would be
+//! on one surface seen at a grazing angle), the beam straddles a depth edge and the return is a
+//! uniformly drawn mix of the two edge ranges.
 //!
 //! One sweep (half a mount turn) is published as one cloud. Its frame is the mount frame (not
 //! spinning) at the sweep's last line, and each line's points are moved into it with the
@@ -99,32 +103,35 @@ impl Lidar {
         true
     }
 
-    /// Casts one line from `sensor` (beams in its x-z plane, from -fov/2 to +fov/2 about its x
-    /// axis) and hands each return's world point to `emit`.
+    /// Casts one line from `sensor` (beams in its x-z plane at angle `a` from its z axis, the
+    /// spin axis: direction `(sin a, 0, cos a)`, `a` from -fov/2 to +fov/2) and hands each
+    /// return's world point to `emit`.
     pub fn scan_line(&self, world: &PhysicsWorld, sensor: &Pose, rng: &mut ChaCha8Rng, mut emit: impl FnMut(Vector)) {
         let c = &self.config;
         let query = world.query_pipeline_with_filter(QueryFilter::default());
         let half_div = c.beam_divergence_deg.to_radians() / 2.0;
         let cast = |a: f64| {
-            let dir = sensor.rotation * Vector::new(a.cos(), 0.0, a.sin());
+            let dir = sensor.rotation * Vector::new(a.sin(), 0.0, a.cos());
             query.cast_ray(&Ray::new(sensor.translation, dir), c.range_max_m, true).map(|(_, t)| t)
         };
         for &a in &self.beam_angles {
-            let (r1, r2) = (cast(a - half_div), cast(a + half_div));
-            let range = match (r1, r2) {
-                (Some(x), Some(y)) if (x - y).abs() > c.mixed_pixel_gap_m => {
+            let (r1, rc, r2) = (cast(a - half_div), cast(a), cast(a + half_div));
+            let range = match (r1, rc, r2) {
+                // The halves of the footprint disagree and the centre is not between them as on
+                // one tilted surface: a depth edge, and a mixed return somewhere between.
+                (Some(x), Some(m), Some(y)) if (x - y).abs() > c.mixed_pixel_gap_m && (m - 0.5 * (x + y)).abs() > 0.25 * (x - y).abs() => {
                     let w: f64 = rng.random();
                     w * x + (1.0 - w) * y
                 }
-                (Some(x), Some(y)) => 0.5 * (x + y),
-                (Some(x), None) | (None, Some(x)) => x,
-                (None, None) => continue,
+                (_, Some(m), _) => m,
+                (Some(x), None, _) | (None, None, Some(x)) => x,
+                (None, None, None) => continue,
             };
             let range = range + c.range_noise_std_m * gaussian(rng);
             if range < c.range_min_m || range > c.range_max_m {
                 continue;
             }
-            emit(sensor.translation + sensor.rotation * Vector::new(a.cos(), 0.0, a.sin()) * range);
+            emit(sensor.translation + sensor.rotation * Vector::new(a.sin(), 0.0, a.cos()) * range);
         }
     }
 }
