@@ -24,6 +24,11 @@
 //! 6. Armed, each joint's command is clamped to its position, velocity and torque limits and its
 //!    gains to the MIT ranges; a clamp sets `CLAMPED` and is counted.
 //!
+//! Health bits: `REPLY_MISSING`, `OUT_OF_RANGE` (a reading beyond the joint limits plus a
+//! tolerance, or at either end of its wire range, where it may have saturated), `CLAMPED` and
+//! `DAMPING`. `FAULT` is never set: the MIT protocol's 6-byte reply carries no fault or
+//! temperature field.
+//!
 //! Damping is zero position gain, the configured velocity damping, zero feed-forward. Before the
 //! first valid command the driver also damps (`Safety::Waiting`); with
 //! `arm_on_first_command` that first command arms it, otherwise a re-arm request is needed.

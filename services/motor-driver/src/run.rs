@@ -6,6 +6,9 @@
 //! of the last exchange; publish joint state and pass the IMU through; then exchange (send every
 //! motor its frame, collect replies until the reply deadline). Nothing here allocates in the
 //! loop except the log line of a safety transition or a bus error.
+//!
+//! The IMU pass-through republishes the simulator's `SIM_IMU` on `IMU` with the `sim` backend;
+//! on the robot the IMU has its own driver (not part of this process yet).
 
 use std::path::Path;
 

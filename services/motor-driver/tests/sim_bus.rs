@@ -17,8 +17,7 @@ use std::fs::File;
 use std::time::Duration;
 
 use cairn_motor_driver::actuator::{Actuator, JointReading};
-use cairn_motor_driver::mit::{decode_command, encode_reply, MitCommand, MitFrame, MitSpecial};
-use cairn_runtime::channel::{MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
+use cairn_motor_driver::mit::{encode_reply, MitSpecial};
 use cairn_runtime::iceoryx2::prelude::*;
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use cairn_tests::Scope;
@@ -26,13 +25,6 @@ use shared_types::channels::{CAN_RX, CAN_TX, ESTOP, IMU, JOINT_COMMAND, JOINT_ST
 use shared_types::joint_status::{CLAMPED, DAMPING};
 use shared_types::{CanFrame, CanFrameBatch, EStop, Imu, JointCommand, JointState, SupervisorAction, SupervisorRequest};
 use common::*;
-
-/// What one batch on the bus carried, decoded per motor at the joint side.
-#[derive(Debug, Clone)]
-enum Batch {
-    Special(MitSpecial),
-    Commands(Vec<MitCommand>),
-}
 
 /// Simulated motors: a joint moves half the way to its set point per period under stiffness,
 /// and coasts down under damping. Motors in `silent` never answer.
@@ -52,18 +44,11 @@ impl Motors {
     /// Decodes a batch, moves the joints, and returns the replies and what the batch carried.
     fn answer(&mut self, frames: &[CanFrame], replies: &mut Vec<CanFrame>) -> Batch {
         replies.clear();
-        let mut cmds = Vec::new();
-        let mut special = None;
-        for f in frames {
-            let i = self.actuators.iter().position(|a| a.bus == f.bus && u32::from(a.can_id) == f.id).expect("frame for a configured motor");
-            let a = &self.actuators[i];
-            let tau = match decode_command(&a.motor_scale, f.id, f).expect("a frame the motor decodes") {
-                MitFrame::Special(s) => {
-                    special = Some(s);
-                    0.0
-                }
-                MitFrame::Command(m) => {
-                    let c = a.command_to_joint(&m);
+        let batch = decode_batch(&self.actuators, frames);
+        for i in 0..self.actuators.len() {
+            let tau = match &batch {
+                Batch::Commands(cmds) => {
+                    let c = cmds[i];
                     let q0 = self.q[i];
                     if c.kp_nm_per_rad > 1.0 {
                         self.q[i] += 0.5 * (c.position_rad - q0);
@@ -72,19 +57,17 @@ impl Motors {
                         self.qd[i] *= 0.5;
                         self.q[i] += self.qd[i] * 1e-3;
                     }
-                    cmds.push(c);
                     c.kp_nm_per_rad * (c.position_rad - self.q[i]) + c.kd_nms_per_rad * (c.velocity_rad_s - self.qd[i]) + c.torque_nm
                 }
+                Batch::Special(_) => 0.0,
             };
             if !self.silent.contains(&i) {
+                let a = &self.actuators[i];
                 let r = JointReading { q_rad: self.q[i], qd_rad_s: self.qd[i], tau_nm: tau.clamp(-160.0, 160.0) };
                 replies.push(encode_reply(&a.motor_scale, a.bus, 0, &a.reading_to_motor(&r)).unwrap());
             }
         }
-        match special {
-            Some(s) => Batch::Special(s),
-            None => Batch::Commands(cmds),
-        }
+        batch
     }
 }
 
@@ -105,23 +88,7 @@ struct Bench {
 impl Bench {
     fn open(scope: &Scope) -> Self {
         let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
-        let spec = JOINT_COMMAND.spec;
-        // A publisher that skips validation, to put samples the runtime would refuse on the
-        // channel: what a buggy or corrupted writer would do.
-        let raw_commands = rt
-            .node()
-            .service_builder(&ServiceName::new(spec.name).unwrap())
-            .publish_subscribe::<JointCommand>()
-            .history_size(spec.history)
-            .subscriber_max_buffer_size(spec.buffer)
-            .max_publishers(MAX_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .max_nodes(MAX_NODES)
-            .open_or_create()
-            .unwrap()
-            .publisher_builder()
-            .create()
-            .unwrap();
+        let raw_commands = raw_command_publisher(&rt);
         Self {
             tx: rt.subscriber_with(&CAN_TX, CAN_TX.spec.buffer, Wake::OnPublish).unwrap(),
             rx: rt.publisher(&CAN_RX).unwrap(),
@@ -175,24 +142,9 @@ fn start_driver(scope: &mut Scope) -> (u32, std::path::PathBuf) {
     (scope.spawn(cmd), log)
 }
 
-/// The command the test publishes while answering batch `b`: LLAMA's stance with knees ramped
-/// by 1 mrad per batch (several quantisation steps), so each batch tells which command built it.
-fn ramp_command(b: usize) -> JointCommand {
-    let mut c = command(12, 0.0, 150.0);
-    for i in 0..12 {
-        c.q_des_rad[i] = stance(i).q_rad + if i % 3 == 2 { 0.3 - 0.001 * (b % 200) as f64 } else { 0.1 };
-    }
-    c
-}
-
-fn knee_target(c: &MitCommand) -> Option<usize> {
-    // Which ramp step a knee set point came from (inverse of `ramp_command`).
-    let k = ((-1.2 + 0.3 - c.position_rad) / 0.001).round();
-    (c.kp_nm_per_rad > 1.0 && (0.0..200.0).contains(&k)).then_some(k as usize)
-}
-
-fn all_damping(b: &Batch) -> bool {
-    matches!(b, Batch::Commands(c) if c.len() == 12 && c.iter().all(is_damping))
+/// The command published while answering batch `b`: a stance ramp (see `ramp_command`).
+fn ramp(b: usize) -> JointCommand {
+    ramp_command(b, 150.0, |i| stance(i).q_rad)
 }
 
 #[test]
@@ -220,14 +172,14 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
         // The state the driver published just before sending this batch.
         states.push(bench.states.latest().map(|s| *s));
         command_of_batch.push(match &batch {
-            Batch::Commands(c) if c.len() == 12 => knee_target(&c[2]),
+            Batch::Commands(c) if c.len() == 12 => ramp_step(&c[2], stance(2).q_rad),
             _ => None,
         });
         batches.push(batch);
         // What the driver reads at its next cycle.
         let publishing = !(STOP..RESUME).contains(&b) && ![NAN, HUGE, CLAMP].contains(&b);
         if publishing {
-            bench.commands.publish(|c| *c = ramp_command(b)).unwrap();
+            bench.commands.publish(|c| *c = ramp(b)).unwrap();
         }
         match b {
             REARM | ESTOP_OFF => {
@@ -240,17 +192,17 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
                 bench.estop.publish(|e| e.engaged = 1).unwrap();
             }
             NAN => {
-                let mut c = ramp_command(b);
+                let mut c = ramp(b);
                 c.q_des_rad[4] = f64::NAN;
                 bench.publish_raw(c);
             }
             HUGE => {
-                let mut c = ramp_command(b);
+                let mut c = ramp(b);
                 c.tau_ff_nm[7] = 1e6;
                 bench.publish_raw(c);
             }
             CLAMP => {
-                let mut c = ramp_command(b);
+                let mut c = ramp(b);
                 c.tau_ff_nm[7] = 1000.0; // valid for the sample, six times the actuator's limit
                 bench.commands.publish(|s| *s = c).unwrap();
             }
@@ -269,7 +221,7 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
 
     // Joint states follow commands: after 300 periods each joint sits at its set point.
     let s = states[STOP - 1].expect("joint state");
-    let c = ramp_command(STOP - 2);
+    let c = ramp(STOP - 2);
     for i in 0..12 {
         assert!((s.q_rad[i] - c.q_des_rad[i]).abs() < 0.01, "joint {i}: q {} vs q_des {}", s.q_rad[i], c.q_des_rad[i]);
         assert_eq!(s.status[i], 0, "joint {i} healthy");
@@ -277,7 +229,7 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
 
     // Stop: the last command (published answering STOP-1) is carried first by batch STOP; count
     // the periods from there to the first all-damping batch.
-    let last = (STOP - 10..STOP + 20).find(|&k| command_of_batch[k] == Some((STOP - 1) % 200)).expect("last command carried");
+    let last = (STOP - 10..STOP + 20).find(|&k| command_of_batch[k] == Some((STOP - 1) % RAMP_STEPS)).expect("last command carried");
     let damped = (last..STOP + 20).find(|&k| all_damping(&batches[k])).expect("damping after the stop");
     let stop_latency = damped - last;
     println!("command stop -> damping: {stop_latency} control periods");
@@ -285,7 +237,7 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
     // It stays damped when commands resume, until the re-arm.
     assert!((damped..=REARM).all(|k| all_damping(&batches[k])), "damping held until the re-arm");
     assert!((damped..=REARM).all(|k| states[k].is_some_and(|s| s.status[..12].iter().all(|st| st & DAMPING != 0))));
-    assert_eq!(command_of_batch[REARM + 1], Some(REARM % 200), "re-arm restores control in the next period");
+    assert_eq!(command_of_batch[REARM + 1], Some(REARM % RAMP_STEPS), "re-arm restores control in the next period");
 
     // E-stop: published answering ESTOP_ON, so the driver reads it at batch ESTOP_ON + 1.
     let damped = (ESTOP_ON + 1..ESTOP_OFF).find(|&k| all_damping(&batches[k])).expect("damping after the e-stop");
@@ -293,28 +245,17 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
     println!("e-stop -> damping: {estop_latency} control periods");
     assert!(estop_latency <= 2);
     assert!((damped..=ESTOP_OFF).all(|k| all_damping(&batches[k])));
-    assert_eq!(command_of_batch[ESTOP_OFF + 1], Some(ESTOP_OFF % 200), "release and re-arm restore control");
+    assert_eq!(command_of_batch[ESTOP_OFF + 1], Some(ESTOP_OFF % RAMP_STEPS), "release and re-arm restore control");
 
     // Acceptance 3: the NaN and the 1e6 N m command were refused; their cycles damp, and no
     // frame ever carried a value beyond the limits.
     assert!(all_damping(&batches[NAN + 1]) && all_damping(&batches[HUGE + 1]));
-    assert_eq!(command_of_batch[NAN + 2], Some((NAN + 1) % 200), "the next valid command is followed");
+    assert_eq!(command_of_batch[NAN + 2], Some((NAN + 1) % RAMP_STEPS), "the next valid command is followed");
     let Batch::Commands(clamped) = &batches[CLAMP + 1] else { panic!("commands") };
     assert!((clamped[7].torque_nm - 160.0).abs() < 0.1, "clamped to the 160 N m limit: {}", clamped[7].torque_nm);
     let status = states[CLAMP + 1].expect("state").status;
     assert_eq!((status[7] & CLAMPED, status[6] & CLAMPED), (CLAMPED, 0));
-    let limits = llama_setup().params.limits;
-    for (k, b) in batches.iter().enumerate() {
-        if let Batch::Commands(cmds) = b {
-            for (i, c) in cmds.iter().enumerate() {
-                let l = &limits[i];
-                let step = 0.1;
-                assert!(c.torque_nm.abs() <= l.torque_nm + step, "batch {k} joint {i}: {c:?}");
-                assert!(c.position_rad >= l.position_rad[0] - 0.01 || is_damping(c), "batch {k} joint {i}: {c:?}");
-                assert!(c.position_rad <= l.position_rad[1] + 0.01 || is_damping(c), "batch {k} joint {i}: {c:?}");
-            }
-        }
-    }
+    assert_frames_within_limits(&batches, &llama_setup().params.limits);
 
     // The IMU was passed through, re-stamped by the driver.
     let imu = bench.imu.latest().expect("IMU passed through");
