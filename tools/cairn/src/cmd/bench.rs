@@ -42,9 +42,13 @@ pub struct IpcArgs {
     /// Round trips measured per variant.
     #[arg(long, default_value_t = 20_000)]
     pub samples: usize,
-    /// Round trips run first and not measured.
-    #[arg(long, default_value_t = 2_000)]
+    /// Round trips run first and not measured, per variant and round.
+    #[arg(long, default_value_t = 1_000)]
     pub warmup: usize,
+    /// Rounds: every variant runs once per round, in turn, so a change in machine load between
+    /// rounds affects all variants alike instead of skewing the ratios.
+    #[arg(long, default_value_t = 5)]
+    pub rounds: usize,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -225,28 +229,38 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
 
 fn ipc(args: IpcArgs) -> anyhow::Result<()> {
     let exe = std::env::current_exe()?;
-    let mut results = Vec::new();
-    for variant in Variant::ALL {
-        let deployment = Deployment::new(&format!("bench-{}-{}", variant.name(), std::process::id()))?;
-        let _ = deployment.remove_all_files();
-        let outcome = (|| -> anyhow::Result<VariantResult> {
-            let mut ping = endpoint(variant, &deployment, true)?;
-            let mut child = Command::new(&exe)
-                .args(["bench", "ipc-pong", "--variant", variant.name(), "--deployment", deployment.name()])
-                .stdin(Stdio::null())
-                .spawn()
-                .context("starting the pong process")?;
-            let measured = measure(ping.as_mut(), args.warmup, args.samples);
-            let _ = child.kill();
-            let _ = child.wait();
-            let mut lat = measured?;
-            let p = Percentiles::of(&mut lat);
-            eprintln!("{:<12} median {:>8.2} us  p99 {:>8.2} us", variant.name(), p.median_ns as f64 / 1e3, p.p99_ns as f64 / 1e3);
-            Ok(VariantResult { variant, round_trips: p.count, median_us: p.median_ns as f64 / 1e3, p99_us: p.p99_ns as f64 / 1e3, max_us: p.max_ns as f64 / 1e3 })
-        })();
-        let _ = deployment.remove_all_files();
-        results.push(outcome?);
+    let rounds = args.rounds.max(1);
+    let per_round = args.samples.div_ceil(rounds);
+    let mut latencies: Vec<Vec<u64>> = Variant::ALL.iter().map(|_| Vec::with_capacity(per_round * rounds)).collect();
+    for round in 0..rounds {
+        for (k, variant) in Variant::ALL.into_iter().enumerate() {
+            let deployment = Deployment::new(&format!("bench-{}-{}", variant.name(), std::process::id()))?;
+            let _ = deployment.remove_all_files();
+            let outcome = (|| -> anyhow::Result<Vec<u64>> {
+                let mut ping = endpoint(variant, &deployment, true)?;
+                let mut child = Command::new(&exe)
+                    .args(["bench", "ipc-pong", "--variant", variant.name(), "--deployment", deployment.name()])
+                    .stdin(Stdio::null())
+                    .spawn()
+                    .context("starting the pong process")?;
+                let measured = measure(ping.as_mut(), args.warmup, per_round);
+                let _ = child.kill();
+                let _ = child.wait();
+                measured
+            })();
+            let _ = deployment.remove_all_files();
+            latencies[k].extend(outcome?);
+        }
+        eprintln!("round {}/{rounds} done", round + 1);
     }
+    let results: Vec<VariantResult> = Variant::ALL
+        .into_iter()
+        .zip(latencies.iter_mut())
+        .map(|(variant, lat)| {
+            let p = Percentiles::of(lat);
+            VariantResult { variant, round_trips: p.count, median_us: p.median_ns as f64 / 1e3, p99_us: p.p99_ns as f64 / 1e3, max_us: p.max_ns as f64 / 1e3 }
+        })
+        .collect();
     let find = |v: Variant| results.iter().find(|r| r.variant == v).expect("every variant ran");
     let ratio = |cairn: Variant, raw: Variant| (find(cairn).median_us / find(raw).median_us, find(cairn).p99_us / find(raw).p99_us);
     let (busy_med, busy_p99) = ratio(Variant::CairnBusy, Variant::RawBusy);
@@ -260,7 +274,7 @@ fn ipc(args: IpcArgs) -> anyhow::Result<()> {
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("IPC round trip, JointState ({} bytes), two processes", core::mem::size_of::<JointState>());
+        println!("IPC round trip, JointState ({} bytes), two processes, {rounds} interleaved rounds", core::mem::size_of::<JointState>());
         println!("{:<12} {:>10} {:>10} {:>10}", "variant", "median us", "p99 us", "max us");
         for r in &results {
             println!("{:<12} {:>10.2} {:>10.2} {:>10.2}", r.variant.name(), r.median_us, r.p99_us, r.max_us);
