@@ -275,12 +275,7 @@ mod tests {
             let f = encode_command(&a.motor_scale, a.bus, u32::from(a.can_id), &a.command_to_motor(&cmd)).unwrap();
             let MitFrame::Command(m) = decode_command(&a.motor_scale, u32::from(a.can_id), &f).unwrap() else { panic!("special") };
             let back = a.command_to_joint(&m);
-            let s = a.joint_scale;
-            prop_assert!(within(back.position_rad, p, s.position_rad.step(16)));
-            prop_assert!(within(back.velocity_rad_s, v, s.velocity_rad_s.step(12)));
-            prop_assert!(within(back.kp_nm_per_rad, kp, s.kp_nm_per_rad.step(12)));
-            prop_assert!(within(back.kd_nms_per_rad, kd, s.kd_nms_per_rad.step(12)));
-            prop_assert!(within(back.torque_nm, t, s.torque_nm.step(12)));
+            prop_assert!(crate::mit::within_one_step(&a.joint_scale, &back, &cmd), "{back:?} vs {cmd:?}");
         }
 
         #[test]

@@ -323,6 +323,18 @@ pub fn decode_reply(scale: &MitScale, f: &CanFrame) -> Result<MitReply, MitDecod
     })
 }
 
+/// Whether every field of `a` is within one quantisation step of `b` over `s` (the round-trip
+/// property the tests hold the codec to).
+#[cfg(test)]
+pub(crate) fn within_one_step(s: &MitScale, a: &MitCommand, b: &MitCommand) -> bool {
+    let within = |x: f64, y: f64, step: f64| (x - y).abs() <= step * (1.0 + 1e-9);
+    within(a.position_rad, b.position_rad, s.position_rad.step(16))
+        && within(a.velocity_rad_s, b.velocity_rad_s, s.velocity_rad_s.step(12))
+        && within(a.kp_nm_per_rad, b.kp_nm_per_rad, s.kp_nm_per_rad.step(12))
+        && within(a.kd_nms_per_rad, b.kd_nms_per_rad, s.kd_nms_per_rad.step(12))
+        && within(a.torque_nm, b.torque_nm, s.torque_nm.step(12))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -342,11 +354,7 @@ mod tests {
             let cmd = MitCommand { position_rad: p, velocity_rad_s: v, kp_nm_per_rad: kp, kd_nms_per_rad: kd, torque_nm: t };
             let f = encode_command(&S, 0, 3, &cmd).unwrap();
             let MitFrame::Command(back) = decode_command(&S, 3, &f).unwrap() else { panic!("decoded as special") };
-            prop_assert!(within(back.position_rad, p, S.position_rad.step(16)));
-            prop_assert!(within(back.velocity_rad_s, v, S.velocity_rad_s.step(12)));
-            prop_assert!(within(back.kp_nm_per_rad, kp, S.kp_nm_per_rad.step(12)));
-            prop_assert!(within(back.kd_nms_per_rad, kd, S.kd_nms_per_rad.step(12)));
-            prop_assert!(within(back.torque_nm, t, S.torque_nm.step(12)));
+            prop_assert!(within_one_step(&S, &back, &cmd), "{back:?} vs {cmd:?}");
         }
 
         #[test]

@@ -40,6 +40,17 @@ impl Rig {
     }
 }
 
+/// `frames` without its `skip`-th frame.
+fn without(frames: &Frames, skip: usize) -> Frames {
+    let mut out = Frames::default();
+    for (i, f) in frames.as_slice().iter().enumerate() {
+        if i != skip {
+            out.push(*f);
+        }
+    }
+    out
+}
+
 fn knee_hold() -> JointCommand {
     // Hip roll 0.3, hip pitch 0.6, knee -1.2 on every leg: inside every joint's limits.
     let mut c = command(12, 0.0, 100.0);
@@ -199,14 +210,7 @@ fn a_motor_without_a_reply_is_reported_missing_with_its_last_values() {
     let mut rig = Rig::from(Driver::new(setup.params));
     let c = knee_hold();
     rig.step(Some(&c), None, false);
-    let all = rig.replies;
-    let mut without_5 = Frames::default();
-    for (i, f) in all.as_slice().iter().enumerate() {
-        if i != 5 {
-            without_5.push(*f);
-        }
-    }
-    rig.replies = without_5;
+    rig.replies = without(&rig.replies, 5);
     for _ in 0..10 {
         assert_eq!(rig.step(Some(&c), None, false), Safety::Armed, "a non-critical motor's loss only reports");
     }
@@ -223,13 +227,7 @@ fn a_critical_motor_silent_for_three_cycles_damps_every_motor() {
     let c = knee_hold();
     rig.step(Some(&c), None, false);
     let all = rig.replies;
-    let mut without_8 = Frames::default();
-    for (i, f) in all.as_slice().iter().enumerate() {
-        if i != 8 {
-            without_8.push(*f);
-        }
-    }
-    rig.replies = without_8;
+    rig.replies = without(&all, 8);
     assert_eq!(rig.step(Some(&c), None, false), Safety::Armed);
     assert_eq!(rig.step(Some(&c), None, false), Safety::Armed);
     assert_eq!(rig.step(Some(&c), None, false), Safety::Damping(DampReason::MotorLost { joint: 8 }));

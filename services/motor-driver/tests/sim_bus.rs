@@ -18,12 +18,10 @@ use std::time::Duration;
 
 use cairn_motor_driver::actuator::{Actuator, JointReading};
 use cairn_motor_driver::mit::{encode_reply, MitSpecial};
-use cairn_runtime::iceoryx2::prelude::*;
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use cairn_tests::Scope;
-use shared_types::channels::{CAN_RX, CAN_TX, ESTOP, IMU, JOINT_COMMAND, JOINT_STATE, SIM_IMU, SUPERVISOR_REQUEST};
-use shared_types::joint_status::{CLAMPED, DAMPING};
-use shared_types::{CanFrame, CanFrameBatch, EStop, Imu, JointCommand, JointState, SupervisorAction, SupervisorRequest};
+use shared_types::channels::{CAN_RX, CAN_TX, IMU, JOINT_STATE, SIM_IMU};
+use shared_types::{CanFrame, CanFrameBatch, Imu, JointCommand, JointState};
 use common::*;
 
 /// Simulated motors: a joint moves half the way to its set point per period under stiffness,
@@ -76,10 +74,7 @@ struct Bench {
     _rt: Runtime,
     tx: Subscriber<CanFrameBatch>,
     rx: Publisher<CanFrameBatch>,
-    commands: Publisher<JointCommand>,
-    raw_commands: cairn_runtime::iceoryx2::port::publisher::Publisher<ipc::Service, JointCommand, ()>,
-    estop: Publisher<EStop>,
-    requests: Publisher<SupervisorRequest>,
+    ports: CommandPorts,
     sim_imu: Publisher<Imu>,
     states: Subscriber<JointState>,
     imu: Subscriber<Imu>,
@@ -88,14 +83,10 @@ struct Bench {
 impl Bench {
     fn open(scope: &Scope) -> Self {
         let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
-        let raw_commands = raw_command_publisher(&rt);
         Self {
             tx: rt.subscriber_with(&CAN_TX, CAN_TX.spec.buffer, Wake::OnPublish).unwrap(),
             rx: rt.publisher(&CAN_RX).unwrap(),
-            commands: rt.publisher(&JOINT_COMMAND).unwrap(),
-            raw_commands,
-            estop: rt.publisher(&ESTOP).unwrap(),
-            requests: rt.publisher(&SUPERVISOR_REQUEST).unwrap(),
+            ports: CommandPorts::open(&rt),
             sim_imu: rt.publisher(&SIM_IMU).unwrap(),
             states: rt.subscriber_with(&JOINT_STATE, JOINT_STATE.spec.buffer, Wake::Poll).unwrap(),
             imu: rt.subscriber_with(&IMU, IMU.spec.buffer, Wake::Poll).unwrap(),
@@ -121,10 +112,6 @@ impl Bench {
                 b.frames[..frames.len()].copy_from_slice(frames);
             })
             .unwrap();
-    }
-
-    fn publish_raw(&self, c: JointCommand) {
-        self.raw_commands.loan_uninit().unwrap().write_payload(c).send().unwrap();
     }
 }
 
@@ -158,15 +145,8 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
     let mut states: Vec<Option<JointState>> = Vec::new();
     let mut replies = Vec::new();
     let mut command_of_batch: Vec<Option<usize>> = Vec::new();
-    const STOP: usize = 300;
-    const RESUME: usize = 322;
-    const REARM: usize = 335;
-    const ESTOP_ON: usize = 400;
-    const ESTOP_OFF: usize = 420;
-    const NAN: usize = 450;
-    const HUGE: usize = 460;
-    const CLAMP: usize = 470;
-    for b in 0..500 {
+    let script = Script::at(300, 0);
+    for b in 0..script.end() {
         let frames = bench.next_batch().unwrap_or_else(|| panic!("no batch {b}: {}", std::fs::read_to_string(&log).unwrap_or_default()));
         let batch = motors.answer(&frames, &mut replies);
         // The state the driver published just before sending this batch.
@@ -176,42 +156,15 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
             _ => None,
         });
         batches.push(batch);
-        // What the driver reads at its next cycle.
-        let publishing = !(STOP..RESUME).contains(&b) && ![NAN, HUGE, CLAMP].contains(&b);
-        if publishing {
-            bench.commands.publish(|c| *c = ramp(b)).unwrap();
-        }
-        match b {
-            REARM | ESTOP_OFF => {
-                if b == ESTOP_OFF {
-                    bench.estop.publish(|e| e.engaged = 0).unwrap();
-                }
-                bench.requests.publish(|r| r.action = SupervisorAction::Rearm.code()).unwrap();
-            }
-            ESTOP_ON => {
-                bench.estop.publish(|e| e.engaged = 1).unwrap();
-            }
-            NAN => {
-                let mut c = ramp(b);
-                c.q_des_rad[4] = f64::NAN;
-                bench.publish_raw(c);
-            }
-            HUGE => {
-                let mut c = ramp(b);
-                c.tau_ff_nm[7] = 1e6;
-                bench.publish_raw(c);
-            }
-            CLAMP => {
-                let mut c = ramp(b);
-                c.tau_ff_nm[7] = 1000.0; // valid for the sample, six times the actuator's limit
-                bench.commands.publish(|s| *s = c).unwrap();
-            }
-            _ => {}
-        }
-        bench.sim_imu.publish(|m| {
-            m.orientation_world_xyzw = [0.0, 0.0, 0.0, 1.0];
-            m.angular_velocity_imu_rad_s = [b as f64 * 1e-3, 0.0, 0.0];
-        }).unwrap();
+        // What the driver reads at its next cycle, published before the replies it waits for.
+        script.publish(b, ramp(b), &mut bench.ports);
+        bench
+            .sim_imu
+            .publish(|m| {
+                m.orientation_world_xyzw = [0.0, 0.0, 0.0, 1.0];
+                m.angular_velocity_imu_rad_s = [b as f64 * 1e-3, 0.0, 0.0];
+            })
+            .unwrap();
         bench.reply(&replies);
     }
 
@@ -220,42 +173,15 @@ fn the_driver_follows_commands_damps_within_two_periods_on_stop_and_estop_and_re
     assert_eq!(command_of_batch[1], Some(0), "batch 1 carries the command published while answering batch 0");
 
     // Joint states follow commands: after 300 periods each joint sits at its set point.
-    let s = states[STOP - 1].expect("joint state");
-    let c = ramp(STOP - 2);
+    let s = states[script.stop - 1].expect("joint state");
+    let c = ramp(script.stop - 2);
     for i in 0..12 {
         assert!((s.q_rad[i] - c.q_des_rad[i]).abs() < 0.01, "joint {i}: q {} vs q_des {}", s.q_rad[i], c.q_des_rad[i]);
         assert_eq!(s.status[i], 0, "joint {i} healthy");
     }
 
-    // Stop: the last command (published answering STOP-1) is carried first by batch STOP; count
-    // the periods from there to the first all-damping batch.
-    let last = (STOP - 10..STOP + 20).find(|&k| command_of_batch[k] == Some((STOP - 1) % RAMP_STEPS)).expect("last command carried");
-    let damped = (last..STOP + 20).find(|&k| all_damping(&batches[k])).expect("damping after the stop");
-    let stop_latency = damped - last;
-    println!("command stop -> damping: {stop_latency} control periods");
-    assert!(stop_latency <= 2, "damping {stop_latency} periods after the last command");
-    // It stays damped when commands resume, until the re-arm.
-    assert!((damped..=REARM).all(|k| all_damping(&batches[k])), "damping held until the re-arm");
-    assert!((damped..=REARM).all(|k| states[k].is_some_and(|s| s.status[..12].iter().all(|st| st & DAMPING != 0))));
-    assert_eq!(command_of_batch[REARM + 1], Some(REARM % RAMP_STEPS), "re-arm restores control in the next period");
-
-    // E-stop: published answering ESTOP_ON, so the driver reads it at batch ESTOP_ON + 1.
-    let damped = (ESTOP_ON + 1..ESTOP_OFF).find(|&k| all_damping(&batches[k])).expect("damping after the e-stop");
-    let estop_latency = damped - ESTOP_ON;
-    println!("e-stop -> damping: {estop_latency} control periods");
-    assert!(estop_latency <= 2);
-    assert!((damped..=ESTOP_OFF).all(|k| all_damping(&batches[k])));
-    assert_eq!(command_of_batch[ESTOP_OFF + 1], Some(ESTOP_OFF % RAMP_STEPS), "release and re-arm restore control");
-
-    // Acceptance 3: the NaN and the 1e6 N m command were refused; their cycles damp, and no
-    // frame ever carried a value beyond the limits.
-    assert!(all_damping(&batches[NAN + 1]) && all_damping(&batches[HUGE + 1]));
-    assert_eq!(command_of_batch[NAN + 2], Some((NAN + 1) % RAMP_STEPS), "the next valid command is followed");
-    let Batch::Commands(clamped) = &batches[CLAMP + 1] else { panic!("commands") };
-    assert!((clamped[7].torque_nm - 160.0).abs() < 0.1, "clamped to the 160 N m limit: {}", clamped[7].torque_nm);
-    let status = states[CLAMP + 1].expect("state").status;
-    assert_eq!((status[7] & CLAMPED, status[6] & CLAMPED), (CLAMPED, 0));
-    assert_frames_within_limits(&batches, &llama_setup().params.limits);
+    let (stop, estop) = script.check(&batches, |k| command_of_batch[k], |k| states[k], &llama_setup().params.limits);
+    println!("command stop -> damping: {stop} control periods; e-stop -> damping: {estop}");
 
     // The IMU was passed through, re-stamped by the driver.
     let imu = bench.imu.latest().expect("IMU passed through");

@@ -19,9 +19,9 @@ use std::time::Duration;
 use cairn_motor_driver::mit::MitSpecial;
 use cairn_runtime::{Runtime, Wake};
 use cairn_tests::{poll, Scope};
-use shared_types::channels::{CAN_TX, ESTOP, JOINT_COMMAND, JOINT_STATE, SUPERVISOR_REQUEST};
-use shared_types::joint_status::{CLAMPED, DAMPING, REPLY_MISSING};
-use shared_types::{CanFrameBatch, JointCommand, JointState, SupervisorAction};
+use shared_types::channels::{CAN_TX, JOINT_STATE};
+use shared_types::joint_status::REPLY_MISSING;
+use shared_types::{CanFrameBatch, JointCommand, JointState};
 use common::*;
 
 /// LLAMA's nominal stance (robot TOML), bus order: hip roll 0, hip pitch 0.6, knee -1.2.
@@ -34,15 +34,6 @@ fn nominal(i: usize) -> f64 {
 const CROUCH: usize = 50;
 const CROUCH_HIP_PITCH_RAD: f64 = 0.1;
 const CROUCH_KNEE_RAD: f64 = -0.2;
-const STOP: usize = 600;
-const RESUME: usize = 622;
-const REARM: usize = 635;
-const ESTOP_ON: usize = 700;
-const ESTOP_OFF: usize = 720;
-const NAN: usize = 750;
-const HUGE: usize = 760;
-const CLAMP: usize = 770;
-const END: usize = 800;
 
 fn crouch(i: usize) -> f64 {
     nominal(i) + [0.0, CROUCH_HIP_PITCH_RAD, CROUCH_KNEE_RAD][i % 3]
@@ -72,10 +63,9 @@ fn on_the_lockstep_simulator_joints_follow_commands_and_stop_estop_and_rearm_wor
     let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
     let bus = rt.subscriber_with(&CAN_TX, CAN_TX.spec.buffer, Wake::Poll).unwrap();
     let states = rt.subscriber_with(&JOINT_STATE, JOINT_STATE.spec.buffer, Wake::OnPublish).unwrap();
-    let mut commands = rt.publisher(&JOINT_COMMAND).unwrap();
-    let raw = raw_command_publisher(&rt);
-    let mut estop = rt.publisher(&ESTOP).unwrap();
-    let mut requests = rt.publisher(&SUPERVISOR_REQUEST).unwrap();
+    let mut ports = CommandPorts::open(&rt);
+    // One period of slack: this test, unlike the driver, is not paced by the bus.
+    let script = Script::at(600, 1);
 
     let mut sim = scope.command("cairn-sim");
     sim.arg("--config").arg(&sim_config).stderr(File::create(scope.dir.join("sim.log")).unwrap());
@@ -99,7 +89,7 @@ fn on_the_lockstep_simulator_joints_follow_commands_and_stop_estop_and_rearm_wor
     // State k (k >= 1) is the driver's cycle k, published just before it sends batch k; batch 0
     // is start-up's "enter motor mode". The command published on seeing state k is read at
     // cycle k + 1.
-    while state_log.len() < END {
+    while state_log.len() < script.end() {
         let Some(s) = poll(Duration::from_secs(30), || {
             states.receive().map(|s| *s).or_else(|| {
                 states.wait(Duration::from_millis(5));
@@ -111,37 +101,7 @@ fn on_the_lockstep_simulator_joints_follow_commands_and_stop_estop_and_rearm_wor
         state_log.push(s);
         drain(&mut batches);
         let k = state_log.len();
-        if !(STOP..RESUME).contains(&k) && ![NAN, HUGE, CLAMP].contains(&k) {
-            commands.publish(|c| *c = command_at(k)).unwrap();
-        }
-        match k {
-            REARM => {
-                requests.publish(|r| r.action = SupervisorAction::Rearm.code()).unwrap();
-            }
-            ESTOP_ON => {
-                estop.publish(|e| e.engaged = 1).unwrap();
-            }
-            ESTOP_OFF => {
-                estop.publish(|e| e.engaged = 0).unwrap();
-                requests.publish(|r| r.action = SupervisorAction::Rearm.code()).unwrap();
-            }
-            NAN => {
-                let mut c = command_at(k);
-                c.q_des_rad[4] = f64::NAN;
-                raw.loan_uninit().unwrap().write_payload(c).send().unwrap();
-            }
-            HUGE => {
-                let mut c = command_at(k);
-                c.tau_ff_nm[7] = 1e6;
-                raw.loan_uninit().unwrap().write_payload(c).send().unwrap();
-            }
-            CLAMP => {
-                let mut c = command_at(k);
-                c.tau_ff_nm[7] = 1000.0;
-                commands.publish(|s| *s = c).unwrap();
-            }
-            _ => {}
-        }
+        script.publish(k, command_at(k), &mut ports);
     }
     cairn_tests::signal(driver_pid, libc::SIGTERM);
     let status = scope.wait_exit(driver_pid, Duration::from_secs(20)).expect("the driver exits on SIGTERM");
@@ -177,31 +137,7 @@ fn on_the_lockstep_simulator_joints_follow_commands_and_stop_estop_and_rearm_wor
         }
     }
 
-    // Stop: the last command, published on state STOP - 1, is carried first by batch `last`.
-    let last = (STOP - 10..STOP + 10).find(|&k| step_of(k) == Some((STOP - 1) % RAMP_STEPS)).expect("last command on the bus");
-    let damped = (last..RESUME).find(|&k| all_damping(&batches[k])).expect("damping after the stop");
-    println!("real sim: command stop -> damping in {} control periods", damped - last);
-    assert!(damped - last <= 2);
-    assert!((damped..=REARM).all(|k| all_damping(&batches[k]) && state(k).status[..12].iter().all(|s| s & DAMPING != 0)));
-    // Re-arm restores control in the next period (two if this test was a period late).
-    assert!((REARM + 1..=REARM + 2).any(|k| step_of(k) == Some(REARM % RAMP_STEPS)), "re-arm restores control");
-
-    // E-stop, published on state ESTOP_ON, is read at cycle ESTOP_ON + 1.
-    let damped = (ESTOP_ON + 1..ESTOP_OFF).find(|&k| all_damping(&batches[k])).expect("damping after the e-stop");
-    println!("real sim: e-stop -> damping in {} control periods", damped - ESTOP_ON);
-    assert!(damped - ESTOP_ON <= 2);
-    assert!((damped..=ESTOP_OFF).all(|k| all_damping(&batches[k])));
-    assert!((ESTOP_OFF + 1..=ESTOP_OFF + 2).any(|k| step_of(k) == Some(ESTOP_OFF % RAMP_STEPS)), "release and re-arm restore control");
-
-    // Acceptance 3 on the simulator's bus.
-    // The cycle that reads a refused command damps instead of encoding it.
-    for k in [NAN, HUGE] {
-        assert!((k + 1..=k + 2).any(|j| all_damping(&batches[j])), "the refused command of step {k}");
-    }
-    let clamped = (CLAMP + 1..=CLAMP + 2)
-        .find(|&j| matches!(&batches[j], Batch::Commands(c) if (c[7].torque_nm - 160.0).abs() < 0.1))
-        .expect("the 1000 N m feed-forward clamped to the 160 N m limit");
-    assert_eq!(state(clamped).status[7] & CLAMPED, CLAMPED);
-    assert_frames_within_limits(&batches, &llama_setup().params.limits);
+    let (stop, estop) = script.check(&batches, step_of, |k| state_log.get(k.wrapping_sub(1)).copied(), &llama_setup().params.limits);
+    println!("real sim: command stop -> damping in {stop} control periods, e-stop -> damping in {estop}");
     assert!(text.contains("commands_refused: 2,"), "{text}");
 }

@@ -170,3 +170,150 @@ pub fn assert_frames_within_limits(batches: &[Batch], limits: &[cairn_motor_driv
         }
     }
 }
+
+/// The publishers a command-publishing test needs.
+pub struct CommandPorts {
+    /// Valid commands.
+    pub commands: cairn_runtime::Publisher<JointCommand>,
+    /// Commands that bypass validation ([`raw_command_publisher`]).
+    pub raw: cairn_runtime::iceoryx2::port::publisher::Publisher<cairn_runtime::iceoryx2::prelude::ipc::Service, JointCommand, ()>,
+    /// The supervisor's e-stop.
+    pub estop: cairn_runtime::Publisher<shared_types::EStop>,
+    /// Re-arm requests.
+    pub requests: cairn_runtime::Publisher<shared_types::SupervisorRequest>,
+}
+
+impl CommandPorts {
+    /// Opens them on `rt`.
+    pub fn open(rt: &cairn_runtime::Runtime) -> Self {
+        use shared_types::channels::{ESTOP, JOINT_COMMAND, SUPERVISOR_REQUEST};
+        Self {
+            commands: rt.publisher(&JOINT_COMMAND).unwrap(),
+            raw: raw_command_publisher(rt),
+            estop: rt.publisher(&ESTOP).unwrap(),
+            requests: rt.publisher(&SUPERVISOR_REQUEST).unwrap(),
+        }
+    }
+}
+
+/// The safety part both lockstep tests run, by control period: stop commands (acceptance 2),
+/// resume them without re-arming, re-arm; engage the e-stop, release it and re-arm; send a NaN
+/// command, a 1e6 N m one (both bypassing validation) and a valid 1000 N m one (acceptance 3).
+///
+/// The test publishes what step `k` asks for when it sees period `k`, so the driver reads it
+/// at period `k + 1`; `slack` is how many periods late a test that can be descheduled may be.
+pub struct Script {
+    /// The last command is published at `stop - 1`.
+    pub stop: usize,
+    /// Commands resume (the driver stays damped).
+    pub resume: usize,
+    /// Re-arm request.
+    pub rearm: usize,
+    /// E-stop engaged.
+    pub estop_on: usize,
+    /// E-stop released, with a re-arm request.
+    pub estop_off: usize,
+    /// A NaN command instead of the step's.
+    pub nan: usize,
+    /// A 1e6 N m command instead of the step's.
+    pub huge: usize,
+    /// A valid command with 1000 N m feed-forward on joint 7 instead of the step's.
+    pub clamp: usize,
+    /// Periods a check may be late.
+    pub slack: usize,
+}
+
+impl Script {
+    /// The script with its stop at `stop`, taking 200 periods.
+    pub fn at(stop: usize, slack: usize) -> Self {
+        Self {
+            stop,
+            resume: stop + 22,
+            rearm: stop + 35,
+            estop_on: stop + 100,
+            estop_off: stop + 120,
+            nan: stop + 150,
+            huge: stop + 160,
+            clamp: stop + 170,
+            slack,
+        }
+    }
+
+    /// The first period after the script.
+    pub fn end(&self) -> usize {
+        self.stop + 200
+    }
+
+    /// Publishes what step `k` asks for; `command` is the step's normal command.
+    pub fn publish(&self, k: usize, command: JointCommand, ports: &mut CommandPorts) {
+        use shared_types::SupervisorAction;
+        if !(self.stop..self.resume).contains(&k) && ![self.nan, self.huge, self.clamp].contains(&k) {
+            ports.commands.publish(|c| *c = command).unwrap();
+        }
+        let mut c = command;
+        if k == self.estop_on || k == self.estop_off {
+            let engaged = u8::from(k == self.estop_on);
+            ports.estop.publish(|e| e.engaged = engaged).unwrap();
+        }
+        if k == self.rearm || k == self.estop_off {
+            ports.requests.publish(|r| r.action = SupervisorAction::Rearm.code()).unwrap();
+        }
+        if k == self.nan || k == self.huge {
+            if k == self.nan {
+                c.q_des_rad[4] = f64::NAN;
+            } else {
+                c.tau_ff_nm[7] = 1e6;
+            }
+            ports.raw.loan_uninit().unwrap().write_payload(c).send().unwrap();
+        }
+        if k == self.clamp {
+            // Valid for the sample (below 2000 N m), six times the actuator's limit.
+            c.tau_ff_nm[7] = 1000.0;
+            ports.commands.publish(|s| *s = c).unwrap();
+        }
+    }
+
+    /// Checks the bus record: `batches[k]` is what period `k` sent, `step_of(k)` the ramp step of
+    /// its command, `state(k)` the joint state published with it. Returns the periods from the
+    /// last command to damping and from the e-stop to damping.
+    pub fn check(
+        &self,
+        batches: &[Batch],
+        step_of: impl Fn(usize) -> Option<usize>,
+        state: impl Fn(usize) -> Option<shared_types::JointState>,
+        limits: &[cairn_motor_driver::JointLimits],
+    ) -> (usize, usize) {
+        use shared_types::joint_status::{CLAMPED, DAMPING};
+        let within = |from: usize, what: &dyn Fn(usize) -> bool| (from..=from + self.slack).any(what);
+        let damped_state = |k: usize| state(k).is_some_and(|s| s.status[..12].iter().all(|st| st & DAMPING != 0));
+
+        // Stop: the last command (published at stop - 1) is first carried by batch `last`.
+        let last = (self.stop - 10..self.stop + 10).find(|&k| step_of(k) == Some((self.stop - 1) % RAMP_STEPS)).expect("last command on the bus");
+        let damped = (last..self.resume).find(|&k| all_damping(&batches[k])).expect("damping after the stop");
+        let stop_latency = damped - last;
+        assert!(stop_latency <= 2, "damping {stop_latency} periods after the last command");
+        // It stays damped when commands resume, until the re-arm, which restores control.
+        assert!((damped..=self.rearm).all(|k| all_damping(&batches[k]) && damped_state(k)), "damping held until the re-arm");
+        assert!(within(self.rearm + 1, &|k| step_of(k) == Some(self.rearm % RAMP_STEPS)), "re-arm restores control");
+
+        let damped = (self.estop_on + 1..self.estop_off).find(|&k| all_damping(&batches[k])).expect("damping after the e-stop");
+        let estop_latency = damped - self.estop_on;
+        assert!(estop_latency <= 2, "damping {estop_latency} periods after the e-stop");
+        assert!((damped..=self.estop_off).all(|k| all_damping(&batches[k])), "damping held until release and re-arm");
+        assert!(within(self.estop_off + 1, &|k| step_of(k) == Some(self.estop_off % RAMP_STEPS)), "release and re-arm restore control");
+
+        // The period that reads a refused command damps instead of encoding it; the next valid
+        // command is followed again.
+        for k in [self.nan, self.huge] {
+            assert!(within(k + 1, &|j| all_damping(&batches[j])), "the refused command of period {k}");
+            assert!(within(k + 2, &|j| step_of(j) == Some((k + 1) % RAMP_STEPS)), "control after the refused command of period {k}");
+        }
+        let clamped = (self.clamp + 1..=self.clamp + 1 + self.slack)
+            .find(|&j| matches!(&batches[j], Batch::Commands(c) if (c[7].torque_nm - 160.0).abs() < 0.1))
+            .expect("the 1000 N m feed-forward clamped to the 160 N m limit");
+        let status = state(clamped).expect("state").status;
+        assert_eq!((status[7] & CLAMPED, status[6] & CLAMPED), (CLAMPED, 0));
+        assert_frames_within_limits(batches, limits);
+        (stop_latency, estop_latency)
+    }
+}
