@@ -38,6 +38,8 @@ enum Command {
     Info(cmd::info::InfoArgs),
     /// Benchmarks.
     Bench(cmd::bench::BenchArgs),
+    /// The simulator's courses: `cairn sim show COURSE` renders one from above.
+    Sim(cmd::sim::SimArgs),
     /// Rigid-body dynamics of a URDF at given states, as JSON.
     Dyn(cmd::dyn_cmd::DynArgs),
     /// Print a URDF's tree, masses, limits and validation findings.
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Command::Record(a) => cmd::record::run(a, deployment),
         Command::Info(a) => cmd::info::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        Command::Sim(a) => cmd::sim::run(a),
         Command::Dyn(a) => cmd::dyn_cmd::run(a),
         Command::CheckUrdf(a) => cmd::check_urdf::run(a),
     };

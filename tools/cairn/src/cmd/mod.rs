@@ -8,6 +8,7 @@ pub mod hz;
 pub mod info;
 pub mod record;
 pub mod request;
+pub mod sim;
 pub mod status;
 pub mod topics;
 pub mod up;
