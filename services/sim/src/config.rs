@@ -68,10 +68,12 @@ impl Default for SimConfig {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsConfig {
-    /// Physics steps per control period. Default 1 (a 1 ms step; see the README for the
-    /// measurements behind the choice).
+    /// Physics steps per control period. Default 1 (a 1 ms step; a 0.5 ms step measured no
+    /// better on the acceptance tests at twice the cost; see the README).
     pub steps_per_control_period: u32,
-    /// Solver substeps per physics step (rapier's `num_solver_iterations`). Default 4.
+    /// Solver substeps per physics step (rapier's `num_solver_iterations`). Default 2: with 2
+    /// the standing robot keeps 0.066 mm penetration, 0.02 % force error and 0.018 mm slip
+    /// (4 gave 0.065 mm, 0.015 %, 0.011 mm) at twice the speed; see the README.
     pub substeps: u32,
     /// Contact softness natural frequency, Hz. Default 240: measured 0.08 mm steady
     /// penetration under the 72 kg robot, where rapier's 60 Hz default gave 1.3 mm.
@@ -84,7 +86,7 @@ pub struct PhysicsConfig {
 
 impl Default for PhysicsConfig {
     fn default() -> Self {
-        Self { steps_per_control_period: 1, substeps: 4, contact_natural_frequency_hz: 240.0, contact_damping_ratio: 10.0, gravity_m_s2: 9.81 }
+        Self { steps_per_control_period: 1, substeps: 2, contact_natural_frequency_hz: 240.0, contact_damping_ratio: 10.0, gravity_m_s2: 9.81 }
     }
 }
 
@@ -302,7 +304,7 @@ impl ValidateConfig for SimConfig {
         }
         non_negative("shapes.robot_friction", s.robot_friction)?;
         let a = &self.actuators;
-        if !(a.torque_speed_corner_fraction > 0.0 && a.torque_speed_corner_fraction < 1.0) {
+        if !(0.0..1.0).contains(&a.torque_speed_corner_fraction) || a.torque_speed_corner_fraction == 0.0 {
             return Err(ConfigValueError::new("actuators.torque_speed_corner_fraction", "must be in (0, 1)"));
         }
         positive("actuators.stiction_speed_rad_s", a.stiction_speed_rad_s)?;
@@ -323,7 +325,7 @@ impl ValidateConfig for SimConfig {
         positive("lidar.step_deg", l.step_deg)?;
         positive("lidar.scans_per_s", l.scans_per_s)?;
         positive("lidar.range_min_m", l.range_min_m)?;
-        if !(l.range_max_m > l.range_min_m) {
+        if l.range_max_m.partial_cmp(&l.range_min_m) != Some(std::cmp::Ordering::Greater) {
             return Err(ConfigValueError::new("lidar.range_max_m", "must exceed range_min_m"));
         }
         non_negative("lidar.range_noise_std_m", l.range_noise_std_m)?;

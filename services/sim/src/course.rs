@@ -304,6 +304,8 @@ impl Course {
     fn validate(&self) -> Result<(), (String, String)> {
         let bad = |k: String, m: &str| Err((k, m.to_string()));
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        // False for NaN too.
+        let positive = |v: f64| v.is_finite() && v > 0.0;
         let friction_ok = |f: f64| f.is_finite() && f >= 0.0;
         if let Some(g) = &self.ground {
             if !g.height_m.is_finite() || !friction_ok(g.friction) {
@@ -322,7 +324,8 @@ impl Course {
             }
         }
         for (i, r) in self.ramps.iter().enumerate() {
-            if !finite(&r.bottom_center_m) || !(r.length_m > 0.0 && r.width_m > 0.0) || !(r.angle_deg.abs() < 80.0) || !r.yaw_rad.is_finite() {
+            let ok = finite(&r.bottom_center_m) && positive(r.length_m) && positive(r.width_m) && r.angle_deg.is_finite() && r.angle_deg.abs() < 80.0 && r.yaw_rad.is_finite();
+            if !ok {
                 return bad(format!("ramps[{i}]"), "needs a finite edge, positive length and width, and |angle| < 80 deg");
             }
             if !friction_ok(r.friction) {
@@ -334,7 +337,7 @@ impl Course {
             if h.heights_m.len() < 2 || cols < 2 || h.heights_m.iter().any(|r| r.len() != cols) {
                 return bad(format!("height_fields[{i}].heights_m"), "needs at least 2 x 2 heights in equal rows");
             }
-            if !(h.cell_m > 0.0) || !finite(&h.origin_m) || !h.heights_m.iter().all(|r| finite(r)) {
+            if !positive(h.cell_m) || !finite(&h.origin_m) || !h.heights_m.iter().all(|r| finite(r)) {
                 return bad(format!("height_fields[{i}]"), "needs a positive cell and finite heights");
             }
             if !friction_ok(h.friction) {

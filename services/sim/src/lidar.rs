@@ -77,7 +77,7 @@ impl Lidar {
     /// Called after every control step `step` (1-based); scans a line when one is due and returns
     /// true when that line completed a sweep, written to `cloud`.
     pub fn step(&mut self, world: &PhysicsWorld, robot: &RobotPhysics, rng: &mut ChaCha8Rng, step: u64, cloud: &mut PointCloud) -> bool {
-        if step % self.steps_per_line != 0 {
+        if !step.is_multiple_of(self.steps_per_line) {
             return false;
         }
         let t_s = (step * self.period_ns) as f64 * 1e-9;
@@ -87,7 +87,7 @@ impl Lidar {
         self.scan_line(world, &sensor, rng, |p| line.push([p.x as f32, p.y as f32, p.z as f32, 1.0]));
         self.sweep_world = line;
         self.lines += 1;
-        if self.lines % self.lines_per_sweep != 0 {
+        if !self.lines.is_multiple_of(self.lines_per_sweep) {
             return false;
         }
         let inv = mount.inverse();

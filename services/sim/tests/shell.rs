@@ -76,3 +76,42 @@ fn a_lockstep_sim_process_steps_once_per_command_batch_and_answers_every_frame()
     let status = scope.wait_exit(pid, Duration::from_secs(20)).expect("exits after max_steps");
     assert!(status.success(), "{status:?}");
 }
+
+/// Runs `cairn-sim` with `clock` settings and no command publisher; returns the last ground
+/// truth's simulated time once the process exits by itself.
+fn run_without_commands(tag: &str, clock: &str) -> u64 {
+    let mut scope = Scope::new(tag);
+    let config = scope.write("sim.toml", &format!("robot_config = {:?}\n[clock]\n{clock}\n[lidar]\nenabled = false\n", cairn_sim::config::default_robot_config()));
+    let runtime = Runtime::new(scope.deployment.clone(), "sim-test").unwrap();
+    let truth = runtime.subscriber_with(&GROUND_TRUTH, 256, Wake::Poll).unwrap();
+    let mut cmd = scope.command(env!("CARGO_BIN_EXE_cairn-sim"));
+    cmd.arg("--config").arg(&config);
+    let pid = scope.spawn(cmd);
+    // Read while it runs: a publisher's samples go with it when it exits.
+    let mut last = None;
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    let status = loop {
+        while let Some(s) = truth.receive() {
+            last = Some(s.sim_time_ns);
+        }
+        if let Some(st) = scope.wait_exit(pid, Duration::from_millis(2)) {
+            break st;
+        }
+        assert!(std::time::Instant::now() < deadline, "did not exit after max_steps");
+    };
+    assert!(status.success(), "{status:?}");
+    last.expect("ground truth was published")
+}
+
+// The last few samples may go with the process before the test reads them, hence a window.
+#[test]
+fn a_realtime_sim_steps_on_its_clock_without_commands() {
+    let t = run_without_commands("sim-realtime", "mode = \"realtime\"\nmax_steps = 200");
+    assert!((190_000_000..=200_000_000).contains(&t), "last simulated time {t} ns");
+}
+
+#[test]
+fn a_lockstep_sim_steps_after_the_timeout_when_no_command_comes() {
+    let t = run_without_commands("sim-timeout", "mode = \"lockstep\"\nlockstep_timeout_ms = 2\nmax_steps = 20");
+    assert!((15_000_000..=20_000_000).contains(&t), "last simulated time {t} ns");
+}
