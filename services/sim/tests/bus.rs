@@ -61,6 +61,8 @@ fn corrupt_frames_are_ignored_and_counted() {
 fn run(seed: u64, steps: usize) -> Vec<u8> {
     let mut config = common::config();
     config.seed = seed;
+    // With the LIDAR: its noise and mixed points draw from the same stream.
+    config.lidar.enabled = true;
     let (mut sim, robot, _) = common::standing(&config);
     let mut out = SimOutput::default();
     let q0 = common::nominal_q(&robot);
@@ -76,15 +78,19 @@ fn run(seed: u64, steps: usize) -> Vec<u8> {
         for r in &out.replies {
             bytes.extend_from_slice(bytemuck::bytes_of(r));
         }
+        if out.cloud_ready {
+            bytes.extend_from_slice(bytemuck::cast_slice(&out.cloud.points_sensor[..out.cloud.len as usize]));
+        }
     }
     bytes
 }
 
 #[test]
 fn two_lockstep_runs_with_one_seed_and_one_command_sequence_are_bit_identical() {
+    // 1500 periods: a LIDAR sweep completes at 1000.
     let a = run(7, 1500);
     let b = run(7, 1500);
-    assert!(a == b, "ground truth, IMU or replies differ between identical runs");
+    assert!(a == b, "ground truth, IMU, replies or point cloud differ between identical runs");
     // The seed reaches the noise: another seed gives other IMU samples.
     assert!(run(8, 10) != a[..run(8, 10).len()], "the seed changes nothing");
 }

@@ -147,3 +147,24 @@ fn stiction_holds_a_joint_against_a_torque_below_the_stiction_level() {
     assert!(held < 4.3e-5, "joint moved {held} rad under a torque below stiction");
     assert!(broke > 1e-2, "joint moved only {broke} rad above stiction");
 }
+
+#[test]
+fn the_fall_detector_fires_when_the_robot_collapses_with_its_motors_off() {
+    let config = common::config();
+    let robot = common::llama();
+    let mut sim = Sim::new(&config, &robot, &Course::flat(0.8)).unwrap();
+    let mut out = SimOutput::default();
+    // Never entered motor mode: no torque, the legs fold and the body lands on the floor.
+    sim.step(&[], &mut out);
+    assert_eq!((out.ground_truth.fallen, out.ground_truth.body_contact), (0, 0), "standing at the start");
+    let mut fell_at = None;
+    for step in 2..=3000 {
+        sim.step(&[], &mut out);
+        if out.ground_truth.fallen != 0 && fell_at.is_none() {
+            fell_at = Some(step);
+        }
+    }
+    assert!(fell_at.is_some(), "no fall detected; base at {:?}", out.ground_truth.world_pose_base.position_m);
+    assert_eq!(out.ground_truth.fallen, 1, "the fall stays latched");
+    assert_eq!(out.ground_truth.body_contact, 1, "the collapsed robot touches the floor with more than its feet");
+}
