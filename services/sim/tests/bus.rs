@@ -94,3 +94,29 @@ fn two_lockstep_runs_with_one_seed_and_one_command_sequence_are_bit_identical() 
     // The seed reaches the noise: another seed gives other IMU samples.
     assert!(run(8, 10) != a[..run(8, 10).len()], "the seed changes nothing");
 }
+
+#[test]
+fn replies_carry_the_state_of_one_period_earlier() {
+    let config = common::config();
+    let (mut sim, robot, _) = common::standing(&config);
+    let motors = common::motors(&robot);
+    let q0 = common::nominal_q(&robot);
+    let n = q0.len();
+    let mut out = SimOutput::default();
+    let mut previous: Option<Vec<f64>> = None;
+    for k in 0..300 {
+        // Swing the legs so every period's state differs from the last.
+        let q: Vec<f64> = q0.iter().map(|q| q + 0.2 * (k as f64 * 0.05).sin()).collect();
+        sim.step(&common::hold_frames(&robot, &q, 300.0, 3.0, &vec![0.0; n]), &mut out);
+        if let Some(prev) = &previous {
+            for (i, f) in out.replies.iter().enumerate() {
+                let scale = motors[i].2;
+                let r = mit::decode_reply(&scale, f).unwrap();
+                let tol = std::f64::consts::TAU / (16384.0 * 9.0) / 2.0 + scale.position_rad.step(16);
+                let prev_q: f64 = prev[i];
+                assert!((r.position_rad - prev_q).abs() <= tol, "step {k} motor {i}: reply {} vs last period's {}", r.position_rad, prev_q);
+            }
+        }
+        previous = Some(out.ground_truth.q_rad[..n].to_vec());
+    }
+}
