@@ -119,7 +119,7 @@ fn main() {
         let motors = Motors::start(&deployment, setup.params.actuators.clone());
         let rt = Runtime::new(deployment.clone(), "bench-driver").expect("driver node");
         let mut bus = SimBus::open(&rt).expect("sim bus");
-        let mut driver = Driver::new(setup.params.clone());
+        let mut driver = Driver::new(setup.params.clone()).unwrap();
         let cmd = command(12);
         let fixed_replies = replies(&setup.params.actuators);
         let mut out = DriverOutput::default();

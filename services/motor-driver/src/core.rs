@@ -33,7 +33,8 @@
 //! first valid command the driver also damps (`Safety::Waiting`); with
 //! `arm_on_first_command` that first command arms it, otherwise a re-arm request is needed.
 //!
-//! [`Driver::step`] allocates nothing and never panics.
+//! [`Driver::step`] allocates nothing and never panics: [`Driver::new`] refuses parameters whose
+//! tables it could not index.
 
 use shared_types::joint_status::{CLAMPED, DAMPING, OUT_OF_RANGE, REPLY_MISSING};
 use shared_types::{CanFrame, JointCommand, JointMode, JointState, Validate, MAX_JOINTS};
@@ -180,10 +181,75 @@ pub struct Driver {
     counters: DriverCounters,
 }
 
+/// The parameters cannot drive a [`Driver`]: refused at construction so that `step` can index
+/// every per-joint table without a check (and without a panic).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DriverCreateError {
+    /// More motors than a joint sample carries.
+    #[error("{count} motors, more than the {max} a joint sample carries")]
+    TooManyMotors {
+        /// Motors given.
+        count: usize,
+        /// Capacity.
+        max: usize,
+    },
+    /// A per-joint table has another length than `actuators`.
+    #[error("`{table}` has {len} entries for {motors} motors")]
+    TableLength {
+        /// The table.
+        table: &'static str,
+        /// Its length.
+        len: usize,
+        /// Motors.
+        motors: usize,
+    },
+    /// A joint's limits are not finite or not ordered.
+    #[error("limits of joint {joint} (`{name}`) need finite values, min <= max and non-negative speed, torque and gain bounds")]
+    BadLimits {
+        /// Index in bus order.
+        joint: usize,
+        /// Joint name.
+        name: String,
+    },
+    /// A motor's wire ranges are unusable.
+    #[error("MIT range `{field}` of joint `{name}` needs finite min < max")]
+    BadScale {
+        /// Joint name.
+        name: String,
+        /// The range.
+        field: &'static str,
+    },
+    /// The damping gain is not finite and non-negative.
+    #[error("damping_kd_nms_per_rad must be finite and non-negative, got {0}")]
+    BadDamping(f64),
+}
+
 impl Driver {
-    /// A driver waiting for its first command.
-    pub fn new(params: DriverParams) -> Self {
-        Self {
+    /// A driver waiting for its first command; refuses parameters `step` could not use.
+    pub fn new(params: DriverParams) -> Result<Self, DriverCreateError> {
+        let n = params.actuators.len();
+        if n > MAX_JOINTS {
+            return Err(DriverCreateError::TooManyMotors { count: n, max: MAX_JOINTS });
+        }
+        for (table, len) in [("limits", params.limits.len()), ("critical", params.critical.len())] {
+            if len != n {
+                return Err(DriverCreateError::TableLength { table, len, motors: n });
+            }
+        }
+        for (i, (l, a)) in params.limits.iter().zip(&params.actuators).enumerate() {
+            let [lo, hi] = l.position_rad;
+            let bounds = [l.velocity_rad_s, l.torque_nm, l.kp_max_nm_per_rad, l.kd_max_nms_per_rad];
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi && bounds.iter().all(|b| b.is_finite() && *b >= 0.0)) {
+                return Err(DriverCreateError::BadLimits { joint: i, name: a.joint.clone() });
+            }
+            for scale in [&a.motor_scale, &a.joint_scale] {
+                scale.validate().map_err(|field| DriverCreateError::BadScale { name: a.joint.clone(), field })?;
+            }
+        }
+        if !(params.damping_kd_nms_per_rad.is_finite() && params.damping_kd_nms_per_rad >= 0.0) {
+            return Err(DriverCreateError::BadDamping(params.damping_kd_nms_per_rad));
+        }
+        Ok(Self {
             p: params,
             safety: Safety::Waiting,
             estop_engaged: false,
@@ -193,7 +259,7 @@ impl Driver {
             readings: [JointReading::default(); MAX_JOINTS],
             missing_run: [0; MAX_JOINTS],
             counters: DriverCounters::default(),
-        }
+        })
     }
 
     /// The parameters.

@@ -23,4 +23,4 @@ pub mod sim_bus;
 pub mod socketcan_bus;
 
 pub use bus::{Bus, Frames};
-pub use core::{DampReason, Driver, DriverInput, DriverOutput, DriverParams, JointLimits, Safety};
+pub use core::{DampReason, Driver, DriverCreateError, DriverInput, DriverOutput, DriverParams, JointLimits, Safety};

@@ -20,7 +20,7 @@ use tracing::{error, info, warn};
 
 use crate::bus::{Bus, BusExchangeError, Frames};
 use crate::config::{Backend, DriverConfigLoadError, DriverSetup};
-use crate::core::{DampReason, Driver, DriverCounters, DriverInput, DriverOutput, Safety};
+use crate::core::{DampReason, Driver, DriverCounters, DriverCreateError, DriverInput, DriverOutput, Safety};
 use crate::mit::MitSpecial;
 use crate::sim_bus::SimBus;
 use crate::socketcan_bus::{SocketCanBus, SocketCanOpenError};
@@ -56,6 +56,9 @@ pub enum DriverRunError {
     /// A CAN interface could not be opened.
     #[error(transparent)]
     SocketCan(#[from] SocketCanOpenError),
+    /// The resolved parameters cannot drive the core.
+    #[error("driver parameters: {0}")]
+    Create(#[from] DriverCreateError),
     /// Start-up was refused.
     #[error(transparent)]
     Start(#[from] DriverStartError),
@@ -121,7 +124,7 @@ pub fn run<B: Bus<Frame = CanFrame>>(
     imu_passthrough: bool,
     shutdown: &Shutdown,
 ) -> Result<RunSummary, DriverRunError> {
-    let mut driver = Driver::new(setup.params.clone());
+    let mut driver = Driver::new(setup.params.clone())?;
     let n = driver.motors();
     let commands = runtime.subscriber_with(&JOINT_COMMAND, JOINT_COMMAND.spec.buffer, Wake::Poll)?;
     let estops = runtime.subscriber_with(&ESTOP, ESTOP.spec.buffer, Wake::Poll)?;

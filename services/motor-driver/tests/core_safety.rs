@@ -17,7 +17,7 @@ struct Rig {
 
 impl Rig {
     fn new() -> Self {
-        Self::from(Driver::new(llama_setup().params))
+        Self::from(Driver::new(llama_setup().params).unwrap())
     }
 
     fn from(driver: Driver) -> Self {
@@ -127,7 +127,7 @@ fn a_released_estop_alone_does_not_rearm() {
 fn a_rearm_that_cannot_be_honoured_expires_after_its_window_and_is_counted() {
     let setup = llama_setup();
     let window = setup.params.rearm_window_periods;
-    let mut rig = Rig::from(Driver::new(setup.params));
+    let mut rig = Rig::from(Driver::new(setup.params).unwrap());
     let c = knee_hold();
     rig.step(Some(&c), None, false);
     rig.step(None, None, false);
@@ -207,7 +207,7 @@ fn refused_commands_in_a_row_time_out_like_missing_ones() {
 fn a_motor_without_a_reply_is_reported_missing_with_its_last_values() {
     let mut setup = llama_setup();
     setup.params.critical = vec![false; 12];
-    let mut rig = Rig::from(Driver::new(setup.params));
+    let mut rig = Rig::from(Driver::new(setup.params).unwrap());
     let c = knee_hold();
     rig.step(Some(&c), None, false);
     rig.replies = without(&rig.replies, 5);
@@ -273,7 +273,7 @@ fn a_reading_beyond_the_joint_limits_or_at_the_end_of_the_wire_range_is_out_of_r
 fn malformed_and_unknown_reply_frames_are_counted_and_do_not_count_as_replies() {
     let mut setup = llama_setup();
     setup.params.critical = vec![false; 12];
-    let mut rig = Rig::from(Driver::new(setup.params));
+    let mut rig = Rig::from(Driver::new(setup.params).unwrap());
     let mut f = rig.replies;
     let mut frames = Frames::default();
     for (i, fr) in f.as_slice().iter().enumerate() {
@@ -315,7 +315,7 @@ fn per_joint_modes_damp_or_switch_off_single_joints() {
 fn without_arm_on_first_command_the_driver_needs_a_rearm_to_start() {
     let mut setup = llama_setup();
     setup.params.arm_on_first_command = false;
-    let mut rig = Rig::from(Driver::new(setup.params));
+    let mut rig = Rig::from(Driver::new(setup.params).unwrap());
     let c = knee_hold();
     assert_eq!(rig.step(Some(&c), None, false), Safety::Waiting);
     assert_eq!(rig.step(Some(&c), None, true), Safety::Armed);
@@ -343,4 +343,86 @@ fn start_up_names_the_motors_that_did_not_answer() {
     let silent = rig.driver.silent_motors(&rig.replies.as_slice()[..10]);
     assert_eq!(silent, [10, 11]);
     assert!(rig.driver.silent_motors(rig.replies.as_slice()).is_empty());
+}
+
+#[test]
+fn parameters_the_step_could_not_index_are_refused_at_construction() {
+    let good = llama_setup().params;
+    let mut p = good.clone();
+    p.critical.pop();
+    assert_eq!(Driver::new(p).unwrap_err().to_string(), "`critical` has 11 entries for 12 motors");
+    let mut p = good.clone();
+    p.limits[3].position_rad = [0.5, -0.5];
+    assert_eq!(Driver::new(p).unwrap_err().to_string(), "limits of joint 3 (`fr_hip_roll`) need finite values, min <= max and non-negative speed, torque and gain bounds");
+    let mut p = good.clone();
+    p.actuators[0].motor_scale.torque_nm = cairn_motor_driver::mit::Range::new(1.0, f64::NAN);
+    assert!(Driver::new(p).unwrap_err().to_string().starts_with("MIT range `torque_nm` of joint `fl_hip_roll`"));
+    let mut p = good;
+    p.damping_kd_nms_per_rad = -1.0;
+    assert!(Driver::new(p).is_err());
+}
+
+mod arbitrary_inputs {
+    use super::*;
+    use proptest::prelude::*;
+    use shared_types::CanFrame;
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(-f64::INFINITY), -1e7f64..1e7, -3.0f64..3.0]
+    }
+
+    fn any_command() -> impl Strategy<Value = JointCommand> {
+        (0u32..20, proptest::collection::vec(any_f64(), 5 * 16), proptest::collection::vec(0u8..4, 16)).prop_map(|(len, v, modes)| {
+            let mut c = command(12, 0.0, 0.0);
+            c.len = len;
+            for i in 0..16 {
+                (c.q_des_rad[i], c.qd_des_rad_s[i], c.tau_ff_nm[i], c.kp_nm_per_rad[i], c.kd_nms_per_rad[i]) =
+                    (v[i], v[16 + i], v[32 + i], v[48 + i], v[64 + i]);
+                c.mode[i] = modes[i];
+            }
+            c
+        })
+    }
+
+    fn any_frame() -> impl Strategy<Value = CanFrame> {
+        (0u32..0x900, 0u8..3, 0u8..12, 0u8..2, any::<[u8; 8]>())
+            .prop_map(|(id, bus, dlc, extended, data)| CanFrame { id, bus, dlc, extended, _pad: 0, data })
+    }
+
+    proptest! {
+        // "Never panics" on any input: garbage commands, garbage frames, any e-stop and re-arm
+        // sequence; every cycle still sends exactly one frame per motor, and a command that
+        // fails validation never shapes a frame.
+        #[test]
+        fn any_input_sequence_gives_one_safe_frame_per_motor_and_no_panic(
+            steps in proptest::collection::vec(
+                (proptest::option::of(any_command()), proptest::option::of(any::<bool>()), any::<bool>(), proptest::collection::vec(any_frame(), 0..20)),
+                1..40,
+            ),
+        ) {
+            let setup = llama_setup();
+            let limits = setup.params.limits.clone();
+            let mut driver = Driver::new(setup.params).unwrap();
+            let acts = driver.params().actuators.clone();
+            let mut out = DriverOutput::default();
+            for (cmd, estop, rearm, frames) in &steps {
+                let mut replies = Frames::default();
+                for f in frames {
+                    replies.push(*f);
+                }
+                let input = DriverInput { now_ns: 0, command: cmd.as_ref(), commands_refused_upstream: 0, estop: *estop, rearm: *rearm, replies: replies.as_slice() };
+                driver.step(&input, &mut out);
+                let sent = decoded(&acts, out.frames.as_slice());
+                prop_assert_eq!(sent.len(), 12);
+                let refused = cmd.is_some_and(|c| c.validate().is_err() || c.len != 12);
+                for (i, c) in sent.iter().enumerate() {
+                    prop_assert!(c.torque_nm.abs() <= limits[i].torque_nm + 0.1, "joint {}: {:?}", i, c);
+                    if refused {
+                        prop_assert!(is_damping(c), "a refused command shaped joint {}: {:?}", i, c);
+                    }
+                }
+                prop_assert!(out.state.validate().is_ok());
+            }
+        }
+    }
 }

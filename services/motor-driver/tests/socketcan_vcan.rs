@@ -91,7 +91,7 @@ fn the_socketcan_backend_exchanges_llama_frames_over_two_vcan_interfaces() {
         .collect();
 
     let mut bus = SocketCanBus::open(&names).expect("driver-side sockets");
-    let mut driver = Driver::new(setup.params);
+    let mut driver = Driver::new(setup.params).unwrap();
     let mut frames = Frames::default();
     let mut replies = Frames::default();
     driver.special_frames(cairn_motor_driver::mit::MitSpecial::EnterMotorMode, &mut frames);

@@ -32,7 +32,7 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn a_driver_step_allocates_nothing_in_any_safety_state() {
-    let mut driver = Driver::new(llama_setup().params);
+    let mut driver = Driver::new(llama_setup().params).unwrap();
     let all = replies(&driver.params().actuators, stance);
     let none = Frames::default();
     let good = command(12, 0.3, 80.0);
