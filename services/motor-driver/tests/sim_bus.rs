@@ -1,6 +1,7 @@
 //! The `cairn-motor-driver` process on the simulated bus (`CAN_TX`/`CAN_RX` in shared memory),
-//! against simulated motors built in this test on the driver's own codec (the `cairn-sim`
-//! binary does not speak the bus yet).
+//! against simulated motors built in this test on the driver's own codec: no physics, so every
+//! period is exact and the test can also silence motors. `with_sim.rs` runs the same script
+//! against the real simulator.
 //!
 //! The test is the simulated robot and the command publisher, in lockstep with the driver:
 //! every `CAN_TX` batch the driver sends is one control period. While answering batch `b` the
