@@ -3,8 +3,8 @@
 //!
 //! The frame layer (Cairn's [`CanFrame`] to and from the kernel's) and the cycle logic are
 //! generic over [`CanPort`], so they are unit-tested with an in-memory port; [`CanSocket`] is the
-//! real one. Sockets are non-blocking; the wait for replies is one `poll(2)` over every
-//! interface until the deadline.
+//! real one. Sockets are non-blocking; the wait for replies is one `ppoll(2)` over every
+//! interface until the deadline, to the nanosecond.
 
 use std::io;
 use std::os::fd::{AsRawFd, RawFd};
@@ -161,10 +161,13 @@ impl<P: CanPort> Bus for SocketCanBus<P> {
             if replies.len() - start >= expected || replies.remaining() == 0 || now >= deadline_ns || self.pollfds.is_empty() {
                 return Ok(replies.len() - start);
             }
-            // Round up so a sub-millisecond remainder still waits instead of spinning.
-            let timeout_ms = (deadline_ns - now).div_ceil(1_000_000).min(i32::MAX as u64) as i32;
-            // SAFETY: `pollfds` is a valid array of `len` pollfd structs owned by self.
-            let r = unsafe { libc::poll(self.pollfds.as_mut_ptr(), self.pollfds.len() as libc::nfds_t, timeout_ms) };
+            // ppoll, not poll: the reply window is a fraction of a millisecond, which poll's
+            // millisecond timeout would round to a whole cycle.
+            let left = deadline_ns - now;
+            let ts = libc::timespec { tv_sec: (left / 1_000_000_000) as libc::time_t, tv_nsec: (left % 1_000_000_000) as libc::c_long };
+            // SAFETY: `pollfds` is a valid array of `len` pollfd structs owned by self; `ts` is
+            // valid for the call; a null signal mask leaves the mask alone.
+            let r = unsafe { libc::ppoll(self.pollfds.as_mut_ptr(), self.pollfds.len() as libc::nfds_t, &ts, core::ptr::null()) };
             if r < 0 {
                 let e = io::Error::last_os_error();
                 if e.kind() != io::ErrorKind::Interrupted {
@@ -215,6 +218,60 @@ mod tests {
 
     fn fake(motors: &[u8]) -> FakeMotors {
         FakeMotors { motors: motors.to_vec(), queue: VecDeque::new(), sent: Vec::new() }
+    }
+
+    /// A port whose descriptor is a pipe: each byte written to the pipe is one reply frame.
+    struct PipePort {
+        read_fd: RawFd,
+        frame: CanFrame,
+    }
+
+    impl CanPort for PipePort {
+        fn send(&mut self, _: &CanFrame) -> io::Result<()> {
+            Ok(())
+        }
+        fn try_receive(&mut self) -> io::Result<Option<CanFrame>> {
+            let mut b = [0u8; 1];
+            // SAFETY: reading one byte into a valid buffer from a descriptor we own.
+            let n = unsafe { libc::read(self.read_fd, b.as_mut_ptr().cast(), 1) };
+            Ok((n == 1).then_some(self.frame))
+        }
+        fn fd(&self) -> Option<RawFd> {
+            Some(self.read_fd)
+        }
+    }
+
+    fn pipe_port() -> (PipePort, RawFd) {
+        let mut fds = [0; 2];
+        // SAFETY: `fds` is a valid out-array of two descriptors.
+        assert_eq!(unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_NONBLOCK) }, 0);
+        let frame = encode_reply(&S, 0, 0, &MitReply { motor_id: 1, position_rad: 0.0, velocity_rad_s: 0.0, torque_nm: 0.0 }).unwrap();
+        (PipePort { read_fd: fds[0], frame }, fds[1])
+    }
+
+    #[test]
+    fn a_quiet_bus_is_waited_on_until_the_deadline_and_gives_no_frames() {
+        let (port, _write_fd) = pipe_port();
+        let mut bus = SocketCanBus::with_ports(vec![("pipe".into(), port)]);
+        let deadline = cairn_runtime::monotonic_ns() + 3_000_000;
+        let mut rx = Frames::default();
+        assert_eq!(bus.receive_until(deadline, 1, &mut rx).unwrap(), 0);
+        assert!(cairn_runtime::monotonic_ns() >= deadline, "returned before the deadline");
+    }
+
+    #[test]
+    fn a_reply_arriving_during_the_wait_is_collected() {
+        let (port, write_fd) = pipe_port();
+        let mut bus = SocketCanBus::with_ports(vec![("pipe".into(), port)]);
+        let writer = std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+            // SAFETY: writing one byte from a valid buffer to a descriptor we own.
+            unsafe { libc::write(write_fd, [1u8].as_ptr().cast(), 1) };
+        });
+        let mut rx = Frames::default();
+        let got = bus.receive_until(cairn_runtime::monotonic_ns() + 10_000_000_000, 1, &mut rx).unwrap();
+        writer.join().unwrap();
+        assert_eq!((got, rx.as_slice()[0].bus, rx.as_slice()[0].data[0]), (1, 0, 1));
     }
 
     #[test]
