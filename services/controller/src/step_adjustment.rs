@@ -1,0 +1,164 @@
+//! Step adjustment and swing speed-up (paper section 5.1.3, eqs 15-18).
+//!
+//! The DCM error at the end of the current step, predicted with the DCM dynamics, is
+//! `e^(omega t_r) (xi - xi_d)` (eq 17); the touchdown moves by `alpha_s` times that (eq 18).
+//! The adjustment is rate-limited (a swing foot cannot chase a jumping target) and may be kept
+//! on the planar region the step was planned on. Swing speed-up projects the measured DCM onto
+//! the plan's current DCM motion to find how far ahead in time the robot is, and lands the
+//! foot that much earlier when the error passes a threshold.
+
+use nalgebra::{Vector2, Vector3};
+use serde::Deserialize;
+
+use crate::polygon::ConvexPolygon;
+
+/// Step-adjustment parameters (`[step_adjustment]` of the controller config).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StepAdjustmentConfig {
+    /// Safety factor `alpha_s` of eq 18. IHMC default 1.0.
+    pub gain: f64,
+    /// Fastest the adjusted touchdown may move, m/s. IHMC default 5.
+    pub rate_limit_m_s: f64,
+    /// Margin kept inside the step's planar region when constrained, m.
+    pub region_margin_m: f64,
+    /// Swing speed-up starts when the DCM error exceeds these, forward and lateral, m. IHMC
+    /// defaults 0.08 and 0.06.
+    pub speedup_error_threshold_m: [f64; 2],
+    /// Swing speed-up never leaves less swing than this, s.
+    pub min_swing_remaining_s: f64,
+}
+
+impl Default for StepAdjustmentConfig {
+    fn default() -> Self {
+        Self { gain: 1.0, rate_limit_m_s: 5.0, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05 }
+    }
+}
+
+/// Eq 18: the touchdown offset for DCM `dcm` against reference `dcm_reference` with `t_remaining_s`
+/// left in the swing (horizontal only).
+pub fn step_offset(config: &StepAdjustmentConfig, omega: f64, t_remaining_s: f64, dcm: &Vector3<f64>, dcm_reference: &Vector3<f64>) -> Vector2<f64> {
+    config.gain * (omega * t_remaining_s.max(0.0)).exp() * (dcm - dcm_reference).xy()
+}
+
+/// The adjusted touchdown of one swing leg, held between ticks for the rate limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepAdjuster {
+    offset: Vector2<f64>,
+}
+
+impl Default for StepAdjuster {
+    fn default() -> Self {
+        Self { offset: Vector2::zeros() }
+    }
+}
+
+impl StepAdjuster {
+    /// Starts a new swing with no adjustment.
+    pub fn reset(&mut self) {
+        self.offset = Vector2::zeros();
+    }
+
+    /// The adjusted touchdown after a tick of `dt_s`: the planned one moved towards the eq 18
+    /// offset at most `rate_limit_m_s * dt_s`, kept inside `region` (region-frame-free: the
+    /// region's convex polygon in world x, y) when given. The height stays the planned one.
+    pub fn update(
+        &mut self,
+        config: &StepAdjustmentConfig,
+        dt_s: f64,
+        target_offset: Vector2<f64>,
+        planned_world: &Vector3<f64>,
+        region: Option<&ConvexPolygon>,
+    ) -> Vector3<f64> {
+        let step = target_offset - self.offset;
+        let max = config.rate_limit_m_s * dt_s;
+        let step = if step.norm() > max { step * (max / step.norm()) } else { step };
+        self.offset += step;
+        let mut xy = planned_world.xy() + self.offset;
+        if let Some(r) = region {
+            xy = r.project_inside(xy, config.region_margin_m);
+            self.offset = xy - planned_world.xy();
+        }
+        Vector3::new(xy.x, xy.y, planned_world.z)
+    }
+}
+
+/// How much earlier to land, s: the time the measured DCM is ahead of the reference along the
+/// reference's current motion away from `vrp_reference`, when the error (in the heading frame
+/// of `heading_rad`) passes a threshold; 0 otherwise. Never more than leaves
+/// `min_swing_remaining_s` of the `t_remaining_s` swing.
+pub fn swing_speedup_s(
+    config: &StepAdjustmentConfig,
+    omega: f64,
+    heading_rad: f64,
+    t_remaining_s: f64,
+    dcm: &Vector3<f64>,
+    dcm_reference: &Vector3<f64>,
+    vrp_reference: &Vector3<f64>,
+) -> f64 {
+    let err = (dcm - dcm_reference).xy();
+    let (c, s) = (heading_rad.cos(), heading_rad.sin());
+    let local = Vector2::new(c * err.x + s * err.y, -s * err.x + c * err.y);
+    if local.x.abs() <= config.speedup_error_threshold_m[0] && local.y.abs() <= config.speedup_error_threshold_m[1] {
+        return 0.0;
+    }
+    let along = (dcm_reference - vrp_reference).xy();
+    let len = along.norm();
+    if len < 1e-6 {
+        return 0.0;
+    }
+    let dir = along / len;
+    let measured = (dcm - vrp_reference).xy().dot(&dir);
+    if measured <= len {
+        return 0.0; // behind the plan: landing early would not help
+    }
+    let ahead_s = (measured / len).ln() / omega;
+    ahead_s.min((t_remaining_s - config.min_swing_remaining_s).max(0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const W: f64 = 4.04;
+
+    #[test]
+    fn the_offset_grows_with_the_time_left_as_the_dcm_dynamics_predict() {
+        let cfg = StepAdjustmentConfig::default();
+        let e = Vector3::new(0.05, -0.02, 0.0);
+        let now = step_offset(&cfg, W, 0.0, &e, &Vector3::zeros());
+        assert!((now - Vector2::new(0.05, -0.02)).norm() < 1e-12, "eq 15 at t_r = 0");
+        let later = step_offset(&cfg, W, 0.2, &e, &Vector3::zeros());
+        assert!((later - Vector2::new(0.05, -0.02) * (W * 0.2f64).exp()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_adjustment_is_rate_limited_and_kept_on_its_region() {
+        let cfg = StepAdjustmentConfig::default();
+        let mut adj = StepAdjuster::default();
+        let planned = Vector3::new(1.0, 0.0, 0.1);
+        let p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, None);
+        assert!((p - Vector3::new(1.005, 0.0, 0.1)).norm() < 1e-12, "5 m/s for 1 ms: 5 mm");
+        for _ in 0..100 {
+            adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, None);
+        }
+        let region = ConvexPolygon::hull(&[Vector2::new(0.9, -0.1), Vector2::new(1.05, -0.1), Vector2::new(1.05, 0.1), Vector2::new(0.9, 0.1)]);
+        let p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, Some(&region));
+        assert!((p.x - 1.03).abs() < 1e-12, "kept 2 cm inside the block: {p}");
+    }
+
+    #[test]
+    fn the_swing_speeds_up_only_when_the_dcm_runs_ahead_past_the_threshold() {
+        let cfg = StepAdjustmentConfig::default();
+        let vrp = Vector3::zeros();
+        let reference = Vector3::new(0.1, 0.0, 0.0);
+        let small = swing_speedup_s(&cfg, W, 0.0, 0.3, &Vector3::new(0.15, 0.0, 0.0), &reference, &vrp);
+        assert_eq!(small, 0.0, "5 cm error is under the 8 cm threshold");
+        let far = swing_speedup_s(&cfg, W, 0.0, 0.3, &Vector3::new(0.2, 0.0, 0.0), &reference, &vrp);
+        assert!((far - 2f64.ln() / W).abs() < 1e-12, "twice as far from the VRP: ln 2 / omega ahead");
+        let behind = swing_speedup_s(&cfg, W, 0.0, 0.3, &Vector3::new(-0.1, 0.0, 0.0), &reference, &vrp);
+        assert_eq!(behind, 0.0);
+        let capped = swing_speedup_s(&cfg, W, 0.0, 0.1, &Vector3::new(1.0, 0.0, 0.0), &reference, &vrp);
+        assert!((capped - 0.05).abs() < 1e-12);
+    }
+}
