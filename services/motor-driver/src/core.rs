@@ -292,9 +292,12 @@ impl Driver {
         }
     }
 
-    /// Indices of the motors that have no reply among `replies` (start-up check).
+    /// Indices of the motors that have no well-formed reply among `replies` (start-up check).
     pub fn silent_motors(&self, replies: &[CanFrame]) -> Vec<usize> {
-        (0..self.motors()).filter(|&i| !replies.iter().any(|f| self.reply_index(f) == Some(i))).collect()
+        let answered = |i: usize| {
+            replies.iter().any(|f| self.reply_index(f) == Some(i) && decode_reply(&self.p.actuators[i].motor_scale, f).is_ok())
+        };
+        (0..self.motors()).filter(|&i| !answered(i)).collect()
     }
 
     fn reply_index(&self, f: &CanFrame) -> Option<usize> {
@@ -315,7 +318,7 @@ impl Driver {
     pub fn step(&mut self, input: &DriverInput<'_>, out: &mut DriverOutput) {
         let n = self.motors();
         self.counters.cycles += 1;
-        self.counters.commands_refused += input.commands_refused_upstream;
+        self.counters.commands_refused = self.counters.commands_refused.saturating_add(input.commands_refused_upstream);
 
         // 1. E-stop.
         match input.estop {

@@ -342,6 +342,18 @@ fn start_up_names_the_motors_that_did_not_answer() {
     let rig = Rig::new();
     let silent = rig.driver.silent_motors(&rig.replies.as_slice()[..10]);
     assert_eq!(silent, [10, 11]);
+    // A motor whose answer does not decode has not answered.
+    let mut garbled = rig.replies;
+    let mut frames = Frames::default();
+    for (i, f) in garbled.as_slice().iter().enumerate() {
+        let mut f = *f;
+        if i == 4 {
+            f.dlc = 2;
+        }
+        frames.push(f);
+    }
+    garbled = frames;
+    assert_eq!(rig.driver.silent_motors(garbled.as_slice()), [4]);
     assert!(rig.driver.silent_motors(rig.replies.as_slice()).is_empty());
 }
 
