@@ -161,6 +161,7 @@ pub fn run<B: Bus<Frame = CanFrame>>(
     let mut last_safety = driver.safety();
     let mut invalid_seen = 0;
     let mut bus_errors = 0u64;
+    let mut publish_errors = 0u64;
     let reply_ns = setup.config.reply_timeout_us * 1000;
     while !shutdown.requested() {
         let tick = timer.wait();
@@ -183,13 +184,23 @@ pub fn run<B: Bus<Frame = CanFrame>>(
         driver.step(&input, &mut out);
         drop(command);
         if let Err(e) = state_pub.publish(|s| *s = out.state) {
-            warn!("joint state not published: {e}");
+            publish_errors += 1;
+            if publish_errors.is_power_of_two() {
+                warn!("joint state not published ({publish_errors} so far): {e}");
+            }
         }
         if let Some(imu) = imu_in.as_ref().and_then(|s| s.latest()) {
             let _ = imu_pub.publish(|m| *m = *imu);
         }
         if out.safety != last_safety {
-            info!("{}", reason_text(out.safety));
+            match out.safety {
+                Safety::Damping(DampReason::MotorLost { joint }) => {
+                    if let Some(a) = driver.params().actuators.get(joint) {
+                        warn!("{}: {} (bus {} id {}) stopped replying", reason_text(out.safety), a.joint, a.bus, a.can_id);
+                    }
+                }
+                s => info!("{}", reason_text(s)),
+            }
             last_safety = out.safety;
         }
         if let Err(e) = bus.exchange(out.frames.as_slice(), n, monotonic_ns() + reply_ns, &mut replies) {
