@@ -184,11 +184,25 @@ pub struct ImuConfig {
     pub accel_bias_walk_m_s2_sqrt_s: f64,
     /// Orientation white noise (small rotation angle per axis), rad. Default 1e-3.
     pub orientation_noise_rad: f64,
+    /// Gyro full scale per axis, rad/s; readings saturate there as a real gyro's do. Default
+    /// 34.9 (2000 deg/s, the usual MEMS range).
+    pub gyro_range_rad_s: f64,
+    /// Accelerometer full scale per axis, m/s^2; readings saturate there (a foot or body impact
+    /// in a rigid simulation reaches far more). Default 156.9 (16 g, the usual MEMS range).
+    pub accel_range_m_s2: f64,
 }
 
 impl Default for ImuConfig {
     fn default() -> Self {
-        Self { gyro_noise_rad_s: 0.002, gyro_bias_walk_rad_s_sqrt_s: 1e-4, accel_noise_m_s2: 0.02, accel_bias_walk_m_s2_sqrt_s: 1e-3, orientation_noise_rad: 1e-3 }
+        Self {
+            gyro_noise_rad_s: 0.002,
+            gyro_bias_walk_rad_s_sqrt_s: 1e-4,
+            accel_noise_m_s2: 0.02,
+            accel_bias_walk_m_s2_sqrt_s: 1e-3,
+            orientation_noise_rad: 1e-3,
+            gyro_range_rad_s: 34.9,
+            accel_range_m_s2: 156.9,
+        }
     }
 }
 

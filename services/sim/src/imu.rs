@@ -22,6 +22,11 @@ fn gaussian3(rng: &mut ChaCha8Rng, std: f64) -> Vector {
     Vector::new(gaussian(rng), gaussian(rng), gaussian(rng)) * std
 }
 
+/// Clamps each axis to the sensor's full scale, as a saturated MEMS sensor reads.
+fn saturate(v: Vector, range: f64) -> Vector {
+    Vector::new(v.x.clamp(-range, range), v.y.clamp(-range, range), v.z.clamp(-range, range))
+}
+
 /// The IMU's state.
 #[derive(Clone, Debug)]
 pub struct ImuModel {
@@ -60,8 +65,32 @@ impl ImuModel {
         let inv = orientation.inverse();
         let angular_velocity = inv * angvel_world + self.gyro_bias + gaussian3(rng, c.gyro_noise_rad_s);
         let specific_force = inv * (accel_world - gravity_world) + self.accel_bias + gaussian3(rng, c.accel_noise_m_s2);
+        let angular_velocity = saturate(angular_velocity, c.gyro_range_rad_s);
+        let specific_force = saturate(specific_force, c.accel_range_m_s2);
         let tilt = gaussian3(rng, c.orientation_noise_rad);
         let orientation = (orientation * Rotation::from_scaled_axis(tilt)).normalize();
         ImuReading { orientation, angular_velocity, specific_force }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn an_impact_saturates_the_accelerometer_at_its_full_scale() {
+        // Regression (found running the stack): a body hitting the floor in the rigid simulation
+        // gave 74 g, which the IMU sample's validation refuses; a real 16 g sensor clips.
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let config = ImuConfig { accel_noise_m_s2: 0.0, accel_bias_walk_m_s2_sqrt_s: 0.0, gyro_noise_rad_s: 0.0, gyro_bias_walk_rad_s_sqrt_s: 0.0, ..Default::default() };
+        let mut imu = ImuModel::new(&config);
+        let g = Vector::new(0.0, 0.0, -9.81);
+        imu.read(&mut rng, 0.001, Rotation::IDENTITY, Vector::ZERO, Vector::new(0.0, 0.0, -2.0), g);
+        let hit = imu.read(&mut rng, 0.001, Rotation::IDENTITY, Vector::new(0.0, 100.0, 0.0), Vector::ZERO, g);
+        assert_eq!(hit.specific_force.z, config.accel_range_m_s2);
+        assert_eq!(hit.angular_velocity.y, config.gyro_range_rad_s);
+        let calm = imu.read(&mut rng, 0.001, Rotation::IDENTITY, Vector::ZERO, Vector::ZERO, g);
+        assert!((calm.specific_force.z - 9.81).abs() < 1e-9);
     }
 }

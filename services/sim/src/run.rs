@@ -28,9 +28,6 @@ pub enum SimRunError {
     /// A channel could not be opened.
     #[error(transparent)]
     Open(#[from] ChannelOpenError),
-    /// A sample could not be published.
-    #[error(transparent)]
-    Publish(#[from] PublishError),
 }
 
 /// What a run did.
@@ -46,6 +43,8 @@ pub struct RunSummary {
     pub bus: BusStats,
     /// True when the fall detector fired.
     pub fallen: bool,
+    /// Periods whose samples could not all be published (each logged, at powers of two).
+    pub publish_failures: u64,
 }
 
 struct Ports {
@@ -103,7 +102,7 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
     let mut ports = Ports::open(runtime, clock.mode)?;
     let mut out = SimOutput::default();
     let mut frames: Vec<CanFrame> = Vec::with_capacity(4 * MAX_CAN_FRAMES);
-    let mut summary = RunSummary { steps: 0, timeouts: 0, clouds: 0, bus: BusStats::default(), fallen: false };
+    let mut summary = RunSummary { steps: 0, timeouts: 0, clouds: 0, bus: BusStats::default(), fallen: false, publish_failures: 0 };
     let period_ns = sim.config().control_period_ns;
     let mut timer = PeriodicTimer::new(period_ns);
     let timeout = Duration::from_millis(clock.lockstep_timeout_ms);
@@ -137,8 +136,17 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
         }
         sim.step(&frames, &mut out);
         summary.steps += 1;
-        if ports.publish(&out)? {
-            summary.clouds += 1;
+        // A sample refused by validation is a simulator fault worth seeing, not a reason to end
+        // the world the rest of the stack is running in: count it, log it sparingly, go on.
+        match ports.publish(&out) {
+            Ok(true) => summary.clouds += 1,
+            Ok(false) => {}
+            Err(e) => {
+                summary.publish_failures += 1;
+                if summary.publish_failures.is_power_of_two() {
+                    tracing::error!("period {}: {e} ({} such periods so far)", summary.steps, summary.publish_failures);
+                }
+            }
         }
         systemd.keep_alive(monotonic_ns());
     }

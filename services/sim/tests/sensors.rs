@@ -130,7 +130,14 @@ fn one_sweep_is_published_as_one_cloud_with_the_mount_pose() {
 #[test]
 fn the_imu_at_rest_reads_gravity_and_no_rotation() {
     let mut config = common::config();
-    config.imu = cairn_sim::config::ImuConfig { gyro_noise_rad_s: 0.0, gyro_bias_walk_rad_s_sqrt_s: 0.0, accel_noise_m_s2: 0.0, accel_bias_walk_m_s2_sqrt_s: 0.0, orientation_noise_rad: 0.0 };
+    config.imu = cairn_sim::config::ImuConfig {
+        gyro_noise_rad_s: 0.0,
+        gyro_bias_walk_rad_s_sqrt_s: 0.0,
+        accel_noise_m_s2: 0.0,
+        accel_bias_walk_m_s2_sqrt_s: 0.0,
+        orientation_noise_rad: 0.0,
+        ..Default::default()
+    };
     let (mut sim, _robot, frames) = common::standing(&config);
     let mut out = SimOutput::default();
     for _ in 0..5000 {
