@@ -8,6 +8,12 @@
 //! trajectories replanned every tick) and [`polygon`] (support polygons). Time comes in as
 //! arguments; buffers are sized at construction so the 1 kHz loop allocates nothing.
 //!
+//! Whole-body control (section 5.2): [`inverse_dynamics_qp`] (the QP of eqs 19-27, solved with
+//! clarabel, and the joint torques of eq 19), [`friction_cone`] (the basis vectors of eq 23),
+//! [`privileged_configuration`] (eqs 25-26), [`leaky_integration`] (eqs 28-29) and
+//! [`joint_impedance`] (impedance plus feed-forward joint command). The QP's clarabel setup is
+//! the one allocating step of a tick (see [`inverse_dynamics_qp`]).
+//!
 //! Not here yet (issue 6, open): the state estimator, modes and transitions, and the 1 kHz
 //! process that wires them to the channels.
 #![warn(missing_docs)]
@@ -16,7 +22,12 @@ pub mod contact;
 pub mod contact_detection;
 pub mod cop;
 pub mod dcm;
+pub mod friction_cone;
+pub mod inverse_dynamics_qp;
+pub mod joint_impedance;
+pub mod leaky_integration;
 pub mod momentum;
 pub mod polygon;
+pub mod privileged_configuration;
 pub mod step_adjustment;
 pub mod swing;

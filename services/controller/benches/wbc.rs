@@ -1,0 +1,110 @@
+//! One whole-body QP tick on LLAMA at the nominal stance: rigid-body terms, formulation,
+//! clarabel setup and solve, torques (`InverseDynamicsQp::solve`), with four feet in contact and
+//! with one foot in swing.
+//!
+//! Criterion gives the median with its confidence interval; the median and p99 printed first
+//! come from a separate run of 5 000 timed solves per case (`cargo bench -p cairn-controller
+//! --bench wbc`).
+
+use std::path::Path;
+use std::time::Instant;
+
+use cairn_controller::inverse_dynamics_qp::{
+    BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpConfig, InverseDynamicsQpInput,
+};
+use cairn_robots::config::{load_robot, Robot};
+use criterion::{black_box, Criterion};
+use nalgebra::{UnitQuaternion, Vector3};
+
+const TIMED_SOLVES: usize = 5_000;
+
+struct Case {
+    name: &'static str,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    feet: Vec<FootInput>,
+    privileged: Vec<f64>,
+    weight_n: f64,
+}
+
+fn robot() -> Robot {
+    load_robot(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/llama/llama.toml"), None).expect("LLAMA loads")
+}
+
+fn cases(robot: &Robot) -> Vec<Case> {
+    let model = &robot.model;
+    let mut q = model.neutral();
+    q[2] = robot.config.nominal_stance.base_height_m;
+    for (name, &value) in &robot.config.nominal_stance.joint_positions_rad {
+        q[model.bodies[model.body_of_joint(name).expect("stance joint")].idx_q] = value;
+    }
+    let v = vec![0.0; model.nv];
+    let standing = vec![FootInput::in_contact_flat(); robot.foot_frames.len()];
+    let mut swing = standing.clone();
+    swing[0] = FootInput { in_contact: false, acceleration_world: Vector3::new(0.0, 0.0, 3.0), ..FootInput::in_contact_flat() };
+    let privileged = q[7..].to_vec();
+    let weight_n = model.total_mass() * 9.81;
+    vec![
+        Case { name: "standing_four_contacts", q: q.clone(), v: v.clone(), feet: standing, privileged: privileged.clone(), weight_n },
+        Case { name: "one_foot_swing", q, v, feet: swing, privileged, weight_n },
+    ]
+}
+
+fn input(c: &Case) -> InverseDynamicsQpInput<'_> {
+    InverseDynamicsQpInput {
+        q: &c.q,
+        v: &c.v,
+        feet: &c.feet,
+        linear_momentum_rate_world_n: Vector3::new(0.0, 0.0, c.weight_n),
+        body_orientation: BodyOrientationTarget {
+            world_R_base: UnitQuaternion::identity(),
+            angular_velocity_world: Vector3::zeros(),
+            angular_acceleration_world: Vector3::zeros(),
+        },
+        privileged_joint_positions_rad: &c.privileged,
+    }
+}
+
+fn percentiles(robot: &Robot, c: &Case) {
+    let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, InverseDynamicsQpConfig::default()).expect("qp");
+    let mut out = qp.new_output();
+    let inp = input(c);
+    let mut times = Vec::with_capacity(TIMED_SOLVES);
+    for _ in 0..TIMED_SOLVES {
+        let t = Instant::now();
+        qp.solve(&robot.model, &inp, &mut out).expect("solved");
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    times.sort_by(|a, b| a.total_cmp(b));
+    let at = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "wbc {}: {} solves, median {:.1} us, p99 {:.1} us, max {:.1} us ({} clarabel iterations)",
+        c.name,
+        TIMED_SOLVES,
+        at(0.5),
+        at(0.99),
+        at(1.0),
+        out.iterations
+    );
+}
+
+fn main() {
+    let robot = robot();
+    let cases = cases(&robot);
+    for c in &cases {
+        percentiles(&robot, c);
+    }
+    let mut criterion = Criterion::default().configure_from_args();
+    for c in &cases {
+        let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, InverseDynamicsQpConfig::default()).expect("qp");
+        let mut out = qp.new_output();
+        let inp = input(c);
+        criterion.bench_function(&format!("wbc_qp_setup_and_solve/{}", c.name), |b| {
+            b.iter(|| {
+                qp.solve(&robot.model, black_box(&inp), &mut out).expect("solved");
+                black_box(&out.joint_torques_nm);
+            })
+        });
+    }
+    criterion.final_summary();
+}
