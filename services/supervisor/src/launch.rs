@@ -36,6 +36,14 @@ pub struct LaunchFile {
     /// within one period).
     #[serde(default = "default_estop_period_s")]
     pub estop_period_s: f64,
+    /// Start each autostart process only once the one before it runs (publishes every channel
+    /// it must), or `start_timeout_s` has passed: a motor-driver then finds the simulator's
+    /// motors answering. False starts them all at once.
+    #[serde(default = "default_true")]
+    pub ordered_start: bool,
+    /// Longest wait for a process to run before the next is started anyway, s.
+    #[serde(default = "default_start_timeout_s")]
+    pub start_timeout_s: f64,
     /// Real-time setup of the supervisor itself (`[realtime]`: `lock_memory`, `fifo_priority`,
     /// `cpu_affinity`); a deadline is only noticed as promptly as the supervisor is scheduled.
     #[serde(default)]
@@ -56,6 +64,9 @@ fn default_dead_node_scan_period_s() -> f64 {
 }
 fn default_estop_period_s() -> f64 {
     0.1
+}
+fn default_start_timeout_s() -> f64 {
+    10.0
 }
 fn default_housekeeping_period_s() -> f64 {
     0.005
@@ -180,6 +191,7 @@ impl ValidateConfig for LaunchFile {
         positive("swap_timeout_s", self.swap_timeout_s)?;
         positive("dead_node_scan_period_s", self.dead_node_scan_period_s)?;
         positive("estop_period_s", self.estop_period_s)?;
+        positive("start_timeout_s", self.start_timeout_s)?;
         if self.processes.len() > shared_types::MAX_PROCESSES {
             return Err(ConfigValueError::new("process", format!("at most {} processes are supported", shared_types::MAX_PROCESSES)));
         }
@@ -294,6 +306,10 @@ pub struct Launch {
     pub estop_period_ns: u64,
     /// Real-time setup of the supervisor.
     pub realtime: cairn_runtime::rt::RealtimeConfig,
+    /// Start autostart processes one after another (see [`LaunchFile::ordered_start`]).
+    pub ordered_start: bool,
+    /// Longest wait for a process to run before the next starts, ns.
+    pub start_timeout_ns: u64,
     /// Processes in launch order.
     pub processes: Vec<ProcessSpec>,
 }
@@ -340,6 +356,8 @@ impl Launch {
             dead_node_scan_period_ns: (file.dead_node_scan_period_s * 1e9) as u64,
             estop_period_ns: (file.estop_period_s * 1e9) as u64,
             realtime: file.realtime,
+            ordered_start: file.ordered_start,
+            start_timeout_ns: (file.start_timeout_s * 1e9) as u64,
             processes,
         })
     }

@@ -296,11 +296,29 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
 
     let mut systemd = Systemd::from_env();
     let now = monotonic_ns();
-    for i in 0..launch.processes.len() {
-        if launch.processes[i].entry.autostart {
+    // Autostart processes yet to start, in launch order; with ordered start, one at a time.
+    let mut pending: std::collections::VecDeque<usize> = (0..launch.processes.len()).filter(|&i| launch.processes[i].entry.autostart).collect();
+    let mut waiting_for: Option<(usize, u64)> = None;
+    let mut start_pending = |shell: &mut Shell, now: u64| {
+        loop {
+            if let Some((i, since)) = waiting_for {
+                let running = shell.table.processes[i].state == shared_types::ProcessState::Running;
+                if !running && now.saturating_sub(since) < launch.start_timeout_ns {
+                    return;
+                }
+                if !running {
+                    warn!(process = %launch.processes[i].entry.name, "not running after the start timeout; starting the next process anyway");
+                }
+                waiting_for = None;
+            }
+            let Some(i) = pending.pop_front() else { return };
             shell.start(i, now);
+            if launch.ordered_start {
+                waiting_for = Some((i, now));
+            }
         }
-    }
+    };
+    start_pending(&mut shell, now);
     systemd.ready();
     let mut next_housekeeping = now;
     let mut next_health = now;
@@ -349,6 +367,7 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
         }
         if now >= next_housekeeping {
             shell.housekeeping(now);
+            start_pending(&mut shell, now);
             next_housekeeping = now + launch.housekeeping_period_ns;
             systemd.keep_alive(now);
         }

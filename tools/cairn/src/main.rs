@@ -47,6 +47,12 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Like other Unix tools, end quietly when the reader of our output goes away
+    // (`cairn echo ... | head`) instead of panicking on a broken pipe.
+    // SAFETY: restoring the default disposition of a signal; no handler is involved.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     cairn_runtime::process::init_logging();
     let cli = Cli::parse();
     let deployment = cli.deployment.as_deref();
