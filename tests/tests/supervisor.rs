@@ -251,3 +251,29 @@ channel = "test/pulse_medium"
     assert_eq!(after.channel("test/pulse_medium").unwrap().deadline_misses, 0, "the channel went quiet during the swap");
     println!("swap: {}", text::as_str(&reply.message).unwrap_or(""));
 }
+
+#[test]
+fn processes_start_in_order_each_once_the_one_before_it_publishes() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut scope = Scope::new("sup-order");
+    let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+    let health = Health::new(&rt);
+    // Slowest first: the 10 Hz pulse publishes its first sample 100 ms after it starts.
+    let reordered = format!(
+        "deployment = \"placeholder\"\n{}",
+        THREE_PULSES.split("[[process]]").skip(1).collect::<Vec<_>>().into_iter().rev().map(|p| format!("[[process]]{p}")).collect::<String>()
+    );
+    start_supervisor(&mut scope, &reordered);
+    let mut violations = Vec::new();
+    let done = health.until(Duration::from_secs(10), |h| {
+        let states: Vec<(ProcessState, u32)> = ["slow", "medium", "fast"].iter().map(|n| (state(h, n).0, state(h, n).1)).collect();
+        for k in 1..states.len() {
+            if states[k].1 != 0 && states[k - 1].0 != ProcessState::Running {
+                violations.push(format!("{k} started before {} ran: {states:?}", k - 1));
+            }
+        }
+        all_running(h)
+    });
+    assert!(done.is_some(), "all three run");
+    assert!(violations.is_empty(), "{violations:?}");
+}
