@@ -5,7 +5,8 @@
 //! kinematic switches, section 5.3), [`cop`] (reference CoP waypoints, eqs 3-4), [`dcm`]
 //! (recursive DCM plan with spline smoothing, eqs 5-8), [`momentum`] (momentum-rate control,
 //! eqs 9-14), [`step_adjustment`] (eqs 15-18 and swing speed-up), [`swing`] (swing-foot
-//! trajectories replanned every tick) and [`polygon`] (support polygons). Time comes in as
+//! trajectories replanned every tick), [`estimator`] (IMU and leg-kinematics complementary
+//! filter) and [`polygon`] (support polygons). Time comes in as
 //! arguments; buffers are sized at construction so the 1 kHz loop allocates nothing.
 //!
 //! Whole-body control (section 5.2): [`inverse_dynamics_qp`] (the QP of eqs 19-27, solved with
@@ -14,7 +15,7 @@
 //! [`joint_impedance`] (impedance plus feed-forward joint command). The QP's clarabel setup is
 //! the one allocating step of a tick (see [`inverse_dynamics_qp`]).
 //!
-//! Not here yet (issue 6, open): the state estimator, modes and transitions, and the 1 kHz
+//! Not here yet (issue 6, open): modes and transitions, and the 1 kHz
 //! process that wires them to the channels.
 #![warn(missing_docs)]
 
@@ -22,6 +23,7 @@ pub mod contact;
 pub mod contact_detection;
 pub mod cop;
 pub mod dcm;
+pub mod estimator;
 pub mod friction_cone;
 pub mod inverse_dynamics_qp;
 pub mod joint_impedance;

@@ -1,0 +1,271 @@
+//! State estimation from what a real robot gives: IMU orientation, rate and specific force,
+//! and joint positions and velocities (never ground truth).
+//!
+//! Orientation is the IMU's. Base velocity and position come from a complementary filter: the
+//! IMU's acceleration (specific force rotated to world, plus gravity) predicts, and the stance
+//! legs' kinematics correct. A foot in contact does not move, so the base's velocity is minus
+//! the foot's velocity relative to the base (`omega x r + R J qd`); and each stance foot keeps
+//! the world position it touched down at (its anchor), so the base sits at the anchor minus the
+//! foot's offset. The filter gains are first-order time constants: the kinematics dominate at
+//! low frequency, the IMU through impacts. Leg order is by quadrant; feet are the robot config's
+//! foot frames in that order.
+
+use cairn_robots::forward_kinematics::{forward_kinematics_velocity, update_frame_placements};
+use cairn_robots::jacobian::frame_velocity;
+use cairn_robots::{Data, DynamicsInputError, Model, ReferenceFrame};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::Deserialize;
+
+use crate::contact::LEGS;
+
+/// Estimator time constants (`[estimator]` of the controller config).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorConfig {
+    /// Time constant pulling the velocity to the legs' kinematic velocity, s. Default 0.02.
+    pub velocity_time_constant_s: f64,
+    /// Time constant pulling the position to the stance feet's anchors, s. Default 0.1.
+    pub position_time_constant_s: f64,
+    /// Gravity, m/s^2 (world z down).
+    pub gravity_m_s2: f64,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        Self { velocity_time_constant_s: 0.02, position_time_constant_s: 0.1, gravity_m_s2: 9.81 }
+    }
+}
+
+/// One tick's measurements.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorInput<'a> {
+    /// IMU orientation of the base in world, quaternion x, y, z, w (IMU frame = base frame).
+    pub orientation_world_xyzw: [f64; 4],
+    /// Angular velocity in the base frame, rad/s.
+    pub angular_velocity_body_rad_s: Vector3<f64>,
+    /// Specific force in the base frame, m/s^2.
+    pub linear_acceleration_body_m_s2: Vector3<f64>,
+    /// Joint positions in the model's joint order, rad.
+    pub q_joints: &'a [f64],
+    /// Joint velocities in the model's joint order, rad/s.
+    pub qd_joints: &'a [f64],
+    /// Which feet are in contact (from contact detection).
+    pub contact: [bool; LEGS],
+}
+
+/// The estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorState {
+    /// Base position, world, m.
+    pub base_position_world_m: Vector3<f64>,
+    /// Base orientation in world.
+    pub base_orientation_world: UnitQuaternion<f64>,
+    /// Base linear velocity, world axes, m/s.
+    pub base_velocity_world_m_s: Vector3<f64>,
+    /// Base angular velocity, base frame, rad/s.
+    pub base_angular_velocity_body_rad_s: Vector3<f64>,
+    /// Foot positions, world, m.
+    pub foot_position_world_m: [Vector3<f64>; LEGS],
+}
+
+/// Estimating failed: the inputs do not fit the model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimatorUpdateError {
+    /// Joint vectors of the wrong length, or non-finite values.
+    #[error(transparent)]
+    Model(#[from] DynamicsInputError),
+    /// The IMU quaternion is not a rotation.
+    #[error("IMU orientation {0:?} is not a unit quaternion")]
+    BadOrientation([f64; 4]),
+}
+
+/// The complementary-filter estimator; owns its kinematics buffers.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    feet: [usize; LEGS],
+    data: Data,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    state: Option<EstimatorState>,
+    anchors: [Option<Vector3<f64>>; LEGS],
+}
+
+impl Estimator {
+    /// An estimator for `model` with the foot frames `foot_frames` (by quadrant).
+    pub fn new(model: &Model, foot_frames: [usize; LEGS]) -> Self {
+        Self { feet: foot_frames, data: Data::new(model), q: vec![0.0; model.nq], v: vec![0.0; model.nv], state: None, anchors: [None; LEGS] }
+    }
+
+    /// The last estimate.
+    pub fn state(&self) -> Option<&EstimatorState> {
+        self.state.as_ref()
+    }
+
+    /// Foot offsets from the base and their velocities relative to it (world axes) at the
+    /// measured joint state; the base placed at the origin.
+    fn legs(&mut self, model: &Model, orientation: &UnitQuaternion<f64>, i: &EstimatorInput) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), DynamicsInputError> {
+        let qv = orientation.quaternion().coords; // x, y, z, w
+        self.q[..3].fill(0.0);
+        self.q[3..7].copy_from_slice(&[qv.x, qv.y, qv.z, qv.w]);
+        let n = self.q.len() - 7;
+        if i.q_joints.len() != n || i.qd_joints.len() != n {
+            let got = if i.q_joints.len() != n { i.q_joints.len() } else { i.qd_joints.len() };
+            return Err(DynamicsInputError::WrongLength { argument: "q_joints or qd_joints", expected: n, got });
+        }
+        self.q[7..].copy_from_slice(i.q_joints);
+        self.v[..3].fill(0.0);
+        self.v[3..6].copy_from_slice(i.angular_velocity_body_rad_s.as_slice());
+        self.v[6..].copy_from_slice(i.qd_joints);
+        forward_kinematics_velocity(model, &mut self.data, &self.q, &self.v)?;
+        update_frame_placements(model, &mut self.data);
+        let mut r = [Vector3::zeros(); LEGS];
+        let mut rd = [Vector3::zeros(); LEGS];
+        for leg in 0..LEGS {
+            r[leg] = self.data.world_X_frame[self.feet[leg]].translation;
+            rd[leg] = frame_velocity(model, &self.data, self.feet[leg], ReferenceFrame::LocalWorldAligned)?.linear;
+        }
+        Ok((r, rd))
+    }
+
+    /// One tick of `dt_s`.
+    pub fn update(&mut self, model: &Model, config: &EstimatorConfig, dt_s: f64, i: &EstimatorInput) -> Result<EstimatorState, EstimatorUpdateError> {
+        let [x, y, z, w] = i.orientation_world_xyzw;
+        let norm = (x * x + y * y + z * z + w * w).sqrt();
+        if !(norm.is_finite() && (norm - 1.0).abs() < 1e-3) {
+            return Err(EstimatorUpdateError::BadOrientation(i.orientation_world_xyzw));
+        }
+        let orientation = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+        let (r, rd) = self.legs(model, &orientation, i)?;
+        let stance: usize = i.contact.iter().filter(|&&c| c).count();
+        let mut s = match self.state {
+            Some(s) => s,
+            None => {
+                // Start with the stance feet on the ground plane z = 0 under the base.
+                let depth = if stance > 0 { (0..LEGS).filter(|&l| i.contact[l]).map(|l| r[l].z).sum::<f64>() / stance as f64 } else { 0.0 };
+                EstimatorState {
+                    base_position_world_m: Vector3::new(0.0, 0.0, -depth),
+                    base_orientation_world: orientation,
+                    base_velocity_world_m_s: Vector3::zeros(),
+                    base_angular_velocity_body_rad_s: i.angular_velocity_body_rad_s,
+                    foot_position_world_m: [Vector3::zeros(); LEGS],
+                }
+            }
+        };
+        // Predict with the IMU.
+        let accel_world = orientation * i.linear_acceleration_body_m_s2 - Vector3::new(0.0, 0.0, config.gravity_m_s2);
+        s.base_velocity_world_m_s += accel_world * dt_s;
+        s.base_position_world_m += s.base_velocity_world_m_s * dt_s;
+        // Correct with the stance legs.
+        for leg in 0..LEGS {
+            if !i.contact[leg] {
+                self.anchors[leg] = None;
+            } else if self.anchors[leg].is_none() {
+                self.anchors[leg] = Some(s.base_position_world_m + r[leg]);
+            }
+        }
+        if stance > 0 {
+            let gain = |tau: f64| 1.0 - (-dt_s / tau.max(1e-9)).exp();
+            let v_kin = (0..LEGS).filter(|&l| i.contact[l]).map(|l| -rd[l]).sum::<Vector3<f64>>() / stance as f64;
+            s.base_velocity_world_m_s += (v_kin - s.base_velocity_world_m_s) * gain(config.velocity_time_constant_s);
+            let p_kin = (0..LEGS).filter_map(|l| self.anchors[l].map(|a| a - r[l])).sum::<Vector3<f64>>() / stance as f64;
+            s.base_position_world_m += (p_kin - s.base_position_world_m) * gain(config.position_time_constant_s);
+        }
+        s.base_orientation_world = orientation;
+        s.base_angular_velocity_body_rad_s = i.angular_velocity_body_rad_s;
+        for leg in 0..LEGS {
+            s.foot_position_world_m[leg] = s.base_position_world_m + r[leg];
+        }
+        self.state = Some(s);
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_robots::config::{load_robot, Robot};
+
+    fn llama() -> (Robot, Vec<f64>) {
+        let robot = load_robot(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/llama/llama.toml"), None).unwrap();
+        let stance = &robot.config.nominal_stance.joint_positions_rad;
+        let q: Vec<f64> = robot.model.joint_names().iter().map(|n| stance.get(*n).copied().unwrap_or(0.0)).collect();
+        (robot, q)
+    }
+
+    fn feet(robot: &Robot) -> [usize; LEGS] {
+        [robot.foot_frames[0], robot.foot_frames[1], robot.foot_frames[2], robot.foot_frames[3]]
+    }
+
+    fn input<'a>(q: &'a [f64], qd: &'a [f64], accel: Vector3<f64>) -> EstimatorInput<'a> {
+        EstimatorInput {
+            orientation_world_xyzw: [0.0, 0.0, 0.0, 1.0],
+            angular_velocity_body_rad_s: Vector3::zeros(),
+            linear_acceleration_body_m_s2: accel,
+            q_joints: q,
+            qd_joints: qd,
+            contact: [true; LEGS],
+        }
+    }
+
+    #[test]
+    fn a_robot_standing_still_stays_put_at_its_stance_height() {
+        let (robot, q) = llama();
+        let qd = vec![0.0; q.len()];
+        let mut e = Estimator::new(&robot.model, feet(&robot));
+        let cfg = EstimatorConfig::default();
+        let mut s = None;
+        for _ in 0..2000 {
+            s = Some(e.update(&robot.model, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.0, 0.0, 9.81))).unwrap());
+        }
+        let s = s.unwrap();
+        assert!((s.base_position_world_m.z - robot.config.nominal_stance.base_height_m).abs() < 1e-3, "{}", s.base_position_world_m);
+        assert!(s.base_position_world_m.xy().norm() < 1e-9 && s.base_velocity_world_m_s.norm() < 1e-9);
+        assert!(s.foot_position_world_m.iter().all(|f| f.z.abs() < 1e-3));
+    }
+
+    #[test]
+    fn an_accelerometer_bias_is_held_in_check_by_the_stance_legs() {
+        let (robot, q) = llama();
+        let qd = vec![0.0; q.len()];
+        let mut e = Estimator::new(&robot.model, feet(&robot));
+        let cfg = EstimatorConfig::default();
+        let mut s = None;
+        // 0.2 m/s^2 of forward bias for 10 s would integrate to 10 m of drift on its own.
+        for _ in 0..10_000 {
+            s = Some(e.update(&robot.model, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.2, 0.0, 9.81))).unwrap());
+        }
+        let s = s.unwrap();
+        assert!(s.base_velocity_world_m_s.x.abs() < 0.01, "{}", s.base_velocity_world_m_s);
+        assert!(s.base_position_world_m.x.abs() < 0.01, "{}", s.base_position_world_m);
+    }
+
+    #[test]
+    fn the_leg_kinematics_give_the_base_velocity_when_the_feet_are_planted() {
+        // Joint velocities that move every foot backwards relative to the base mean the base moves
+        // forwards over planted feet: the estimate follows without any IMU acceleration.
+        let (robot, q) = llama();
+        let mut e = Estimator::new(&robot.model, feet(&robot));
+        let cfg = EstimatorConfig::default();
+        let names = robot.model.joint_names();
+        let qd: Vec<f64> = names.iter().map(|n| if n.ends_with("hip_pitch") { 0.3 } else { 0.0 }).collect();
+        let s = (0..200).map(|_| e.update(&robot.model, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.0, 0.0, 9.81))).unwrap()).last().unwrap();
+        // Each foot's velocity relative to the base, from the same kinematics, negated.
+        let (_, rd) = e.legs(&robot.model, &UnitQuaternion::identity(), &input(&q, &qd, Vector3::zeros())).unwrap();
+        let expected = -(rd.iter().sum::<Vector3<f64>>() / 4.0);
+        assert!(expected.norm() > 0.05, "the test moves the feet: {expected}");
+        assert!((s.base_velocity_world_m_s - expected).norm() < 1e-3, "{} vs {expected}", s.base_velocity_world_m_s);
+    }
+
+    #[test]
+    fn bad_inputs_are_refused() {
+        let (robot, q) = llama();
+        let qd = vec![0.0; q.len()];
+        let mut e = Estimator::new(&robot.model, feet(&robot));
+        let mut i = input(&q, &qd, Vector3::zeros());
+        i.orientation_world_xyzw = [0.0, 0.0, 0.0, 2.0];
+        assert!(matches!(e.update(&robot.model, &EstimatorConfig::default(), 0.001, &i), Err(EstimatorUpdateError::BadOrientation(_))));
+        let short = &q[..3];
+        let i = input(short, short, Vector3::zeros());
+        assert!(matches!(e.update(&robot.model, &EstimatorConfig::default(), 0.001, &i), Err(EstimatorUpdateError::Model(_))));
+    }
+}
