@@ -1,22 +1,27 @@
 //! One whole-body QP tick on LLAMA at the nominal stance: rigid-body terms, formulation,
 //! clarabel setup and solve, torques (`InverseDynamicsQp::solve`), with four feet in contact and
-//! with one foot in swing.
+//! with one foot in swing, in both formulations (base eliminated, the default; full
+//! acceleration as written in eq 27).
 //!
 //! Criterion gives the median with its confidence interval; the median and p99 printed first
-//! come from a separate run of 5 000 timed solves per case (`cargo bench -p cairn-controller
-//! --bench wbc`).
+//! come from a separate run of 5 000 timed solves per case, interleaved over 10 rounds so that
+//! load from other builds on the machine falls on every case alike (`cargo bench -p
+//! cairn-controller --bench wbc`).
 
 use std::path::Path;
 use std::time::Instant;
 
 use cairn_controller::inverse_dynamics_qp::{
-    BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpConfig, InverseDynamicsQpInput,
+    BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpConfig, InverseDynamicsQpInput, QpFormulation,
 };
 use cairn_robots::config::{load_robot, Robot};
 use criterion::{black_box, Criterion};
 use nalgebra::{UnitQuaternion, Vector3};
 
 const TIMED_SOLVES: usize = 5_000;
+const ROUNDS: usize = 10;
+const FORMULATIONS: [(QpFormulation, &str); 2] =
+    [(QpFormulation::EliminatedBase, "eliminated_base"), (QpFormulation::FullAcceleration, "full_acceleration")];
 
 struct Case {
     name: &'static str,
@@ -65,46 +70,63 @@ fn input(c: &Case) -> InverseDynamicsQpInput<'_> {
     }
 }
 
-fn percentiles(robot: &Robot, c: &Case) {
-    let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, InverseDynamicsQpConfig::default()).expect("qp");
-    let mut out = qp.new_output();
-    let inp = input(c);
-    let mut times = Vec::with_capacity(TIMED_SOLVES);
-    for _ in 0..TIMED_SOLVES {
-        let t = Instant::now();
-        qp.solve(&robot.model, &inp, &mut out).expect("solved");
-        times.push(t.elapsed().as_secs_f64() * 1e6);
+fn config(formulation: QpFormulation) -> InverseDynamicsQpConfig {
+    InverseDynamicsQpConfig { formulation, ..Default::default() }
+}
+
+fn percentiles(robot: &Robot, cases: &[Case]) {
+    let mut runs: Vec<(String, InverseDynamicsQp, Vec<f64>)> = Vec::new();
+    for c in cases {
+        for (f, fname) in FORMULATIONS {
+            let qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f)).expect("qp");
+            runs.push((format!("{}/{}", c.name, fname), qp, Vec::with_capacity(TIMED_SOLVES)));
+        }
     }
-    times.sort_by(|a, b| a.total_cmp(b));
-    let at = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
-    println!(
-        "wbc {}: {} solves, median {:.1} us, p99 {:.1} us, max {:.1} us ({} clarabel iterations)",
-        c.name,
-        TIMED_SOLVES,
-        at(0.5),
-        at(0.99),
-        at(1.0),
-        out.iterations
-    );
+    let mut iterations = vec![0; runs.len()];
+    for _ in 0..ROUNDS {
+        for (k, (_, qp, times)) in runs.iter_mut().enumerate() {
+            let c = &cases[k / FORMULATIONS.len()];
+            let mut out = qp.new_output();
+            let inp = input(c);
+            for _ in 0..TIMED_SOLVES / ROUNDS {
+                let t = Instant::now();
+                qp.solve(&robot.model, &inp, &mut out).expect("solved");
+                times.push(t.elapsed().as_secs_f64() * 1e6);
+            }
+            iterations[k] = out.iterations;
+        }
+    }
+    for (k, (name, _, times)) in runs.iter_mut().enumerate() {
+        times.sort_by(|a, b| a.total_cmp(b));
+        let at = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
+        println!(
+            "wbc {name}: {} solves, median {:.1} us, p99 {:.1} us, max {:.1} us ({} clarabel iterations)",
+            times.len(),
+            at(0.5),
+            at(0.99),
+            at(1.0),
+            iterations[k]
+        );
+    }
 }
 
 fn main() {
     let robot = robot();
     let cases = cases(&robot);
-    for c in &cases {
-        percentiles(&robot, c);
-    }
+    percentiles(&robot, &cases);
     let mut criterion = Criterion::default().configure_from_args();
     for c in &cases {
-        let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, InverseDynamicsQpConfig::default()).expect("qp");
-        let mut out = qp.new_output();
-        let inp = input(c);
-        criterion.bench_function(&format!("wbc_qp_setup_and_solve/{}", c.name), |b| {
-            b.iter(|| {
-                qp.solve(&robot.model, black_box(&inp), &mut out).expect("solved");
-                black_box(&out.joint_torques_nm);
-            })
-        });
+        for (f, fname) in FORMULATIONS {
+            let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f)).expect("qp");
+            let mut out = qp.new_output();
+            let inp = input(c);
+            criterion.bench_function(&format!("wbc_qp_setup_and_solve/{}/{}", c.name, fname), |b| {
+                b.iter(|| {
+                    qp.solve(&robot.model, black_box(&inp), &mut out).expect("solved");
+                    black_box(&out.joint_torques_nm);
+                })
+            });
+        }
     }
     criterion.final_summary();
 }

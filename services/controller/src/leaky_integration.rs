@@ -142,9 +142,9 @@ mod tests {
         for _ in 0..20_000 {
             li.step(&config, DT, &q, &[0.0, 0.0]).unwrap();
         }
-        for k in 0..2 {
+        for (k, q_k) in q.iter().enumerate() {
             assert!(li.qd_desired()[k].abs() < 1e-12, "velocity leaked to zero");
-            assert!((li.q_desired()[k] - q[k]).abs() < 1e-6, "position leaked onto q: {} vs {}", li.q_desired()[k], q[k]);
+            assert!((li.q_desired()[k] - q_k).abs() < 1e-6, "position leaked onto q: {} vs {q_k}", li.q_desired()[k]);
         }
     }
 

@@ -109,7 +109,8 @@ fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), NullSpaceProjectError> 
         for k in 0..c {
             d -= a[(c, k)] * a[(c, k)];
         }
-        if !(d > 0.0) {
+        // Also catches a NaN, which fails every comparison.
+        if d.is_nan() || d <= 0.0 {
             return Err(NullSpaceProjectError::NotPositiveDefinite);
         }
         let d = d.sqrt();
