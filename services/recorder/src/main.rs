@@ -23,13 +23,7 @@ struct Args {
 
 fn main() -> ExitCode {
     process::init_logging();
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            tracing::error!("{message}");
-            ExitCode::FAILURE
-        }
-    }
+    process::exit_with(run(Args::parse()))
 }
 
 fn run(args: Args) -> Result<(), String> {

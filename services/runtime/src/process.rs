@@ -25,6 +25,18 @@ pub fn quieten_iceoryx2() {
     iceoryx2::prelude::set_log_level(level);
 }
 
+/// The exit code of a process whose `run` returned `result`: success, or the error logged and
+/// exit code 1. What every service's `main` ends with.
+pub fn exit_with<E: std::fmt::Display>(result: Result<(), E>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 /// Set when SIGTERM or SIGINT arrives; loops poll it and wind down cleanly.
 #[derive(Debug, Clone)]
 pub struct Shutdown {
