@@ -1,7 +1,9 @@
 //! One whole-body QP tick on LLAMA at the nominal stance: rigid-body terms, formulation,
 //! clarabel setup and solve, torques (`InverseDynamicsQp::solve`), with four feet in contact and
-//! with one foot in swing, in both formulations (base eliminated, the default; full
-//! acceleration as written in eq 27).
+//! with one foot in swing. Variants: the default (full acceleration as written in eq 27, the
+//! clarabel solver kept between ticks and its data overwritten), the reference path of issue 6
+//! (the same QP with clarabel set up afresh every tick: `fresh_setup`), and the eliminated-base
+//! formulation set up afresh.
 //!
 //! Criterion gives the median with its confidence interval; the median and p99 printed first
 //! come from a separate run of 5 000 timed solves per case, interleaved over 10 rounds so that
@@ -20,8 +22,11 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 const TIMED_SOLVES: usize = 5_000;
 const ROUNDS: usize = 10;
-const FORMULATIONS: [(QpFormulation, &str); 2] =
-    [(QpFormulation::EliminatedBase, "eliminated_base"), (QpFormulation::FullAcceleration, "full_acceleration")];
+const VARIANTS: [(QpFormulation, bool, &str); 3] = [
+    (QpFormulation::FullAcceleration, false, "full_acceleration/fresh_setup"),
+    (QpFormulation::FullAcceleration, true, "full_acceleration/kept_setup"),
+    (QpFormulation::EliminatedBase, false, "eliminated_base/fresh_setup"),
+];
 
 struct Case {
     name: &'static str,
@@ -70,22 +75,22 @@ fn input(c: &Case) -> InverseDynamicsQpInput<'_> {
     }
 }
 
-fn config(formulation: QpFormulation) -> InverseDynamicsQpConfig {
-    InverseDynamicsQpConfig { formulation, ..Default::default() }
+fn config(formulation: QpFormulation, solver_reuse_setup: bool) -> InverseDynamicsQpConfig {
+    InverseDynamicsQpConfig { formulation, solver_reuse_setup, ..Default::default() }
 }
 
 fn percentiles(robot: &Robot, cases: &[Case]) {
     let mut runs: Vec<(String, InverseDynamicsQp, Vec<f64>)> = Vec::new();
     for c in cases {
-        for (f, fname) in FORMULATIONS {
-            let qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f)).expect("qp");
+        for (f, reuse, fname) in VARIANTS {
+            let qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f, reuse)).expect("qp");
             runs.push((format!("{}/{}", c.name, fname), qp, Vec::with_capacity(TIMED_SOLVES)));
         }
     }
     let mut iterations = vec![0; runs.len()];
     for _ in 0..ROUNDS {
         for (k, (_, qp, times)) in runs.iter_mut().enumerate() {
-            let c = &cases[k / FORMULATIONS.len()];
+            let c = &cases[k / VARIANTS.len()];
             let mut out = qp.new_output();
             let inp = input(c);
             for _ in 0..TIMED_SOLVES / ROUNDS {
@@ -116,8 +121,8 @@ fn main() {
     percentiles(&robot, &cases);
     let mut criterion = Criterion::default().configure_from_args();
     for c in &cases {
-        for (f, fname) in FORMULATIONS {
-            let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f)).expect("qp");
+        for (f, reuse, fname) in VARIANTS {
+            let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f, reuse)).expect("qp");
             let mut out = qp.new_output();
             let inp = input(c);
             criterion.bench_function(&format!("wbc_qp_setup_and_solve/{}/{}", c.name, fname), |b| {

@@ -62,12 +62,15 @@
 //! carries the weight: standing still it is `m g` up. It is the desired sum of contact forces;
 //! the true rate of change of momentum it asks for is that minus the weight.
 //!
-//! # Allocation
+//! # Allocation and setup
 //!
-//! [`InverseDynamicsQp::new`] sizes every buffer of the formulation. Clarabel is set up anew on
-//! every [`InverseDynamicsQp::solve`] (its `DefaultSolver::new` copies and factors the problem,
-//! which allocates); that is the reference path the issue measured. Everything else in `solve`
-//! writes into the buffers.
+//! [`InverseDynamicsQp::new`] sizes every buffer of the formulation; [`InverseDynamicsQp::solve`]
+//! writes into them. Clarabel's `DefaultSolver::new` copies the problem, orders and
+//! symbolically factors the KKT system, and allocates: issue 6's reference path does that every
+//! tick. With `solver_reuse_setup` (the default) the solver is kept while the sparsity pattern
+//! and cones stay those of the last tick (they change with the contact set) and only its data
+//! is overwritten, which skips that work; a changed pattern falls back to a fresh setup. The
+//! interior-point iterations start cold either way.
 
 use cairn_robots::centroidal::ccrba;
 use cairn_robots::crba::crba;
@@ -164,8 +167,18 @@ pub struct InverseDynamicsQpConfig {
     /// Clarabel's gap and feasibility tolerances (absolute and relative). Issue 6 measured 1e-5;
     /// the dynamics do not depend on it (see the module docs).
     pub solver_tolerance: f64,
-    /// Clarabel's iteration limit. Cairn: 50 (the standing QP takes about 10).
+    /// Clarabel's iteration limit. Cairn: 50 (the standing QP takes 5, one foot in swing 9).
     pub solver_max_iterations: u32,
+    /// Keep clarabel's solver between ticks and only overwrite its data (`update_P`, `update_q`,
+    /// `update_A`, `update_b`) when the sparsity pattern and cones are those of the last tick,
+    /// skipping the ordering, symbolic factorisation and allocation of a fresh setup. The
+    /// interior-point solve itself starts cold either way (clarabel has no warm start). Cairn:
+    /// on; off reproduces the reference path of issue 6 (setup and solve every tick).
+    pub solver_reuse_setup: bool,
+    /// Clarabel's iterative refinement of each KKT solve. Cairn: off, measured on LLAMA: the
+    /// solve is about a third faster, with the same iteration counts and solutions that agree
+    /// with the refined ones to 1e-7 (the dynamics do not depend on it, see the module docs).
+    pub solver_iterative_refinement: bool,
 }
 
 impl Default for InverseDynamicsQpConfig {
@@ -196,6 +209,8 @@ impl Default for InverseDynamicsQpConfig {
             formulation: QpFormulation::FullAcceleration,
             solver_tolerance: 1e-5,
             solver_max_iterations: 50,
+            solver_iterative_refinement: false,
+            solver_reuse_setup: true,
         }
     }
 }
@@ -322,6 +337,9 @@ pub struct InverseDynamicsQpOutput {
     /// Desired minus achieved sum of contact forces, world frame, N: nonzero when the request
     /// exceeds what friction, the force bounds or the other tasks allow.
     pub linear_momentum_error_n: Vector3<f64>,
+    /// True when this tick set clarabel up afresh (first tick, contact change, reuse off);
+    /// false when it overwrote the kept solver's data.
+    pub fresh_setup: bool,
 }
 
 /// Why [`InverseDynamicsQp::new`] refused to build a solver.
@@ -398,7 +416,6 @@ pub enum InverseDynamicsQpSolveError {
 }
 
 /// The whole-body QP solver: model-sized buffers, built once.
-#[derive(Debug)]
 pub struct InverseDynamicsQp {
     config: InverseDynamicsQpConfig,
     settings: DefaultSettings<f64>,
@@ -439,12 +456,30 @@ pub struct InverseDynamicsQp {
     a_csc: CscMatrix<f64>,
     cones: Vec<SupportedConeT<f64>>,
     generalized: DVector<f64>,
+    /// The clarabel solver of the last tick, kept for `solver_reuse_setup`.
+    solver: Option<DefaultSolver<f64>>,
+    /// Sparsity (colptr, rowval) of P and A and the cones the kept solver was set up with.
+    pattern_p: (Vec<usize>, Vec<usize>),
+    pattern_a: (Vec<usize>, Vec<usize>),
+    pattern_cones: Vec<SupportedConeT<f64>>,
+}
+
+impl std::fmt::Debug for InverseDynamicsQp {
+    // clarabel's solver has no Debug; show what identifies this one.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("InverseDynamicsQp")
+            .field("config", &self.config)
+            .field("foot_frames", &self.foot_frames)
+            .field("nv", &self.nv)
+            .field("solver_kept", &self.solver.is_some())
+            .finish_non_exhaustive()
+    }
 }
 
 impl InverseDynamicsQp {
     /// Builds the solver for `model` with one contact point per foot at the frames
     /// `foot_frames` (e.g. `cairn_robots::config::Robot::foot_frames`). The only allocating call
-    /// besides clarabel's setup inside [`Self::solve`].
+    /// besides clarabel's setup inside [`Self::solve`] (see the module docs).
     pub fn new(model: &Model, foot_frames: &[usize], config: InverseDynamicsQpConfig) -> Result<Self, InverseDynamicsQpCreateError> {
         if model.bodies.first().map(|b| b.joint) != Some(JointKind::FreeFlyer) || model.nv < 6 {
             return Err(InverseDynamicsQpCreateError::NotFloatingBase);
@@ -476,6 +511,7 @@ impl InverseDynamicsQp {
             tol_ktratio: tol.max(1e-6),
             equilibrate_enable: false,
             presolve_enable: false,
+            iterative_refinement_enable: config.solver_iterative_refinement,
             ..DefaultSettings::default()
         };
         Ok(Self {
@@ -511,6 +547,10 @@ impl InverseDynamicsQp {
             a_csc: empty_csc(n_max, m_max * n_max),
             cones: Vec::with_capacity(2),
             generalized: DVector::zeros(nv),
+            solver: None,
+            pattern_p: (Vec::with_capacity(n_max + 1), Vec::with_capacity(n_max * n_max)),
+            pattern_a: (Vec::with_capacity(n_max + 1), Vec::with_capacity(m_max * n_max)),
+            pattern_cones: Vec::with_capacity(2),
             config,
         })
     }
@@ -527,6 +567,7 @@ impl InverseDynamicsQp {
             joint_torques_nm: DVector::zeros(self.nv - 6),
             base_wrench_residual: Vector6::zeros(),
             linear_momentum_error_n: Vector3::zeros(),
+            fresh_setup: false,
         }
     }
 
@@ -666,8 +707,36 @@ impl InverseDynamicsQp {
 
         let m = self.build_constraints(n, nj);
         self.fill_csc(n, m);
-        let mut solver = DefaultSolver::new(&self.p_csc, &self.q_vec, &self.a_csc, &self.b_vec, &self.cones, self.settings.clone())
-            .map_err(|e| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() })?;
+        let same_pattern = self.solver.is_some()
+            && self.pattern_p.0 == self.p_csc.colptr
+            && self.pattern_p.1 == self.p_csc.rowval
+            && self.pattern_a.0 == self.a_csc.colptr
+            && self.pattern_a.1 == self.a_csc.rowval
+            && self.pattern_cones == self.cones;
+        out.fresh_setup = !(cfg.solver_reuse_setup && same_pattern);
+        if !out.fresh_setup {
+            if let Some(solver) = self.solver.as_mut() {
+                // Same sparsity: overwrite the values, keep the ordering and symbolic factor.
+                let update = |e: clarabel::solver::DataUpdateError| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() };
+                solver.update_P(&self.p_csc.nzval).map_err(update)?;
+                solver.update_q(&self.q_vec).map_err(update)?;
+                solver.update_A(&self.a_csc.nzval).map_err(update)?;
+                solver.update_b(&self.b_vec).map_err(update)?;
+            }
+        } else {
+            self.solver = None;
+            let solver = DefaultSolver::new(&self.p_csc, &self.q_vec, &self.a_csc, &self.b_vec, &self.cones, self.settings.clone())
+                .map_err(|e| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() })?;
+            self.solver = Some(solver);
+            self.pattern_p.0.clone_from(&self.p_csc.colptr);
+            self.pattern_p.1.clone_from(&self.p_csc.rowval);
+            self.pattern_a.0.clone_from(&self.a_csc.colptr);
+            self.pattern_a.1.clone_from(&self.a_csc.rowval);
+            self.pattern_cones.clone_from(&self.cones);
+        }
+        let Some(solver) = self.solver.as_mut() else {
+            return Err(InverseDynamicsQpSolveError::NotSolved { status: QpStatus::Unsolved });
+        };
         solver.solve();
         let status = QpStatus::from(solver.solution.status);
         out.status = status;
@@ -1385,6 +1454,35 @@ mod tests {
             eprintln!("formulations (swing {swing}): max |dqdd| {dq:.2e}, max |dtau| {dtau:.2e} N m, iterations {} vs {}", a.out.iterations, b.out.iterations);
             assert!(dq < 1e-2 && dtau < 1e-1, "qdd {dq}, tau {dtau}");
         }
+    }
+
+    #[test]
+    fn reusing_the_solver_setup_gives_the_solutions_of_a_fresh_setup_every_tick() {
+        // A walk-like sequence: moving state, a foot lifting and landing. With reuse the kept
+        // solver only gets new values; the solutions must be those of a fresh setup.
+        let mut fresh = Rig::new(InverseDynamicsQpConfig { solver_reuse_setup: false, ..Default::default() });
+        let mut kept = Rig::new(InverseDynamicsQpConfig::default());
+        let w = fresh.weight();
+        let mut reused_ticks = 0;
+        for tick in 0..12 {
+            for rig in [&mut fresh, &mut kept] {
+                for (k, v) in rig.v.iter_mut().enumerate() {
+                    *v = 0.1 * ((k + tick) as f64 * 0.7).sin();
+                }
+                rig.feet[1].in_contact = !(4..8).contains(&tick);
+                rig.feet[1].acceleration_world = Vector3::new(0.0, 0.0, 1.0);
+                rig.solve(Vector3::new(0.02 * w * (tick as f64).cos(), 0.0, w)).unwrap();
+            }
+            assert!(fresh.out.fresh_setup);
+            if !kept.out.fresh_setup {
+                reused_ticks += 1;
+            }
+            let dq = (&fresh.out.qdd - &kept.out.qdd).amax();
+            let dtau = (&fresh.out.joint_torques_nm - &kept.out.joint_torques_nm).amax();
+            assert!(dq < 1e-9 && dtau < 1e-8, "tick {tick}: qdd differs by {dq}, tau by {dtau}");
+        }
+        // Ticks 0, 4 and 8 change the pattern (start, lift-off, touchdown); the rest reuse.
+        assert_eq!(reused_ticks, 9);
     }
 
     #[test]
