@@ -1486,6 +1486,47 @@ mod tests {
     }
 
     #[test]
+    fn at_a_straight_leg_singularity_the_privileged_task_bends_the_swing_knee_back() {
+        // Front-left leg straight (hip pitch and knee at 0) and in swing, its reference where it
+        // is: the swing task leaves the bend-the-knee direction free (singular), so only the
+        // privileged task of eqs 25-26 moves it, towards the nominal knee of -1.2 rad.
+        let knee_v = |rig: &Rig| {
+            let m = &rig.robot.model;
+            m.bodies[m.body_of_joint("fl_knee").unwrap()].idx_v
+        };
+        let mut knee_qdd = [0.0; 2];
+        for (k, weight) in [5.0, 0.0].into_iter().enumerate() {
+            let mut rig = Rig::new(InverseDynamicsQpConfig { privileged_weight: weight, ..Default::default() });
+            for joint in ["fl_hip_pitch", "fl_knee"] {
+                let m = &rig.robot.model;
+                let iq = m.bodies[m.body_of_joint(joint).unwrap()].idx_q;
+                rig.q[iq] = 0.0;
+            }
+            let model = &rig.robot.model;
+            let mut data = Data::new(model);
+            compute_joint_jacobians(model, &mut data, &rig.q).unwrap();
+            let frame = rig.robot.foot_frames[0];
+            rig.feet[0] = FootInput {
+                in_contact: false,
+                contact_normal_world: Vector3::z(),
+                position_world: data.world_X_frame[frame].translation,
+                velocity_world: Vector3::zeros(),
+                acceleration_world: Vector3::zeros(),
+            };
+            let w = rig.weight();
+            rig.solve(Vector3::new(0.0, 0.0, w)).unwrap();
+            knee_qdd[k] = rig.out.qdd[knee_v(&rig)];
+            let model = &rig.robot.model;
+            forward_kinematics_acceleration(model, &mut data, &rig.q, &rig.v, rig.out.qdd.as_slice()).unwrap();
+            let a = frame_classical_acceleration(model, &data, frame, ReferenceFrame::LocalWorldAligned).unwrap().linear;
+            assert!(a.norm() < 0.5, "the swing task still holds the foot (first order): {a:?}");
+        }
+        eprintln!("singular leg: knee acceleration {:.3} rad/s^2 with the privileged task, {:.3} without", knee_qdd[0], knee_qdd[1]);
+        assert!(knee_qdd[0] < -1.0, "bends towards the nominal knee: {}", knee_qdd[0]);
+        assert!(knee_qdd[1].abs() < 0.1 * knee_qdd[0].abs(), "nothing else bends it: {}", knee_qdd[1]);
+    }
+
+    #[test]
     fn bad_inputs_are_refused_before_the_solver_runs() {
         let mut rig = Rig::new(InverseDynamicsQpConfig::default());
         rig.q[8] = f64::NAN;
