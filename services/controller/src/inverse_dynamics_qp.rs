@@ -70,7 +70,9 @@
 //! tick. With `solver_reuse_setup` (the default) the solver is kept while the sparsity pattern
 //! and cones stay those of the last tick (they change with the contact set) and only its data
 //! is overwritten, which skips that work; a changed pattern falls back to a fresh setup. The
-//! interior-point iterations start cold either way.
+//! interior-point iterations start cold either way. A kept tick then allocates once, inside
+//! clarabel's `solve` (its timers), against about a hundred allocations for a fresh setup
+//! (tests/wbc_allocation.rs).
 
 use cairn_robots::centroidal::ccrba;
 use cairn_robots::crba::crba;

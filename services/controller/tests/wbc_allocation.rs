@@ -1,0 +1,92 @@
+//! Allocation count of one whole-body QP tick (`InverseDynamicsQp::solve`), by a counting global
+//! allocator (per thread, so the harness's other threads cannot disturb it). It pins down what
+//! the module docs say: with the solver kept between ticks (`solver_reuse_setup`), a tick whose
+//! sparsity pattern is unchanged allocates once, inside clarabel's `solve` (its timer
+//! bookkeeping, `timers.rs` of clarabel 0.11.1, which a caller cannot switch off), and nothing in
+//! Cairn's formulation; a fresh clarabel setup allocates about a hundred times.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+
+use cairn_controller::inverse_dynamics_qp::{
+    BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpConfig, InverseDynamicsQpInput,
+};
+use cairn_robots::config::load_robot;
+use nalgebra::{UnitQuaternion, Vector3};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.with(|c| c.get());
+    f();
+    ALLOCATIONS.with(|c| c.get()) - before
+}
+
+#[test]
+fn a_tick_with_an_unchanged_pattern_allocates_only_in_clarabels_timers_and_a_fresh_setup_allocates() {
+    let robot = load_robot(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/llama/llama.toml"), None).expect("LLAMA loads");
+    let model = &robot.model;
+    let mut q = model.neutral();
+    q[2] = robot.config.nominal_stance.base_height_m;
+    for (name, &value) in &robot.config.nominal_stance.joint_positions_rad {
+        q[model.bodies[model.body_of_joint(name).expect("stance joint")].idx_q] = value;
+    }
+    let mut v = vec![0.0; model.nv];
+    let feet = vec![FootInput::in_contact_flat(); robot.foot_frames.len()];
+    let privileged = q[7..].to_vec();
+    let weight = model.total_mass() * 9.81;
+    for (reuse, kept) in [(true, true), (false, false)] {
+        let config = InverseDynamicsQpConfig { solver_reuse_setup: reuse, ..Default::default() };
+        let mut qp = InverseDynamicsQp::new(model, &robot.foot_frames, config).expect("qp");
+        let mut out = qp.new_output();
+        let mut counts = Vec::new();
+        for tick in 0..3 {
+            // A different moving state each tick, same contacts.
+            for (k, x) in v.iter_mut().enumerate() {
+                *x = 0.1 * ((k + tick) as f64).sin();
+            }
+            let input = InverseDynamicsQpInput {
+                q: &q,
+                v: &v,
+                feet: &feet,
+                linear_momentum_rate_world_n: Vector3::new(0.0, 0.0, weight),
+                body_orientation: BodyOrientationTarget {
+                    world_R_base: UnitQuaternion::identity(),
+                    angular_velocity_world: Vector3::zeros(),
+                    angular_acceleration_world: Vector3::zeros(),
+                },
+                privileged_joint_positions_rad: &privileged,
+            };
+            counts.push(allocations_in(|| qp.solve(model, &input, &mut out).expect("solved")));
+        }
+        eprintln!("solver_reuse_setup {reuse}: allocations per tick {counts:?}");
+        assert!(counts[0] > 0, "the first tick sets clarabel up");
+        if kept {
+            assert!(counts[1..].iter().all(|&c| c <= 1), "kept solver, unchanged pattern: at most clarabel's timer allocation");
+        } else {
+            assert!(counts[1..].iter().all(|&c| c > 10), "fresh setup every tick allocates");
+        }
+    }
+}
