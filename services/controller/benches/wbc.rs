@@ -9,6 +9,11 @@
 //! come from a separate run of 5 000 timed solves per case, interleaved over 10 rounds so that
 //! load from other builds on the machine falls on every case alike (`cargo bench -p
 //! cairn-controller --bench wbc`).
+//!
+//! Measured 2026-12-12 on this 2-core machine under other developers' builds (load average 2 to
+//! 3), two runs: standing, set up afresh (issue 6's reference path) median 184-263 us, p99
+//! 505-627 us; kept setup 157-204 us, p99 281-556 us; eliminated base set up afresh 386-448 us.
+//! One foot in swing (9 iterations instead of 5): 269-332, 195-285 and 383-521 us.
 
 use std::path::Path;
 use std::time::Instant;
