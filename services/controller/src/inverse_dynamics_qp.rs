@@ -272,8 +272,8 @@ pub struct InverseDynamicsQpInput<'a> {
     pub linear_momentum_rate_world_n: Vector3<f64>,
     /// Body orientation reference.
     pub body_orientation: BodyOrientationTarget,
-    /// Privileged joint positions `q_p` of eq 25, n, rad (the nominal stance, usually). The
-    /// privileged velocity `qd_p` is zero.
+    /// Privileged joint positions `q_p` of eq 25, n, rad, in the model's joint order (that of
+    /// `q[7..]`; the nominal stance, usually). The privileged velocity `qd_p` is zero.
     pub privileged_joint_positions_rad: &'a [f64],
 }
 
