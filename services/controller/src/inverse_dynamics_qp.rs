@@ -24,9 +24,9 @@
 //! - **eliminated base**: the rows solved for `qdd_b = T_b x + t0_b` (`x = [qdd_j; rho]`) and
 //!   substituted, 6 variables and 6 equalities fewer.
 //!
-//! Both give the same solution (to 1e-11 in the test
-//! `the_full_acceleration_formulation_agrees_with_the_eliminated_one`: Newton steps are
-//! invariant under the substitution). The elimination was measured slower with clarabel, about
+//! Both give the same solution (to about 1e-8 in the test
+//! `the_full_acceleration_formulation_agrees_with_the_eliminated_one`, 1e-11 with clarabel's
+//! iterative refinement on: Newton steps are invariant under the substitution). The elimination was measured slower with clarabel, about
 //! 1.8 times (benches/wbc.rs): it turns every task and contact row touching the base, and the
 //! base acceleration limits, into rows dense over all of `x`, and the sparse LDL of the KKT
 //! system pays more for that fill than it saves on 6 variables. Either way, the returned base
