@@ -106,9 +106,9 @@ pub const PULSE_MEDIUM: Channel<Pulse> = Channel::new("test/pulse_medium", 100.0
 /// Synthetic 10 Hz pulse (runtime tests).
 pub const PULSE_SLOW: Channel<Pulse> = Channel::new("test/pulse_slow", 10.0, 200 * MS, 0, 256, "cairn-pulse: synthetic 10 Hz channel for runtime tests");
 /// IPC benchmark, ping direction.
-pub const BENCH_PING: Channel<JointState> = Channel::new("bench/ping", 0.0, 0, 0, 16, "cairn bench ipc: ping (joint-state payload)");
+pub const BENCH_PING: Channel<JointState> = Channel::new("bench/ping", 0.0, 0, 0, 2, "cairn bench ipc: ping (joint-state payload; queue of 2 as iceoryx2's default, so raw and Cairn run the same QoS)");
 /// IPC benchmark, pong direction.
-pub const BENCH_PONG: Channel<JointState> = Channel::new("bench/pong", 0.0, 0, 0, 16, "cairn bench ipc: pong (joint-state payload)");
+pub const BENCH_PONG: Channel<JointState> = Channel::new("bench/pong", 0.0, 0, 0, 2, "cairn bench ipc: pong (joint-state payload)");
 
 /// Every channel, in the order of the README table.
 pub static ALL: &[&ChannelSpec] = &[
