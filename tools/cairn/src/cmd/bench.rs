@@ -115,13 +115,15 @@ struct Raw {
 impl Raw {
     fn new(deployment: &Deployment, tx: &str, rx: &str, event: bool) -> anyhow::Result<Self> {
         let node = NodeBuilder::new().config(deployment.config()).signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>()?;
-        let open = |name: &str| node.service_builder(&ServiceName::new(name).unwrap()).publish_subscribe::<JointState>().open_or_create();
-        let publisher = open(tx).map_err(|e| anyhow::anyhow!("{e:?}"))?.publisher_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let subscriber = open(rx).map_err(|e| anyhow::anyhow!("{e:?}"))?.subscriber_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let service_name = |name: &str| ServiceName::new(name).map_err(|e| anyhow::anyhow!("service name `{name}`: {e:?}"));
+        let (tx_name, rx_name) = (service_name(tx)?, service_name(rx)?);
+        let open = |name: &ServiceName| node.service_builder(name).publish_subscribe::<JointState>().open_or_create();
+        let publisher = open(&tx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.publisher_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let subscriber = open(&rx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.subscriber_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
         let wake = if event {
-            let ev = |name: &str| node.service_builder(&ServiceName::new(name).unwrap()).event().open_or_create();
-            let notifier = ev(tx).map_err(|e| anyhow::anyhow!("{e:?}"))?.notifier_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let listener = ev(rx).map_err(|e| anyhow::anyhow!("{e:?}"))?.listener_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let ev = |name: &ServiceName| node.service_builder(name).event().open_or_create();
+            let notifier = ev(&tx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.notifier_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let listener = ev(&rx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.listener_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
             Some((notifier, listener))
         } else {
             None
