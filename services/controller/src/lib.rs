@@ -15,7 +15,9 @@
 //! [`joint_impedance`] (impedance plus feed-forward joint command). The QP's clarabel setup is
 //! the one allocating step of a tick (see [`inverse_dynamics_qp`]).
 //!
-//! Not here yet (issue 6, open): modes and transitions, and the 1 kHz
+//! [`modes`] holds the mode state machine and its smooth posture transitions.
+//!
+//! Not here yet (issue 6, open): the 1 kHz
 //! process that wires them to the channels.
 #![warn(missing_docs)]
 
@@ -28,6 +30,7 @@ pub mod friction_cone;
 pub mod inverse_dynamics_qp;
 pub mod joint_impedance;
 pub mod leaky_integration;
+pub mod modes;
 pub mod momentum;
 pub mod polygon;
 pub mod privileged_configuration;
