@@ -5,8 +5,7 @@
 //! bookkeeping, `timers.rs` of clarabel 0.11.1, which a caller cannot switch off), and nothing in
 //! Cairn's formulation; a fresh clarabel setup allocates about a hundred times.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use cairn_tests::alloc::{allocations_in, CountingAllocator};
 use std::path::Path;
 
 use cairn_controller::inverse_dynamics_qp::{
@@ -15,34 +14,8 @@ use cairn_controller::inverse_dynamics_qp::{
 use cairn_robots::config::load_robot;
 use nalgebra::{UnitQuaternion, Vector3};
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(|c| c.get());
-    f();
-    ALLOCATIONS.with(|c| c.get()) - before
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn a_tick_with_an_unchanged_pattern_allocates_only_in_clarabels_timers_and_a_fresh_setup_allocates() {

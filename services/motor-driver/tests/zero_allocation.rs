@@ -3,32 +3,12 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
 use cairn_motor_driver::{Driver, DriverInput, DriverOutput, Frames};
+use cairn_tests::alloc::{allocations_in, CountingAllocator};
 use common::*;
 
-struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn a_driver_step_allocates_nothing_in_any_safety_state() {
@@ -60,13 +40,13 @@ fn a_driver_step_allocates_nothing_in_any_safety_state() {
             replies: if (40..45).contains(&k) { none.as_slice() } else { all.as_slice() },
         })
         .collect();
-    COUNTING.store(true, Ordering::SeqCst);
-    for input in &script {
-        driver.step(input, &mut out);
-    }
-    COUNTING.store(false, Ordering::SeqCst);
+    let allocations = allocations_in(|| {
+        for input in &script {
+            driver.step(input, &mut out);
+        }
+    });
     let c = driver.counters();
     // The script did visit every state it claims to.
     assert!(c.clamps > 0 && c.commands_refused == 2 && c.dampings >= 3 && c.rearms >= 2, "{c:?}");
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0);
+    assert_eq!(allocations, 0);
 }
