@@ -73,7 +73,7 @@ fn open_err(channel: &'static str, what: &'static str) -> impl FnOnce(&dyn core:
 }
 
 /// A channel opened as a type other than its registered one would never connect: refuse it.
-fn check_type<T: Sample>(spec: &ChannelSpec) -> Result<(), ChannelOpenError> {
+pub(crate) fn check_type<T: Sample>(spec: &ChannelSpec) -> Result<(), ChannelOpenError> {
     if spec.type_name == T::TYPE_NAME {
         Ok(())
     } else {

@@ -122,6 +122,17 @@ impl Runtime {
         Publisher::open(&self.node, spec, self.writer_id)
     }
 
+    /// The raw iceoryx2 publish-subscribe service of `spec`, opened (or created) with the
+    /// registry's QoS, for what must bypass the helpers: fault-injection tests that put samples
+    /// validation would refuse on a channel, and tools. Refused when `T` is not the channel's type.
+    pub fn pubsub_service<T: Sample>(
+        &self,
+        spec: &ChannelSpec,
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>, ChannelOpenError> {
+        channel::check_type::<T>(spec)?;
+        channel::open_pubsub::<T>(&self.node, spec)
+    }
+
     /// Publishers and subscribers connected to the existing channel `spec` (never creates it).
     pub fn port_counts<T: Sample>(&self, spec: &ChannelSpec) -> Result<(usize, usize), ChannelOpenError> {
         channel::port_counts::<T>(&self.node, spec)

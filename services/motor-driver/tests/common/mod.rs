@@ -137,18 +137,7 @@ pub fn ramp_step(c: &MitCommand, base_knee: f64) -> Option<usize> {
 pub fn raw_command_publisher(
     rt: &cairn_runtime::Runtime,
 ) -> cairn_runtime::iceoryx2::port::publisher::Publisher<cairn_runtime::iceoryx2::prelude::ipc::Service, JointCommand, ()> {
-    use cairn_runtime::channel::{MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
-    use cairn_runtime::iceoryx2::prelude::*;
-    let spec = shared_types::channels::JOINT_COMMAND.spec;
-    rt.node()
-        .service_builder(&ServiceName::new(spec.name).unwrap())
-        .publish_subscribe::<JointCommand>()
-        .history_size(spec.history)
-        .subscriber_max_buffer_size(spec.buffer)
-        .max_publishers(MAX_PUBLISHERS)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
+    rt.pubsub_service::<JointCommand>(&shared_types::channels::JOINT_COMMAND.spec)
         .unwrap()
         .publisher_builder()
         .create()
