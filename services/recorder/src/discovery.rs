@@ -1,56 +1,14 @@
 //! Finding what to record: every publish-subscribe service of the deployment, matched against
 //! the channel registry and the sample types this build knows.
 //!
-//! [`list_services`] is the only part that touches shared memory (it reads the services'
-//! static configs); [`classify`] is pure and decides, per service, the [`ChannelSpec`] to
+//! Listing the services is the runtime's (`cairn_runtime::discovery`, shared with
+//! `cairn topics`); [`classify`] is pure and decides, per service, the [`ChannelSpec`] to
 //! subscribe with or why the service cannot be recorded.
 
-use iceoryx2::prelude::*;
-use iceoryx2::service::static_config::messaging_pattern::MessagingPattern;
+pub use cairn_runtime::discovery::{list_services, DiscoveredService, ServicesListError};
 use shared_types::ChannelSpec;
 
 use crate::format::ChannelSource;
-
-/// A publish-subscribe service as found in the deployment.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct DiscoveredService {
-    /// Service name.
-    pub name: String,
-    /// Payload type name.
-    pub type_name: String,
-    /// History a late subscriber receives.
-    pub history: usize,
-    /// Deepest queue a subscriber may ask for.
-    pub max_buffer: usize,
-}
-
-/// Listing the deployment's services failed.
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("cannot list the services of the deployment: {reason}")]
-pub struct ServicesListError {
-    /// iceoryx2's reason.
-    pub reason: String,
-}
-
-/// Every publish-subscribe service of the deployment whose `config` is given.
-pub fn list_services(config: &iceoryx2::config::Config) -> Result<Vec<DiscoveredService>, ServicesListError> {
-    let mut out = Vec::new();
-    ipc::Service::list(config, |details| {
-        let s = &details.static_details;
-        if let MessagingPattern::PublishSubscribe(ps) = s.messaging_pattern() {
-            out.push(DiscoveredService {
-                name: s.name().as_str().to_string(),
-                type_name: ps.message_type_details().payload.type_name().to_string(),
-                history: ps.history_size(),
-                max_buffer: ps.subscriber_max_buffer_size(),
-            });
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| ServicesListError { reason: format!("{e:?}") })?;
-    out.sort_by(|a, b| a.name.cmp(&b.name));
-    Ok(out)
-}
 
 /// What to do with a discovered service.
 #[derive(Debug, Clone, PartialEq)]

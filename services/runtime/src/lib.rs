@@ -15,6 +15,7 @@ pub mod channel;
 pub mod clock;
 pub mod config;
 pub mod deployment;
+pub mod discovery;
 pub mod erased;
 pub mod process;
 pub mod rt;

@@ -23,7 +23,7 @@ struct Topic {
 /// Runs `cairn topics`.
 pub fn run(args: TopicsArgs, deployment: Option<&str>) -> anyhow::Result<()> {
     let rt = super::join(deployment, "topics")?;
-    let topics = cairn_recorder::discovery::list_services(rt.deployment().config())?;
+    let topics = cairn_runtime::discovery::list_services(rt.deployment().config())?;
     let rows: Vec<Topic> = topics
         .into_iter()
         .map(|t| {
