@@ -4,6 +4,7 @@
 //! where the number comes from, beside its definition. It does not own the robot's parameters
 //! (those are the robot TOML's, read through `cairn-robots`) nor the terrain (courses).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use cairn_runtime::config::{ConfigValueError, ValidateConfig};
@@ -45,6 +46,8 @@ pub struct SimConfig {
     pub lidar: LidarConfig,
     /// Fall detector.
     pub fall: FallConfig,
+    /// Starting posture and height of the robot.
+    pub start: StartConfig,
 }
 
 impl Default for SimConfig {
@@ -60,6 +63,7 @@ impl Default for SimConfig {
             imu: ImuConfig::default(),
             lidar: LidarConfig::default(),
             fall: FallConfig::default(),
+            start: StartConfig::default(),
         }
     }
 }
@@ -278,6 +282,81 @@ impl Default for FallConfig {
     }
 }
 
+/// LLAMA lying on its belly, legs folded (bus order): each hip pitch at its URDF lower limit
+/// (-0.87 rad, thigh swung forward), each knee at its lower limit (-2.09 rad, shin folded back
+/// up along the thigh, the foot above the hip), hip rolls at zero. The knees are then the lowest
+/// points, 0.25 m below the base frame (0.207 m of thigh plus the 0.045 m capsule radius), and
+/// the body box's underside is 0.15 m above the ground: the robot rests on its four knees, held
+/// against the hip pitch limits by its own weight, with no motor torque needed. Use it as
+/// `[start]`, or build it with [`StartConfig::llama_lying`].
+pub const LLAMA_LYING_JOINT_POSITIONS_RAD: [(&str, f64); 12] = [
+    ("fl_hip_roll", 0.0),
+    ("fl_hip_pitch", -0.87),
+    ("fl_knee", -2.09),
+    ("fr_hip_roll", 0.0),
+    ("fr_hip_pitch", -0.87),
+    ("fr_knee", -2.09),
+    ("hl_hip_roll", 0.0),
+    ("hl_hip_pitch", -0.87),
+    ("hl_knee", -2.09),
+    ("hr_hip_roll", 0.0),
+    ("hr_hip_pitch", -0.87),
+    ("hr_knee", -2.09),
+];
+
+/// Where and how the robot starts.
+///
+/// By default (no `[start]` section) the robot starts in its nominal stance (the robot TOML's
+/// `nominal_stance`) with its lowest foot point on the ground. With a posture, the lowest point
+/// of any robot collider (body box, thighs, shins, feet) is placed `drop_height_m` above the
+/// ground under the course's start, so a lying posture spawns resting on its body or knees,
+/// not sunk into the ground. The robot always starts at rest, its motors outside motor mode.
+///
+/// LLAMA lying down (the same as [`LLAMA_LYING_JOINT_POSITIONS_RAD`]):
+///
+/// ```toml
+/// [start]
+/// drop_height_m = 0.0
+///
+/// [start.joint_positions_rad]
+/// fl_hip_pitch = -0.87
+/// fl_knee = -2.09
+/// fr_hip_pitch = -0.87
+/// fr_knee = -2.09
+/// hl_hip_pitch = -0.87
+/// hl_knee = -2.09
+/// hr_hip_pitch = -0.87
+/// hr_knee = -2.09
+/// ```
+///
+/// (The hip rolls are left out: the nominal stance has them at zero.)
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct StartConfig {
+    /// Joint name -> starting angle, rad (URDF convention). Joints not listed start at the
+    /// nominal stance's angle. Every name must be one of the robot's `bus_joint_order` and every
+    /// angle within the joint's URDF limits (checked by `Sim::new`, which knows the robot; the
+    /// error names the key `start.joint_positions_rad.<name>`). Default empty: the nominal
+    /// stance.
+    pub joint_positions_rad: BTreeMap<String, f64>,
+    /// How far above the ground the lowest point of the robot starts, m; it falls from there.
+    /// Default 0.0: resting on the ground (a contact at zero depth, so nothing bounces).
+    pub drop_height_m: f64,
+}
+
+impl Default for StartConfig {
+    fn default() -> Self {
+        Self { joint_positions_rad: BTreeMap::new(), drop_height_m: 0.0 }
+    }
+}
+
+impl StartConfig {
+    /// LLAMA lying on its knees ([`LLAMA_LYING_JOINT_POSITIONS_RAD`]), on the ground.
+    pub fn llama_lying() -> Self {
+        Self { joint_positions_rad: LLAMA_LYING_JOINT_POSITIONS_RAD.iter().map(|&(j, q)| (j.to_string(), q)).collect(), drop_height_m: 0.0 }
+    }
+}
+
 fn positive(key: &str, v: f64) -> Result<(), ConfigValueError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -351,6 +430,12 @@ impl ValidateConfig for SimConfig {
         }
         positive("fall.min_base_height_m", self.fall.min_base_height_m)?;
         positive("fall.max_tilt_rad", self.fall.max_tilt_rad)?;
+        for (name, &q) in &self.start.joint_positions_rad {
+            if !q.is_finite() {
+                return Err(ConfigValueError::new(format!("start.joint_positions_rad.{name}"), format!("must be finite, got {q}")));
+            }
+        }
+        non_negative("start.drop_height_m", self.start.drop_height_m)?;
         Ok(())
     }
 }
@@ -368,5 +453,33 @@ impl SimConfig {
     /// The physics step, s.
     pub fn physics_step_s(&self) -> f64 {
         self.control_period_ns as f64 * 1e-9 / f64::from(self.physics.steps_per_control_period)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_start_values_are_refused_naming_their_key() {
+        let mut c = SimConfig { start: StartConfig::llama_lying(), ..SimConfig::default() };
+        assert_eq!(c.validate(), Ok(()));
+        c.start.joint_positions_rad.insert("fl_knee".into(), f64::NAN);
+        assert_eq!(c.validate().unwrap_err().key, "start.joint_positions_rad.fl_knee");
+        let mut c = SimConfig::default();
+        c.start.drop_height_m = -0.1;
+        assert_eq!(c.validate().unwrap_err().key, "start.drop_height_m");
+        c.start.drop_height_m = f64::INFINITY;
+        assert_eq!(c.validate().unwrap_err().key, "start.drop_height_m");
+    }
+
+    #[test]
+    fn a_start_section_parses_and_unknown_start_keys_are_refused() {
+        let text = "[start]\ndrop_height_m = 0.1\n[start.joint_positions_rad]\nfl_knee = -2.09\n";
+        let c: SimConfig = cairn_runtime::config::parse(text, Path::new("t.toml")).unwrap();
+        assert_eq!(c.start.drop_height_m, 0.1);
+        assert_eq!(c.start.joint_positions_rad.get("fl_knee"), Some(&-2.09));
+        let err = cairn_runtime::config::parse::<SimConfig>("[start]\nheight_m = 0.1\n", Path::new("t.toml")).unwrap_err();
+        assert!(err.to_string().contains("start"), "{err}");
     }
 }

@@ -27,4 +27,4 @@ pub mod world;
 
 pub use config::SimConfig;
 pub use course::Course;
-pub use sim::{Sim, SimBuildError, SimOutput};
+pub use sim::{PushError, Sim, SimBuildError, SimOutput};

@@ -16,6 +16,13 @@
 //!    (stiction at rest, Coulomb in motion), viscous damping and reflected rotor inertia are
 //!    handed to rapier, which treats them implicitly; rapier steps.
 //! 3. Ground truth, the fall detector, the IMU and the LIDAR read the new state.
+//!
+//! ## Start posture and pushes
+//!
+//! The config's `[start]` ([`crate::config::StartConfig`]) sets the starting joint angles and
+//! the drop height; [`Sim::push_base`] applies an external force at the base's centre of mass
+//! over the next physics steps (push-recovery tests). Both are deterministic: the same seed,
+//! frames and pushes give bit-identical runs.
 
 use cairn_robots::config::Robot;
 use rand::SeedableRng;
@@ -47,6 +54,37 @@ pub enum SimBuildError {
     /// The motor-driver's joint-to-wire map refused the config.
     #[error(transparent)]
     Wire(#[from] ActuatorMapError),
+    /// A `[start]` joint the robot does not have.
+    #[error("`start.joint_positions_rad.{joint}`: the robot has no joint `{joint}` (its joints: {known})")]
+    UnknownStartJoint {
+        /// The name given.
+        joint: String,
+        /// The robot's joints, bus order, comma-separated.
+        known: String,
+    },
+    /// A `[start]` angle outside the joint's URDF limits.
+    #[error("`start.joint_positions_rad.{joint}`: {value} rad is outside the joint's limits [{lower}, {upper}] rad")]
+    StartOutOfLimits {
+        /// The joint.
+        joint: String,
+        /// The angle given, rad.
+        value: f64,
+        /// Lower limit, rad.
+        lower: f64,
+        /// Upper limit, rad.
+        upper: f64,
+    },
+}
+
+/// Why [`Sim::push_base`] refused a push.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PushError {
+    /// A force component is NaN or infinite.
+    #[error("push force must be finite, got {0:?} N")]
+    NonFiniteForce([f64; 3]),
+    /// The duration is negative, NaN or infinite.
+    #[error("push duration must be finite and zero or positive, got {0} s")]
+    BadDuration(f64),
 }
 
 /// What one step produces.
@@ -94,6 +132,11 @@ pub struct Sim {
     qd: Vec<f64>,
     tau: Vec<f64>,
     measured: Vec<Measured>,
+    /// The push in progress: its force (world frame, N) and the simulated time it still lasts.
+    push_force: Vector,
+    push_remaining_ns: u64,
+    /// The base body carries a push force from the last physics step (to clear).
+    push_applied: bool,
 }
 
 fn sample_pose(p: &Pose) -> SamplePose {
@@ -102,9 +145,26 @@ fn sample_pose(p: &Pose) -> SamplePose {
 }
 
 impl Sim {
-    /// A simulator of `robot` on `course`, the robot standing in its nominal stance above the
-    /// course's start, at rest, motors outside motor mode.
+    /// A simulator of `robot` on `course` at the course's start, at rest, motors outside motor
+    /// mode. Without a `[start]` posture the robot stands in its nominal stance with its lowest
+    /// foot point on the ground; with one (`config.start`), in that posture with the lowest point
+    /// of any of its colliders `drop_height_m` above the ground.
+    ///
+    /// Errors: a `[start]` joint the robot does not have, or an angle outside its URDF limits
+    /// (both naming `start.joint_positions_rad.<joint>`), besides world and actuator errors.
     pub fn new(config: &SimConfig, robot: &Robot, course: &Course) -> Result<Self, SimBuildError> {
+        let order = &robot.config.bus_joint_order;
+        for (name, &value) in &config.start.joint_positions_rad {
+            if !order.contains(name) {
+                return Err(SimBuildError::UnknownStartJoint { joint: name.clone(), known: order.join(", ") });
+            }
+            let limits = robot.model.body_of_joint(name).and_then(|b| robot.model.bodies[b].limits);
+            if let Some(l) = limits {
+                if !(l.lower <= value && value <= l.upper) {
+                    return Err(SimBuildError::StartOutOfLimits { joint: name.clone(), value, lower: l.lower, upper: l.upper });
+                }
+            }
+        }
         let mut w = PhysicsWorld::new();
         w.gravity = Vector::new(0.0, 0.0, -config.physics.gravity_m_s2);
         w.integration_parameters = world::integration_parameters(&config.physics, config.physics_step_s());
@@ -115,13 +175,20 @@ impl Sim {
         w.integration_parameters.dt = config.physics_step_s();
         let [x, y] = course.start.xy_m;
         let ground = world::terrain_height(&w, x, y, 100.0).unwrap_or(0.0);
-        let q0: Vec<f64> = robot.config.bus_joint_order.iter().map(|j| robot.config.nominal_stance.joint_positions_rad.get(j).copied().unwrap_or(0.0)).collect();
-        // Spawn with the lowest foot point on the ground: the foot spheres' bottoms are not the
-        // foot frames once the shins tilt, so measure them on a scratch copy of the robot.
+        let start = &config.start;
+        let q0: Vec<f64> = order
+            .iter()
+            .map(|j| start.joint_positions_rad.get(j).or_else(|| robot.config.nominal_stance.joint_positions_rad.get(j)).copied().unwrap_or(0.0))
+            .collect();
+        // Spawn with the lowest point of the robot `drop_height_m` above the ground: the foot
+        // spheres' bottoms are not the foot frames once the shins tilt, and in a lying posture
+        // knees or the body are lowest, so measure all colliders on a scratch copy of the robot.
+        // (In the nominal stance the feet are lowest, so this is the lowest foot point, as
+        // before the start posture existed; a zero drop height adds exactly nothing.)
         let rot = Rotation::from_rotation_z(course.start.yaw_rad);
         let mut scratch = PhysicsWorld::new();
-        let lowest = RobotPhysics::build(&mut scratch, robot, &config.shapes, Pose::from_parts(Vector::ZERO, rot), &q0)?.lowest_foot_z(&scratch);
-        let base = Pose::from_parts(Vector::new(x, y, ground - lowest), rot);
+        let lowest = RobotPhysics::build(&mut scratch, robot, &config.shapes, Pose::from_parts(Vector::ZERO, rot), &q0)?.lowest_z(&scratch);
+        let base = Pose::from_parts(Vector::new(x, y, ground - lowest + start.drop_height_m), rot);
         let robot_physics = RobotPhysics::build(&mut w, robot, &config.shapes, base, &q0)?;
         let mut actuators = Vec::new();
         for j in &robot.config.bus_joint_order {
@@ -155,6 +222,9 @@ impl Sim {
             qd: vec![0.0; n],
             tau: vec![0.0; n],
             measured: vec![Measured { position_rad: 0.0, velocity_rad_s: 0.0, torque_nm: 0.0 }; n],
+            push_force: Vector::ZERO,
+            push_remaining_ns: 0,
+            push_applied: false,
         };
         // Contacts for the first step's ground truth.
         sim.world.integration_parameters.dt = 0.0;
@@ -191,6 +261,48 @@ impl Sim {
         &self.tau
     }
 
+    /// Pushes the base: a constant force `force_world_n` (world frame, N) at the base body's
+    /// centre of mass for `duration_s` of simulated time, starting with the next [`Sim::step`]
+    /// and acting over every physics step it spans (a push from a stick or a pulled rope; no
+    /// torque about the centre of mass). The duration is taken to the nanosecond; a last,
+    /// partial physics step gets the force scaled by the fraction of the step it covers, so the
+    /// impulse is `force * duration` exactly. A push replaces one still in progress; a zero
+    /// duration cancels it.
+    ///
+    /// The force is a rapier user force on the base link, which the multibody's dynamics
+    /// include; while a push acts (and on the step after it), the simulator owns the base
+    /// body's user force and clears it each physics step.
+    ///
+    /// Errors: a non-finite force component, or a negative or non-finite duration; the push in
+    /// progress (if any) is then left as it was.
+    pub fn push_base(&mut self, force_world_n: [f64; 3], duration_s: f64) -> Result<(), PushError> {
+        if !force_world_n.iter().all(|f| f.is_finite()) {
+            return Err(PushError::NonFiniteForce(force_world_n));
+        }
+        if !(duration_s.is_finite() && duration_s >= 0.0) {
+            return Err(PushError::BadDuration(duration_s));
+        }
+        self.push_force = Vector::from_array(force_world_n);
+        // Saturates at u64::MAX ns (585 years) for absurdly long pushes.
+        self.push_remaining_ns = (duration_s * 1e9).round() as u64;
+        Ok(())
+    }
+
+    /// Sets the base's push force for the next physics step and counts its time down.
+    fn apply_push(&mut self) {
+        if self.push_remaining_ns == 0 && !self.push_applied {
+            return;
+        }
+        let step_ns = self.config.control_period_ns / u64::from(self.config.physics.steps_per_control_period);
+        let on = self.push_remaining_ns.min(step_ns);
+        self.push_remaining_ns -= on;
+        let force = if on == step_ns { self.push_force } else { self.push_force * (on as f64 / step_ns as f64) };
+        let rb = &mut self.world.bodies[self.robot.bodies[0]];
+        rb.reset_forces(true);
+        rb.add_force(force, true);
+        self.push_applied = on > 0;
+    }
+
     /// Advances one control period with this period's bus `frames`; fills `out`.
     pub fn step(&mut self, frames: &[CanFrame], out: &mut SimOutput) {
         self.robot.joint_state(&self.world, &mut self.q, &mut self.qd);
@@ -209,6 +321,7 @@ impl Sim {
                 mb.frictions_mut()[j.dof] = a.dry_friction_nm(*qd);
             }
             self.robot.apply_joint_torques(&mut self.world, &self.tau);
+            self.apply_push();
             self.world.step();
         }
         self.steps += 1;

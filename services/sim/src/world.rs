@@ -367,6 +367,11 @@ impl RobotPhysics {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The lowest point of any robot collider (body box, thighs, shins, feet), world z, m.
+    pub fn lowest_z(&self, world: &PhysicsWorld) -> f64 {
+        self.parts.iter().filter_map(|(c, _)| world.colliders.get(*c)).map(|c| c.compute_aabb().mins.z).fold(f64::INFINITY, f64::min)
+    }
+
     /// The multibody.
     pub fn multibody<'a>(&self, world: &'a PhysicsWorld) -> &'a Multibody {
         world.multibody_joints.get(self.root_joint).expect("robot multibody").0
