@@ -41,7 +41,9 @@ pub struct ContactDetectionConfig {
     pub max_foot_speed_m_s: f64,
     /// Largest vertical foot speed of the kinematic switch, m/s. Default 0.1.
     pub max_vertical_speed_m_s: f64,
-    /// Fraction of the planned swing during which no touchdown is accepted. Default 0.5.
+    /// Fraction of the planned swing during which no touchdown is accepted. Default 0.6: past
+    /// the apex (at half the swing), where the foot is still in the kinematic switch's sense
+    /// (vertical speed zero) and, on a short step, horizontally slow too.
     pub ignore_swing_fraction: f64,
     /// Time after the planned touchdown at which `late_policy` applies, s. Default 0.1.
     pub late_timeout_s: f64,
@@ -57,7 +59,7 @@ impl Default for ContactDetectionConfig {
             release_fraction: 0.3,
             max_foot_speed_m_s: 0.3,
             max_vertical_speed_m_s: 0.1,
-            ignore_swing_fraction: 0.5,
+            ignore_swing_fraction: 0.6,
             late_timeout_s: 0.1,
             late_policy: LateTouchdownPolicy::Wait,
         }
@@ -106,6 +108,14 @@ impl ContactDetector {
         self.in_contact
     }
 
+    /// Declares `leg` in or out of contact whatever the switches say (the controller's fallback
+    /// for a foot that never finds the ground).
+    pub fn set_contact(&mut self, leg: usize, in_contact: bool) {
+        if let Some(c) = self.in_contact.get_mut(leg) {
+            *c = in_contact;
+        }
+    }
+
     /// Updates every foot at time `now_s`; returns the touchdowns detected in this tick (at most
     /// one per leg, written into `touchdowns`, whose length is returned).
     pub fn update(&mut self, config: &ContactDetectionConfig, now_s: f64, feet: &[FootObservation; LEGS], touchdowns: &mut [Option<Touchdown>; LEGS]) -> usize {
@@ -134,7 +144,10 @@ impl ContactDetector {
                 continue;
             };
             let past_ignore = now_s >= lift + config.ignore_swing_fraction * (land - lift);
-            let detected = certain || (past_ignore && force_closed && still);
+            // Both switches (section 5.3), and never in the first part of the swing, where the
+            // sensed torques (one bus cycle old) still carry the stance load. A certain force
+            // alone is not enough: a swing leg braking at its apex reaches it in the air.
+            let detected = past_ignore && force_closed && still;
             let assumed = !detected && config.late_policy == LateTouchdownPolicy::AssumeContact && now_s >= land + config.late_timeout_s;
             if detected || assumed {
                 self.in_contact[leg] = true;
@@ -178,12 +191,15 @@ mod tests {
     }
 
     #[test]
-    fn a_certain_force_lands_the_foot_even_while_it_moves() {
+    fn a_certain_force_alone_is_not_a_touchdown_while_the_foot_moves() {
         let cfg = ContactDetectionConfig::default();
         let mut d = ContactDetector { in_contact: [false, true, true, true] };
         let mut td = [None; LEGS];
-        let hard = [obs(250.0, Vector3::new(0.5, 0.0, -0.3), Some((1.0, 1.4))), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None)];
-        assert_eq!(d.update(&cfg, 1.1, &hard, &mut td), 1);
+        let others = [obs(180.0, Vector3::zeros(), None); 3];
+        let hard = |v: Vector3<f64>| [obs(250.0, v, Some((1.0, 1.4))), others[0], others[1], others[2]];
+        assert_eq!(d.update(&cfg, 1.01, &hard(Vector3::zeros()), &mut td), 0, "just after lift-off the old stance load is not a touchdown");
+        assert_eq!(d.update(&cfg, 1.25, &hard(Vector3::new(1.0, 0.0, 0.0)), &mut td), 0, "a leg braking at its apex is in the air");
+        assert_eq!(d.update(&cfg, 1.3, &hard(Vector3::zeros()), &mut td), 1);
     }
 
     #[test]

@@ -28,11 +28,16 @@ pub struct EstimatorConfig {
     pub position_time_constant_s: f64,
     /// Gravity, m/s^2 (world z down).
     pub gravity_m_s2: f64,
+    /// Time after touchdown during which a new stance foot's anchor keeps following the leg
+    /// odometry of the settled feet, s. Default 0.05: a touchdown is detected while the foot
+    /// still moves down a few millimetres (touchdown speed, compliance); anchoring at the first
+    /// instant would stack those millimetres step after step.
+    pub anchor_settle_s: f64,
 }
 
 impl Default for EstimatorConfig {
     fn default() -> Self {
-        Self { velocity_time_constant_s: 0.02, position_time_constant_s: 0.1, gravity_m_s2: 9.81 }
+        Self { velocity_time_constant_s: 0.02, position_time_constant_s: 0.1, gravity_m_s2: 9.81, anchor_settle_s: 0.05 }
     }
 }
 
@@ -79,6 +84,23 @@ pub enum EstimatorUpdateError {
     BadOrientation([f64; 4]),
 }
 
+/// A running sum of vectors and their count.
+#[derive(Debug, Clone, Copy, Default)]
+struct Vec3Sum {
+    sum: Vector3<f64>,
+    count: usize,
+}
+
+impl Vec3Sum {
+    fn add(self, v: Vector3<f64>) -> Self {
+        Self { sum: self.sum + v, count: self.count + 1 }
+    }
+
+    fn mean(self) -> Option<Vector3<f64>> {
+        (self.count > 0).then(|| self.sum / self.count as f64)
+    }
+}
+
 /// The complementary-filter estimator; owns its kinematics buffers.
 #[derive(Debug, Clone)]
 pub struct Estimator {
@@ -88,12 +110,21 @@ pub struct Estimator {
     v: Vec<f64>,
     state: Option<EstimatorState>,
     anchors: [Option<Vector3<f64>>; LEGS],
+    /// Time each anchor has held, s.
+    anchor_age_s: [f64; LEGS],
 }
 
 impl Estimator {
     /// An estimator for `model` with the foot frames `foot_frames` (by quadrant).
     pub fn new(model: &Model, foot_frames: [usize; LEGS]) -> Self {
-        Self { feet: foot_frames, data: Data::new(model), q: vec![0.0; model.nq], v: vec![0.0; model.nv], state: None, anchors: [None; LEGS] }
+        Self { feet: foot_frames, data: Data::new(model), q: vec![0.0; model.nq], v: vec![0.0; model.nv], state: None, anchors: [None; LEGS], anchor_age_s: [0.0; LEGS] }
+    }
+
+    /// Forgets the estimate and the stance anchors: the next update starts afresh with the
+    /// stance feet on the plane z = 0 under the base (as a new estimator would).
+    pub fn reset(&mut self) {
+        self.state = None;
+        self.anchors = [None; LEGS];
     }
 
     /// The last estimate.
@@ -156,11 +187,27 @@ impl Estimator {
         s.base_velocity_world_m_s += accel_world * dt_s;
         s.base_position_world_m += s.base_velocity_world_m_s * dt_s;
         // Correct with the stance legs.
+        // New stance feet are anchored through the settled legs (leg odometry), not through the
+        // filtered base position: anchoring on the filter would bake its lag into every new
+        // foothold, and the estimate would walk away from the ground step by step. A settling
+        // anchor follows the settled feet until it has held `anchor_settle_s`.
+        let settled = |l: usize, anchors: &[Option<Vector3<f64>>; LEGS], age: &[f64; LEGS]| i.contact[l] && anchors[l].is_some() && age[l] >= config.anchor_settle_s;
+        let mut held = Vec3Sum::default();
+        for l in 0..LEGS {
+            if settled(l, &self.anchors, &self.anchor_age_s) {
+                held = held.add(self.anchors[l].unwrap_or_default() - r[l]);
+            }
+        }
+        let through = held.mean().unwrap_or(s.base_position_world_m);
         for leg in 0..LEGS {
             if !i.contact[leg] {
                 self.anchors[leg] = None;
-            } else if self.anchors[leg].is_none() {
-                self.anchors[leg] = Some(s.base_position_world_m + r[leg]);
+                self.anchor_age_s[leg] = 0.0;
+            } else if self.anchors[leg].is_none() || (held.count > 0 && self.anchor_age_s[leg] < config.anchor_settle_s) {
+                self.anchors[leg] = Some(through + r[leg]);
+                self.anchor_age_s[leg] += dt_s;
+            } else {
+                self.anchor_age_s[leg] += dt_s;
             }
         }
         if stance > 0 {

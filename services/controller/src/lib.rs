@@ -17,12 +17,14 @@
 //!
 //! [`modes`] holds the mode state machine and its smooth posture transitions.
 //!
-//! Not here yet (issue 6, open): the 1 kHz
-//! process that wires them to the channels.
+//! [`controller`] wires them into one tick (Figure 10) and [`config`] reads their TOML; the
+//! process in `main.rs` and [`run`] only connects that tick to the channels and the clock.
 #![warn(missing_docs)]
 
+pub mod config;
 pub mod contact;
 pub mod contact_detection;
+pub mod controller;
 pub mod cop;
 pub mod dcm;
 pub mod estimator;
@@ -34,5 +36,6 @@ pub mod modes;
 pub mod momentum;
 pub mod polygon;
 pub mod privileged_configuration;
+pub mod run;
 pub mod step_adjustment;
 pub mod swing;

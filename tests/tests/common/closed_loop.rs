@@ -1,0 +1,158 @@
+//! The closed loop in one process, in lockstep: the simulator ([`cairn_sim::Sim`]), the
+//! motor-driver's core ([`cairn_motor_driver::core::Driver`]) and the controller
+//! ([`cairn_controller::controller::Controller`]) stepped one control period at a time, exactly
+//! as their processes chain them: the driver turns the last command into bus frames and the
+//! last replies into the joint state, the controller computes the next command from that state
+//! and the last IMU sample (one period of latency, as on the robot), the simulator advances one
+//! period from the frames. Deterministic for a seed; nothing waits on a clock.
+//!
+//! The controller reads only what the driver and the IMU give; ground truth is for the test.
+
+use std::path::PathBuf;
+
+use cairn_controller::config::ControllerConfig;
+use cairn_controller::controller::{Controller, ControllerInput, ControllerOutput};
+use cairn_motor_driver::config::DriverSetup;
+use cairn_motor_driver::core::{Driver, DriverInput, DriverOutput};
+use cairn_motor_driver::mit::MitSpecial;
+use cairn_motor_driver::bus::Frames;
+use cairn_robots::config::{load_robot, Robot};
+use cairn_sim::config::SimConfig;
+use cairn_sim::course::Course;
+use cairn_sim::sim::{Sim, SimOutput};
+use shared_types::{FootstepPlan, GroundTruth, JointCommand, OperatorModeKind};
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// LLAMA, as every process loads it.
+pub fn llama() -> Robot {
+    load_robot(&workspace().join("robots/llama/llama.toml"), None).expect("LLAMA loads")
+}
+
+/// Simulator settings for closed-loop tests: LIDAR off (no perception in these tests), seed
+/// given.
+pub fn sim_config(seed: u64) -> SimConfig {
+    let mut c = SimConfig { seed, robot_config: workspace().join("robots/llama/llama.toml"), ..SimConfig::default() };
+    c.lidar.enabled = false;
+    c
+}
+
+/// The controller's shipped config.
+pub fn controller_config() -> ControllerConfig {
+    ControllerConfig::load(&workspace().join("services/controller/controller.toml")).expect("controller.toml loads")
+}
+
+/// Sim, driver and controller in lockstep.
+pub struct ClosedLoop {
+    /// The simulator (tests may push it).
+    pub sim: Sim,
+    sim_out: SimOutput,
+    driver: Driver,
+    driver_out: DriverOutput,
+    /// The controller.
+    pub controller: Controller,
+    /// The controller's last output.
+    pub out: ControllerOutput,
+    command: Option<JointCommand>,
+    replies: Frames,
+    period_ns: u64,
+    steps: u64,
+    fell: bool,
+}
+
+impl ClosedLoop {
+    /// A loop on `course` with the given configs; the motors are put in motor mode.
+    pub fn new(course: &Course, sim: SimConfig, controller: ControllerConfig) -> Self {
+        let robot = llama();
+        let setup = DriverSetup::load(&workspace().join("services/motor-driver/driver.toml")).expect("driver.toml loads");
+        let driver = Driver::new(setup.params).expect("driver params");
+        let period_ns = sim.control_period_ns;
+        let mut sim = Sim::new(&sim, &robot, course).expect("sim builds");
+        let controller = Controller::new(&robot, controller).expect("controller builds");
+        let mut sim_out = SimOutput::default();
+        let mut frames = Frames::default();
+        driver.special_frames(MitSpecial::EnterMotorMode, &mut frames);
+        sim.step(frames.as_slice(), &mut sim_out);
+        let mut replies = Frames::default();
+        for f in &sim_out.replies {
+            replies.push(*f);
+        }
+        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false }
+    }
+
+    /// Simulated time, ns (the controller's and the plans' clock).
+    pub fn now_ns(&self) -> u64 {
+        self.sim.time_ns()
+    }
+
+    /// Simulated time, s.
+    pub fn now_s(&self) -> f64 {
+        self.now_ns() as f64 * 1e-9
+    }
+
+    /// The last ground truth.
+    pub fn truth(&self) -> &GroundTruth {
+        &self.sim_out.ground_truth
+    }
+
+    /// Asks the controller for `mode` now.
+    pub fn request(&mut self, mode: OperatorModeKind) {
+        let now = self.now_ns();
+        self.controller.request_mode(mode, now);
+    }
+
+    /// Hands the controller a plan now.
+    pub fn send_plan(&mut self, plan: &FootstepPlan) {
+        let now = self.now_ns();
+        self.controller.set_plan(plan, now).expect("plan accepted");
+    }
+
+    /// One control period.
+    pub fn step(&mut self) {
+        let input = DriverInput { now_ns: self.now_ns(), command: self.command.as_ref(), commands_refused_upstream: 0, estop: None, rearm: false, replies: self.replies.as_slice() };
+        self.driver.step(&input, &mut self.driver_out);
+        let imu = self.sim_out.imu;
+        self.controller.tick(&ControllerInput { now_ns: self.now_ns(), joint_state: &self.driver_out.state, imu: &imu }, &mut self.out);
+        self.command = Some(self.out.command);
+        self.sim.step(self.driver_out.frames.as_slice(), &mut self.sim_out);
+        self.replies.clear();
+        for f in &self.sim_out.replies {
+            self.replies.push(*f);
+        }
+        self.steps += 1;
+        self.fell |= self.down_now();
+    }
+
+    /// The robot is down now (ground truth on flat ground): base below 0.3 m, tilted more
+    /// than 0.6 rad, or a part other than a foot touching the ground.
+    pub fn down_now(&self) -> bool {
+        let t = self.truth();
+        let [x, y, _, w] = t.world_pose_base.orientation_xyzw;
+        // The base z axis's world z component: 1 - 2 (x^2 + y^2) for a unit quaternion.
+        let up_z = 1.0 - 2.0 * (x * x + y * y);
+        let _ = w;
+        t.world_pose_base.position_m[2] < 0.3 || up_z < 0.6f64.cos() || t.body_contact != 0
+    }
+
+    /// Starts watching for a fall (the simulator's own flag latches through stand-up).
+    pub fn watch_for_fall(&mut self) {
+        self.fell = false;
+    }
+
+    /// Whether the robot was down at any period since [`ClosedLoop::watch_for_fall`].
+    pub fn fell(&self) -> bool {
+        self.fell
+    }
+
+    /// Runs for `seconds` of simulated time, calling `each` after every period.
+    pub fn run_for(&mut self, seconds: f64, mut each: impl FnMut(&mut Self)) {
+        let n = (seconds * 1e9 / self.period_ns as f64).round() as u64;
+        for _ in 0..n {
+            self.step();
+            each(self);
+        }
+    }
+}
