@@ -264,3 +264,27 @@ impl ValidateConfig for ControllerConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<ControllerConfig, String> {
+        cairn_runtime::config::parse::<ControllerConfig>(text, Path::new("controller.toml")).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn the_shipped_config_loads_and_bad_values_name_their_key() {
+        let shipped = ControllerConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("controller.toml")).unwrap();
+        assert!(shipped.robot_config.ends_with("robots/llama/llama.toml"));
+        assert_eq!(shipped.period_s(), 1e-3);
+        let e = parse("[momentum]\ndcm_kp = [0.5, 2.0]\n").unwrap_err();
+        assert!(e.contains("momentum.dcm_kp[0]") && e.contains("exceed 1"), "{e}");
+        let e = parse("[swing]\nstep_hieght_m = 0.1\n").unwrap_err();
+        assert!(e.contains("swing") && e.contains("step_hieght_m"), "{e}");
+        let e = parse("control_rate_hz = \"fast\"\n").unwrap_err();
+        assert!(e.contains("control_rate_hz"), "{e}");
+        let e = parse("[contact_detection]\nforce_threshold_n = 80.0\nforce_certain_n = 60.0\n").unwrap_err();
+        assert!(e.contains("contact_detection.force_certain_n"), "{e}");
+    }
+}

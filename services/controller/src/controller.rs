@@ -576,6 +576,8 @@ impl Controller {
     }
 
     /// One balance tick; false when no command could be computed.
+    // Per-leg loops index several per-leg arrays at once; iterators would hide that.
+    #[allow(clippy::needless_range_loop)]
     fn balance_tick(&mut self, now_s: f64, imu: &Imu, out: &mut ControllerOutput) -> bool {
         let dt = self.dt_s;
         let walking = self.modes.mode() == Mode::Walk;
@@ -862,6 +864,7 @@ impl Controller {
         self.dcm.evaluate(now_s)
     }
 
+    #[allow(clippy::needless_range_loop)]
     fn fill_status_basics(&self, out: &mut ControllerOutput) {
         let st = &mut out.status;
         st.mode = mode_code(self.modes.mode());

@@ -159,6 +159,8 @@ impl Estimator {
     }
 
     /// One tick of `dt_s`.
+    // Per-leg loops index the offsets, anchors and contacts together.
+    #[allow(clippy::needless_range_loop)]
     pub fn update(&mut self, model: &Model, config: &EstimatorConfig, dt_s: f64, i: &EstimatorInput) -> Result<EstimatorState, EstimatorUpdateError> {
         let [x, y, z, w] = i.orientation_world_xyzw;
         let norm = (x * x + y * y + z * z + w * w).sqrt();

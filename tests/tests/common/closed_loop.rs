@@ -61,9 +61,19 @@ pub struct ClosedLoop {
     period_ns: u64,
     steps: u64,
     fell: bool,
+    /// Wall-clock time of every controller tick, ns (this machine, test profile).
+    pub tick_ns: Vec<u64>,
 }
 
 impl ClosedLoop {
+    /// Median and p99 of the controller's tick time so far, us.
+    pub fn tick_percentiles_us(&self) -> (f64, f64) {
+        let mut t = self.tick_ns.clone();
+        t.sort_unstable();
+        let at = |q: f64| t.get(((t.len().saturating_sub(1)) as f64 * q).round() as usize).copied().unwrap_or(0) as f64 / 1e3;
+        (at(0.5), at(0.99))
+    }
+
     /// A loop on `course` with the given configs; the motors are put in motor mode.
     pub fn new(course: &Course, sim: SimConfig, controller: ControllerConfig) -> Self {
         let robot = llama();
@@ -80,7 +90,7 @@ impl ClosedLoop {
         for f in &sim_out.replies {
             replies.push(*f);
         }
-        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false }
+        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false, tick_ns: Vec::new() }
     }
 
     /// Simulated time, ns (the controller's and the plans' clock).
@@ -115,7 +125,9 @@ impl ClosedLoop {
         let input = DriverInput { now_ns: self.now_ns(), command: self.command.as_ref(), commands_refused_upstream: 0, estop: None, rearm: false, replies: self.replies.as_slice() };
         self.driver.step(&input, &mut self.driver_out);
         let imu = self.sim_out.imu;
+        let t0 = std::time::Instant::now();
         self.controller.tick(&ControllerInput { now_ns: self.now_ns(), joint_state: &self.driver_out.state, imu: &imu }, &mut self.out);
+        self.tick_ns.push(t0.elapsed().as_nanos() as u64);
         self.command = Some(self.out.command);
         self.sim.step(self.driver_out.frames.as_slice(), &mut self.sim_out);
         self.replies.clear();

@@ -56,6 +56,8 @@ pub struct GaitPlan {
     pub start_s: f64,
     /// Stop after this distance, m.
     pub distance_m: f64,
+    /// Or after this long, s (for trotting in place).
+    pub duration_s: f64,
     /// Stance at the start: each foot, world (from the controller's estimate).
     pub feet_world: [Vector3<f64>; 4],
     /// Whether the controller may adjust the steps.
@@ -84,7 +86,7 @@ impl GaitPlan {
                 let land = lift + self.swing_s;
                 // The last step lands where the body reference stops.
                 let before = self.travel_m(lift);
-                if before >= self.distance_m - 1e-9 {
+                if before >= self.distance_m - 1e-9 || lift > self.start_s + self.duration_s {
                     continue;
                 }
                 any = true;

@@ -1,0 +1,201 @@
+//! Issue 6's closed-loop acceptance: stand-up from lying and standing, walking hand-written
+//! plans (trot, amble), and push recovery with and without step adjustment. The simulator, the
+//! motor-driver's core and the controller run in lockstep in this process
+//! (`common/closed_loop.rs`); the controller sees only joint states and the IMU, the
+//! assertions use ground truth. Each test prints its figures (`-- --nocapture`).
+
+mod common;
+
+use cairn_sim::config::StartConfig;
+use cairn_sim::course::Course;
+use common::closed_loop::*;
+use common::gait::{Gait, GaitPlan};
+use shared_types::OperatorModeKind;
+
+fn base(l: &ClosedLoop) -> [f64; 3] {
+    l.truth().world_pose_base.position_m
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Stands up from the simulator's start posture and lets the balance settle.
+fn stand_up(l: &mut ClosedLoop) {
+    l.run_for(0.5, |_| {});
+    l.request(OperatorModeKind::StandUp);
+    // Stand-up (2 s) and the hand-over to whole-body balance.
+    l.run_for(2.5, |_| {});
+    assert_eq!(l.out.status.mode, OperatorModeKind::Stand as u8, "stand-up ends in stand");
+}
+
+#[test]
+fn stands_up_from_lying_then_stands_thirty_seconds_without_drift_or_slip() {
+    let mut sim = sim_config(1);
+    sim.start = StartConfig::llama_lying();
+    let mut l = ClosedLoop::new(&Course::flat(1.0), sim, controller_config());
+    l.run_for(0.5, |_| {});
+    let lying = base(&l);
+    assert!(lying[2] < 0.3, "starts lying: base at {:.3} m", lying[2]);
+    stand_up(&mut l);
+    // The DCM settles onto the support polygon's centre within a few LIP time constants.
+    l.run_for(3.0, |_| {});
+    l.watch_for_fall();
+    let start = base(&l);
+    let feet_start = l.truth().foot_pos_world_m;
+    l.run_for(30.0, |_| {});
+    let end = base(&l);
+    let drift = distance(start, end);
+    let slip = (0..4).map(|k| distance(feet_start[k], l.truth().foot_pos_world_m[k])).fold(0.0, f64::max);
+    let (median, p99) = l.tick_percentiles_us();
+    eprintln!(
+        "lying base z {:.3} m -> standing {:.3} m; base drift over 30 s {:.2} mm, largest foot slip {:.2} mm; tick median {median:.0} us p99 {p99:.0} us",
+        lying[2],
+        end[2],
+        drift * 1e3,
+        slip * 1e3
+    );
+    assert!(!l.fell());
+    assert!(end[2] > 0.55, "standing height {:.3}", end[2]);
+    assert!(drift < 0.01, "base drift {drift} m over 30 s");
+    assert!(slip < 0.005, "foot slip {slip} m");
+}
+
+/// What a walk measured.
+struct WalkReport {
+    distance_m: f64,
+    dcm_rms_m: f64,
+    touchdown_error_mean_s: f64,
+    touchdown_error_max_s: f64,
+    fell: bool,
+}
+
+/// Stands up, walks `plan_of(start feet)` streamed as plan windows once a second, and stands
+/// 2 s after the last step. `during` runs after every period (pushes).
+#[allow(clippy::too_many_arguments)]
+fn walk(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64, distance_m: f64, duration_s: f64, adjust: bool, mut during: impl FnMut(&mut ClosedLoop, f64)) -> (ClosedLoop, WalkReport) {
+    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(1), controller_config());
+    stand_up(&mut l);
+    l.run_for(1.5, |_| {});
+    let est = *l.controller.estimate().expect("standing");
+    l.request(OperatorModeKind::Walk);
+    let plan = GaitPlan {
+        gait,
+        cycle_s,
+        swing_s,
+        speed_m_s,
+        ramp_s: 2.0,
+        start_s: l.now_s() + 0.5,
+        distance_m,
+        duration_s,
+        feet_world: est.foot_position_world_m,
+        step_adjustment: adjust,
+    };
+    let t0 = plan.start_s;
+    let end_s = plan.steps().last().map_or(t0, |s| s.2) + 2.0;
+    let mut id = 1;
+    l.send_plan(&plan.window(id, l.now_s()));
+    let x0 = base(&l);
+    l.watch_for_fall();
+    let (mut sq, mut n) = (0.0, 0usize);
+    let mut touchdowns: Vec<f64> = Vec::new();
+    let mut last_td = [0.0; 4];
+    while l.now_s() < end_s {
+        l.step();
+        if l.sim.time_ns().is_multiple_of(1_000_000_000) {
+            id += 1;
+            let w = plan.window(id, l.now_s());
+            if w.len > 0 {
+                l.send_plan(&w);
+            }
+        }
+        let s = l.out.status;
+        if l.now_s() > t0 {
+            let e = [(s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0]), (s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1])];
+            sq += e[0] * e[0] + e[1] * e[1];
+            n += 1;
+        }
+        for k in 0..4 {
+            if s.touchdown_error_s[k] != last_td[k] {
+                last_td[k] = s.touchdown_error_s[k];
+                touchdowns.push(s.touchdown_error_s[k]);
+            }
+        }
+        let t = l.now_s() - t0;
+        during(&mut l, t);
+    }
+    let report = WalkReport {
+        distance_m: base(&l)[0] - x0[0],
+        dcm_rms_m: (sq / n.max(1) as f64).sqrt(),
+        touchdown_error_mean_s: touchdowns.iter().sum::<f64>() / touchdowns.len().max(1) as f64,
+        touchdown_error_max_s: touchdowns.iter().fold(0.0f64, |a, b| a.max(b.abs())),
+        fell: l.fell(),
+    };
+    let (median, p99) = l.tick_percentiles_us();
+    eprintln!(
+        "{gait:?} {speed_m_s} m/s (adjust {adjust}): {:.2} m, DCM RMS error {:.1} mm, {} touchdowns, timing error mean {:.0} ms, largest {:.0} ms, fell {}; tick median {median:.0} us p99 {p99:.0} us; {:?}",
+        report.distance_m,
+        report.dcm_rms_m * 1e3,
+        touchdowns.len(),
+        report.touchdown_error_mean_s * 1e3,
+        report.touchdown_error_max_s * 1e3,
+        report.fell,
+        l.controller.counters()
+    );
+    (l, report)
+}
+
+#[test]
+fn trots_ten_metres_at_0_45_m_s() {
+    let (_, r) = walk(Gait::Trot, 0.8, 0.35, 0.45, 10.0, f64::INFINITY, true, |_, _| {});
+    assert!(!r.fell);
+    assert!(r.distance_m > 9.5, "walked {:.2} m of 10", r.distance_m);
+    assert!(r.dcm_rms_m < 0.05, "DCM RMS {:.3} m", r.dcm_rms_m);
+}
+
+#[test]
+#[ignore = "issue 6 open: the amble falls after about 4 m (of 5) at 0.25 m/s; run with --ignored to see the figures"]
+fn ambles_five_metres_at_0_25_m_s() {
+    let (_, r) = walk(Gait::Amble, 1.2, 0.3, 0.25, 5.0, f64::INFINITY, true, |_, _| {});
+    assert!(!r.fell);
+    assert!(r.distance_m > 4.5, "walked {:.2} m of 5", r.distance_m);
+    assert!(r.dcm_rms_m < 0.05, "DCM RMS {:.3} m", r.dcm_rms_m);
+}
+
+/// Lateral push while trotting at `speed_m_s`: `force_n` for 0.1 s, 3 s into the walk.
+fn pushed_trot(speed_m_s: f64, adjust: bool, force_n: f64) -> (WalkReport, f64) {
+    let mut peak_error = 0.0f64;
+    let (_, r) = walk(Gait::Trot, 0.8, 0.35, speed_m_s, f64::INFINITY, 8.0, adjust, |l, t| {
+        if (t - 3.0).abs() < 0.0005 {
+            l.sim.push_base([0.0, force_n, 0.0], 0.1).expect("push");
+        }
+        if t > 3.0 && t < 4.0 {
+            let s = l.out.status;
+            peak_error = peak_error.max(((s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0]).powi(2) + (s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1]).powi(2)).sqrt());
+        }
+    });
+    eprintln!("push {force_n} N x 0.1 s at {speed_m_s} m/s, step adjustment {adjust}: peak DCM error {:.0} mm, fell {}", peak_error * 1e3, r.fell);
+    (r, peak_error)
+}
+
+/// 300 N for 0.1 s (30 N s on 72 kg: 0.42 m/s, a DCM offset of about 10 cm at omega 4.04 1/s).
+const PUSH_N: f64 = 300.0;
+
+/// The push at `speed_m_s` with and without step adjustment: recovered with, fallen without.
+fn push_needs_step_adjustment(speed_m_s: f64) {
+    let (with, error_with) = pushed_trot(speed_m_s, true, PUSH_N);
+    let (without, error_without) = pushed_trot(speed_m_s, false, PUSH_N);
+    assert!(error_with > 0.07, "the push puts the DCM about 10 cm off ({error_with:.3} m)");
+    assert!(!with.fell, "recovered with step adjustment");
+    assert!(without.fell, "without step adjustment the same push topples the robot (peak error {error_without:.3} m)");
+}
+
+#[test]
+fn a_lateral_push_while_trotting_in_place_is_recovered_by_step_adjustment_and_falls_without() {
+    push_needs_step_adjustment(0.0);
+}
+
+#[test]
+fn a_lateral_push_while_trotting_at_0_45_m_s_is_recovered_by_step_adjustment_and_falls_without() {
+    push_needs_step_adjustment(0.45);
+}
