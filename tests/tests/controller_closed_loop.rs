@@ -73,8 +73,24 @@ struct WalkReport {
 /// Stands up, walks `plan_of(start feet)` streamed as plan windows once a second, and stands
 /// 2 s after the last step. `during` runs after every period (pushes).
 #[allow(clippy::too_many_arguments)]
-fn walk(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64, distance_m: f64, duration_s: f64, adjust: bool, mut during: impl FnMut(&mut ClosedLoop, f64)) -> (ClosedLoop, WalkReport) {
-    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(1), controller_config());
+fn walk(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64, distance_m: f64, duration_s: f64, adjust: bool, during: impl FnMut(&mut ClosedLoop, f64)) -> (ClosedLoop, WalkReport) {
+    walk_with(controller_config(), gait, cycle_s, swing_s, speed_m_s, distance_m, duration_s, adjust, during)
+}
+
+/// [`walk`] with a given controller config.
+#[allow(clippy::too_many_arguments)]
+fn walk_with(
+    config: cairn_controller::config::ControllerConfig,
+    gait: Gait,
+    cycle_s: f64,
+    swing_s: f64,
+    speed_m_s: f64,
+    distance_m: f64,
+    duration_s: f64,
+    adjust: bool,
+    mut during: impl FnMut(&mut ClosedLoop, f64),
+) -> (ClosedLoop, WalkReport) {
+    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(1), config);
     stand_up(&mut l);
     l.run_for(1.5, |_| {});
     let est = *l.controller.estimate().expect("standing");
@@ -122,6 +138,32 @@ fn walk(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64, distance_m: f64,
             }
         }
         let t = l.now_s() - t0;
+        if let Some(window) = std::env::var("CAIRN_TRACE_FEET").ok().and_then(|w| w.split_once(',').map(|(a, b)| (a.parse::<f64>().unwrap_or(0.0), b.parse::<f64>().unwrap_or(0.0)))) {
+            if t >= window.0 && t <= window.1 && l.sim.time_ns().is_multiple_of(10_000_000) {
+                let gt = l.truth();
+                eprintln!(
+                    "f {t:.2} true y {:.3?} planned y {:.3?} adjusted y {:.3?} dcm-ref y {:.3} contact {:?} base y {:.3}",
+                    gt.foot_pos_world_m.map(|f| f[1]),
+                    s.planned_foothold_world_m.map(|f| f[1]),
+                    s.adjusted_foothold_world_m.map(|f| f[1]),
+                    s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1],
+                    s.contact,
+                    gt.world_pose_base.position_m[1]
+                );
+            }
+        }
+        if std::env::var_os("CAIRN_TRACE_WALK").is_some() && l.sim.time_ns().is_multiple_of(100_000_000) {
+            let gt = l.truth();
+            eprintln!(
+                "t {t:.2} base {:.3?} dcm-ref {:.3?} contact {:?} est feet z {:.3?} td {:.3?} qp {}",
+                gt.world_pose_base.position_m,
+                [s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0], s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1]],
+                s.contact,
+                l.out.estimate.foot_pos_world_m.map(|f| f[2]),
+                s.touchdown_error_s,
+                s.qp_status
+            );
+        }
         during(&mut l, t);
     }
     let report = WalkReport {
@@ -153,10 +195,14 @@ fn trots_ten_metres_at_0_45_m_s() {
     assert!(r.dcm_rms_m < 0.05, "DCM RMS {:.3} m", r.dcm_rms_m);
 }
 
+/// The amble needs the stiffer DCM feedback: with the default `momentum.dcm_kp` 2 it falls after
+/// about 4 m of 5 (the robot lags its plan by up to 10 cm in the four-foot phases); the default
+/// stays 2 because with 3 step adjustment no longer helps against the pushes below.
 #[test]
-#[ignore = "issue 6 open: the amble falls after about 4 m (of 5) at 0.25 m/s; run with --ignored to see the figures"]
-fn ambles_five_metres_at_0_25_m_s() {
-    let (_, r) = walk(Gait::Amble, 1.2, 0.3, 0.25, 5.0, f64::INFINITY, true, |_, _| {});
+fn ambles_five_metres_at_0_25_m_s_with_dcm_kp_3() {
+    let mut config = controller_config();
+    config.momentum.dcm_kp = [3.0, 3.0];
+    let (_, r) = walk_with(config, Gait::Amble, 1.2, 0.3, 0.25, 5.0, f64::INFINITY, true, |_, _| {});
     assert!(!r.fell);
     assert!(r.distance_m > 4.5, "walked {:.2} m of 5", r.distance_m);
     assert!(r.dcm_rms_m < 0.05, "DCM RMS {:.3} m", r.dcm_rms_m);

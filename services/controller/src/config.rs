@@ -256,6 +256,8 @@ impl ValidateConfig for ControllerConfig {
         non_negative("step_adjustment.speedup_error_threshold_m[0]", s.speedup_error_threshold_m[0])?;
         non_negative("step_adjustment.speedup_error_threshold_m[1]", s.speedup_error_threshold_m[1])?;
         non_negative("step_adjustment.min_swing_remaining_s", s.min_swing_remaining_s)?;
+        non_negative("step_adjustment.dead_band_m", s.dead_band_m)?;
+        non_negative("step_adjustment.max_adjustment_m", s.max_adjustment_m)?;
         unit("leaky_integration.velocity_leak_alpha", self.leaky_integration.velocity_leak_alpha)?;
         unit("leaky_integration.position_leak_alpha", self.leaky_integration.position_leak_alpha)?;
         non_negative("joint_impedance.stiffness_nm_per_rad", self.joint_impedance.stiffness_nm_per_rad)?;

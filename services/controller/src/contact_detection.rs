@@ -49,6 +49,10 @@ pub struct ContactDetectionConfig {
     pub late_timeout_s: f64,
     /// Fallback when the switches stay open. Default `wait`.
     pub late_policy: LateTouchdownPolicy,
+    /// Past the planned touchdown, let the force switch alone land the foot. Default off:
+    /// measured in closed loop it saves a trot pushed at speed (a dragged foot is never still)
+    /// but loses the same push trotting in place.
+    pub land_late_on_force: bool,
 }
 
 impl Default for ContactDetectionConfig {
@@ -62,6 +66,7 @@ impl Default for ContactDetectionConfig {
             ignore_swing_fraction: 0.6,
             late_timeout_s: 0.1,
             late_policy: LateTouchdownPolicy::Wait,
+            land_late_on_force: false,
         }
     }
 }
@@ -146,8 +151,12 @@ impl ContactDetector {
             let past_ignore = now_s >= lift + config.ignore_swing_fraction * (land - lift);
             // Both switches (section 5.3), and never in the first part of the swing, where the
             // sensed torques (one bus cycle old) still carry the stance load. A certain force
-            // alone is not enough: a swing leg braking at its apex reaches it in the air.
-            let detected = past_ignore && force_closed && still;
+            // alone is not enough: a swing leg braking at its apex reaches it in the air. Once
+            // the planned touchdown has passed, the force switch alone lands the foot: a foot
+            // that lands while the body is thrown sideways (a push) is dragged, never still, and
+            // waiting for stillness left the robot with no foot down.
+            let late = now_s >= land;
+            let detected = past_ignore && force_closed && (still || (late && config.land_late_on_force));
             let assumed = !detected && config.late_policy == LateTouchdownPolicy::AssumeContact && now_s >= land + config.late_timeout_s;
             if detected || assumed {
                 self.in_contact[leg] = true;
@@ -213,5 +222,15 @@ mod tests {
         assert_eq!(d.update(&assume, 1.6, &still(0.0, Some((1.0, 1.4))), &mut td), 1);
         let t = td[0].unwrap();
         assert!(t.assumed && (t.error_s - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn after_the_planned_touchdown_a_dragged_foot_lands_on_force_alone() {
+        let cfg = ContactDetectionConfig { land_late_on_force: true, ..Default::default() };
+        let mut d = ContactDetector { in_contact: [false, true, true, true] };
+        let mut td = [None; LEGS];
+        let dragged = [obs(80.0, Vector3::new(0.6, 0.0, 0.0), Some((1.0, 1.4))), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None)];
+        assert_eq!(d.update(&cfg, 1.35, &dragged, &mut td), 0, "before the plan's touchdown a moving foot is not down");
+        assert_eq!(d.update(&cfg, 1.41, &dragged, &mut td), 1);
     }
 }

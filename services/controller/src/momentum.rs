@@ -14,8 +14,11 @@ use serde::Deserialize;
 #[serde(deny_unknown_fields, default)]
 pub struct MomentumConfig {
     /// DCM proportional gain `k_p` of eq 10, x and y. The error then evolves as
-    /// `e_dot = omega (1 - k_p) e`, so it decays only for `k_p > 1`; default 2.0, a decay rate of
-    /// `omega` (about 4 1/s), a start for closed-loop tuning in issue 6.
+    /// `e_dot = omega (1 - k_p) e`, so it decays only for `k_p > 1`. Default 2.0, a decay rate of
+    /// `omega` (about 4 1/s). Measured in closed loop (tests/tests/controller_closed_loop.rs):
+    /// 3.0 walks the 5 m amble that 2.0 falls in after 4 m, but with 3.0 step adjustment no
+    /// longer helps against a lateral push (the pushed trot recovers without it and falls with
+    /// it); 2.0 is kept until step adjustment is retuned for the stiffer loop.
     pub dcm_kp: [f64; 2],
     /// Body-height stiffness, 1/s^2. Default 50.
     pub height_kp: f64,

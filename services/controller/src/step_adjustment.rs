@@ -27,18 +27,34 @@ pub struct StepAdjustmentConfig {
     pub speedup_error_threshold_m: [f64; 2],
     /// Swing speed-up never leaves less swing than this, s.
     pub min_swing_remaining_s: f64,
+    /// DCM errors up to this size move no step, m; larger ones move it by the excess. Cairn:
+    /// 0 (eq 18 as written). Measured in closed loop with `momentum.dcm_kp` 3: without a dead
+    /// band, eq 18's `e^(omega t_r)` (about 4 at lift-off of a 0.35 s swing) turned the 2-3 cm
+    /// tracking error of an unpushed in-place trot into 10-17 cm adjustments and the robot
+    /// walked itself off sideways; 0.04 m stopped that. With the default gain 2 it is not
+    /// needed.
+    pub dead_band_m: f64,
+    /// Largest distance a step is moved from its plan, m. Cairn: 0.2, a third of LLAMA's leg
+    /// length: measured in closed loop, unbounded adjustments after a large push put feet out of
+    /// the legs' reach, and the robot fell where it recovered without them.
+    pub max_adjustment_m: f64,
 }
 
 impl Default for StepAdjustmentConfig {
     fn default() -> Self {
-        Self { gain: 1.0, rate_limit_m_s: 5.0, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05 }
+        Self { gain: 1.0, rate_limit_m_s: 5.0, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
     }
 }
 
 /// Eq 18: the touchdown offset for DCM `dcm` against reference `dcm_reference` with `t_remaining_s`
 /// left in the swing (horizontal only).
 pub fn step_offset(config: &StepAdjustmentConfig, omega: f64, t_remaining_s: f64, dcm: &Vector3<f64>, dcm_reference: &Vector3<f64>) -> Vector2<f64> {
-    config.gain * (omega * t_remaining_s.max(0.0)).exp() * (dcm - dcm_reference).xy()
+    let e = (dcm - dcm_reference).xy();
+    let n = e.norm();
+    if n <= config.dead_band_m {
+        return Vector2::zeros();
+    }
+    config.gain * (omega * t_remaining_s.max(0.0)).exp() * e * ((n - config.dead_band_m) / n)
 }
 
 /// The adjusted touchdown of one swing leg, held between ticks for the rate limit.
@@ -70,6 +86,8 @@ impl StepAdjuster {
         planned_world: &Vector3<f64>,
         region: Option<&ConvexPolygon>,
     ) -> Vector3<f64> {
+        let n = target_offset.norm();
+        let target_offset = if n > config.max_adjustment_m { target_offset * (config.max_adjustment_m / n) } else { target_offset };
         let step = target_offset - self.offset;
         let max = config.rate_limit_m_s * dt_s;
         let step = if step.norm() > max { step * (max / step.norm()) } else { step };
@@ -124,12 +142,16 @@ mod tests {
 
     #[test]
     fn the_offset_grows_with_the_time_left_as_the_dcm_dynamics_predict() {
-        let cfg = StepAdjustmentConfig::default();
+        let cfg = StepAdjustmentConfig { dead_band_m: 0.0, ..Default::default() };
         let e = Vector3::new(0.05, -0.02, 0.0);
         let now = step_offset(&cfg, W, 0.0, &e, &Vector3::zeros());
         assert!((now - Vector2::new(0.05, -0.02)).norm() < 1e-12, "eq 15 at t_r = 0");
         let later = step_offset(&cfg, W, 0.2, &e, &Vector3::zeros());
         assert!((later - Vector2::new(0.05, -0.02) * (W * 0.2f64).exp()).norm() < 1e-12);
+        let banded = StepAdjustmentConfig { dead_band_m: 0.04, ..cfg };
+        assert_eq!(step_offset(&banded, W, 0.2, &Vector3::new(0.03, 0.0, 0.0), &Vector3::zeros()), Vector2::zeros(), "inside the dead band");
+        let out = step_offset(&banded, W, 0.0, &Vector3::new(0.1, 0.0, 0.0), &Vector3::zeros());
+        assert!((out - Vector2::new(0.06, 0.0)).norm() < 1e-12, "the excess over the band: {out}");
     }
 
     #[test]
