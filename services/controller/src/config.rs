@@ -118,6 +118,22 @@ pub struct ControllerConfig {
     /// Operator mode requested at start, as if sent on `operator/mode` (`none` to wait for
     /// the operator). Default `none`: a controller starts in damping and moves only when told.
     pub start_mode: StartMode,
+    /// The controller's clock (that of the plans and the mode transitions).
+    pub clock: ClockSource,
+}
+
+/// Where the controller's time comes from (`clock`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockSource {
+    /// The joint-state sample's stamp (`CLOCK_MONOTONIC`, the clock footstep plans count from).
+    /// Default: the robot, and a simulator running in real time.
+    #[default]
+    Stamp,
+    /// The first stamp plus one control period per joint-state sample: simulated time when the
+    /// simulator runs in lockstep slower or faster than the wall clock (plans must then count
+    /// from the same origin).
+    Ticks,
 }
 
 /// The mode a controller asks for by itself at start (`start_mode`).
@@ -151,6 +167,7 @@ impl Default for ControllerConfig {
             joint_impedance: JointImpedanceConfig::default(),
             realtime: cairn_runtime::rt::RealtimeConfig::default(),
             start_mode: StartMode::None,
+            clock: ClockSource::Stamp,
         }
     }
 }

@@ -4,7 +4,8 @@
 //!
 //! Each tick reads the newest IMU sample, every operator-mode request and the newest footstep
 //! plan, ticks, and publishes the joint command, the status and the estimate. The plans' clock
-//! is the joint-state sample's stamp (`CLOCK_MONOTONIC`, as `FootstepPlan::start_ns`). A refused
+//! is the joint-state sample's stamp (`CLOCK_MONOTONIC`, as `FootstepPlan::start_ns`), or with
+//! `clock = "ticks"` one period per sample from the first stamp (lockstep simulation). A refused
 //! plan is logged and counted, never executed. Without an IMU sample no command is published:
 //! the driver's command timeout then damps, as it must with a controller that cannot see.
 
@@ -22,7 +23,7 @@ use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, 
 use shared_types::OperatorModeKind;
 use tracing::{info, warn};
 
-use crate::config::{ControllerConfig, StartMode};
+use crate::config::{ClockSource, ControllerConfig, StartMode};
 use crate::controller::{Controller, ControllerCreateError, ControllerInput, ControllerOutput};
 
 /// Why the controller process stopped with an error.
@@ -92,6 +93,9 @@ pub fn run(runtime: &Runtime, mut controller: Controller, shutdown: &Shutdown) -
     let mut out = ControllerOutput::default();
     let mut imu = None;
     let mut pending_start = controller.config().start_mode == StartMode::StandUp;
+    let clock = controller.config().clock;
+    let mut first_stamp_ns = None;
+    let mut ticks = 0u64;
     let mut plans_refused = 0u64;
     let mut publish_errors = 0u64;
     let mut systemd = Systemd::from_env();
@@ -107,7 +111,12 @@ pub fn run(runtime: &Runtime, mut controller: Controller, shutdown: &Shutdown) -
             imu = Some(*i);
         }
         let Some(imu_now) = imu else { continue };
-        let now_ns = state.header.stamp_ns;
+        let origin = *first_stamp_ns.get_or_insert(state.header.stamp_ns);
+        let now_ns = match clock {
+            ClockSource::Stamp => state.header.stamp_ns,
+            ClockSource::Ticks => origin + ticks * period_ns,
+        };
+        ticks += 1;
         if pending_start {
             // The first tick reads the posture the stand-up blends from.
             pending_start = false;
