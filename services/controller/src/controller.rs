@@ -115,7 +115,8 @@ pub struct ControllerOutput {
     pub command: JointCommandSample,
     /// The status (header and tick timing left to the shell).
     pub status: ControllerStatus,
-    /// The state estimate (header left to the publisher); zero until balance starts.
+    /// The state estimate (header left to the publisher); outside stand and walk, zero
+    /// positions and contacts with the IMU's orientation.
     pub estimate: shared_types::EstimatorState,
 }
 
@@ -451,6 +452,7 @@ impl Controller {
         if js.len as usize != self.n || !self.read_joints(js) {
             self.counters.input_errors += 1;
             self.damp_command(&mut out.command);
+            no_estimate(input.imu, out);
             self.fill_status_basics(out);
             return;
         }
@@ -459,6 +461,9 @@ impl Controller {
         let mode = self.modes.mode();
         if before == Mode::StandUp && mode == Mode::Stand {
             self.enter_balance(now_s, input.imu);
+        }
+        if !matches!(mode, Mode::Stand | Mode::Walk) {
+            no_estimate(input.imu, out);
         }
         match mode {
             Mode::Damp => self.damp_command(&mut out.command),
@@ -879,6 +884,13 @@ impl Controller {
             st.qp_iterations = 0;
         }
     }
+}
+
+/// No estimate: zero positions and no contact, with the IMU's orientation so that the sample
+/// stays a valid pose.
+fn no_estimate(imu: &Imu, out: &mut ControllerOutput) {
+    out.estimate = bytemuck::Zeroable::zeroed();
+    out.estimate.world_pose_base.orientation_xyzw = imu.orientation_world_xyzw;
 }
 
 /// The status field's code of a QP outcome: 0 unsolved, 1 solved, 2 almost solved, 3 primal
