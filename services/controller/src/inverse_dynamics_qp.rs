@@ -67,9 +67,11 @@
 //! [`InverseDynamicsQp::new`] sizes every buffer of the formulation; [`InverseDynamicsQp::solve`]
 //! writes into them. Clarabel's `DefaultSolver::new` copies the problem, orders and
 //! symbolically factors the KKT system, and allocates: issue 6's reference path does that every
-//! tick. With `solver_reuse_setup` (the default) the solver is kept while the sparsity pattern
-//! and cones stay those of the last tick (they change with the contact set) and only its data
-//! is overwritten, which skips that work; a changed pattern falls back to a fresh setup. The
+//! tick. With `solver_reuse_setup` (the default) a solver is kept per sparsity pattern and cone
+//! set seen (they change with the contact set; up to eight are kept, least recently used
+//! evicted), and a tick whose pattern has a kept solver only overwrites its data, which skips
+//! that work; a new pattern gets a fresh setup. A walk cycles through a few contact sets, so
+//! after its first cycle no tick sets clarabel up afresh. The
 //! interior-point iterations start cold either way. A kept tick then allocates once, inside
 //! clarabel's `solve` (its timers), against about a hundred allocations for a fresh setup
 //! (tests/wbc_allocation.rs).
@@ -417,6 +419,10 @@ pub enum InverseDynamicsQpSolveError {
     },
 }
 
+/// Solvers kept by [`InverseDynamicsQp`]: a trot or an amble cycles through at most five contact
+/// sets (each its own sparsity pattern), standing is one more.
+const KEPT_SOLVERS: usize = 8;
+
 /// The whole-body QP solver: model-sized buffers, built once.
 pub struct InverseDynamicsQp {
     config: InverseDynamicsQpConfig,
@@ -458,9 +464,15 @@ pub struct InverseDynamicsQp {
     a_csc: CscMatrix<f64>,
     cones: Vec<SupportedConeT<f64>>,
     generalized: DVector<f64>,
-    /// The clarabel solver of the last tick, kept for `solver_reuse_setup`.
-    solver: Option<DefaultSolver<f64>>,
-    /// Sparsity (colptr, rowval) of P and A and the cones the kept solver was set up with.
+    /// Clarabel solvers kept for `solver_reuse_setup`, one per sparsity pattern seen (a walk
+    /// cycles through a few contact sets), most recently used last.
+    kept: Vec<KeptSolver>,
+}
+
+/// A clarabel solver with the sparsity (colptr, rowval) of P and A and the cones it was set up
+/// with.
+struct KeptSolver {
+    solver: DefaultSolver<f64>,
     pattern_p: (Vec<usize>, Vec<usize>),
     pattern_a: (Vec<usize>, Vec<usize>),
     pattern_cones: Vec<SupportedConeT<f64>>,
@@ -473,7 +485,7 @@ impl std::fmt::Debug for InverseDynamicsQp {
             .field("config", &self.config)
             .field("foot_frames", &self.foot_frames)
             .field("nv", &self.nv)
-            .field("solver_kept", &self.solver.is_some())
+            .field("solvers_kept", &self.kept.len())
             .finish_non_exhaustive()
     }
 }
@@ -549,10 +561,7 @@ impl InverseDynamicsQp {
             a_csc: empty_csc(n_max, m_max * n_max),
             cones: Vec::with_capacity(2),
             generalized: DVector::zeros(nv),
-            solver: None,
-            pattern_p: (Vec::with_capacity(n_max + 1), Vec::with_capacity(n_max * n_max)),
-            pattern_a: (Vec::with_capacity(n_max + 1), Vec::with_capacity(m_max * n_max)),
-            pattern_cones: Vec::with_capacity(2),
+            kept: Vec::with_capacity(KEPT_SOLVERS),
             config,
         })
     }
@@ -709,34 +718,45 @@ impl InverseDynamicsQp {
 
         let m = self.build_constraints(n, nj);
         self.fill_csc(n, m);
-        let same_pattern = self.solver.is_some()
-            && self.pattern_p.0 == self.p_csc.colptr
-            && self.pattern_p.1 == self.p_csc.rowval
-            && self.pattern_a.0 == self.a_csc.colptr
-            && self.pattern_a.1 == self.a_csc.rowval
-            && self.pattern_cones == self.cones;
-        out.fresh_setup = !(cfg.solver_reuse_setup && same_pattern);
-        if !out.fresh_setup {
-            if let Some(solver) = self.solver.as_mut() {
-                // Same sparsity: overwrite the values, keep the ordering and symbolic factor.
-                let update = |e: clarabel::solver::DataUpdateError| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() };
-                solver.update_P(&self.p_csc.nzval).map_err(update)?;
-                solver.update_q(&self.q_vec).map_err(update)?;
-                solver.update_A(&self.a_csc.nzval).map_err(update)?;
-                solver.update_b(&self.b_vec).map_err(update)?;
-            }
+        let kept = if cfg.solver_reuse_setup {
+            self.kept.iter().position(|k| {
+                k.pattern_p.0 == self.p_csc.colptr
+                    && k.pattern_p.1 == self.p_csc.rowval
+                    && k.pattern_a.0 == self.a_csc.colptr
+                    && k.pattern_a.1 == self.a_csc.rowval
+                    && k.pattern_cones == self.cones
+            })
         } else {
-            self.solver = None;
+            None
+        };
+        out.fresh_setup = kept.is_none();
+        if let Some(i) = kept {
+            // Same sparsity: overwrite the values, keep the ordering and symbolic factor.
+            let solver = &mut self.kept[i].solver;
+            let update = |e: clarabel::solver::DataUpdateError| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() };
+            solver.update_P(&self.p_csc.nzval).map_err(update)?;
+            solver.update_q(&self.q_vec).map_err(update)?;
+            solver.update_A(&self.a_csc.nzval).map_err(update)?;
+            solver.update_b(&self.b_vec).map_err(update)?;
+            // Most recently used last: the first is the one to evict.
+            let k = self.kept.remove(i);
+            self.kept.push(k);
+        } else {
             let solver = DefaultSolver::new(&self.p_csc, &self.q_vec, &self.a_csc, &self.b_vec, &self.cones, self.settings.clone())
                 .map_err(|e| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() })?;
-            self.solver = Some(solver);
-            self.pattern_p.0.clone_from(&self.p_csc.colptr);
-            self.pattern_p.1.clone_from(&self.p_csc.rowval);
-            self.pattern_a.0.clone_from(&self.a_csc.colptr);
-            self.pattern_a.1.clone_from(&self.a_csc.rowval);
-            self.pattern_cones.clone_from(&self.cones);
+            if !cfg.solver_reuse_setup || self.kept.len() == KEPT_SOLVERS {
+                if !self.kept.is_empty() {
+                    self.kept.remove(0);
+                }
+            }
+            self.kept.push(KeptSolver {
+                solver,
+                pattern_p: (self.p_csc.colptr.clone(), self.p_csc.rowval.clone()),
+                pattern_a: (self.a_csc.colptr.clone(), self.a_csc.rowval.clone()),
+                pattern_cones: self.cones.clone(),
+            });
         }
-        let Some(solver) = self.solver.as_mut() else {
+        let Some(solver) = self.kept.last_mut().map(|k| &mut k.solver) else {
             return Err(InverseDynamicsQpSolveError::NotSolved { status: QpStatus::Unsolved });
         };
         solver.solve();
@@ -1483,8 +1503,9 @@ mod tests {
             let dtau = (&fresh.out.joint_torques_nm - &kept.out.joint_torques_nm).amax();
             assert!(dq < 1e-9 && dtau < 1e-8, "tick {tick}: qdd differs by {dq}, tau by {dtau}");
         }
-        // Ticks 0, 4 and 8 change the pattern (start, lift-off, touchdown); the rest reuse.
-        assert_eq!(reused_ticks, 9);
+        // Ticks 0 and 4 meet a pattern for the first time (start, lift-off); at the touchdown of
+        // tick 8 the four-foot solver of tick 0 is still kept. The rest reuse.
+        assert_eq!(reused_ticks, 10);
     }
 
     #[test]
