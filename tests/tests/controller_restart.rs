@@ -265,8 +265,31 @@ fn spawn_controller(scope: &mut Scope, config: &Path, log: &str) -> u32 {
     scope.spawn(c)
 }
 
+/// The tests share two cores and pace the simulation by the wall clock: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn after_kill_9_of_the_controller_the_driver_damps_and_a_new_controller_stands_the_robot_up_again() {
+    restart(0.0);
+}
+
+/// As above, with the operator's re-arm later than the new controller's stand-up would take
+/// (2 s): the controller's mode timeline runs while the driver damps and ignores its commands,
+/// so at the re-arm it is in stand, at full gain, with the robot still lying where it sank.
+/// Fails today: the full-gain stand command meets the robot on its knees and throws it (base
+/// tilted 1.4 rad within 0.6 s of a re-arm 3 s late; in the demo, `cairn request rearm` 2 s
+/// after a kill -9 threw the base 0.97 m up and it fell). The controller has to hold its
+/// stand-up (or start it again) until its commands are applied: joint states without `DAMPING`.
+#[test]
+#[ignore = "known failure: a re-arm after the stand-up's duration throws the robot (the controller's stand-up runs on while the driver damps)"]
+fn a_re_arm_after_the_stand_up_duration_still_stands_the_robot_up_without_a_fall() {
+    restart(3.0);
+}
+
+/// kill -9 the standing controller, let the driver damp, start a new controller and re-arm
+/// `rearm_after_s` (simulated) after its first command.
+fn restart(rearm_after_s: f64) {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let started = Instant::now();
     let mut scope = Scope::new("controller-restart");
     let dir = scope.dir.clone();
@@ -360,6 +383,10 @@ fn after_kill_9_of_the_controller_the_driver_damps_and_a_new_controller_stands_t
     watch.until(Duration::from_secs(20), "the new controller's first status", &dir, |w| w.status.is_some_and(|s| s.header.writer_id != first_writer));
     let second_writer = watch.status.unwrap().header.writer_id;
     let first_command_s = watch.now_s();
+    if rearm_after_s > 0.0 {
+        watch.until(Duration::from_secs(60), "the operator's delay before the re-arm", &dir, |w| w.now_s() >= first_command_s + rearm_after_s);
+        assert!(watch.damping.last().copied().unwrap_or(false), "the driver re-armed by itself");
+    }
     // A re-arm needs a current valid command at the driver: repeat until it is honoured.
     let states_at_rearm = watch.damping.len();
     let mut rearms = 0;
@@ -376,7 +403,7 @@ fn after_kill_9_of_the_controller_the_driver_damps_and_a_new_controller_stands_t
     let rearmed_s = watch.now_s();
     let truths_at_rearm = watch.truths.len();
     println!(
-        "new controller: started at {restart_s:.3} s, first status {:.3} s later, re-armed {:.3} s after that ({rearms} request(s))",
+        "new controller: started at {restart_s:.3} s, first status {:.3} s later, re-armed {:.3} s after that ({rearms} request(s); operator delay {rearm_after_s} s)",
         first_command_s - restart_s,
         rearmed_s - first_command_s
     );
