@@ -274,14 +274,11 @@ fn after_kill_9_of_the_controller_the_driver_damps_and_a_new_controller_stands_t
 }
 
 /// As above, with the operator's re-arm later than the new controller's stand-up would take
-/// (2 s): the controller's mode timeline runs while the driver damps and ignores its commands,
-/// so at the re-arm it is in stand, at full gain, with the robot still lying where it sank.
-/// Fails today: the full-gain stand command meets the robot on its knees and throws it (base
-/// tilted 1.4 rad within 0.6 s of a re-arm 3 s late; in the demo, `cairn request rearm` 2 s
-/// after a kill -9 threw the base 0.97 m up and it fell). The controller has to hold its
-/// stand-up (or start it again) until its commands are applied: joint states without `DAMPING`.
+/// (2 s). While every joint state says `DAMPING` the controller holds its stand-up at the start
+/// (from the measured posture, at no gain), so the late re-arm still finds a stand-up beginning
+/// where the robot lies, not a full-gain stand command (which, before the controller held it,
+/// threw the robot: base tilted 1.4 rad within 0.6 s of a re-arm 3 s late).
 #[test]
-#[ignore = "known failure: a re-arm after the stand-up's duration throws the robot (the controller's stand-up runs on while the driver damps)"]
 fn a_re_arm_after_the_stand_up_duration_still_stands_the_robot_up_without_a_fall() {
     restart(3.0);
 }

@@ -26,7 +26,7 @@ use cairn_robots::config::Robot;
 use cairn_robots::jacobian::{compute_joint_jacobians, frame_jacobian};
 use cairn_robots::{Data, Model, ReferenceFrame};
 use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
-use shared_types::{ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, MAX_JOINTS, MAX_STEPS};
+use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, MAX_JOINTS, MAX_STEPS};
 
 use crate::config::ControllerConfig;
 use crate::contact::{contact_sequence, ContactPhase, Step, LEGS};
@@ -455,6 +455,13 @@ impl Controller {
             no_estimate(input.imu, out);
             self.fill_status_basics(out);
             return;
+        }
+        // Every joint damping means the driver is not following this controller (a command
+        // timeout, an e-stop, or not re-armed yet after a restart).
+        let damped = js.status[..self.n].iter().all(|s| s & joint_status::DAMPING != 0);
+        if damped {
+            let q = self.measured_posture();
+            self.modes.motors_not_following(now_s, &q, &self.stance);
         }
         let before = self.modes.mode();
         let blend = self.modes.tick(&self.config.modes, now_s, &mut self.posture_target);

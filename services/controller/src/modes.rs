@@ -119,6 +119,26 @@ impl<const N: usize> ModeMachine<N> {
         self.to = *target;
     }
 
+    /// The motors are not following commands (the driver damps): a posture transition restarts
+    /// from the measured posture `q` at `now_s` (its gains ramp from zero again), and stand or
+    /// walk, whose balance no longer holds, becomes a stand-up from `q`. So when the driver is
+    /// re-armed, however late, the robot rises from where it lies instead of being handed a
+    /// full-gain command for a posture it left long ago. Damp stays damp.
+    pub fn motors_not_following(&mut self, now_s: f64, q: &[f64; N], stance: &[f64; N]) -> Mode {
+        match self.mode {
+            Mode::Damp => {}
+            Mode::StandUp | Mode::SitDown => {
+                let to = self.to;
+                self.begin(now_s, q, &to);
+            }
+            Mode::Stand | Mode::Walk => {
+                self.begin(now_s, q, stance);
+                self.mode = Mode::StandUp;
+            }
+        }
+        self.mode
+    }
+
     /// Advances at `now_s`: writes the joint targets of a transition into `q_target` (left alone
     /// outside transitions, where the whole-body controller sets them) and says how much gain
     /// to apply. A finished stand-up becomes stand; a finished sit-down becomes damp.
@@ -155,6 +175,30 @@ mod tests {
 
     const STANCE: [f64; 3] = [0.0, 0.6, -1.2];
     const SIT: [f64; 3] = [0.0, 1.1, -2.0];
+
+    #[test]
+    fn while_the_motors_do_not_follow_the_stand_up_waits_at_its_start() {
+        let cfg = ModeConfig::default();
+        let lying = [0.0, -0.87, -2.09];
+        let mut m = ModeMachine::<3>::new();
+        m.request(ModeRequest::StandUp, 0.0, &lying, &STANCE, &SIT);
+        // The driver damps for 5 s: the transition keeps restarting from where the robot is.
+        for k in 0..5000 {
+            let t = k as f64 * 1e-3;
+            assert_eq!(m.motors_not_following(t, &lying, &STANCE), Mode::StandUp);
+        }
+        let mut target = [0.0; 3];
+        let b = m.tick(&cfg, 5.001, &mut target);
+        assert!(b.gain_fraction < 0.01 && (target[2] - lying[2]).abs() < 1e-6, "starts again from the posture, at no gain: {b:?} {target:?}");
+        // Standing when the driver damps: stand-up from the sagged posture.
+        let mut standing = ModeMachine::<3>::new();
+        standing.request(ModeRequest::StandUp, 0.0, &STANCE, &STANCE, &SIT);
+        standing.tick(&cfg, 3.0, &mut target);
+        assert_eq!(standing.mode(), Mode::Stand);
+        assert_eq!(standing.motors_not_following(3.1, &lying, &STANCE), Mode::StandUp);
+        let mut damp = ModeMachine::<3>::new();
+        assert_eq!(damp.motors_not_following(0.0, &lying, &STANCE), Mode::Damp);
+    }
 
     #[test]
     fn stand_up_starts_where_the_robot_is_ramps_the_gains_and_ends_standing() {

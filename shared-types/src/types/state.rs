@@ -81,7 +81,8 @@ pub struct ControllerStatus {
     pub step_adjustments: u64,
     /// Iterations of the last QP solve.
     pub qp_iterations: u32,
-    /// Solver status code of the last QP solve (0 solved).
+    /// Solver status code of the last QP solve: 0 not solved this tick, 1 solved, 2 almost
+    /// solved, 3 primal infeasible, 4 dual infeasible, 5 iteration limit, 6 numerical trouble.
     pub qp_status: u32,
     /// Controller mode, [`OperatorModeKind`](crate::OperatorModeKind) code.
     pub mode: u8,
