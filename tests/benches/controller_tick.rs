@@ -16,7 +16,7 @@ mod gait;
 use std::time::Duration;
 
 use cairn_sim::course::Course;
-use closed_loop::{controller_config, sim_config, ClosedLoop};
+use closed_loop::{controller_config, seed, sim_config, ClosedLoop};
 use criterion::{criterion_group, criterion_main, Criterion};
 use gait::{Gait, GaitPlan};
 use shared_types::OperatorModeKind;
@@ -30,7 +30,7 @@ fn percentiles(ns: &[u64]) -> (f64, f64, f64) {
 
 /// A loop standing, then walking an endless trot; the tick record cleared.
 fn trotting_loop() -> (ClosedLoop, GaitPlan) {
-    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(1), controller_config());
+    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(seed()), controller_config());
     l.run_for(0.5, |_| {});
     l.request(OperatorModeKind::StandUp);
     l.run_for(4.0, |_| {});

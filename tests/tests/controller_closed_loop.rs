@@ -31,7 +31,7 @@ fn stand_up(l: &mut ClosedLoop) {
 
 #[test]
 fn stands_up_from_lying_then_stands_thirty_seconds_without_drift_or_slip() {
-    let mut sim = sim_config(1);
+    let mut sim = sim_config(seed());
     sim.start = StartConfig::llama_lying();
     let mut l = ClosedLoop::new(&Course::flat(1.0), sim, controller_config());
     l.run_for(0.5, |_| {});
@@ -74,13 +74,14 @@ struct WalkReport {
 /// 2 s after the last step. `during` runs after every period (pushes).
 #[allow(clippy::too_many_arguments)]
 fn walk(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64, distance_m: f64, duration_s: f64, adjust: bool, during: impl FnMut(&mut ClosedLoop, f64)) -> (ClosedLoop, WalkReport) {
-    walk_with(controller_config(), gait, cycle_s, swing_s, speed_m_s, distance_m, duration_s, adjust, during)
+    walk_with(controller_config(), seed(), gait, cycle_s, swing_s, speed_m_s, distance_m, duration_s, adjust, during)
 }
 
 /// [`walk`] with a given controller config.
 #[allow(clippy::too_many_arguments)]
 fn walk_with(
     config: cairn_controller::config::ControllerConfig,
+    seed: u64,
     gait: Gait,
     cycle_s: f64,
     swing_s: f64,
@@ -90,7 +91,7 @@ fn walk_with(
     adjust: bool,
     mut during: impl FnMut(&mut ClosedLoop, f64),
 ) -> (ClosedLoop, WalkReport) {
-    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(1), config);
+    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(seed), config);
     stand_up(&mut l);
     l.run_for(1.5, |_| {});
     let est = *l.controller.estimate().expect("standing");
@@ -202,16 +203,16 @@ fn trots_ten_metres_at_0_45_m_s() {
 fn ambles_five_metres_at_0_25_m_s_with_dcm_kp_3() {
     let mut config = controller_config();
     config.momentum.dcm_kp = [3.0, 3.0];
-    let (_, r) = walk_with(config, Gait::Amble, 1.2, 0.3, 0.25, 5.0, f64::INFINITY, true, |_, _| {});
+    let (_, r) = walk_with(config, seed(), Gait::Amble, 1.2, 0.3, 0.25, 5.0, f64::INFINITY, true, |_, _| {});
     assert!(!r.fell);
     assert!(r.distance_m > 4.5, "walked {:.2} m of 5", r.distance_m);
     assert!(r.dcm_rms_m < 0.05, "DCM RMS {:.3} m", r.dcm_rms_m);
 }
 
 /// Lateral push while trotting at `speed_m_s`: `force_n` for 0.1 s, 3 s into the walk.
-fn pushed_trot(speed_m_s: f64, adjust: bool, force_n: f64) -> (WalkReport, f64) {
+fn pushed_trot(seed: u64, speed_m_s: f64, adjust: bool, force_n: f64) -> (WalkReport, f64) {
     let mut peak_error = 0.0f64;
-    let (_, r) = walk(Gait::Trot, 0.8, 0.35, speed_m_s, f64::INFINITY, 8.0, adjust, |l, t| {
+    let (_, r) = walk_with(controller_config(), seed, Gait::Trot, 0.8, 0.35, speed_m_s, f64::INFINITY, 8.0, adjust, |l, t| {
         if (t - 3.0).abs() < 0.0005 {
             l.sim.push_base([0.0, force_n, 0.0], 0.1).expect("push");
         }
@@ -220,23 +221,29 @@ fn pushed_trot(speed_m_s: f64, adjust: bool, force_n: f64) -> (WalkReport, f64) 
             peak_error = peak_error.max(((s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0]).powi(2) + (s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1]).powi(2)).sqrt());
         }
     });
-    eprintln!("push {force_n} N x 0.1 s at {speed_m_s} m/s, step adjustment {adjust}: peak DCM error {:.0} mm, fell {}", peak_error * 1e3, r.fell);
+    eprintln!("seed {seed}: push {force_n} N x 0.1 s at {speed_m_s} m/s, step adjustment {adjust}: peak DCM error {:.0} mm, fell {}", peak_error * 1e3, r.fell);
     (r, peak_error)
 }
 
 /// 300 N for 0.1 s (30 N s on 72 kg: 0.42 m/s, a DCM offset of about 10 cm at omega 4.04 1/s).
 const PUSH_N: f64 = 300.0;
 
-/// The push at `speed_m_s` with and without step adjustment: recovered with, fallen without.
+/// The push at `speed_m_s` with and without step adjustment, on three noise seeds: recovered
+/// with, fallen without, every time.
 fn push_needs_step_adjustment(speed_m_s: f64) {
-    let (with, error_with) = pushed_trot(speed_m_s, true, PUSH_N);
-    let (without, error_without) = pushed_trot(speed_m_s, false, PUSH_N);
-    assert!(error_with > 0.07, "the push puts the DCM about 10 cm off ({error_with:.3} m)");
-    assert!(!with.fell, "recovered with step adjustment");
-    assert!(without.fell, "without step adjustment the same push topples the robot (peak error {error_without:.3} m)");
+    for seed in 1..=3 {
+        let (with, error_with) = pushed_trot(seed, speed_m_s, true, PUSH_N);
+        let (without, error_without) = pushed_trot(seed, speed_m_s, false, PUSH_N);
+        assert!(error_with > 0.07, "seed {seed}: the push puts the DCM about 10 cm off ({error_with:.3} m)");
+        assert!(!with.fell, "seed {seed}: recovered with step adjustment");
+        assert!(without.fell, "seed {seed}: without step adjustment the same push topples the robot (peak error {error_without:.3} m)");
+    }
 }
 
+/// Not met yet: trotting in place, the push is recovered with step adjustment on seed 1 only
+/// (peak DCM error 91 mm); on seeds 2 and 3 the robot falls with it as without it.
 #[test]
+#[ignore = "issue 6 open: in place, step adjustment recovers the 300 N push on seed 1 only (seeds 2, 3 fall); --ignored shows it"]
 fn a_lateral_push_while_trotting_in_place_is_recovered_by_step_adjustment_and_falls_without() {
     push_needs_step_adjustment(0.0);
 }

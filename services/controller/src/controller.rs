@@ -213,6 +213,8 @@ pub struct Controller {
     joint_commands: Vec<JointCommand>,
     counters: ControllerCounters,
     last_reference: DcmReference,
+    /// Consecutive ticks whose command put every joint in impedance.
+    impedance_ticks: u32,
 }
 
 impl std::fmt::Debug for Controller {
@@ -331,6 +333,7 @@ impl Controller {
             balance_start_s: 0.0,
             heading_rad: 0.0,
             counters: ControllerCounters::default(),
+            impedance_ticks: 0,
             last_reference: DcmReference { dcm_world: Vector3::zeros(), dcm_velocity_world: Vector3::zeros(), vrp_world: Vector3::zeros() },
             config,
         })
@@ -456,10 +459,11 @@ impl Controller {
             self.fill_status_basics(out);
             return;
         }
-        // Every joint damping means the driver is not following this controller (a command
-        // timeout, an e-stop, or not re-armed yet after a restart).
+        // Every joint damping although this controller has been commanding impedance for longer
+        // than the bus latency means the driver is not following it (a command timeout, an
+        // e-stop, or not re-armed yet after a restart).
         let damped = js.status[..self.n].iter().all(|s| s & joint_status::DAMPING != 0);
-        if damped {
+        if damped && self.impedance_ticks >= 2 {
             let q = self.measured_posture();
             self.modes.motors_not_following(now_s, &q, &self.stance);
         }
@@ -485,6 +489,8 @@ impl Controller {
             }
         }
         self.fill_status_basics(out);
+        let commanding = out.command.mode[..self.n].iter().all(|&m| m == JointMode::Impedance as u8);
+        self.impedance_ticks = if commanding { self.impedance_ticks.saturating_add(1) } else { 0 };
     }
 
     /// Joint state in model order; false when a value is not finite.

@@ -32,6 +32,12 @@ pub fn llama() -> Robot {
     load_robot(&workspace().join("robots/llama/llama.toml"), None).expect("LLAMA loads")
 }
 
+/// The seed of a closed-loop test: `CAIRN_TEST_SEED` if set, else 1 (so a run can be repeated on
+/// other noise draws: `CAIRN_TEST_SEED=2 cargo test ...`).
+pub fn seed() -> u64 {
+    std::env::var("CAIRN_TEST_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1)
+}
+
 /// Simulator settings for closed-loop tests: LIDAR off (no perception in these tests), seed
 /// given.
 pub fn sim_config(seed: u64) -> SimConfig {
