@@ -132,10 +132,10 @@ fn walk_with(
             sq += e[0] * e[0] + e[1] * e[1];
             n += 1;
         }
-        for k in 0..4 {
-            if s.touchdown_error_s[k] != last_td[k] {
-                last_td[k] = s.touchdown_error_s[k];
-                touchdowns.push(s.touchdown_error_s[k]);
+        for (last, &now) in last_td.iter_mut().zip(&s.touchdown_error_s) {
+            if now != *last {
+                *last = now;
+                touchdowns.push(now);
             }
         }
         let t = l.now_s() - t0;

@@ -744,10 +744,8 @@ impl InverseDynamicsQp {
         } else {
             let solver = DefaultSolver::new(&self.p_csc, &self.q_vec, &self.a_csc, &self.b_vec, &self.cones, self.settings.clone())
                 .map_err(|e| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() })?;
-            if !cfg.solver_reuse_setup || self.kept.len() == KEPT_SOLVERS {
-                if !self.kept.is_empty() {
-                    self.kept.remove(0);
-                }
+            if (!cfg.solver_reuse_setup || self.kept.len() == KEPT_SOLVERS) && !self.kept.is_empty() {
+                self.kept.remove(0);
             }
             self.kept.push(KeptSolver {
                 solver,
