@@ -165,6 +165,10 @@ fn walk_with(
                 s.qp_status
             );
         }
+        if std::env::var_os("CAIRN_TRACE_Z").is_some() && l.sim.time_ns().is_multiple_of(20_000_000) {
+            let gt = l.truth();
+            eprintln!("z {t:.2} true feet z {:.3?} c {:?} td {:.3?} base {:.3?}", gt.foot_pos_world_m.map(|f| f[2]), s.contact, s.touchdown_error_s, gt.world_pose_base.position_m);
+        }
         during(&mut l, t);
     }
     let report = WalkReport {
@@ -240,10 +244,22 @@ fn push_needs_step_adjustment(speed_m_s: f64) {
     }
 }
 
-/// Not met yet: trotting in place, the push is recovered with step adjustment on seed 1 only
-/// (peak DCM error 91 mm); on seeds 2 and 3 the robot falls with it as without it.
 #[test]
-#[ignore = "issue 6 open: in place, step adjustment recovers the 300 N push on seed 1 only (seeds 2, 3 fall); --ignored shows it"]
+fn trots_in_place_for_eight_seconds_on_three_seeds() {
+    for seed in 1..=3 {
+        let (l, r) = walk_with(controller_config(), seed, Gait::Trot, 0.8, 0.35, 0.0, f64::INFINITY, 8.0, true, |_, _| {});
+        let drift = l.truth().world_pose_base.position_m;
+        eprintln!("seed {seed}: trot in place: fell {}, DCM RMS {:.1} mm, base at ({:.3}, {:.3}) m", r.fell, r.dcm_rms_m * 1e3, drift[0], drift[1]);
+        assert!(!r.fell, "seed {seed}");
+        assert!(r.dcm_rms_m < 0.03, "seed {seed}: DCM RMS {:.3} m", r.dcm_rms_m);
+    }
+}
+
+/// Not met yet: trotting in place, a lateral push of even 150 N for 0.1 s topples the robot
+/// without step adjustment on every seed, and with it on seeds 2 and 3 (250 N: recovered with it
+/// on seed 2 only). At 0.45 m/s the 300 N push is recovered with step adjustment on all seeds.
+#[test]
+#[ignore = "issue 6 open: in place, pushes topple the robot with step adjustment too on most seeds; --ignored shows it"]
 fn a_lateral_push_while_trotting_in_place_is_recovered_by_step_adjustment_and_falls_without() {
     push_needs_step_adjustment(0.0);
 }

@@ -69,11 +69,16 @@ pub struct BalanceConfig {
     /// anyway (`wait` policy of contact detection included), s: a foot that never finds ground
     /// must not leave the robot on fewer legs for ever. Cairn: 0.5.
     pub max_late_touchdown_s: f64,
+    /// Hold the lift-offs that are due while a foot is late (past its planned touchdown and
+    /// still in the air); the held steps move later whole. Cairn: on (measured in closed loop:
+    /// trotting in place, a late foot and the next pair lifting on the clock left the robot on
+    /// one foot, and it fell).
+    pub hold_lift_off_for_late_feet: bool,
 }
 
 impl Default for BalanceConfig {
     fn default() -> Self {
-        Self { final_stance_s: 1.0, step_adjustment: true, max_late_touchdown_s: 0.5 }
+        Self { final_stance_s: 1.0, step_adjustment: true, max_late_touchdown_s: 0.5, hold_lift_off_for_late_feet: true }
     }
 }
 

@@ -53,6 +53,11 @@ pub struct ContactDetectionConfig {
     /// measured in closed loop it saves a trot pushed at speed (a dragged foot is never still)
     /// but loses the same push trotting in place.
     pub land_late_on_force: bool,
+    /// Past the planned touchdown, let the kinematic switch alone land the foot. Default on:
+    /// measured in closed loop, a swing foot that had landed with too little sensed force (its
+    /// own feed-forward pushing it down hides the contact from the force switch) stayed "in
+    /// swing", the swing task drove it into the ground and threw the robot.
+    pub land_late_when_still: bool,
 }
 
 impl Default for ContactDetectionConfig {
@@ -67,6 +72,7 @@ impl Default for ContactDetectionConfig {
             late_timeout_s: 0.1,
             late_policy: LateTouchdownPolicy::Wait,
             land_late_on_force: false,
+            land_late_when_still: true,
         }
     }
 }
@@ -156,7 +162,7 @@ impl ContactDetector {
             // that lands while the body is thrown sideways (a push) is dragged, never still, and
             // waiting for stillness left the robot with no foot down.
             let late = now_s >= land;
-            let detected = past_ignore && force_closed && (still || (late && config.land_late_on_force));
+            let detected = past_ignore && ((force_closed && (still || (late && config.land_late_on_force))) || (late && still && config.land_late_when_still));
             let assumed = !detected && config.late_policy == LateTouchdownPolicy::AssumeContact && now_s >= land + config.late_timeout_s;
             if detected || assumed {
                 self.in_contact[leg] = true;
@@ -215,11 +221,13 @@ mod tests {
     fn a_late_foot_waits_or_is_assumed_down_as_the_policy_says() {
         let mut d = ContactDetector { in_contact: [false, true, true, true] };
         let mut td = [None; LEGS];
+        // The foot keeps reaching down (not still) and feels nothing.
+        let reaching = [obs(0.0, Vector3::new(0.0, 0.0, -0.1 - 1e-3), Some((1.0, 1.4))), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None)];
         let wait = ContactDetectionConfig::default();
-        assert_eq!(d.update(&wait, 1.6, &still(0.0, Some((1.0, 1.4))), &mut td), 0, "waits past the timeout");
+        assert_eq!(d.update(&wait, 1.6, &reaching, &mut td), 0, "waits past the timeout");
         let assume = ContactDetectionConfig { late_policy: LateTouchdownPolicy::AssumeContact, ..Default::default() };
-        assert_eq!(d.update(&assume, 1.45, &still(0.0, Some((1.0, 1.4))), &mut td), 0, "within the timeout");
-        assert_eq!(d.update(&assume, 1.6, &still(0.0, Some((1.0, 1.4))), &mut td), 1);
+        assert_eq!(d.update(&assume, 1.45, &reaching, &mut td), 0, "within the timeout");
+        assert_eq!(d.update(&assume, 1.6, &reaching, &mut td), 1);
         let t = td[0].unwrap();
         assert!(t.assumed && (t.error_s - 0.2).abs() < 1e-12);
     }
@@ -232,5 +240,18 @@ mod tests {
         let dragged = [obs(80.0, Vector3::new(0.6, 0.0, 0.0), Some((1.0, 1.4))), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None)];
         assert_eq!(d.update(&cfg, 1.35, &dragged, &mut td), 0, "before the plan's touchdown a moving foot is not down");
         assert_eq!(d.update(&cfg, 1.41, &dragged, &mut td), 1);
+    }
+
+    #[test]
+    fn after_the_planned_touchdown_a_still_foot_lands_without_force() {
+        let cfg = ContactDetectionConfig::default();
+        let mut d = ContactDetector { in_contact: [false, true, true, true] };
+        let mut td = [None; LEGS];
+        let resting = still(10.0, Some((1.0, 1.4)));
+        assert_eq!(d.update(&cfg, 1.35, &resting, &mut td), 0, "before the plan's touchdown the force switch is needed");
+        assert_eq!(d.update(&cfg, 1.41, &resting, &mut td), 1, "after it, a foot that stopped has landed");
+        let off = ContactDetectionConfig { land_late_when_still: false, ..cfg };
+        let mut d = ContactDetector { in_contact: [false, true, true, true] };
+        assert_eq!(d.update(&off, 1.41, &resting, &mut td), 0);
     }
 }

@@ -627,6 +627,22 @@ impl Controller {
                     }
                 }
             }
+            // A foot past its touchdown time still in the air holds every lift-off that is due:
+            // lifting on the clock would leave the robot on one or no foot. The held steps move
+            // later whole, keeping their swing durations.
+            let late = self.config.balance.hold_lift_off_for_late_feet && self.legs.iter().any(|l| l.swing.is_some_and(|sw| now_s > sw.touchdown_s));
+            if late {
+                for leg in &self.legs {
+                    if let (None, Some(k)) = (leg.swing, leg.next) {
+                        let step = &mut self.plan[k].step;
+                        if step.start_s <= now_s + dt {
+                            let delay = now_s + dt - step.start_s;
+                            step.start_s += delay;
+                            step.end_s += delay;
+                        }
+                    }
+                }
+            }
         }
         let mut obs = [FootObservation { virtual_force_z_n: 0.0, velocity_world_m_s: Vector3::zeros(), planned_swing_s: None }; LEGS];
         for leg in 0..LEGS {
