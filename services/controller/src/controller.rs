@@ -196,7 +196,6 @@ pub struct Controller {
     waypoints: Vec<(f64, f64, Vector3<f64>)>,
     sequence: Vec<Step>,
     plan: Vec<PlanStep>,
-    plan_id: Option<u64>,
     plan_allows_adjustment: bool,
     legs: [Leg; LEGS],
     balance_start_s: f64,
@@ -212,7 +211,6 @@ pub struct Controller {
     jacobian: DMatrix<f64>,
     joint_commands: Vec<JointCommand>,
     counters: ControllerCounters,
-    last_reference: DcmReference,
     /// Consecutive ticks whose command put every joint in impedance.
     impedance_ticks: u32,
 }
@@ -327,14 +325,12 @@ impl Controller {
             waypoints: Vec::with_capacity(phase_capacity),
             sequence: Vec::with_capacity(MAX_STEPS + LEGS),
             plan: Vec::with_capacity(MAX_STEPS),
-            plan_id: None,
             plan_allows_adjustment: false,
             legs: [Leg::default(); LEGS],
             balance_start_s: 0.0,
             heading_rad: 0.0,
             counters: ControllerCounters::default(),
             impedance_ticks: 0,
-            last_reference: DcmReference { dcm_world: Vector3::zeros(), dcm_velocity_world: Vector3::zeros(), vrp_world: Vector3::zeros() },
             config,
         })
     }
@@ -416,7 +412,6 @@ impl Controller {
         contact_sequence(now_ns as f64 * 1e-9, &[Vector3::zeros(); LEGS], &self.sequence, &mut self.phases)?;
         self.plan.clear();
         self.plan.extend_from_slice(&steps[..n]);
-        self.plan_id = Some(plan.plan_id);
         self.plan_allows_adjustment = plan.step_adjustment != 0;
         let now_s = now_ns as f64 * 1e-9;
         for (leg_index, leg) in self.legs.iter_mut().enumerate() {
@@ -517,7 +512,6 @@ impl Controller {
         let [x, y, z, w] = imu.orientation_world_xyzw;
         self.heading_rad = yaw_of(&UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)));
         self.plan.clear();
-        self.plan_id = None;
     }
 
     fn damp_command(&self, c: &mut JointCommandSample) {
@@ -719,7 +713,6 @@ impl Controller {
         let dcm = com + vcom / omega;
         // The DCM plan from now.
         let reference = self.plan_dcm(now_s, &est);
-        self.last_reference = reference;
         // Support height: the mean of the feet in contact (all feet when none is).
         let stance = contacts.iter().filter(|&&c| c).count();
         let support_z = if stance > 0 {
