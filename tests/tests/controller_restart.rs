@@ -422,7 +422,10 @@ fn restart(rearm_after_s: f64) {
     // A robot that collapsed while damped still rests on its shins or knees when the new
     // controller takes over; once clear of the ground, nothing but the feet may touch again.
     let [(any_clear, any_again), (thigh_clear, thigh_again)] = contacts_after_clearing(recovery);
-    let sunk = recovery.iter().find(|t| t.z_m < DOWN_HEIGHT_M || t.tilt_rad > DOWN_TILT_RAD);
+    // Down: below 0.3 m, or (after a long damping, which may leave the robot lower than that
+    // before the re-arm) more than 2 cm below where it lay at the re-arm; or tilted over.
+    let floor_m = DOWN_HEIGHT_M.min(recovery[0].z_m - 0.02);
+    let sunk = recovery.iter().find(|t| t.z_m < floor_m || t.tilt_rad > DOWN_TILT_RAD);
     let since_rearm = |i: Option<usize>| i.map_or("never".to_string(), |i| format!("{:.3} s", recovery[i].t_s - rearmed_s));
     println!(
         "stood again {:.3} s simulated after the re-arm ({:.3} s after the kill): base {:.4} m, status mode {}",
