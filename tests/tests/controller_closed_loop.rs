@@ -259,3 +259,8 @@ fn trots_in_place_for_eight_seconds_on_three_seeds() {
 fn a_lateral_push_while_trotting_at_0_45_m_s_is_recovered_by_step_adjustment_and_falls_without() {
     push_needs_step_adjustment(0.45);
 }
+
+#[test]
+fn a_lateral_push_while_trotting_in_place_is_recovered_by_step_adjustment_and_falls_without() {
+    push_needs_step_adjustment(0.0);
+}

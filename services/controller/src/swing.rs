@@ -5,8 +5,10 @@
 //! target at rest at touchdown. Vertically two legs: up to an apex `step_height_m` above the
 //! higher of lift-off and touchdown, reached at mid-swing with zero vertical speed, then down to
 //! the target arriving at `touchdown_speed_m_s` (a gentle downward speed makes the landing, and
-//! its detection, happen even when the ground is a little lower than planned). Each tick gives
-//! the desired position, velocity and acceleration the whole-body QP tracks.
+//! its detection, happen even when the ground is a little lower than planned). Past the
+//! touchdown time a foot still in the air holds its horizontal position and keeps descending at
+//! touchdown speed. Each tick gives the desired position, velocity and acceleration the
+//! whole-body QP tracks.
 
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -63,6 +65,13 @@ pub fn swing_step(
     now_s: f64,
     dt_s: f64,
 ) -> FootState {
+    if now_s + dt_s > touchdown_s {
+        // Late: the ground is lower than planned. Keep the foot where it is horizontally and keep
+        // lowering it at touchdown speed until contact is detected. Re-aiming at the target over
+        // the last millisecond would make the reference jump (the QP then throws the leg).
+        let v = Vector3::new(0.0, 0.0, -config.touchdown_speed_m_s);
+        return FootState { position_world_m: current.position_world_m + v * dt_s, velocity_world_m_s: v, acceleration_world_m_s2: Vector3::zeros() };
+    }
     let remaining = (touchdown_s - now_s).max(1e-3);
     let t = dt_s.min(remaining);
     let mut p = Vector3::zeros();
@@ -115,6 +124,24 @@ mod tests {
         assert!((last.position_world_m - target).norm() < 1e-9, "{}", last.position_world_m);
         assert!((last.velocity_world_m_s.z + 0.1).abs() < 1e-9 && last.velocity_world_m_s.xy().norm() < 1e-9);
         assert!((apex - 0.18).abs() < 1e-3, "apex {apex}");
+    }
+
+    #[test]
+    fn a_late_foot_holds_its_place_and_keeps_descending_at_touchdown_speed() {
+        let cfg = SwingConfig::default();
+        let start = Vector3::zeros();
+        let landed = FootState { position_world_m: Vector3::new(0.3, 0.0, 0.0), velocity_world_m_s: Vector3::new(0.0, 0.0, -0.1), acceleration_world_m_s2: Vector3::zeros() };
+        // The target has moved 5 cm since: a late foot must not be re-aimed at it.
+        let moved = Vector3::new(0.3, 0.05, 0.0);
+        let mut s = landed;
+        for k in 0..50 {
+            let now = 0.4 + k as f64 * 0.001;
+            let next = swing_step(&cfg, &s, &start, &moved, 0.0, 0.4, now, 0.001);
+            assert!((next.position_world_m.xy() - landed.position_world_m.xy()).norm() < 1e-12, "held horizontally");
+            assert!((next.position_world_m.z - (s.position_world_m.z - 1e-4)).abs() < 1e-12, "descends 0.1 m/s");
+            assert!(next.acceleration_world_m_s2.norm() == 0.0);
+            s = next;
+        }
     }
 
     #[test]
