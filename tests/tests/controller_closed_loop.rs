@@ -200,14 +200,9 @@ fn trots_ten_metres_at_0_45_m_s() {
     assert!(r.dcm_rms_m < 0.05, "DCM RMS {:.3} m", r.dcm_rms_m);
 }
 
-/// The amble needs the stiffer DCM feedback: with the default `momentum.dcm_kp` 2 it falls after
-/// about 4 m of 5 (the robot lags its plan by up to 10 cm in the four-foot phases); the default
-/// stays 2 because with 3 step adjustment no longer helps against the pushes below.
 #[test]
-fn ambles_five_metres_at_0_25_m_s_with_dcm_kp_3() {
-    let mut config = controller_config();
-    config.momentum.dcm_kp = [3.0, 3.0];
-    let (_, r) = walk_with(config, seed(), Gait::Amble, 1.2, 0.3, 0.25, 5.0, f64::INFINITY, true, |_, _| {});
+fn ambles_five_metres_at_0_25_m_s() {
+    let (_, r) = walk(Gait::Amble, 1.2, 0.3, 0.25, 5.0, f64::INFINITY, true, |_, _| {});
     assert!(!r.fell);
     assert!(r.distance_m > 4.5, "walked {:.2} m of 5", r.distance_m);
     assert!(r.dcm_rms_m < 0.05, "DCM RMS {:.3} m", r.dcm_rms_m);

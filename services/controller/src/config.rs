@@ -237,6 +237,8 @@ impl ValidateConfig for ControllerConfig {
         positive("estimator.position_time_constant_s", self.estimator.position_time_constant_s)?;
         positive("estimator.gravity_m_s2", self.estimator.gravity_m_s2)?;
         non_negative("estimator.anchor_settle_s", self.estimator.anchor_settle_s)?;
+        unit("estimator.plan_height_weight", self.estimator.plan_height_weight)?;
+        positive("estimator.velocity_load_floor_n", self.estimator.velocity_load_floor_n)?;
         let c = &self.contact_detection;
         non_negative("contact_detection.force_threshold_n", c.force_threshold_n)?;
         if !(c.force_certain_n.is_finite() && c.force_certain_n >= c.force_threshold_n) {

@@ -154,6 +154,9 @@ struct Leg {
     planned_foothold: Vector3<f64>,
     adjusted_foothold: Vector3<f64>,
     touchdown_error_s: f64,
+    /// The planned height of the foothold this foot stands on, when it landed from a planned
+    /// step (for the estimator's anchor).
+    stance_planned_height_m: Option<f64>,
 }
 
 impl Default for Leg {
@@ -165,6 +168,7 @@ impl Default for Leg {
             planned_foothold: Vector3::zeros(),
             adjusted_foothold: Vector3::zeros(),
             touchdown_error_s: 0.0,
+            stance_planned_height_m: None,
         }
     }
 }
@@ -672,6 +676,8 @@ impl Controller {
             q_joints: &self.q_joints,
             qd_joints: &self.qd_joints,
             contact: contacts,
+            planned_height_m: std::array::from_fn(|l| self.legs[l].stance_planned_height_m),
+            foot_force_z_n: std::array::from_fn(|l| forces[l].z),
         };
         let est = match self.estimator.update(&self.model, &self.config.estimator, dt, &est_in) {
             Ok(s) => s,
@@ -683,6 +689,7 @@ impl Controller {
             if touchdowns[leg].is_some() {
                 if let Some(sw) = self.legs[leg].swing.take() {
                     self.legs[leg].touchdown_error_s = now_s - sw.planned.step.end_s;
+                    self.legs[leg].stance_planned_height_m = Some(sw.planned.step.touchdown_world.z);
                     self.legs[leg].normal = sw.planned.normal;
                     self.counters.touchdowns += 1;
                 }
@@ -700,6 +707,7 @@ impl Controller {
                         adjuster: StepAdjuster::default(),
                     });
                     self.legs[leg].planned_foothold = planned.step.touchdown_world;
+                    self.legs[leg].stance_planned_height_m = None;
                     self.legs[leg].next = self.next_step_of(leg, k);
                 }
             }

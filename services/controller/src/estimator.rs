@@ -7,8 +7,21 @@
 //! the foot's velocity relative to the base (`omega x r + R J qd`); and each stance foot keeps
 //! the world position it touched down at (its anchor), so the base sits at the anchor minus the
 //! foot's offset. The filter gains are first-order time constants: the kinematics dominate at
-//! low frequency, the IMU through impacts. Leg order is by quadrant; feet are the robot config's
+//! low frequency, the IMU through impacts. The stance feet's velocities are averaged weighted by
+//! the load each bears: measured in closed loop, feet weighted equally put 0.1 m/s errors into
+//! the estimate at every touchdown and lift-off of a pushed trot (a landing foot still moves,
+//! a lifting one already does), about 3 cm of DCM error each time. Leg order is by quadrant; feet are the robot config's
 //! foot frames in that order.
+//!
+//! Leg odometry alone drifts vertically: a foot is anchored while it still compresses under
+//! the load it takes on (a few millimetres on LLAMA's feet in the simulator), and each new
+//! anchor is measured through the previous ones, so the error adds up step after step (the
+//! estimated ground climbed 2 cm per 6 s of ambling, and the touchdowns came 50 ms early
+//! against the plan). When a foot lands from a planned step, its anchor's height is therefore
+//! pulled towards the height the plan gave for that foothold (`plan_height_weight`): the plan's
+//! terrain is an absolute height reference, odometry only a relative one. Horizontally the
+//! anchors stay pure odometry: step adjustment moves feet off their planned positions on
+//! purpose.
 
 use cairn_robots::forward_kinematics::{forward_kinematics_velocity, update_frame_placements};
 use cairn_robots::jacobian::frame_velocity;
@@ -33,11 +46,23 @@ pub struct EstimatorConfig {
     /// still moves down a few millimetres (touchdown speed, compliance); anchoring at the first
     /// instant would stack those millimetres step after step.
     pub anchor_settle_s: f64,
+    /// Weight of the plan's foothold height in a new anchor's height, 0 to 1 (0: odometry only,
+    /// 1: the plan's height). Cairn: 1. Measured in closed loop (tests/tests/
+    /// controller_closed_loop.rs): with 0 the amble at 0.25 m/s fell after 3.2-3.7 m; 0.2, 0.5
+    /// and 1 all walk it (DCM RMS 22, 14 and 13 mm) and all recover the lateral pushes, with
+    /// 1 giving the same peak DCM error on every seed. A weight `w` bounds the drift at
+    /// `(1 - w) / w` times the per-step error instead of letting it grow; a foothold whose
+    /// planned height is wrong by `e` moves the estimate by `w e` divided among the stance feet,
+    /// so on terrain mapped less well than the simulator's a smaller weight may serve better.
+    pub plan_height_weight: f64,
+    /// Least weight a stance foot's velocity gets, in newtons of load, N. Cairn: 1: feet that
+    /// bear nothing still count, equally, when none bears anything.
+    pub velocity_load_floor_n: f64,
 }
 
 impl Default for EstimatorConfig {
     fn default() -> Self {
-        Self { velocity_time_constant_s: 0.02, position_time_constant_s: 0.1, gravity_m_s2: 9.81, anchor_settle_s: 0.05 }
+        Self { velocity_time_constant_s: 0.02, position_time_constant_s: 0.1, gravity_m_s2: 9.81, anchor_settle_s: 0.05, plan_height_weight: 1.0, velocity_load_floor_n: 1.0 }
     }
 }
 
@@ -56,6 +81,11 @@ pub struct EstimatorInput<'a> {
     pub qd_joints: &'a [f64],
     /// Which feet are in contact (from contact detection).
     pub contact: [bool; LEGS],
+    /// The planned height of each stance foot's foothold, world z, m, when the foot landed from
+    /// a planned step (`None`: no plan for it, e.g. the feet it stood up on).
+    pub planned_height_m: [Option<f64>; LEGS],
+    /// Vertical force each foot bears, world z, from the sensed joint torques, N.
+    pub foot_force_z_n: [f64; LEGS],
 }
 
 /// The estimate.
@@ -83,6 +113,9 @@ pub enum EstimatorUpdateError {
     #[error("IMU orientation {0:?} is not a unit quaternion")]
     BadOrientation([f64; 4]),
 }
+
+/// One vector per foot, by quadrant.
+type PerFoot = [Vector3<f64>; LEGS];
 
 /// A running sum of vectors and their count.
 #[derive(Debug, Clone, Copy, Default)]
@@ -134,7 +167,7 @@ impl Estimator {
 
     /// Foot offsets from the base and their velocities relative to it (world axes) at the
     /// measured joint state; the base placed at the origin.
-    fn legs(&mut self, model: &Model, orientation: &UnitQuaternion<f64>, i: &EstimatorInput) -> Result<([Vector3<f64>; LEGS], [Vector3<f64>; LEGS]), DynamicsInputError> {
+    fn legs(&mut self, model: &Model, orientation: &UnitQuaternion<f64>, i: &EstimatorInput) -> Result<(PerFoot, PerFoot), DynamicsInputError> {
         let qv = orientation.quaternion().coords; // x, y, z, w
         self.q[..3].fill(0.0);
         self.q[3..7].copy_from_slice(&[qv.x, qv.y, qv.z, qv.w]);
@@ -206,7 +239,11 @@ impl Estimator {
                 self.anchors[leg] = None;
                 self.anchor_age_s[leg] = 0.0;
             } else if self.anchors[leg].is_none() || (held.count > 0 && self.anchor_age_s[leg] < config.anchor_settle_s) {
-                self.anchors[leg] = Some(through + r[leg]);
+                let mut anchor = through + r[leg];
+                if let Some(z) = i.planned_height_m[leg] {
+                    anchor.z += (z - anchor.z) * config.plan_height_weight;
+                }
+                self.anchors[leg] = Some(anchor);
                 self.anchor_age_s[leg] += dt_s;
             } else {
                 self.anchor_age_s[leg] += dt_s;
@@ -214,7 +251,15 @@ impl Estimator {
         }
         if stance > 0 {
             let gain = |tau: f64| 1.0 - (-dt_s / tau.max(1e-9)).exp();
-            let v_kin = (0..LEGS).filter(|&l| i.contact[l]).map(|l| -rd[l]).sum::<Vector3<f64>>() / stance as f64;
+            // Weighted by load: a foot that has just landed (still moving down, settling) or is
+            // about to lift (unloading, starting to move) bears little of the weight.
+            let (mut v_kin, mut total) = (Vector3::zeros(), 0.0);
+            for l in (0..LEGS).filter(|&l| i.contact[l]) {
+                let w = i.foot_force_z_n[l].max(config.velocity_load_floor_n);
+                v_kin -= rd[l] * w;
+                total += w;
+            }
+            let v_kin = v_kin / total;
             s.base_velocity_world_m_s += (v_kin - s.base_velocity_world_m_s) * gain(config.velocity_time_constant_s);
             let p_kin = (0..LEGS).filter_map(|l| self.anchors[l].map(|a| a - r[l])).sum::<Vector3<f64>>() / stance as f64;
             s.base_position_world_m += (p_kin - s.base_position_world_m) * gain(config.position_time_constant_s);
@@ -253,6 +298,8 @@ mod tests {
             q_joints: q,
             qd_joints: qd,
             contact: [true; LEGS],
+            planned_height_m: [None; LEGS],
+            foot_force_z_n: [200.0; LEGS],
         }
     }
 
@@ -302,6 +349,48 @@ mod tests {
         let (_, rd) = e.legs(&robot.model, &UnitQuaternion::identity(), &input(&q, &qd, Vector3::zeros())).unwrap();
         let expected = -(rd.iter().sum::<Vector3<f64>>() / 4.0);
         assert!(expected.norm() > 0.05, "the test moves the feet: {expected}");
+        assert!((s.base_velocity_world_m_s - expected).norm() < 1e-3, "{} vs {expected}", s.base_velocity_world_m_s);
+    }
+
+    #[test]
+    fn a_foot_landing_from_a_planned_step_is_anchored_part_way_to_the_planned_height() {
+        let (robot, q) = llama();
+        let qd = vec![0.0; q.len()];
+        let run = |weight: f64| {
+            let cfg = EstimatorConfig { plan_height_weight: weight, ..EstimatorConfig::default() };
+            let mut e = Estimator::new(&robot.model, feet(&robot));
+            let mut i = input(&q, &qd, Vector3::new(0.0, 0.0, 9.81));
+            i.contact = [true, true, true, false];
+            for _ in 0..500 {
+                e.update(&robot.model, &cfg, 0.001, &i).unwrap();
+            }
+            // Foot 3 lands where the plan put the ground 1 cm higher than odometry finds it.
+            i.contact = [true; LEGS];
+            i.planned_height_m[3] = Some(0.01);
+            (0..2000).map(|_| e.update(&robot.model, &cfg, 0.001, &i).unwrap()).last().unwrap()
+        };
+        let odometry = run(0.0);
+        let half = run(0.5);
+        // The anchor moves 5 mm up; the base, anchored by four feet, a quarter of that.
+        let shift = half.base_position_world_m.z - odometry.base_position_world_m.z;
+        assert!((shift - 0.00125).abs() < 1e-4, "base moved {shift} m");
+        assert!((half.base_position_world_m.xy() - odometry.base_position_world_m.xy()).norm() < 1e-9, "only the height");
+    }
+
+    #[test]
+    fn a_foot_bearing_no_load_does_not_move_the_velocity_estimate() {
+        // Foot 3's leg moves while the other three carry the robot: its kinematic velocity is
+        // not the base's (it is lifting off, or still settling).
+        let (robot, q) = llama();
+        let qd: Vec<f64> = robot.model.joint_names().iter().map(|n| if *n == "hr_hip_pitch" { 1.0 } else { 0.0 }).collect();
+        let cfg = EstimatorConfig::default();
+        let mut e = Estimator::new(&robot.model, feet(&robot));
+        let mut i = input(&q, &qd, Vector3::new(0.0, 0.0, 9.81));
+        i.foot_force_z_n = [240.0, 240.0, 240.0, 0.0];
+        let s = (0..200).map(|_| e.update(&robot.model, &cfg, 0.001, &i).unwrap()).last().unwrap();
+        let (_, rd) = e.legs(&robot.model, &UnitQuaternion::identity(), &i).unwrap();
+        assert!(rd[3].norm() > 0.3, "the test moves foot 3: {}", rd[3]);
+        let expected = -rd[3] / 721.0;
         assert!((s.base_velocity_world_m_s - expected).norm() < 1e-3, "{} vs {expected}", s.base_velocity_world_m_s);
     }
 

@@ -150,8 +150,8 @@ impl<const N: usize> ModeMachine<N> {
                 let t = now_s - self.start_s;
                 let s = if config.transition_duration_s > 0.0 { t / config.transition_duration_s } else { 1.0 };
                 let p = min_jerk(s);
-                for i in 0..N {
-                    q_target[i] = self.from[i] + (self.to[i] - self.from[i]) * p;
+                for ((q, from), to) in q_target.iter_mut().zip(&self.from).zip(&self.to) {
+                    *q = from + (to - from) * p;
                 }
                 let gain = if config.gain_ramp_s > 0.0 { (t / config.gain_ramp_s).clamp(0.0, 1.0) } else { 1.0 };
                 if s >= 1.0 {
