@@ -49,6 +49,7 @@ fn trotting_loop() -> (ClosedLoop, GaitPlan) {
         duration_s: f64::INFINITY,
         feet_world: est.foot_position_world_m,
         step_adjustment: true,
+        region_per_leg: false,
     };
     l.send_plan(&plan.window(1, l.now_s()));
     l.tick_ns.clear();

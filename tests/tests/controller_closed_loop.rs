@@ -10,7 +10,8 @@ use cairn_sim::config::StartConfig;
 use cairn_sim::course::Course;
 use common::closed_loop::*;
 use common::gait::{Gait, GaitPlan};
-use shared_types::OperatorModeKind;
+use nalgebra::Vector3;
+use shared_types::{OperatorModeKind, PlanarRegions, Pose};
 
 fn base(l: &ClosedLoop) -> [f64; 3] {
     l.truth().world_pose_base.position_m
@@ -74,10 +75,11 @@ struct WalkReport {
 /// 2 s after the last step. `during` runs after every period (pushes).
 #[allow(clippy::too_many_arguments)]
 fn walk(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64, distance_m: f64, duration_s: f64, adjust: bool, during: impl FnMut(&mut ClosedLoop, f64)) -> (ClosedLoop, WalkReport) {
-    walk_with(controller_config(), seed(), gait, cycle_s, swing_s, speed_m_s, distance_m, duration_s, adjust, during)
+    walk_with(controller_config(), seed(), gait, cycle_s, swing_s, speed_m_s, distance_m, duration_s, adjust, |_, _| {}, during)
 }
 
-/// [`walk`] with a given controller config.
+/// [`walk`] with a given controller config; `setup` may change the plan and the loop before
+/// the first plan is sent.
 #[allow(clippy::too_many_arguments)]
 fn walk_with(
     config: cairn_controller::config::ControllerConfig,
@@ -89,6 +91,7 @@ fn walk_with(
     distance_m: f64,
     duration_s: f64,
     adjust: bool,
+    setup: impl FnOnce(&mut ClosedLoop, &mut GaitPlan),
     mut during: impl FnMut(&mut ClosedLoop, f64),
 ) -> (ClosedLoop, WalkReport) {
     let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(seed), config);
@@ -96,7 +99,7 @@ fn walk_with(
     l.run_for(1.5, |_| {});
     let est = *l.controller.estimate().expect("standing");
     l.request(OperatorModeKind::Walk);
-    let plan = GaitPlan {
+    let mut plan = GaitPlan {
         gait,
         cycle_s,
         swing_s,
@@ -107,7 +110,9 @@ fn walk_with(
         duration_s,
         feet_world: est.foot_position_world_m,
         step_adjustment: adjust,
+        region_per_leg: false,
     };
+    setup(&mut l, &mut plan);
     let t0 = plan.start_s;
     let end_s = plan.steps().last().map_or(t0, |s| s.2) + 2.0;
     let mut id = 1;
@@ -210,8 +215,22 @@ fn ambles_five_metres_at_0_25_m_s() {
 
 /// Lateral push while trotting at `speed_m_s`: `force_n` for 0.1 s, 3 s into the walk.
 fn pushed_trot(seed: u64, speed_m_s: f64, adjust: bool, force_n: f64) -> (WalkReport, f64) {
+    let (_, r, peak_error) = pushed_trot_with(seed, speed_m_s, adjust, force_n, |_, _| {}, |_| {});
+    (r, peak_error)
+}
+
+/// [`pushed_trot`] with a `setup` for [`walk_with`] and a check run after every period.
+fn pushed_trot_with(
+    seed: u64,
+    speed_m_s: f64,
+    adjust: bool,
+    force_n: f64,
+    setup: impl FnOnce(&mut ClosedLoop, &mut GaitPlan),
+    mut check: impl FnMut(&ClosedLoop),
+) -> (ClosedLoop, WalkReport, f64) {
     let mut peak_error = 0.0f64;
-    let (_, r) = walk_with(controller_config(), seed, Gait::Trot, 0.8, 0.35, speed_m_s, f64::INFINITY, 8.0, adjust, |l, t| {
+    let (l, r) = walk_with(controller_config(), seed, Gait::Trot, 0.8, 0.35, speed_m_s, f64::INFINITY, 8.0, adjust, setup, |l, t| {
+        check(l);
         if (t - 3.0).abs() < 0.0005 {
             l.sim.push_base([0.0, force_n, 0.0], 0.1).expect("push");
         }
@@ -221,7 +240,7 @@ fn pushed_trot(seed: u64, speed_m_s: f64, adjust: bool, force_n: f64) -> (WalkRe
         }
     });
     eprintln!("seed {seed}: push {force_n} N x 0.1 s at {speed_m_s} m/s, step adjustment {adjust}: peak DCM error {:.0} mm, fell {}", peak_error * 1e3, r.fell);
-    (r, peak_error)
+    (l, r, peak_error)
 }
 
 /// 300 N for 0.1 s (30 N s on 72 kg: 0.42 m/s, a DCM offset of about 10 cm at omega 4.04 1/s).
@@ -242,7 +261,7 @@ fn push_needs_step_adjustment(speed_m_s: f64) {
 #[test]
 fn trots_in_place_for_eight_seconds_on_three_seeds() {
     for seed in 1..=3 {
-        let (l, r) = walk_with(controller_config(), seed, Gait::Trot, 0.8, 0.35, 0.0, f64::INFINITY, 8.0, true, |_, _| {});
+        let (l, r) = walk_with(controller_config(), seed, Gait::Trot, 0.8, 0.35, 0.0, f64::INFINITY, 8.0, true, |_, _| {}, |_, _| {});
         let drift = l.truth().world_pose_base.position_m;
         eprintln!("seed {seed}: trot in place: fell {}, DCM RMS {:.1} mm, base at ({:.3}, {:.3}) m", r.fell, r.dcm_rms_m * 1e3, drift[0], drift[1]);
         assert!(!r.fell, "seed {seed}");
@@ -258,4 +277,57 @@ fn a_lateral_push_while_trotting_at_0_45_m_s_is_recovered_by_step_adjustment_and
 #[test]
 fn a_lateral_push_while_trotting_in_place_is_recovered_by_step_adjustment_and_falls_without() {
     push_needs_step_adjustment(0.0);
+}
+
+/// Planar regions for a plan made with `region_per_leg`: region `l` a flat square of half-width
+/// `half_m` centred on foot `l`.
+fn squares_around(feet_world: &[Vector3<f64>; 4], half_m: f64) -> Box<PlanarRegions> {
+    let mut regions: Box<PlanarRegions> = bytemuck::zeroed_box();
+    for (leg, foot) in feet_world.iter().enumerate() {
+        let r = &mut regions.regions[leg];
+        r.id = leg as u32;
+        r.world_pose_region = Pose { position_m: [foot.x, foot.y, foot.z], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        r.polygon_count = 1;
+        let h = half_m as f32;
+        r.polygons[0].len = 4;
+        r.polygons[0].vertices_region_m[..4].copy_from_slice(&[[-h, -h], [h, -h], [h, h], [-h, h]]);
+    }
+    regions.len = 4;
+    regions
+}
+
+/// The largest distance (per axis) of an adjusted touchdown from its planned one during the
+/// in-place push, with each leg's steps on a 5 cm square region around where it stands when
+/// `regions` is true.
+fn largest_adjustment_in_place(regions: bool) -> f64 {
+    let mut largest = 0.0f64;
+    pushed_trot_with(
+        1,
+        0.0,
+        true,
+        PUSH_N,
+        |l, plan| {
+            if regions {
+                plan.region_per_leg = true;
+                l.regions = Some(squares_around(&plan.feet_world, 0.025));
+            }
+        },
+        |l| {
+            let s = &l.out.status;
+            for (adjusted, planned) in s.adjusted_foothold_world_m.iter().zip(&s.planned_foothold_world_m) {
+                largest = largest.max((adjusted[0] - planned[0]).abs()).max((adjusted[1] - planned[1]).abs());
+            }
+        },
+    );
+    largest
+}
+
+#[test]
+fn adjusted_steps_stay_on_the_planar_regions_they_were_planned_on() {
+    let margin = controller_config().step_adjustment.region_margin_m;
+    let free = largest_adjustment_in_place(false);
+    let constrained = largest_adjustment_in_place(true);
+    eprintln!("largest step adjustment after the in-place push: {:.0} mm free, {:.1} mm on 5 cm regions (margin {margin} m)", free * 1e3, constrained * 1e3);
+    assert!(free > 0.05, "the push moves steps well beyond the regions when free ({free:.3} m)");
+    assert!(constrained <= 0.025 - margin + 1e-9, "adjusted steps stay {margin} m inside their regions ({constrained:.4} m)");
 }

@@ -158,7 +158,7 @@ fn a_stalled_process_misses_its_deadline_in_health_within_2_ms_and_recovers() {
     let report_us = (miss.header.stamp_ns as i64 - due_ns as i64) as f64 / 1e3;
     let detect_us = (c.last_deadline_miss_ns as i64 - due_ns as i64) as f64 / 1e3;
     println!("SIGSTOP: miss detected {detect_us:.0} us and reported in health {report_us:.0} us after the deadline");
-    assert!(report_us >= 0.0 && report_us < 2000.0, "reported {report_us} us after the deadline");
+    assert!((0.0..2000.0).contains(&report_us), "reported {report_us} us after the deadline");
 
     signal(pid, libc::SIGCONT);
     let back = health

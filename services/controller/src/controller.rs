@@ -26,7 +26,7 @@ use cairn_robots::config::Robot;
 use cairn_robots::jacobian::{compute_joint_jacobians, frame_jacobian};
 use cairn_robots::{Data, Model, ReferenceFrame};
 use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
-use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, MAX_JOINTS, MAX_STEPS};
+use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, PlanarRegions, MAX_JOINTS, MAX_STEPS, NO_REGION};
 
 use crate::config::ControllerConfig;
 use crate::contact::{contact_sequence, ContactPhase, Step, LEGS};
@@ -34,10 +34,12 @@ use crate::contact_detection::{ContactDetector, FootObservation, Touchdown};
 use crate::cop::phase_cop;
 use crate::dcm::{DcmPlan, DcmReference};
 use crate::estimator::{Estimator, EstimatorInput, EstimatorState};
+use crate::foothold_region::region_polygon_world;
 use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpCreateError, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
 use crate::joint_impedance::{joint_impedance_command, JointCommand};
 use crate::leaky_integration::LeakyIntegrator;
 use crate::modes::{Mode, ModeMachine, ModeRequest};
+use crate::polygon::ConvexPolygon;
 use crate::momentum::{momentum_rate, MomentumInput};
 use crate::step_adjustment::{step_offset, swing_speedup_s, StepAdjuster};
 use crate::swing::{swing_step, FootState};
@@ -131,6 +133,9 @@ impl Default for ControllerOutput {
 struct PlanStep {
     step: Step,
     normal: Vector3<f64>,
+    /// The world-x-y polygon of the planar region the step was planned on, when the plan names
+    /// one and it was among the regions given with the plan.
+    region: Option<ConvexPolygon>,
 }
 
 /// A leg's swing in progress.
@@ -391,23 +396,22 @@ impl Controller {
 
     /// Makes `plan` the active plan (replacing the previous one at once: legs in swing keep
     /// their swing unless the new plan has a step of theirs in progress, which then takes
-    /// over). Steps that lifted off before now are skipped.
-    pub fn set_plan(&mut self, plan: &FootstepPlan, now_ns: u64) -> Result<(), PlanError> {
+    /// over). Steps that lifted off before now are skipped. `regions`, the planar regions the
+    /// plan was made on, keep adjusted steps on their regions (`step_adjustment.
+    /// constrain_to_region`); without them, or for a step on no region, adjustment is free.
+    pub fn set_plan(&mut self, plan: &FootstepPlan, regions: Option<&PlanarRegions>, now_ns: u64) -> Result<(), PlanError> {
         use shared_types::Validate;
         plan.validate().map_err(|e| PlanError::Invalid(e.to_string()))?;
         let start_s = plan.start_ns as f64 * 1e-9;
         let n = plan.len as usize;
-        let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z() }; MAX_STEPS];
+        let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None }; MAX_STEPS];
         for (k, s) in plan.steps[..n].iter().enumerate() {
             let normal = Vector3::from(s.surface_normal_world);
+            let touchdown_world = Vector3::from(s.touchdown_world_m);
             steps[k] = PlanStep {
-                step: Step {
-                    leg: usize::from(s.quadrant),
-                    start_s: start_s + s.start_time_s,
-                    end_s: start_s + s.end_time_s,
-                    touchdown_world: Vector3::from(s.touchdown_world_m),
-                },
+                step: Step { leg: usize::from(s.quadrant), start_s: start_s + s.start_time_s, end_s: start_s + s.end_time_s, touchdown_world },
                 normal: if normal.norm() > 0.5 { normal.normalize() } else { Vector3::z() },
+                region: regions.filter(|_| s.region_id != NO_REGION).and_then(|r| region_polygon_world(r, s.region_id, &touchdown_world)),
             };
         }
         // The contact sequence's own checks (leg range, timing, overlap), on the plan alone.
@@ -752,7 +756,8 @@ impl Controller {
             let remaining = sw.touchdown_s - now_s;
             if adjust {
                 let offset = step_offset(&self.config.step_adjustment, omega, remaining, &dcm, &reference.dcm_world);
-                sw.target_world = sw.adjuster.update(&self.config.step_adjustment, dt, offset, &sw.planned.step.touchdown_world, None);
+                let region = sw.planned.region.as_ref().filter(|_| self.config.step_adjustment.constrain_to_region);
+                sw.target_world = sw.adjuster.update(&self.config.step_adjustment, dt, offset, &sw.planned.step.touchdown_world, region);
                 let earlier = swing_speedup_s(&self.config.step_adjustment, omega, self.heading_rad, remaining, &dcm, &reference.dcm_world, &reference.vrp_world);
                 sw.touchdown_s = sw.touchdown_s.min(sw.planned.step.end_s - earlier);
                 adjusted_any |= (sw.target_world - sw.planned.step.touchdown_world).norm() > 1e-4;

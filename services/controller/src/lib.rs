@@ -4,7 +4,8 @@
 //! [`contact`] (contact phases from a timed footstep plan), [`contact_detection`] (force and
 //! kinematic switches, section 5.3), [`cop`] (reference CoP waypoints, eqs 3-4), [`dcm`]
 //! (recursive DCM plan with spline smoothing, eqs 5-8), [`momentum`] (momentum-rate control,
-//! eqs 9-14), [`step_adjustment`] (eqs 15-18 and swing speed-up), [`swing`] (swing-foot
+//! eqs 9-14), [`step_adjustment`] (eqs 15-18 and swing speed-up), [`foothold_region`] (the
+//! planar region a step may be adjusted within), [`swing`] (swing-foot
 //! trajectories replanned every tick), [`estimator`] (IMU and leg-kinematics complementary
 //! filter) and [`polygon`] (support polygons). Time comes in as
 //! arguments; buffers are sized at construction so the 1 kHz loop allocates nothing.
@@ -28,6 +29,7 @@ pub mod controller;
 pub mod cop;
 pub mod dcm;
 pub mod estimator;
+pub mod foothold_region;
 pub mod friction_cone;
 pub mod inverse_dynamics_qp;
 pub mod joint_impedance;

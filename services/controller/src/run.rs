@@ -6,7 +6,9 @@
 //! plan, ticks, and publishes the joint command, the status and the estimate. The plans' clock
 //! is the joint-state sample's stamp (`CLOCK_MONOTONIC`, as `FootstepPlan::start_ns`), or with
 //! `clock = "ticks"` one period per sample from the first stamp (lockstep simulation). A refused
-//! plan is logged and counted, never executed. Without an IMU sample no command is published:
+//! plan is logged and counted, never executed. The newest planar regions are kept (copied once
+//! into a buffer allocated at start) and handed over with each plan, so that adjusted steps stay
+//! on the regions they were planned on. Without an IMU sample no command is published:
 //! the driver's command timeout then damps, as it must with a controller that cannot see.
 
 use std::path::Path;
@@ -19,8 +21,8 @@ use cairn_runtime::config::ConfigLoadError;
 use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::stats::{TickStats, TickSummary};
 use cairn_runtime::{Runtime, RuntimeInitError, Wake};
-use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, IMU, JOINT_COMMAND, JOINT_STATE, OPERATOR_MODE};
-use shared_types::OperatorModeKind;
+use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, IMU, JOINT_COMMAND, JOINT_STATE, OPERATOR_MODE, PLANAR_REGIONS};
+use shared_types::{OperatorModeKind, PlanarRegions};
 use tracing::{info, warn};
 
 use crate::config::{ClockSource, ControllerConfig, StartMode};
@@ -85,6 +87,10 @@ pub fn run(runtime: &Runtime, mut controller: Controller, shutdown: &Shutdown) -
     let imus = runtime.subscriber_with(&IMU, IMU.spec.buffer, Wake::Poll)?;
     let modes = runtime.subscriber_with(&OPERATOR_MODE, OPERATOR_MODE.spec.buffer, Wake::Poll)?;
     let plans = runtime.subscriber_with(&FOOTSTEP_PLAN, FOOTSTEP_PLAN.spec.buffer, Wake::Poll)?;
+    let region_samples = runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?;
+    // About 0.8 MB: allocated here, never in the loop.
+    let mut regions: Box<PlanarRegions> = bytemuck::zeroed_box();
+    let mut have_regions = false;
     let mut command_pub = runtime.publisher(&JOINT_COMMAND)?;
     let mut status_pub = runtime.publisher(&CONTROLLER_STATUS)?;
     let mut estimate_pub = runtime.publisher(&ESTIMATOR_STATE)?;
@@ -129,8 +135,13 @@ pub fn run(runtime: &Runtime, mut controller: Controller, shutdown: &Shutdown) -
                 info!("operator asked for {kind:?}: now {mode:?}");
             }
         }
+        if let Some(r) = region_samples.latest() {
+            // A byte copy: no 0.8 MB temporary on the stack.
+            bytemuck::bytes_of_mut(&mut *regions).copy_from_slice(bytemuck::bytes_of(&*r));
+            have_regions = true;
+        }
         if let Some(plan) = plans.latest() {
-            if let Err(e) = controller.set_plan(&plan, now_ns) {
+            if let Err(e) = controller.set_plan(&plan, have_regions.then_some(&*regions), now_ns) {
                 plans_refused += 1;
                 warn!("{e}");
             }

@@ -20,6 +20,10 @@ pub struct StepAdjustmentConfig {
     pub gain: f64,
     /// Fastest the adjusted touchdown may move, m/s. IHMC default 5.
     pub rate_limit_m_s: f64,
+    /// Keep an adjusted touchdown on the planar region its step was planned on, when the plan
+    /// names one and the controller has the regions (paper section 6.1). Cairn: on; a plan
+    /// that must not move its steps at all switches step adjustment off instead.
+    pub constrain_to_region: bool,
     /// Margin kept inside the step's planar region when constrained, m.
     pub region_margin_m: f64,
     /// Swing speed-up starts when the DCM error exceeds these, forward and lateral, m. IHMC
@@ -42,7 +46,7 @@ pub struct StepAdjustmentConfig {
 
 impl Default for StepAdjustmentConfig {
     fn default() -> Self {
-        Self { gain: 1.0, rate_limit_m_s: 5.0, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
+        Self { gain: 1.0, rate_limit_m_s: 5.0, constrain_to_region: true, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
     }
 }
 

@@ -9,6 +9,9 @@ use crate::Header;
 
 /// Steps per plan.
 pub const MAX_STEPS: usize = 64;
+
+/// [`Footstep::region_id`] of a step planned on no planar region.
+pub const NO_REGION: u32 = u32::MAX;
 /// Largest commanded speed accepted, m/s.
 pub const MAX_SPEED_M_S: f64 = 3.0;
 /// Largest commanded yaw rate accepted, rad/s.
@@ -147,7 +150,7 @@ pub struct Footstep {
     pub quadrant: u8,
     /// Explicit padding (zero).
     pub _pad: [u8; 3],
-    /// Planar region the touchdown lies on, or `u32::MAX` for none (blind walking).
+    /// Planar region the touchdown lies on, or [`NO_REGION`] for none (blind walking).
     pub region_id: u32,
     /// Lift-off time, s after the plan's `start_ns`.
     pub start_time_s: f64,

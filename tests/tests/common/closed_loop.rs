@@ -20,7 +20,7 @@ use cairn_robots::config::{load_robot, Robot};
 use cairn_sim::config::SimConfig;
 use cairn_sim::course::Course;
 use cairn_sim::sim::{Sim, SimOutput};
-use shared_types::{FootstepPlan, GroundTruth, JointCommand, OperatorModeKind};
+use shared_types::{FootstepPlan, GroundTruth, JointCommand, OperatorModeKind, PlanarRegions};
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
@@ -69,6 +69,8 @@ pub struct ClosedLoop {
     fell: bool,
     /// Wall-clock time of every controller tick, ns (this machine, test profile).
     pub tick_ns: Vec<u64>,
+    /// The planar regions plans are made on (`send_plan` hands them over), if any.
+    pub regions: Option<Box<PlanarRegions>>,
 }
 
 impl ClosedLoop {
@@ -96,7 +98,7 @@ impl ClosedLoop {
         for f in &sim_out.replies {
             replies.push(*f);
         }
-        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false, tick_ns: Vec::new() }
+        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false, tick_ns: Vec::new(), regions: None }
     }
 
     /// Simulated time, ns (the controller's and the plans' clock).
@@ -120,10 +122,10 @@ impl ClosedLoop {
         self.controller.request_mode(mode, now);
     }
 
-    /// Hands the controller a plan now.
+    /// Hands the controller a plan now, with [`ClosedLoop::regions`].
     pub fn send_plan(&mut self, plan: &FootstepPlan) {
         let now = self.now_ns();
-        self.controller.set_plan(plan, now).expect("plan accepted");
+        self.controller.set_plan(plan, self.regions.as_deref(), now).expect("plan accepted");
     }
 
     /// One control period.

@@ -62,6 +62,9 @@ pub struct GaitPlan {
     pub feet_world: [Vector3<f64>; 4],
     /// Whether the controller may adjust the steps.
     pub step_adjustment: bool,
+    /// Each leg's steps lie on the planar region whose id is the leg's index (quadrant);
+    /// otherwise on none.
+    pub region_per_leg: bool,
 }
 
 impl GaitPlan {
@@ -115,7 +118,7 @@ impl GaitPlan {
             p.steps[n] = Footstep {
                 quadrant: leg as u8,
                 _pad: [0; 3],
-                region_id: u32::MAX,
+                region_id: if self.region_per_leg { leg as u32 } else { shared_types::NO_REGION },
                 start_time_s: lift,
                 end_time_s: land,
                 touchdown_world_m: at.into(),
