@@ -2,8 +2,9 @@
 //! clarabel setup and solve, torques (`InverseDynamicsQp::solve`), with four feet in contact and
 //! with one foot in swing. Variants: the default (full acceleration as written in eq 27, the
 //! clarabel solver kept between ticks and its data overwritten), the reference path of issue 6
-//! (the same QP with clarabel set up afresh every tick: `fresh_setup`), and the eliminated-base
-//! formulation set up afresh.
+//! (the same QP with clarabel set up afresh every tick: `fresh_setup`), the eliminated-base
+//! formulation set up afresh, and the dense active-set solver (`dense_active_set`: the same
+//! state every solve, so after the first the warm start is the solution's working set).
 //!
 //! Criterion gives the median with its confidence interval; the median and p99 printed first
 //! come from a separate run of 5 000 timed solves per case, interleaved over 10 rounds so that
@@ -19,7 +20,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use cairn_controller::inverse_dynamics_qp::{
-    BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpConfig, InverseDynamicsQpInput, QpFormulation,
+    BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpConfig, InverseDynamicsQpInput, QpFormulation, QpSolver,
 };
 use cairn_robots::config::{load_robot, Robot};
 use criterion::{black_box, Criterion};
@@ -27,10 +28,11 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 const TIMED_SOLVES: usize = 5_000;
 const ROUNDS: usize = 10;
-const VARIANTS: [(QpFormulation, bool, &str); 3] = [
-    (QpFormulation::FullAcceleration, false, "full_acceleration/fresh_setup"),
-    (QpFormulation::FullAcceleration, true, "full_acceleration/kept_setup"),
-    (QpFormulation::EliminatedBase, false, "eliminated_base/fresh_setup"),
+const VARIANTS: [(QpFormulation, QpSolver, bool, &str); 4] = [
+    (QpFormulation::FullAcceleration, QpSolver::Clarabel, false, "full_acceleration/fresh_setup"),
+    (QpFormulation::FullAcceleration, QpSolver::Clarabel, true, "full_acceleration/kept_setup"),
+    (QpFormulation::EliminatedBase, QpSolver::Clarabel, false, "eliminated_base/fresh_setup"),
+    (QpFormulation::FullAcceleration, QpSolver::DenseActiveSet, true, "full_acceleration/dense_active_set"),
 ];
 
 struct Case {
@@ -80,19 +82,20 @@ fn input(c: &Case) -> InverseDynamicsQpInput<'_> {
     }
 }
 
-fn config(formulation: QpFormulation, solver_reuse_setup: bool) -> InverseDynamicsQpConfig {
-    InverseDynamicsQpConfig { formulation, solver_reuse_setup, ..Default::default() }
+fn config(formulation: QpFormulation, solver: QpSolver, solver_reuse_setup: bool) -> InverseDynamicsQpConfig {
+    InverseDynamicsQpConfig { formulation, solver, solver_reuse_setup, ..Default::default() }
 }
 
 fn percentiles(robot: &Robot, cases: &[Case]) {
     let mut runs: Vec<(String, InverseDynamicsQp, Vec<f64>)> = Vec::new();
     for c in cases {
-        for (f, reuse, fname) in VARIANTS {
-            let qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f, reuse)).expect("qp");
+        for (f, solver, reuse, fname) in VARIANTS {
+            let qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f, solver, reuse)).expect("qp");
             runs.push((format!("{}/{}", c.name, fname), qp, Vec::with_capacity(TIMED_SOLVES)));
         }
     }
     let mut iterations = vec![0; runs.len()];
+    let mut solvers = vec![QpSolver::Clarabel; runs.len()];
     for _ in 0..ROUNDS {
         for (k, (_, qp, times)) in runs.iter_mut().enumerate() {
             let c = &cases[k / VARIANTS.len()];
@@ -104,18 +107,20 @@ fn percentiles(robot: &Robot, cases: &[Case]) {
                 times.push(t.elapsed().as_secs_f64() * 1e6);
             }
             iterations[k] = out.iterations;
+            solvers[k] = out.solver_used;
         }
     }
     for (k, (name, _, times)) in runs.iter_mut().enumerate() {
         times.sort_by(|a, b| a.total_cmp(b));
         let at = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
         println!(
-            "wbc {name}: {} solves, median {:.1} us, p99 {:.1} us, max {:.1} us ({} clarabel iterations)",
+            "wbc {name}: {} solves, median {:.1} us, p99 {:.1} us, max {:.1} us ({} iterations, last by {:?})",
             times.len(),
             at(0.5),
             at(0.99),
             at(1.0),
-            iterations[k]
+            iterations[k],
+            solvers[k]
         );
     }
 }
@@ -126,8 +131,8 @@ fn main() {
     percentiles(&robot, &cases);
     let mut criterion = Criterion::default().configure_from_args();
     for c in &cases {
-        for (f, reuse, fname) in VARIANTS {
-            let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f, reuse)).expect("qp");
+        for (f, solver, reuse, fname) in VARIANTS {
+            let mut qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config(f, solver, reuse)).expect("qp");
             let mut out = qp.new_output();
             let inp = input(c);
             criterion.bench_function(&format!("wbc_qp_setup_and_solve/{}/{}", c.name, fname), |b| {

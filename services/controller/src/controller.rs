@@ -18,8 +18,8 @@
 //! Errors never panic: they become the status fields (`qp_status`, counters) and, where the
 //! whole-body command cannot be computed, the posture command holds the nominal stance.
 //!
-//! Buffers are sized in [`Controller::new`]; a tick allocates nothing itself (clarabel's solve
-//! allocates once, see [`crate::inverse_dynamics_qp`]).
+//! Buffers are sized in [`Controller::new`]; a tick allocates nothing itself (clarabel, when the
+//! QP falls back to it, allocates, see [`crate::inverse_dynamics_qp`]).
 
 use cairn_robots::centroidal::center_of_mass;
 use cairn_robots::config::Robot;
@@ -353,6 +353,11 @@ impl Controller {
     /// The latest state estimate (balance modes only).
     pub fn estimate(&self) -> Option<&EstimatorState> {
         self.estimator.state()
+    }
+
+    /// The whole-body QP (read-only: its configuration, counters and last formulated problem).
+    pub fn qp(&self) -> &InverseDynamicsQp {
+        &self.qp
     }
 
     /// The LIP time constant of the DCM plan, 1/s.

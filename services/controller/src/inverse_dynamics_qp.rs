@@ -1,8 +1,12 @@
 //! The whole-body inverse-dynamics quadratic program of paper section 5.2 (eqs 19-27), solved
-//! with clarabel, and the joint torques that follow from its solution.
+//! with clarabel or a dense active-set solver (clarabel then the fallback), and the joint
+//! torques that follow from its solution.
 //!
-//! Owns the QP's formulation (tasks, constraints, variables), its configuration and the torque
-//! computation `tau = (M qdd + h - J^T f)` on the actuated rows (eq 19). It does not compute the
+//! Owns the QP's formulation (tasks, constraints, variables), its configuration, the choice of
+//! solver with the warm start and fallback around it, and the torque computation
+//! `tau = (M qdd + h - J^T f)` on the actuated rows (eq 19). The dense solver's method is
+//! [`crate::dense_qp`]'s, the recorded copies tests and benches compare are
+//! [`crate::recorded_qp`]'s. It does not compute the
 //! task references (the momentum rate comes from [`crate::momentum`], swing and body references
 //! from their planners), does not integrate set points ([`crate::leaky_integration`]) and does
 //! not touch the rigid-body algorithms, which it only calls (`cairn_robots`).
@@ -55,19 +59,38 @@
 //! contact: the rigid-contact assumption under eq 19's `J_c f_c`, which the paper leaves
 //! implicit in eq 27; without it the torques would accelerate the stance feet),
 //! `rho_min <= rho <= rho_max`, and acceleration limits on all of `qdd` (the base rows through
-//! `T_b` when the base is eliminated). Constraint rows are handed to clarabel sparse: exact
-//! zeros are never stored.
+//! `T_b` when the base is eliminated). Constraint rows are handed to clarabel sparse (exact
+//! zeros are never stored), and to the dense solver as the equality rows and the bounds.
 //!
 //! The momentum input is what [`crate::momentum::momentum_rate`] returns, which (paper eq 13)
 //! carries the weight: standing still it is `m g` up. It is the desired sum of contact forces;
 //! the true rate of change of momentum it asks for is that minus the weight.
 //!
+//! # Solvers
+//!
+//! `solver` ([`QpSolver`]) picks one. In the full formulation the QP is `min 0.5 x^T P x + q^T x`
+//! subject to `A x = b` (contact and floating-base rows) and bounds on every variable, with `P`
+//! dense and positive definite: the form [`crate::dense_qp`] solves, by a primal-dual active set
+//! on the bounds, warm-started from the last tick's working set. The rho slots of that working
+//! set move when the contact set changes, so it is kept with the rho part by foot (like
+//! `rho_prev`); a foot that lands starts free. If the warm start fails the tick retries cold
+//! (all free), and if that fails too the tick is solved by clarabel and counted
+//! ([`InverseDynamicsQp::dense_fallbacks`]; the output's `solver_used` and `dense_error` say
+//! which solver and why); the next tick then starts cold. The eliminated formulation has general
+//! inequalities (the base limits through `T_b`) and is clarabel's only.
+//!
+//! # Recording
+//!
+//! [`InverseDynamicsQp::last_problem`] copies the last formulated QP with the tick's warm start
+//! ([`RecordedQp`]) for tests and benches; it allocates, the tick never calls it.
+//!
 //! # Allocation and setup
 //!
-//! [`InverseDynamicsQp::new`] sizes every buffer of the formulation; [`InverseDynamicsQp::solve`]
-//! writes into them. Clarabel's `DefaultSolver::new` copies the problem, orders and
-//! symbolically factors the KKT system, and allocates: issue 6's reference path does that every
-//! tick. With `solver_reuse_setup` (the default) a solver is kept per sparsity pattern and cone
+//! [`InverseDynamicsQp::new`] sizes every buffer of the formulation and of the dense solver;
+//! [`InverseDynamicsQp::solve`] writes into them, and a tick solved by the dense solver
+//! allocates nothing (tests/wbc_allocation.rs). Clarabel's `DefaultSolver::new` copies the
+//! problem, orders and symbolically factors the KKT system, and allocates: issue 6's reference
+//! path does that every tick. With `solver_reuse_setup` (the default) a solver is kept per sparsity pattern and cone
 //! set seen (they change with the contact set; up to eight are kept, least recently used
 //! evicted), and a tick whose pattern has a kept solver only overwrites its data, which skips
 //! that work; a new pattern gets a fresh setup. A walk cycles through a few contact sets, so
@@ -84,12 +107,14 @@ use cairn_robots::model::JointKind;
 use cairn_robots::rnea::nonlinear_effects;
 use cairn_robots::{Data, DynamicsInputError, Model, ReferenceFrame};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{DMatrix, DVector, Matrix6, UnitQuaternion, Vector3, Vector6};
+use clarabel::solver::{DefaultSettings, DefaultSolution, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{DMatrix, DMatrixView, DVector, Matrix6, UnitQuaternion, Vector3, Vector6};
 use serde::Deserialize;
 
+use crate::dense_qp::{BoundState, DenseQp, DenseQpProblem, DenseQpSettings, DenseQpSolveError};
 use crate::friction_cone::friction_pyramid_basis;
 use crate::privileged_configuration::{privileged_acceleration, NullSpaceProjectError, NullSpaceProjector};
+use crate::recorded_qp::RecordedQp;
 
 /// How the QP treats the floating-base rows of eq 19.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -103,6 +128,20 @@ pub enum QpFormulation {
     /// Variables `[qdd_j; rho]`: the base acceleration is solved from the floating-base rows
     /// and substituted (6 variables and 6 equalities fewer, rows dense over all variables).
     EliminatedBase,
+}
+
+/// Which solver solves the QP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpSolver {
+    /// Clarabel's interior-point method (sparse LDL of the KKT system): the reference, and the
+    /// fallback of the dense solver. Cairn's default until the dense solver is measured.
+    #[default]
+    Clarabel,
+    /// The dense primal-dual active-set solver of [`crate::dense_qp`], warm-started from the
+    /// last tick's working set; on any error that tick falls back to clarabel. Needs the full
+    /// acceleration formulation (its constraints are equalities and bounds only).
+    DenseActiveSet,
 }
 
 /// Weights, gains and limits of the QP (`[inverse_dynamics_qp]` of the controller config).
@@ -168,6 +207,16 @@ pub struct InverseDynamicsQpConfig {
     pub base_angular_acceleration_limit_rad_s2: f64,
     /// Which variables the QP keeps. Cairn: full acceleration, measured faster (module docs).
     pub formulation: QpFormulation,
+    /// Which solver solves the QP. Cairn: clarabel, until the dense solver is measured.
+    pub solver: QpSolver,
+    /// Iteration limit of the dense solver, for the warm start and again for the cold retry;
+    /// reaching it falls back to clarabel for the tick. Cairn: 20: the recorded trot needs 16 at
+    /// most, and 20 iterations (about 11 us each) cost about what clarabel's p99 does.
+    pub dense_solver_max_iterations: u32,
+    /// Relative tolerance of the dense solver ([`DenseQpSettings::tolerance`]): bounds and
+    /// multiplier signs to 1e-9 of (1 + bound), about 1e-6 rad/s^2 or N here. Cairn: 1e-9; the
+    /// KKT residuals of its solutions are about 1e-12 relative, far inside it.
+    pub dense_solver_tolerance: f64,
     /// Clarabel's gap and feasibility tolerances (absolute and relative). Issue 6 measured 1e-5;
     /// the dynamics do not depend on it (see the module docs).
     pub solver_tolerance: f64,
@@ -183,6 +232,13 @@ pub struct InverseDynamicsQpConfig {
     /// solve is about a third faster, with the same iteration counts and solutions that agree
     /// with the refined ones to 1e-7 (the dynamics do not depend on it, see the module docs).
     pub solver_iterative_refinement: bool,
+}
+
+impl InverseDynamicsQpConfig {
+    /// The dense solver's settings (`dense_solver_*`).
+    pub fn dense_solver_settings(&self) -> DenseQpSettings {
+        DenseQpSettings { max_iterations: self.dense_solver_max_iterations, tolerance: self.dense_solver_tolerance }
+    }
 }
 
 impl Default for InverseDynamicsQpConfig {
@@ -211,6 +267,9 @@ impl Default for InverseDynamicsQpConfig {
             base_linear_acceleration_limit_m_s2: 50.0,
             base_angular_acceleration_limit_rad_s2: 200.0,
             formulation: QpFormulation::FullAcceleration,
+            solver: QpSolver::Clarabel,
+            dense_solver_max_iterations: 20,
+            dense_solver_tolerance: 1e-9,
             solver_tolerance: 1e-5,
             solver_max_iterations: 50,
             solver_iterative_refinement: false,
@@ -325,8 +384,15 @@ impl From<SolverStatus> for QpStatus {
 pub struct InverseDynamicsQpOutput {
     /// Solver outcome of the last solve.
     pub status: QpStatus,
-    /// Interior-point iterations of the last solve.
+    /// Iterations of the solver that produced the last solution ([`Self::solver_used`]):
+    /// clarabel's interior-point iterations or the dense solver's active-set iterations.
     pub iterations: u32,
+    /// The solver whose solution this is: clarabel when configured, or when the dense solver
+    /// failed this tick (then [`Self::dense_error`] says why).
+    pub solver_used: QpSolver,
+    /// Why the dense solver failed this tick (the tick fell back to clarabel); `None` when it
+    /// succeeded or is not configured.
+    pub dense_error: Option<DenseQpSolveError>,
     /// Joint accelerations `qdd*`, nv (base first, base frame).
     pub qdd: DVector<f64>,
     /// Contact force of each foot, world frame, N (zero for feet not in contact).
@@ -342,7 +408,7 @@ pub struct InverseDynamicsQpOutput {
     /// exceeds what friction, the force bounds or the other tasks allow.
     pub linear_momentum_error_n: Vector3<f64>,
     /// True when this tick set clarabel up afresh (first tick, contact change, reuse off);
-    /// false when it overwrote the kept solver's data.
+    /// false when it overwrote the kept solver's data or did not use clarabel.
     pub fresh_setup: bool,
 }
 
@@ -426,7 +492,6 @@ const KEPT_SOLVERS: usize = 8;
 /// The whole-body QP solver: model-sized buffers, built once.
 pub struct InverseDynamicsQp {
     config: InverseDynamicsQpConfig,
-    settings: DefaultSettings<f64>,
     foot_frames: Vec<usize>,
     nv: usize,
     /// Index of the first rho in x (nj eliminated, nv full).
@@ -460,12 +525,36 @@ pub struct InverseDynamicsQp {
     q_vec: Vec<f64>,
     a_dense: DMatrix<f64>,
     b_vec: Vec<f64>,
+    /// Bounds of every variable (the box rows of `a_dense`), n.
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// Size and equality rows of the last formulated QP (for [`Self::last_problem`]).
+    n: usize,
+    n_eq: usize,
     p_csc: CscMatrix<f64>,
     a_csc: CscMatrix<f64>,
     cones: Vec<SupportedConeT<f64>>,
+    clarabel: ClarabelSolvers,
+    dense: DenseQp,
+    /// The dense solver's starting working set this tick, in this tick's variables.
+    warm_start: Vec<BoundState>,
+    /// All free: the dense solver's cold start.
+    cold_start: Vec<BoundState>,
+    /// The last dense solution's working set with the rho part by foot (`nv + foot * nb + k`,
+    /// like `rho_prev`): contact slots move when the contact set changes, feet do not.
+    working_set_by_foot: Vec<BoundState>,
+    dense_fallbacks: u64,
+    /// The solution of the solver used, n.
+    x: Vec<f64>,
     generalized: DVector<f64>,
-    /// Clarabel solvers kept for `solver_reuse_setup`, one per sparsity pattern seen (a walk
-    /// cycles through a few contact sets), most recently used last.
+}
+
+/// Clarabel solvers for the whole-body QP: the settings and, with `solver_reuse_setup`, one
+/// solver kept per sparsity pattern and cone set seen (a walk cycles through a few contact
+/// sets), most recently used last.
+pub struct ClarabelSolvers {
+    settings: DefaultSettings<f64>,
+    reuse_setup: bool,
     kept: Vec<KeptSolver>,
 }
 
@@ -485,8 +574,86 @@ impl std::fmt::Debug for InverseDynamicsQp {
             .field("config", &self.config)
             .field("foot_frames", &self.foot_frames)
             .field("nv", &self.nv)
-            .field("solvers_kept", &self.kept.len())
+            .field("clarabel", &self.clarabel)
+            .field("dense_fallbacks", &self.dense_fallbacks)
             .finish_non_exhaustive()
+    }
+}
+
+impl std::fmt::Debug for ClarabelSolvers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClarabelSolvers").field("reuse_setup", &self.reuse_setup).field("solvers_kept", &self.kept.len()).finish_non_exhaustive()
+    }
+}
+
+impl ClarabelSolvers {
+    /// Clarabel with gap and feasibility tolerance `tolerance` (absolute and relative), at most
+    /// `max_iterations`, iterative refinement of each KKT solve on or off; `reuse_setup` keeps
+    /// a solver per sparsity pattern (off: a fresh setup every solve, issue 6's reference path).
+    pub fn new(tolerance: f64, max_iterations: u32, iterative_refinement: bool, reuse_setup: bool) -> Self {
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: max_iterations,
+            tol_gap_abs: tolerance,
+            tol_gap_rel: tolerance,
+            tol_feas: tolerance,
+            tol_ktratio: tolerance.max(1e-6),
+            equilibrate_enable: false,
+            presolve_enable: false,
+            iterative_refinement_enable: iterative_refinement,
+            ..DefaultSettings::default()
+        };
+        Self { settings, reuse_setup, kept: Vec::with_capacity(KEPT_SOLVERS) }
+    }
+
+    /// Solves `min 0.5 x^T P x + q^T x` s.t. `A x + s = b`, `s` in `cones` (`p` upper
+    /// triangle) with a kept solver of the same pattern if there is one, else a fresh setup.
+    /// Returns clarabel's solution (any status) and whether the setup was fresh.
+    // `Vec`s: clarabel's `update_q` and `update_b` take sized types only.
+    #[allow(clippy::ptr_arg)]
+    pub(crate) fn solve(
+        &mut self,
+        p: &CscMatrix<f64>,
+        q: &Vec<f64>,
+        a: &CscMatrix<f64>,
+        b: &Vec<f64>,
+        cones: &[SupportedConeT<f64>],
+    ) -> Result<(&DefaultSolution<f64>, bool), InverseDynamicsQpSolveError> {
+        let kept = if self.reuse_setup {
+            self.kept.iter().position(|k| {
+                k.pattern_p.0 == p.colptr && k.pattern_p.1 == p.rowval && k.pattern_a.0 == a.colptr && k.pattern_a.1 == a.rowval && k.pattern_cones == cones
+            })
+        } else {
+            None
+        };
+        if let Some(i) = kept {
+            // Same sparsity: overwrite the values, keep the ordering and symbolic factor.
+            let solver = &mut self.kept[i].solver;
+            let update = |e: clarabel::solver::DataUpdateError| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() };
+            solver.update_P(&p.nzval).map_err(update)?;
+            solver.update_q(q).map_err(update)?;
+            solver.update_A(&a.nzval).map_err(update)?;
+            solver.update_b(b).map_err(update)?;
+            // Most recently used last: the first is the one to evict.
+            let k = self.kept.remove(i);
+            self.kept.push(k);
+        } else {
+            let solver = DefaultSolver::new(p, q, a, b, cones, self.settings.clone()).map_err(|e| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() })?;
+            if (!self.reuse_setup || self.kept.len() == KEPT_SOLVERS) && !self.kept.is_empty() {
+                self.kept.remove(0);
+            }
+            self.kept.push(KeptSolver {
+                solver,
+                pattern_p: (p.colptr.clone(), p.rowval.clone()),
+                pattern_a: (a.colptr.clone(), a.rowval.clone()),
+                pattern_cones: cones.to_vec(),
+            });
+        }
+        let Some(solver) = self.kept.last_mut().map(|k| &mut k.solver) else {
+            return Err(InverseDynamicsQpSolveError::NotSolved { status: QpStatus::Unsolved });
+        };
+        solver.solve();
+        Ok((&solver.solution, kept.is_none()))
     }
 }
 
@@ -515,21 +682,22 @@ impl InverseDynamicsQp {
         // (two-sided), joint limits (two-sided), rho bounds.
         let m_max = 3 * nf + 6 + 12 + 2 * nj + 2 * nf * nb;
         let stack_rows = 3 * nf + 6;
-        let tol = config.solver_tolerance;
-        let settings = DefaultSettings {
-            verbose: false,
-            max_iter: config.solver_max_iterations,
-            tol_gap_abs: tol,
-            tol_gap_rel: tol,
-            tol_feas: tol,
-            tol_ktratio: tol.max(1e-6),
-            equilibrate_enable: false,
-            presolve_enable: false,
-            iterative_refinement_enable: config.solver_iterative_refinement,
-            ..DefaultSettings::default()
-        };
+        let c = &config;
+        let clarabel = ClarabelSolvers::new(c.solver_tolerance, c.solver_max_iterations, c.solver_iterative_refinement, c.solver_reuse_setup);
+        // Equality rows of the full formulation: contact rows and the floating-base rows.
+        let dense = DenseQp::new(n_max, 3 * nf + 6, c.dense_solver_settings());
         Ok(Self {
-            settings,
+            clarabel,
+            dense,
+            warm_start: vec![BoundState::Free; n_max],
+            cold_start: vec![BoundState::Free; n_max],
+            working_set_by_foot: vec![BoundState::Free; nv + nf * nb],
+            dense_fallbacks: 0,
+            x: vec![0.0; n_max],
+            lower: Vec::with_capacity(n_max),
+            upper: Vec::with_capacity(n_max),
+            n: 0,
+            n_eq: 0,
             foot_frames: foot_frames.to_vec(),
             nv,
             rho_offset,
@@ -561,7 +729,6 @@ impl InverseDynamicsQp {
             a_csc: empty_csc(n_max, m_max * n_max),
             cones: Vec::with_capacity(2),
             generalized: DVector::zeros(nv),
-            kept: Vec::with_capacity(KEPT_SOLVERS),
             config,
         })
     }
@@ -572,6 +739,8 @@ impl InverseDynamicsQp {
         InverseDynamicsQpOutput {
             status: QpStatus::Unsolved,
             iterations: 0,
+            solver_used: self.config.solver,
+            dense_error: None,
             qdd: DVector::zeros(self.nv),
             contact_forces_world_n: vec![Vector3::zeros(); nf],
             rho_n: vec![0.0; nf * self.config.basis_vectors_per_contact],
@@ -587,10 +756,37 @@ impl InverseDynamicsQp {
         &self.config
     }
 
-    /// Forgets the previous solution (the rate terms of eq 27 then pull towards zero).
+    /// Forgets the previous solution (the rate terms of eq 27 then pull towards zero, the
+    /// dense solver starts cold).
     pub fn reset(&mut self) {
         self.qdd_prev.fill(0.0);
         self.rho_prev.fill(0.0);
+        self.working_set_by_foot.fill(BoundState::Free);
+    }
+
+    /// Ticks on which the dense solver failed and clarabel solved instead, since construction.
+    pub fn dense_fallbacks(&self) -> u64 {
+        self.dense_fallbacks
+    }
+
+    /// A copy of the QP formulated by the last [`Self::solve`] that got that far, with the dense
+    /// solver's starting working set of that tick; `None` before the first or in the
+    /// eliminated-base formulation (its base limits are general inequalities, not bounds).
+    /// Allocates: for tests and benches, not for the tick.
+    pub fn last_problem(&self) -> Option<RecordedQp> {
+        let (n, n_eq) = (self.n, self.n_eq);
+        if n == 0 || self.config.formulation != QpFormulation::FullAcceleration {
+            return None;
+        }
+        Some(RecordedQp {
+            p: self.p_dense.view((0, 0), (n, n)).into_owned(),
+            q: self.q_vec[..n].to_vec(),
+            a: self.a_dense.view((0, 0), (n_eq, n)).into_owned(),
+            b: self.b_vec[..n_eq].to_vec(),
+            lower: self.lower[..n].to_vec(),
+            upper: self.upper[..n].to_vec(),
+            warm_start: self.warm_start[..n].to_vec(),
+        })
     }
 
     /// One tick: formulates eq 27 at `(q, v)`, solves it with clarabel and writes `qdd*`, the
@@ -716,55 +912,30 @@ impl InverseDynamicsQp {
             }
         }
 
-        let m = self.build_constraints(n, nj);
-        self.fill_csc(n, m);
-        let kept = if cfg.solver_reuse_setup {
-            self.kept.iter().position(|k| {
-                k.pattern_p.0 == self.p_csc.colptr
-                    && k.pattern_p.1 == self.p_csc.rowval
-                    && k.pattern_a.0 == self.a_csc.colptr
-                    && k.pattern_a.1 == self.a_csc.rowval
-                    && k.pattern_cones == self.cones
-            })
-        } else {
-            None
+        let (m, n_eq) = self.build_constraints(n, nj);
+        self.n = n;
+        self.n_eq = n_eq;
+        out.dense_error = None;
+        out.solver_used = QpSolver::Clarabel;
+        let dense = match cfg.solver {
+            QpSolver::DenseActiveSet => Some(self.solve_dense(n, n_eq, nb)),
+            QpSolver::Clarabel => None,
         };
-        out.fresh_setup = kept.is_none();
-        if let Some(i) = kept {
-            // Same sparsity: overwrite the values, keep the ordering and symbolic factor.
-            let solver = &mut self.kept[i].solver;
-            let update = |e: clarabel::solver::DataUpdateError| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() };
-            solver.update_P(&self.p_csc.nzval).map_err(update)?;
-            solver.update_q(&self.q_vec).map_err(update)?;
-            solver.update_A(&self.a_csc.nzval).map_err(update)?;
-            solver.update_b(&self.b_vec).map_err(update)?;
-            // Most recently used last: the first is the one to evict.
-            let k = self.kept.remove(i);
-            self.kept.push(k);
-        } else {
-            let solver = DefaultSolver::new(&self.p_csc, &self.q_vec, &self.a_csc, &self.b_vec, &self.cones, self.settings.clone())
-                .map_err(|e| InverseDynamicsQpSolveError::SolverSetup { message: e.to_string() })?;
-            if (!cfg.solver_reuse_setup || self.kept.len() == KEPT_SOLVERS) && !self.kept.is_empty() {
-                self.kept.remove(0);
+        match dense {
+            Some(Ok(iterations)) => {
+                out.status = QpStatus::Solved;
+                out.iterations = iterations;
+                out.fresh_setup = false;
+                out.solver_used = QpSolver::DenseActiveSet;
             }
-            self.kept.push(KeptSolver {
-                solver,
-                pattern_p: (self.p_csc.colptr.clone(), self.p_csc.rowval.clone()),
-                pattern_a: (self.a_csc.colptr.clone(), self.a_csc.rowval.clone()),
-                pattern_cones: self.cones.clone(),
-            });
+            Some(Err(e)) => {
+                self.dense_fallbacks += 1;
+                out.dense_error = Some(e);
+                self.solve_clarabel(n, m, out)?;
+            }
+            None => self.solve_clarabel(n, m, out)?,
         }
-        let Some(solver) = self.kept.last_mut().map(|k| &mut k.solver) else {
-            return Err(InverseDynamicsQpSolveError::NotSolved { status: QpStatus::Unsolved });
-        };
-        solver.solve();
-        let status = QpStatus::from(solver.solution.status);
-        out.status = status;
-        out.iterations = solver.solution.iterations;
-        let x = &solver.solution.x;
-        if !status.is_usable() || x.iter().any(|v| !v.is_finite()) {
-            return Err(InverseDynamicsQpSolveError::NotSolved { status });
-        }
+        let x = &self.x[..n];
 
         // qdd: joints from x, base from the floating-base rows (exact dynamics). `xe` is x in
         // the eliminated layout [qdd_j; rho], which the full layout has after its 6 base entries.
@@ -811,6 +982,73 @@ impl InverseDynamicsQp {
 
         self.qdd_prev.copy_from(&out.qdd);
         self.rho_prev.copy_from_slice(&out.rho_n);
+        Ok(())
+    }
+
+    /// The dense solver on the formulated QP, warm-started from the last dense solution's
+    /// working set (rho by foot), then cold if that fails; on success the solution is in `x`,
+    /// the working set is kept and the iterations of both attempts are returned. On failure the
+    /// next tick starts cold.
+    fn solve_dense(&mut self, n: usize, n_eq: usize, nb: usize) -> Result<u32, DenseQpSolveError> {
+        let ro = self.rho_offset;
+        self.warm_start[..ro].copy_from_slice(&self.working_set_by_foot[..ro]);
+        for (slot, &foot) in self.contact_feet.iter().enumerate() {
+            let from = ro + foot * nb;
+            self.warm_start[ro + slot * nb..ro + (slot + 1) * nb].copy_from_slice(&self.working_set_by_foot[from..from + nb]);
+        }
+        let problem = DenseQpProblem {
+            p: self.p_dense.view((0, 0), (n, n)),
+            q: &self.q_vec[..n],
+            a: self.a_dense.view((0, 0), (n_eq, n)),
+            b: &self.b_vec[..n_eq],
+            lower: &self.lower[..n],
+            upper: &self.upper[..n],
+        };
+        let mut iterations = 0;
+        let warm = self.dense.solve(&problem, &self.warm_start[..n]);
+        let warmed = self.warm_start[..n].iter().any(|s| *s != BoundState::Free);
+        let result = match warm {
+            // A warm start can lead the iteration astray (a wrong turn from another contact
+            // state); the cold start, all free, is the method's own and usually one iteration.
+            Err(_) if warmed => {
+                iterations += self.dense.iterations();
+                self.dense.solve(&problem, &self.cold_start[..n])
+            }
+            result => result,
+        };
+        let report = match result {
+            Ok(report) => report,
+            Err(e) => {
+                self.working_set_by_foot.fill(BoundState::Free);
+                return Err(e);
+            }
+        };
+        iterations += report.iterations;
+        self.x[..n].copy_from_slice(self.dense.x());
+        let set = self.dense.working_set();
+        self.working_set_by_foot[..ro].copy_from_slice(&set[..ro]);
+        // A foot out of contact has no variables; it lands free.
+        self.working_set_by_foot[ro..].fill(BoundState::Free);
+        for (slot, &foot) in self.contact_feet.iter().enumerate() {
+            let to = ro + foot * nb;
+            self.working_set_by_foot[to..to + nb].copy_from_slice(&set[ro + slot * nb..ro + (slot + 1) * nb]);
+        }
+        Ok(iterations)
+    }
+
+    /// Clarabel on the formulated QP (kept or fresh setup); on a usable solution it is in `x`.
+    /// Writes `status`, `iterations` and `fresh_setup` of `out` either way.
+    fn solve_clarabel(&mut self, n: usize, m: usize, out: &mut InverseDynamicsQpOutput) -> Result<(), InverseDynamicsQpSolveError> {
+        self.fill_csc(n, m);
+        let (solution, fresh) = self.clarabel.solve(&self.p_csc, &self.q_vec, &self.a_csc, &self.b_vec, &self.cones)?;
+        let status = QpStatus::from(solution.status);
+        out.fresh_setup = fresh;
+        out.status = status;
+        out.iterations = solution.iterations;
+        if !status.is_usable() || solution.x.iter().any(|v| !v.is_finite()) {
+            return Err(InverseDynamicsQpSolveError::NotSolved { status });
+        }
+        self.x[..n].copy_from_slice(&solution.x);
         Ok(())
     }
 
@@ -970,8 +1208,9 @@ impl InverseDynamicsQp {
     }
 
     /// Fills `a_dense` (m x n) and `b_vec` so that `A x + s = b`, `s` in (zero cone for the
-    /// contact equalities) x (non-negative orthant for every bound); returns m.
-    fn build_constraints(&mut self, n: usize, nj: usize) -> usize {
+    /// contact and floating-base equalities) x (non-negative orthant for every inequality), and
+    /// `lower`, `upper` with the bounds of the box rows; returns m and the equality rows.
+    fn build_constraints(&mut self, n: usize, nj: usize) -> (usize, usize) {
         let cfg = self.config.clone();
         let (lim_j, lim_lin, lim_ang) =
             (cfg.joint_acceleration_limit_rad_s2, cfg.base_linear_acceleration_limit_m_s2, cfg.base_angular_acceleration_limit_rad_s2);
@@ -1032,8 +1271,10 @@ impl InverseDynamicsQp {
                 }
             }
         }
-        // Acceleration limits of the coordinates in x and rho bounds: one entry per row.
+        // Acceleration limits of the coordinates in x and rho bounds.
         let ro = self.rho_offset;
+        self.lower.clear();
+        self.upper.clear();
         for c in 0..n {
             let (lo, hi) = if c >= ro {
                 (rho_min, rho_max)
@@ -1044,65 +1285,72 @@ impl InverseDynamicsQp {
             } else {
                 (-lim_j, lim_j)
             };
-            for (sign, bound) in [(1.0, hi), (-1.0, -lo)] {
-                for k in 0..n {
-                    self.a_dense[(row, k)] = 0.0;
-                }
-                self.a_dense[(row, c)] = sign;
-                self.b_vec.push(bound);
-                row += 1;
-            }
+            self.lower.push(lo);
+            self.upper.push(hi);
         }
-        self.cones.clear();
-        if n_eq > 0 {
-            self.cones.push(SupportedConeT::ZeroConeT(n_eq));
-        }
-        self.cones.push(SupportedConeT::NonnegativeConeT(row - n_eq));
-        row
+        let m = write_box_rows(&mut self.a_dense, &mut self.b_vec, row, &self.lower, &self.upper);
+        fill_cones(&mut self.cones, n_eq, m);
+        (m, n_eq)
     }
 
     /// Dense P (upper triangle) and A to CSC, dropping exact zeros.
     fn fill_csc(&mut self, n: usize, m: usize) {
-        let p = &mut self.p_csc;
-        p.m = n;
-        p.n = n;
-        p.colptr.clear();
-        p.rowval.clear();
-        p.nzval.clear();
-        p.colptr.push(0);
-        for c in 0..n {
-            for r in 0..=c {
-                let v = self.p_dense[(r, c)];
-                if v != 0.0 {
-                    p.rowval.push(r);
-                    p.nzval.push(v);
-                }
+        dense_to_csc(self.p_dense.view((0, 0), (n, n)), true, &mut self.p_csc);
+        dense_to_csc(self.a_dense.view((0, 0), (m, n)), false, &mut self.a_csc);
+    }
+}
+
+/// Writes the box `lower <= x <= upper` as rows `x_c <= upper_c`, `-x_c <= -lower_c` (c in
+/// order, each pair in that order) of `A x + s = b` from row `row` on; returns the row after.
+pub(crate) fn write_box_rows(a: &mut DMatrix<f64>, b: &mut Vec<f64>, mut row: usize, lower: &[f64], upper: &[f64]) -> usize {
+    let n = lower.len();
+    for c in 0..n {
+        for (sign, bound) in [(1.0, upper[c]), (-1.0, -lower[c])] {
+            for k in 0..n {
+                a[(row, k)] = 0.0;
             }
-            p.colptr.push(p.rowval.len());
+            a[(row, c)] = sign;
+            b.push(bound);
+            row += 1;
         }
-        let a = &mut self.a_csc;
-        a.m = m;
-        a.n = n;
-        a.colptr.clear();
-        a.rowval.clear();
-        a.nzval.clear();
-        a.colptr.push(0);
-        for c in 0..n {
-            for r in 0..m {
-                let v = self.a_dense[(r, c)];
-                if v != 0.0 {
-                    a.rowval.push(r);
-                    a.nzval.push(v);
-                }
+    }
+    row
+}
+
+/// The cones of `m` constraint rows, the first `n_eq` equalities, the rest inequalities.
+pub(crate) fn fill_cones(cones: &mut Vec<SupportedConeT<f64>>, n_eq: usize, m: usize) {
+    cones.clear();
+    if n_eq > 0 {
+        cones.push(SupportedConeT::ZeroConeT(n_eq));
+    }
+    cones.push(SupportedConeT::NonnegativeConeT(m - n_eq));
+}
+
+/// `dense` to CSC in `csc` (its upper triangle only if `upper`), dropping exact zeros; reuses
+/// `csc`'s buffers.
+pub(crate) fn dense_to_csc(dense: DMatrixView<f64>, upper: bool, csc: &mut CscMatrix<f64>) {
+    csc.m = dense.nrows();
+    csc.n = dense.ncols();
+    csc.colptr.clear();
+    csc.rowval.clear();
+    csc.nzval.clear();
+    csc.colptr.push(0);
+    for c in 0..dense.ncols() {
+        let rows = if upper { (c + 1).min(dense.nrows()) } else { dense.nrows() };
+        for r in 0..rows {
+            let v = dense[(r, c)];
+            if v != 0.0 {
+                csc.rowval.push(r);
+                csc.nzval.push(v);
             }
-            a.colptr.push(a.rowval.len());
         }
+        csc.colptr.push(csc.rowval.len());
     }
 }
 
 /// An empty 0 x 0 CSC matrix with room for `cols` columns and `nnz` entries, so that refilling
 /// it every tick does not reallocate.
-fn empty_csc(cols: usize, nnz: usize) -> CscMatrix<f64> {
+pub(crate) fn empty_csc(cols: usize, nnz: usize) -> CscMatrix<f64> {
     let mut colptr = Vec::with_capacity(cols + 1);
     colptr.push(0);
     CscMatrix::new(0, 0, colptr, Vec::with_capacity(nnz), Vec::with_capacity(nnz))
@@ -1148,7 +1396,7 @@ fn validate(c: &InverseDynamicsQpConfig) -> Result<(), InverseDynamicsQpCreateEr
         }
     }
     // Strictly positive regularisation keeps P positive definite: every variable has a cost.
-    let positive: [(&'static str, f64); 7] = [
+    let positive: [(&'static str, f64); 8] = [
         ("joint_acceleration_weight", c.joint_acceleration_weight),
         ("rho_weight", c.rho_weight),
         ("privileged_null_space_damping", c.privileged_null_space_damping),
@@ -1156,6 +1404,7 @@ fn validate(c: &InverseDynamicsQpConfig) -> Result<(), InverseDynamicsQpCreateEr
         ("base_linear_acceleration_limit_m_s2", c.base_linear_acceleration_limit_m_s2),
         ("base_angular_acceleration_limit_rad_s2", c.base_angular_acceleration_limit_rad_s2),
         ("solver_tolerance", c.solver_tolerance),
+        ("dense_solver_tolerance", c.dense_solver_tolerance),
     ];
     for (key, v) in positive {
         if !(v.is_finite() && v > 0.0) {
@@ -1170,6 +1419,12 @@ fn validate(c: &InverseDynamicsQpConfig) -> Result<(), InverseDynamicsQpCreateEr
     }
     if c.solver_max_iterations == 0 {
         return bad("solver_max_iterations", "must be at least 1".to_string());
+    }
+    if c.solver == QpSolver::DenseActiveSet && c.formulation != QpFormulation::FullAcceleration {
+        return bad("solver", "dense_active_set needs formulation = \"full_acceleration\" (the eliminated base has general inequalities)".to_string());
+    }
+    if c.dense_solver_max_iterations == 0 {
+        return bad("dense_solver_max_iterations", "must be at least 1".to_string());
     }
     Ok(())
 }
@@ -1451,7 +1706,7 @@ mod tests {
         // reproduce the dynamics to rounding (the full one through the final base recompute).
         for swing in [false, true] {
             let mut rigs = [QpFormulation::EliminatedBase, QpFormulation::FullAcceleration]
-                .map(|formulation| Rig::new(InverseDynamicsQpConfig { formulation, ..Default::default() }));
+                .map(|formulation| Rig::new(InverseDynamicsQpConfig { formulation, solver: QpSolver::Clarabel, ..Default::default() }));
             for rig in rigs.iter_mut() {
                 for (k, v) in rig.v.iter_mut().enumerate() {
                     *v = 0.2 * ((k as f64) * 0.9).cos();
@@ -1480,8 +1735,8 @@ mod tests {
     fn reusing_the_solver_setup_gives_the_solutions_of_a_fresh_setup_every_tick() {
         // A walk-like sequence: moving state, a foot lifting and landing. With reuse the kept
         // solver only gets new values; the solutions must be those of a fresh setup.
-        let mut fresh = Rig::new(InverseDynamicsQpConfig { solver_reuse_setup: false, ..Default::default() });
-        let mut kept = Rig::new(InverseDynamicsQpConfig::default());
+        let mut fresh = Rig::new(InverseDynamicsQpConfig { solver: QpSolver::Clarabel, solver_reuse_setup: false, ..Default::default() });
+        let mut kept = Rig::new(InverseDynamicsQpConfig { solver: QpSolver::Clarabel, ..Default::default() });
         let w = fresh.weight();
         let mut reused_ticks = 0;
         for tick in 0..12 {
@@ -1560,6 +1815,118 @@ mod tests {
         assert_eq!(rig.out.status, QpStatus::Unsolved);
     }
 
+    /// A rig with `solver`, clarabel tight (1e-12, iterative refinement) so that its solutions
+    /// are the reference: at 1e-9 its interior point still holds basis magnitudes that the
+    /// optimum has at their bound about 1e-2 N off it (tests/tests/qp_solvers_agree.rs). The
+    /// dense solver may take 50 iterations: from a cold start with eight basis magnitudes on
+    /// their bound (the swing case below) it takes 21, one more than the default allows.
+    fn rig_with(solver: QpSolver) -> Rig {
+        Rig::new(InverseDynamicsQpConfig { solver, solver_tolerance: 1e-12, solver_iterative_refinement: true, dense_solver_max_iterations: 50, ..Default::default() })
+    }
+
+    #[test]
+    fn the_dense_solver_gives_clarabels_solution_with_and_without_active_bounds() {
+        // Standing, a lateral request, a swing foot, and a request beyond friction (which puts
+        // basis magnitudes on their lower bound), on a moving state.
+        for case in 0..4 {
+            let mut rigs = [QpSolver::Clarabel, QpSolver::DenseActiveSet].map(rig_with);
+            for rig in rigs.iter_mut() {
+                for (k, v) in rig.v.iter_mut().enumerate() {
+                    *v = 0.2 * ((k as f64) * 1.3).sin();
+                }
+                if case == 2 {
+                    rig.feet[1] = FootInput { in_contact: false, acceleration_world: Vector3::new(0.5, 0.0, 2.0), ..FootInput::in_contact_flat() };
+                }
+                let w = rig.weight();
+                let lateral = [0.0, 0.3, 0.0, 1.5][case] * w;
+                rig.solve(Vector3::new(0.0, lateral, w)).unwrap();
+            }
+            let [clarabel, dense] = &rigs;
+            assert_eq!(clarabel.out.solver_used, QpSolver::Clarabel);
+            assert_eq!(dense.out.solver_used, QpSolver::DenseActiveSet, "case {case}: {:?}", dense.out.dense_error);
+            assert_eq!(dense.out.status, QpStatus::Solved);
+            let w = dense.weight();
+            let df = (0..4).map(|f| (clarabel.out.contact_forces_world_n[f] - dense.out.contact_forces_world_n[f]).norm()).fold(0.0, f64::max);
+            let dtau = (&clarabel.out.joint_torques_nm - &dense.out.joint_torques_nm).amax();
+            let dqdd = (&clarabel.out.qdd - &dense.out.qdd).amax();
+            let zero_rho = dense.out.rho_n.iter().filter(|r| **r == 0.0).count();
+            eprintln!(
+                "case {case}: dense {} iterations, clarabel {}; force difference {df:.1e} N, torque {dtau:.1e} N m, qdd {dqdd:.1e}; {zero_rho} basis magnitudes exactly 0",
+                dense.out.iterations, clarabel.out.iterations
+            );
+            assert!(df < 1e-6 * w && dtau < 1e-4 && dqdd < 1e-5, "case {case}: forces {df}, torques {dtau}, qdd {dqdd}");
+            assert!(dense.dynamics_residual() < 1e-6);
+            if case == 3 {
+                assert!(zero_rho > 0, "beyond friction some basis magnitudes sit on their bound");
+            }
+        }
+    }
+
+    #[test]
+    fn a_dense_solver_failure_falls_back_to_clarabel_for_the_tick_and_is_counted() {
+        // One iteration cannot find the saturated working set of a request beyond friction.
+        let mut rig = Rig::new(InverseDynamicsQpConfig { solver: QpSolver::DenseActiveSet, dense_solver_max_iterations: 1, ..Default::default() });
+        let w = rig.weight();
+        rig.solve(Vector3::new(0.0, 1.5 * w, w)).unwrap();
+        assert_eq!(rig.out.solver_used, QpSolver::Clarabel);
+        assert!(matches!(rig.out.dense_error, Some(DenseQpSolveError::MaxIterations { iterations: 1 })), "{:?}", rig.out.dense_error);
+        assert!(rig.out.status.is_usable());
+        assert_eq!(rig.qp.dense_fallbacks(), 1);
+        // Standing needs no bound: one iteration does, and nothing more is counted.
+        rig.solve(Vector3::new(0.0, 0.0, w)).unwrap();
+        assert_eq!((rig.out.solver_used, rig.out.iterations, rig.out.dense_error), (QpSolver::DenseActiveSet, 1, None));
+        assert_eq!(rig.qp.dense_fallbacks(), 1);
+    }
+
+    #[test]
+    fn the_next_tick_starts_from_the_last_working_set_with_the_force_bounds_kept_by_foot() {
+        // Beyond friction some basis magnitudes sit at 0. Repeated, the request is solved from
+        // the right working set at once. Lifting foot 0 moves the other feet's rho slots down
+        // by one; their bounds move with them.
+        let mut rig = rig_with(QpSolver::DenseActiveSet);
+        let w = rig.weight();
+        let beyond = Vector3::new(0.0, 1.5 * w, w);
+        rig.solve(beyond).unwrap();
+        let cold = rig.out.iterations;
+        rig.solve(beyond).unwrap();
+        let again = rig.out.iterations;
+        let four_feet = rig.qp.last_problem().expect("formulated").warm_start;
+        rig.feet[0] = FootInput { in_contact: false, ..FootInput::in_contact_flat() };
+        rig.solve(beyond).unwrap();
+        let three_feet = rig.qp.last_problem().expect("formulated").warm_start;
+        eprintln!("warm start: {cold} iterations cold, {again} repeated; four feet {four_feet:?}");
+        assert!(cold > 1 && again == 1, "cold {cold}, repeated {again}");
+        let nv = rig.robot.model.nv;
+        let nb = rig.qp.config().basis_vectors_per_contact;
+        assert!(four_feet[nv..].iter().any(|s| *s != BoundState::Free), "some force bounds active");
+        assert_eq!(three_feet.len(), nv + 3 * nb);
+        assert_eq!(three_feet[..nv], four_feet[..nv]);
+        assert_eq!(three_feet[nv..], four_feet[nv + nb..]);
+    }
+
+    #[test]
+    fn the_recorded_problem_solved_by_clarabel_reproduces_the_ticks_solution() {
+        let mut rig = Rig::new(InverseDynamicsQpConfig { solver: QpSolver::Clarabel, solver_reuse_setup: false, ..Default::default() });
+        assert!(rig.qp.last_problem().is_none(), "nothing formulated yet");
+        let w = rig.weight();
+        rig.feet[2] = FootInput { in_contact: false, acceleration_world: Vector3::new(0.0, 0.0, 1.0), ..FootInput::in_contact_flat() };
+        rig.solve(Vector3::new(0.1 * w, 0.0, w)).unwrap();
+        let problem = rig.qp.last_problem().expect("formulated");
+        let c = rig.qp.config();
+        let mut clarabel = ClarabelSolvers::new(c.solver_tolerance, c.solver_max_iterations, c.solver_iterative_refinement, false);
+        let x = problem.solve_clarabel(&mut clarabel).unwrap().x;
+        let nv = rig.robot.model.nv;
+        let nb = c.basis_vectors_per_contact;
+        // Joints as solved; rho of the feet in contact (0, 1, 3) in their slots.
+        assert_eq!(&x[6..nv], &rig.out.qdd.as_slice()[6..]);
+        for (slot, foot) in [0, 1, 3].into_iter().enumerate() {
+            assert_eq!(&x[nv + slot * nb..nv + (slot + 1) * nb], &rig.out.rho_n[foot * nb..(foot + 1) * nb]);
+        }
+        let mut eliminated = Rig::new(InverseDynamicsQpConfig { formulation: QpFormulation::EliminatedBase, solver: QpSolver::Clarabel, ..Default::default() });
+        eliminated.solve(Vector3::new(0.0, 0.0, w)).unwrap();
+        assert!(eliminated.qp.last_problem().is_none(), "general inequalities: no box-and-equality copy");
+    }
+
     #[test]
     fn the_config_reads_from_toml_with_documented_defaults_and_refuses_unknown_keys() {
         let c: InverseDynamicsQpConfig = toml::from_str("friction_coefficient = 0.5\nformulation = \"full_acceleration\"").unwrap();
@@ -1577,6 +1944,15 @@ mod tests {
         assert!(matches!(
             InverseDynamicsQp::new(&robot.model, &[usize::MAX], InverseDynamicsQpConfig::default()),
             Err(InverseDynamicsQpCreateError::UnknownFootFrame { .. })
+        ));
+        let c: InverseDynamicsQpConfig = toml::from_str("solver = \"dense_active_set\"\nformulation = \"eliminated_base\"").unwrap();
+        assert_eq!(c.solver, QpSolver::DenseActiveSet);
+        assert!(matches!(InverseDynamicsQp::new(&robot.model, &robot.foot_frames, c), Err(InverseDynamicsQpCreateError::BadConfig { key: "solver", .. })));
+        assert!(toml::from_str::<InverseDynamicsQpConfig>("solver = \"osqp\"").is_err());
+        let bad = InverseDynamicsQpConfig { dense_solver_max_iterations: 0, ..Default::default() };
+        assert!(matches!(
+            InverseDynamicsQp::new(&robot.model, &robot.foot_frames, bad),
+            Err(InverseDynamicsQpCreateError::BadConfig { key: "dense_solver_max_iterations", .. })
         ));
     }
 }

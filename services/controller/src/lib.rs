@@ -9,11 +9,13 @@
 //! filter) and [`polygon`] (support polygons). Time comes in as
 //! arguments; buffers are sized at construction so the 1 kHz loop allocates nothing.
 //!
-//! Whole-body control (section 5.2): [`inverse_dynamics_qp`] (the QP of eqs 19-27, solved with
-//! clarabel, and the joint torques of eq 19), [`friction_cone`] (the basis vectors of eq 23),
-//! [`privileged_configuration`] (eqs 25-26), [`leaky_integration`] (eqs 28-29) and
-//! [`joint_impedance`] (impedance plus feed-forward joint command). The QP's clarabel setup is
-//! the one allocating step of a tick (see [`inverse_dynamics_qp`]).
+//! Whole-body control (section 5.2): [`inverse_dynamics_qp`] (the QP of eqs 19-27 and the joint
+//! torques of eq 19), [`dense_qp`] (the dense active-set solver that solves it, clarabel the
+//! fallback), [`recorded_qp`] (copies of it for tests and benches), [`friction_cone`] (the basis
+//! vectors of eq 23), [`privileged_configuration`] (eqs 25-26), [`leaky_integration`] (eqs
+//! 28-29) and [`joint_impedance`] (impedance plus feed-forward joint command). Clarabel's setup,
+//! when a tick falls back to it or is configured to use it, is the one allocating step of a tick
+//! (see [`inverse_dynamics_qp`]).
 //!
 //! [`modes`] holds the mode state machine and its smooth posture transitions.
 //!
@@ -27,6 +29,7 @@ pub mod contact_detection;
 pub mod controller;
 pub mod cop;
 pub mod dcm;
+pub mod dense_qp;
 pub mod estimator;
 pub mod friction_cone;
 pub mod inverse_dynamics_qp;
@@ -36,6 +39,7 @@ pub mod modes;
 pub mod momentum;
 pub mod polygon;
 pub mod privileged_configuration;
+pub mod recorded_qp;
 pub mod run;
 pub mod step_adjustment;
 pub mod swing;
