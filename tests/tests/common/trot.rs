@@ -1,0 +1,72 @@
+//! The trot of the benches and of the QP solver test: stand-up, standing, then a 0.45 m/s trot
+//! (cycle 0.8 s, swing 0.35 s, 2 s speed ramp) streamed as plan windows once a second, as in
+//! `controller_closed_loop.rs`; and that trot's whole-body QPs copied tick by tick
+//! (`InverseDynamicsQp::last_problem`), so the test and the bench see the same problems.
+
+use cairn_controller::config::ControllerConfig;
+use cairn_controller::recorded_qp::RecordedQp;
+use cairn_sim::course::Course;
+use shared_types::OperatorModeKind;
+
+use super::closed_loop::{sim_config, ClosedLoop};
+use super::gait::{Gait, GaitPlan};
+
+/// A loop that has stood up (0.5 s lying, 4 s stand-up and standing) and been asked to walk an
+/// endless trot starting 0.5 s later; the first plan window is sent.
+pub fn trotting_loop(config: ControllerConfig, seed: u64) -> (ClosedLoop, GaitPlan) {
+    let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(seed), config);
+    l.run_for(0.5, |_| {});
+    l.request(OperatorModeKind::StandUp);
+    l.run_for(4.0, |_| {});
+    let est = *l.controller.estimate().expect("standing");
+    l.request(OperatorModeKind::Walk);
+    let plan = GaitPlan {
+        gait: Gait::Trot,
+        cycle_s: 0.8,
+        swing_s: 0.35,
+        speed_m_s: 0.45,
+        ramp_s: 2.0,
+        start_s: l.now_s() + 0.5,
+        distance_m: 1e3,
+        duration_s: f64::INFINITY,
+        feet_world: est.foot_position_world_m,
+        step_adjustment: true,
+    };
+    l.send_plan(&plan.window(1, l.now_s()));
+    (l, plan)
+}
+
+/// One period, and the next plan window on every whole second (`id` counts the windows).
+pub fn step_streaming(l: &mut ClosedLoop, plan: &GaitPlan, id: &mut u64) {
+    l.step();
+    if l.sim.time_ns().is_multiple_of(1_000_000_000) {
+        *id += 1;
+        let w = plan.window(*id, l.now_s());
+        l.send_plan(&w);
+    }
+}
+
+/// What a recorded trot gives.
+pub struct RecordedTrot {
+    /// One QP per tick from the walk request on, in tick order.
+    pub problems: Vec<RecordedQp>,
+    /// Ticks on which the controller's dense solver fell back to clarabel.
+    pub dense_fallbacks: u64,
+    /// Whether the robot fell during the recording.
+    pub fell: bool,
+}
+
+/// Every tick's QP over the first `seconds` after the walk request of [`trotting_loop`].
+pub fn record_trot(config: ControllerConfig, seed: u64, seconds: f64) -> RecordedTrot {
+    let (mut l, plan) = trotting_loop(config, seed);
+    l.watch_for_fall();
+    let fallbacks_before = l.controller.qp().dense_fallbacks();
+    let ticks = (seconds / l.controller.config().period_s()).round() as usize;
+    let mut problems = Vec::with_capacity(ticks);
+    let mut id = 1;
+    for _ in 0..ticks {
+        step_streaming(&mut l, &plan, &mut id);
+        problems.push(l.controller.qp().last_problem().expect("the full-acceleration QP was formulated"));
+    }
+    RecordedTrot { problems, dense_fallbacks: l.controller.qp().dense_fallbacks() - fallbacks_before, fell: l.fell() }
+}
