@@ -79,6 +79,34 @@
 //! which solver and why); the next tick then starts cold. The eliminated formulation has general
 //! inequalities (the base limits through `T_b`) and is clarabel's only.
 //!
+//! Measured on every tick's QP of a closed-loop trot at 0.45 m/s (5 000 QPs, `cargo bench -p
+//! cairn-tests --bench qp_recorded`, 2026-12-12, this 2-core machine under other builds), the
+//! dense solver takes a median of 11.5 us and a p99 of 55 us warm-started, against
+//! 105 us and 221 us for clarabel set up afresh (issue 6's reference path) and 78 us and 167 us
+//! for clarabel kept; 1.09 iterations on average. The whole tick (benches/controller_tick.rs)
+//! went from a median of 127 us to 72 us while trotting. On the same kind of recording
+//! (tests/qp_solvers_agree.rs, 4 000 QPs) both reach the same optimum: objectives within
+//! 4.2e-10 relative of clarabel's at 1e-9, the dense one never worse beyond rounding; the
+//! solutions differ by up to 1.7 % of their size where clarabel's interior point stays off an
+//! active force bound (a basis magnitude at 1.7 N that the optimum has at 0), a difference that
+//! shrinks about a hundredfold with clarabel at 1e-12. Fallbacks are rare: 1 tick in 4 000 in
+//! that test (the working set cycled at a touchdown, from the warm and the cold start alike), 3
+//! in the bench's 5 000, 4 over the standing and 10 s of trotting of
+//! benches/controller_tick.rs. From a cold start with many force bounds active the dense solver
+//! can need more iterations (21 for one swing case of the unit tests), so a reset or the first
+//! tick of balance may fall back.
+//!
+//! **Clarabel stays the default** all the same: with the dense solver two of the closed-loop
+//! push tests fail (tests/controller_closed_loop.rs with the in-place push test of commit
+//! 50839b7: at 0.45 m/s seed 2 falls with step adjustment, in place seed 3 does), and on seeds
+//! 4-9 once more (in place, seed 4); with clarabel at its default 1e-5, and at 1e-9 with
+//! iterative refinement, all pass. The dense solutions are clarabel's optimum in pushed runs
+//! too (checked once, not in the tests: two pushed trots, 7 000 QPs, every dense solution's
+//! objective within [-1e-12, 1e-9] of clarabel's at 1e-9, x within 3.1 % of its size, 10
+//! fallbacks): the closed loop, marginal under those pushes, responds to the difference
+//! between the exact optimum and clarabel's interior point, not to a wrong solution. Making the
+//! dense solver the default needs the push recovery to hold with it first.
+//!
 //! # Recording
 //!
 //! [`InverseDynamicsQp::last_problem`] copies the last formulated QP with the tick's warm start
@@ -135,7 +163,7 @@ pub enum QpFormulation {
 #[serde(rename_all = "snake_case")]
 pub enum QpSolver {
     /// Clarabel's interior-point method (sparse LDL of the KKT system): the reference, and the
-    /// fallback of the dense solver. Cairn's default until the dense solver is measured.
+    /// fallback of the dense solver. Cairn's default (module docs: the push tests need it).
     #[default]
     Clarabel,
     /// The dense primal-dual active-set solver of [`crate::dense_qp`], warm-started from the
@@ -207,7 +235,11 @@ pub struct InverseDynamicsQpConfig {
     pub base_angular_acceleration_limit_rad_s2: f64,
     /// Which variables the QP keeps. Cairn: full acceleration, measured faster (module docs).
     pub formulation: QpFormulation,
-    /// Which solver solves the QP. Cairn: clarabel, until the dense solver is measured.
+    /// Which solver solves the QP. Cairn: clarabel. The dense active-set solver is measured
+    /// about nine times faster than clarabel set up afresh and seven times faster than clarabel
+    /// kept, at the median, on the QPs of a closed-loop trot (benches/qp_recorded.rs of
+    /// cairn-tests), at the same optimum (tests/qp_solvers_agree.rs), but two closed-loop push
+    /// tests fail with it (module docs).
     pub solver: QpSolver,
     /// Iteration limit of the dense solver, for the warm start and again for the cold retry;
     /// reaching it falls back to clarabel for the tick. Cairn: 20: the recorded trot needs 16 at
