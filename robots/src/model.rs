@@ -292,11 +292,19 @@ fn rotation_about(axis: &Unit<Vector3<f64>>, angle: f64) -> nalgebra::Matrix3<f6
     }
 }
 
-/// The base placement `world_X_base` from q, and the unit quaternion (x y z w in q[3..7],
-/// normalised here so that a slightly drifted quaternion still gives a rotation).
+/// The rotation of a quaternion stored x, y, z, w (Cairn's samples and Pinocchio's q),
+/// normalised so that a slightly drifted quaternion still gives a rotation.
+#[inline]
+pub fn quaternion_xyzw(xyzw: [f64; 4]) -> UnitQuaternion<f64> {
+    let [x, y, z, w] = xyzw;
+    UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+}
+
+/// The base placement `world_X_base` from q, and the unit quaternion (x y z w in q[3..7]; see
+/// [`quaternion_xyzw`]).
 #[inline]
 pub fn base_placement(q: &[f64]) -> (Se3, UnitQuaternion<f64>) {
-    let quat = UnitQuaternion::from_quaternion(Quaternion::new(q[6], q[3], q[4], q[5]));
+    let quat = quaternion_xyzw([q[3], q[4], q[5], q[6]]);
     (Se3::from_quaternion(&quat, Vector3::new(q[0], q[1], q[2])), quat)
 }
 

@@ -24,6 +24,7 @@
 use cairn_robots::centroidal::center_of_mass;
 use cairn_robots::config::Robot;
 use cairn_robots::jacobian::{compute_joint_jacobians, frame_jacobian};
+use cairn_robots::model::quaternion_xyzw;
 use cairn_robots::{Data, Model, ReferenceFrame};
 use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
 use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, PlanarRegions, MAX_JOINTS, MAX_STEPS, NO_REGION};
@@ -39,8 +40,8 @@ use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynami
 use crate::joint_impedance::{joint_impedance_command, JointCommand};
 use crate::leaky_integration::LeakyIntegrator;
 use crate::modes::{Mode, ModeMachine, ModeRequest};
-use crate::polygon::ConvexPolygon;
 use crate::momentum::{momentum_rate, MomentumInput};
+use crate::polygon::ConvexPolygon;
 use crate::step_adjustment::{step_offset, swing_speedup_s, StepAdjuster};
 use crate::swing::{swing_step, FootState};
 
@@ -522,8 +523,7 @@ impl Controller {
         let _ = self.leaky.reset(&self.q_joints);
         self.legs = [Leg::default(); LEGS];
         self.balance_start_s = now_s;
-        let [x, y, z, w] = imu.orientation_world_xyzw;
-        self.heading_rad = yaw_of(&UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)));
+        self.heading_rad = yaw_of(&quaternion_xyzw(imu.orientation_world_xyzw));
         self.plan.clear();
     }
 
@@ -608,8 +608,7 @@ impl Controller {
         let walking = self.modes.mode() == Mode::Walk;
         // Kinematics at the last estimate (orientation from the IMU of this tick) for the
         // virtual forces and foot velocities.
-        let [x, y, z, w] = imu.orientation_world_xyzw;
-        let orientation = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let orientation = quaternion_xyzw(imu.orientation_world_xyzw);
         let prior = self.estimator.state().copied();
         if let Some(s) = prior {
             self.set_configuration(&EstimatorState { base_orientation_world: orientation, ..s });

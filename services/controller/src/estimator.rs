@@ -26,7 +26,8 @@
 use cairn_robots::forward_kinematics::{forward_kinematics_velocity, update_frame_placements};
 use cairn_robots::jacobian::frame_velocity;
 use cairn_robots::{Data, DynamicsInputError, Model, ReferenceFrame};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use cairn_robots::model::quaternion_xyzw;
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::Deserialize;
 
 use crate::contact::LEGS;
@@ -200,7 +201,7 @@ impl Estimator {
         if !(norm.is_finite() && (norm - 1.0).abs() < 1e-3) {
             return Err(EstimatorUpdateError::BadOrientation(i.orientation_world_xyzw));
         }
-        let orientation = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+        let orientation = quaternion_xyzw(i.orientation_world_xyzw);
         let (r, rd) = self.legs(model, &orientation, i)?;
         let stance: usize = i.contact.iter().filter(|&&c| c).count();
         let mut s = match self.state {

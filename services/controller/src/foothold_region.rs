@@ -7,7 +7,8 @@
 //! under the planned touchdown, its vertices taken to world and projected on the ground plane
 //! (a convex polygon stays convex under that affine map). Resolved once per plan, not per tick.
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
+use cairn_robots::model::quaternion_xyzw;
+use nalgebra::{Vector2, Vector3};
 use shared_types::PlanarRegions;
 
 use crate::polygon::{ConvexPolygon, MAX_VERTICES};
@@ -18,8 +19,7 @@ use crate::polygon::{ConvexPolygon, MAX_VERTICES};
 pub fn region_polygon_world(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>) -> Option<ConvexPolygon> {
     let region = regions.regions[..(regions.len as usize).min(regions.regions.len())].iter().find(|r| r.id == region_id)?;
     let pose = &region.world_pose_region;
-    let [x, y, z, w] = pose.orientation_xyzw;
-    let rotation = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+    let rotation = quaternion_xyzw(pose.orientation_xyzw);
     let origin = Vector3::from(pose.position_m);
     let target = touchdown_world.xy();
     let count = (region.polygon_count as usize).min(region.polygons.len());

@@ -945,7 +945,7 @@ impl InverseDynamicsQp {
             }
         }
 
-        let (m, n_eq) = self.build_constraints(n, nj);
+        let (m_general, n_eq) = self.build_constraints(n, nj);
         self.n = n;
         self.n_eq = n_eq;
         out.dense_error = None;
@@ -964,9 +964,9 @@ impl InverseDynamicsQp {
             Some(Err(e)) => {
                 self.dense_fallbacks += 1;
                 out.dense_error = Some(e);
-                self.solve_clarabel(n, m, out)?;
+                self.solve_clarabel(n, m_general, n_eq, out)?;
             }
-            None => self.solve_clarabel(n, m, out)?,
+            None => self.solve_clarabel(n, m_general, n_eq, out)?,
         }
         let x = &self.x[..n];
 
@@ -1070,8 +1070,13 @@ impl InverseDynamicsQp {
     }
 
     /// Clarabel on the formulated QP (kept or fresh setup); on a usable solution it is in `x`.
-    /// Writes `status`, `iterations` and `fresh_setup` of `out` either way.
-    fn solve_clarabel(&mut self, n: usize, m: usize, out: &mut InverseDynamicsQpOutput) -> Result<(), InverseDynamicsQpSolveError> {
+    /// Writes `status`, `iterations` and `fresh_setup` of `out` either way. The bounds become
+    /// constraint rows (after the `m_general` rows of [`Self::build_constraints`]) only here: the
+    /// dense solver takes them as bounds, and a dense tick need not write them.
+    fn solve_clarabel(&mut self, n: usize, m_general: usize, n_eq: usize, out: &mut InverseDynamicsQpOutput) -> Result<(), InverseDynamicsQpSolveError> {
+        self.b_vec.truncate(m_general);
+        let m = write_box_rows(&mut self.a_dense, &mut self.b_vec, m_general, &self.lower[..n], &self.upper[..n]);
+        fill_cones(&mut self.cones, n_eq, m);
         self.fill_csc(n, m);
         let (solution, fresh) = self.clarabel.solve(&self.p_csc, &self.q_vec, &self.a_csc, &self.b_vec, &self.cones)?;
         let status = QpStatus::from(solution.status);
@@ -1240,9 +1245,11 @@ impl InverseDynamicsQp {
         Ok(())
     }
 
-    /// Fills `a_dense` (m x n) and `b_vec` so that `A x + s = b`, `s` in (zero cone for the
-    /// contact and floating-base equalities) x (non-negative orthant for every inequality), and
-    /// `lower`, `upper` with the bounds of the box rows; returns m and the equality rows.
+    /// Fills the general rows of `a_dense` and `b_vec`, `A x + s = b` with `s` in (zero cone for
+    /// the contact and floating-base equalities) x (non-negative orthant for the eliminated
+    /// formulation's base limits), and `lower`, `upper` with the variable bounds; returns the
+    /// general rows and the equality rows. The bounds' own rows are clarabel's alone
+    /// ([`Self::solve_clarabel`]).
     fn build_constraints(&mut self, n: usize, nj: usize) -> (usize, usize) {
         let cfg = self.config.clone();
         let (lim_j, lim_lin, lim_ang) =
@@ -1321,9 +1328,7 @@ impl InverseDynamicsQp {
             self.lower.push(lo);
             self.upper.push(hi);
         }
-        let m = write_box_rows(&mut self.a_dense, &mut self.b_vec, row, &self.lower, &self.upper);
-        fill_cones(&mut self.cones, n_eq, m);
-        (m, n_eq)
+        (row, n_eq)
     }
 
     /// Dense P (upper triangle) and A to CSC, dropping exact zeros.
