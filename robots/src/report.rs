@@ -319,7 +319,10 @@ pub fn check_urdf_report(source: &str, loaded: &Result<LoadedUrdf, UrdfLoadError
         m.nv,
         m.total_mass()
     );
-    let _ = writeln!(t, "tree (body: own mass incl. merged links, centre of mass in body frame):");
+    let _ = writeln!(
+        t,
+        "tree (body after merging fixed links: mass, centre of mass in the body frame, principal moments about it):"
+    );
     write_subtree(&mut t, m, 0, 1);
     if loaded.findings.is_empty() {
         let _ = writeln!(t, "findings: none");
@@ -352,9 +355,10 @@ fn write_subtree(t: &mut String, m: &Model, body: usize, depth: usize) {
     };
     let merged = if b.merged_links.is_empty() { String::new() } else { format!(", merged links {:?}", b.merged_links) };
     let c = b.inertia.com;
+    let [i0, i1, i2] = b.inertia.principal_moments();
     let _ = writeln!(
         t,
-        "{pad}{} via {joint}: mass {:.6} kg, com [{:.6}, {:.6}, {:.6}] m{merged}",
+        "{pad}{} via {joint}: mass {:.6} kg, com [{:.6}, {:.6}, {:.6}] m, principal moments [{i0:.6e}, {i1:.6e}, {i2:.6e}] kg m^2{merged}",
         b.name, b.inertia.mass, c.x, c.y, c.z
     );
     for (child, cb) in m.bodies.iter().enumerate() {
@@ -402,6 +406,7 @@ pub fn check_urdf_json(source: &str, loaded: &Result<LoadedUrdf, UrdfLoadError>)
                 "parent_link": b.parent.map(|p| m.bodies[p].name.clone()),
                 "mass_kg": b.inertia.mass,
                 "com_m": b.inertia.com.as_slice(),
+                "principal_moments_kg_m2": b.inertia.principal_moments(),
                 "merged_links": b.merged_links,
                 "limits": b.limits.map(|l| json!({
                     "lower": l.lower, "upper": l.upper, "effort": l.effort, "velocity": l.velocity

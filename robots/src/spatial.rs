@@ -339,6 +339,19 @@ impl Inertia {
     pub fn kinetic_energy(&self, v: &Motion) -> f64 {
         0.5 * v.dot_force(&self.mul_motion(v))
     }
+
+    /// The principal moments of the rotational inertia about the centre of mass, ascending,
+    /// kg m^2.
+    pub fn principal_moments(&self) -> [f64; 3] {
+        principal_moments(&self.rotational_com)
+    }
+}
+
+/// The eigenvalues of a symmetric 3x3 inertia matrix, ascending, kg m^2.
+pub fn principal_moments(rotational: &Matrix3<f64>) -> [f64; 3] {
+    let mut moments: [f64; 3] = rotational.symmetric_eigenvalues().into();
+    moments.sort_by(|a, b| a.total_cmp(b));
+    moments
 }
 
 /// A spatial inertia stored about the expressing frame's origin: mass, first moment `h = m c`

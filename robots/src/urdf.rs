@@ -2,15 +2,12 @@
 //!
 //! Owns the translation from urdf-rs's parsed XML to the kinematic tree: finding the root,
 //! rejecting malformed trees (missing links, cycles, several parents or roots), checking every
-//! number, checking inertias, and merging links on fixed joints into their parent body with
-//! their inertias combined (parallel-axis theorem). It does not compute dynamics.
-//!
-//! Inertia rules (why: public URDFs carry these exact defects):
-//! - a link below [`NEGLIGIBLE_MASS_KG`] whose inertia is not positive definite (typically a
-//!   dummy base link with 1e-6 in every entry) is accepted with a warning and made massless;
-//! - on a heavier link a non-positive-definite inertia is an error;
-//! - a positive-definite inertia whose principal moments break the triangle inequality
-//!   (physically impossible, numerically usable; often camera links) loads with a warning.
+//! number, and merging links on fixed joints into their parent body with their inertias
+//! combined (parallel-axis theorem). Inertias are judged by [`crate::inertia_check`]: each
+//! link's as written (point masses, rods and round-off load with a warning naming the link; a
+//! clearly negative moment is an error), then each merged body and the joint-space inertia the
+//! dynamics need (a joint without inertia about its axis, or a robot without mass, is an
+//! error). It does not compute dynamics.
 //!
 //! A link with no `<inertial>` (mass 0, inertia 0) is a plain massless frame and raises nothing.
 
@@ -19,15 +16,10 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Unit, Vector3};
 
+use crate::inertia_check::{check_bodies, judge_link, InertiaCheckError};
+pub use crate::inertia_check::{FindingKind, UrdfFinding};
 use crate::model::{FrameKind, JointKind, JointLimits, Model, ModelBuilder};
 use crate::spatial::{Inertia, Se3};
-
-/// Links lighter than this (kg) with an unusable inertia are treated as massless: 1 g.
-pub const NEGLIGIBLE_MASS_KG: f64 = 1e-3;
-
-/// Relative tolerance for the triangle inequality on principal moments (round-off in URDFs
-/// written with six significant digits).
-const TRIANGLE_TOLERANCE: f64 = 1e-6;
 
 /// Why a URDF could not be turned into a model. Every variant names the offending element.
 #[derive(Debug, thiserror::Error)]
@@ -109,18 +101,10 @@ pub enum UrdfLoadError {
         /// Mass, kg.
         mass: f64,
     },
-    /// A link of non-negligible mass has an inertia that is not positive definite.
-    #[error(
-        "link `{link}` ({mass} kg) has an inertia that is not positive definite (principal moments {moments:?} kg m^2)"
-    )]
-    InertiaNotPositiveDefinite {
-        /// Link name.
-        link: String,
-        /// Mass, kg.
-        mass: f64,
-        /// Eigenvalues of the rotational inertia, ascending.
-        moments: [f64; 3],
-    },
+    /// An inertia is unusable: a clearly negative moment, a joint without inertia about its
+    /// axis, a robot without mass.
+    #[error(transparent)]
+    Inertia(#[from] InertiaCheckError),
     /// A joint axis has zero length.
     #[error("joint `{joint}` has a zero axis")]
     ZeroAxis {
@@ -143,32 +127,6 @@ pub enum UrdfLoadError {
         /// URDF type.
         joint_type: String,
     },
-}
-
-/// What a finding is about.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FindingKind {
-    /// A negligible-mass link with a non-positive-definite inertia was made massless.
-    MasslessLink,
-    /// Principal moments of inertia break the triangle inequality.
-    TriangleInequality,
-}
-
-/// A warning raised while loading: the model loaded, but this element looked wrong.
-#[derive(Clone, Debug, PartialEq)]
-pub struct UrdfFinding {
-    /// What it is about.
-    pub kind: FindingKind,
-    /// The element, e.g. `link \`camera\``.
-    pub element: String,
-    /// A sentence saying what and why.
-    pub message: String,
-}
-
-impl std::fmt::Display for UrdfFinding {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "warning: {}: {}", self.element, self.message)
-    }
 }
 
 /// A loaded URDF: the model and every warning raised on the way.
@@ -229,30 +187,7 @@ fn link_inertia(link: &urdf_rs::Link, findings: &mut Vec<UrdfFinding>) -> Result
     if m == 0.0 && rot.iter().all(|&x| x == 0.0) {
         return Ok(Inertia::zero());
     }
-    let mut moments: [f64; 3] = rot.symmetric_eigenvalues().into();
-    moments.sort_by(|a, b| a.total_cmp(b));
-    // Positive definite, with a floor relative to the largest moment so that round-off
-    // "positive" eigenvalues of a rank-deficient matrix are not mistaken for real ones.
-    let pd = moments[0] > 1e-12 * moments[2].abs().max(f64::MIN_POSITIVE);
-    if !pd {
-        if m < NEGLIGIBLE_MASS_KG {
-            let message = format!(
-                "mass {m} kg is below 1 g and its inertia is not positive definite (principal moments {moments:?} kg m^2): treated as massless"
-            );
-            tracing::warn!(link = %link.name, "{message}");
-            findings.push(UrdfFinding { kind: FindingKind::MasslessLink, element: el, message });
-            return Ok(Inertia::zero());
-        }
-        return Err(UrdfLoadError::InertiaNotPositiveDefinite { link: link.name.clone(), mass: m, moments });
-    }
-    if moments[0] + moments[1] < moments[2] * (1.0 - TRIANGLE_TOLERANCE) {
-        let message = format!(
-            "principal moments {moments:?} kg m^2 break the triangle inequality ({} + {} < {}): physically impossible, loaded as given",
-            moments[0], moments[1], moments[2]
-        );
-        tracing::warn!(link = %link.name, "{message}");
-        findings.push(UrdfFinding { kind: FindingKind::TriangleInequality, element: el, message });
-    }
+    findings.extend(judge_link(&link.name, m, &rot)?);
     let x = Se3::from_xyz_rpy(inertial.origin.xyz.0, inertial.origin.rpy.0);
     Ok(Inertia::new(m, x.translation, x.rotation * rot * x.rotation.transpose()))
 }
@@ -384,7 +319,9 @@ fn build(robot: &urdf_rs::Robot) -> Result<LoadedUrdf, UrdfLoadError> {
     let mut builder = ModelBuilder::new(&robot.name, &robot.links[root].name, inertias[root]);
     let tree = Tree { robot, link_index: &link_index, children: &children, inertias: &inertias };
     tree.visit(&mut builder, root, 0, Se3::identity())?;
-    Ok(LoadedUrdf { model: builder.build(), findings })
+    let model = builder.build();
+    check_bodies(&model, &mut findings)?;
+    Ok(LoadedUrdf { model, findings })
 }
 
 struct Tree<'a> {

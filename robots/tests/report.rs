@@ -105,7 +105,9 @@ fn check_urdf_report_lists_tree_masses_limits_and_findings() {
     assert!(report.text.contains("total mass 6.200000 kg"), "{}", report.text);
     assert!(report.text.contains("revolute `hip` axis [0.000000, 1.000000, 0.000000], position [-1, 1] rad"), "{}", report.text);
     assert!(report.text.contains("merged links [\"camera_link\"]"), "{}", report.text);
-    assert!(report.text.contains("warning: link `camera_link`: principal moments"), "{}", report.text);
+    assert!(report.text.contains("findings: none"), "{}", report.text);
+    // The merged base body: 5 kg at the origin plus 0.2 kg at (0.3, 0, 0.1).
+    assert!(report.text.contains("base via free-flyer `root_joint`: mass 5.200000 kg, com [0.011538, 0.000000, 0.003846] m, principal moments ["), "{}", report.text);
 }
 
 #[test]
@@ -173,7 +175,8 @@ fn check_urdf_json_carries_bodies_limits_and_findings_for_scripts() {
     assert_eq!(j["bodies"][1]["parent_link"], "base_link");
     assert_eq!(j["bodies"][1]["limits"]["upper"], 1.0);
     assert_eq!(j["findings"][0]["element"], "link `base_link`");
-    assert_eq!(j["findings"][0]["kind"], "MasslessLink");
+    assert_eq!(j["findings"][0]["kind"], "ZeroMoment");
+    assert_eq!(j["bodies"][0]["principal_moments_kg_m2"].as_array().unwrap().len(), 3);
     let broken = check_urdf_json("cycle.urdf", &load_urdf_file(robots_dir().join("fixtures/cycle.urdf")));
     assert_eq!(broken["ok"], false);
     assert!(broken["error"].as_str().unwrap().contains("cycle"), "{broken}");

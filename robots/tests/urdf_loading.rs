@@ -4,6 +4,7 @@
 mod common;
 
 use cairn_robots::urdf::{FindingKind, UrdfLoadError};
+use cairn_robots::InertiaCheckError;
 use cairn_robots::{load_urdf_file, load_urdf_str};
 use common::*;
 
@@ -39,44 +40,49 @@ fn a_nan_mass_is_an_error_naming_the_link() {
 }
 
 #[test]
-fn a_non_positive_definite_inertia_on_a_heavy_link_is_an_error_naming_the_link() {
+fn a_clearly_negative_moment_on_a_heavy_link_is_an_error_naming_the_link() {
     let err = load_urdf_file(fixture("heavy_non_pd.urdf")).unwrap_err();
     match &err {
-        UrdfLoadError::InertiaNotPositiveDefinite { link, mass, moments } => {
+        UrdfLoadError::Inertia(InertiaCheckError::NegativeMoment { link, mass, moments }) => {
             assert_eq!(link, "thigh");
             assert_eq!(*mass, 2.0);
             assert!((moments[0] + 0.01).abs() < 1e-12 && (moments[2] - 0.05).abs() < 1e-12, "{moments:?}");
         }
         other => panic!("expected an inertia error, got {other:?}"),
     }
-    assert!(err.to_string().starts_with("link `thigh` (2 kg) has an inertia that is not positive definite"), "{err}");
+    assert!(err.to_string().starts_with("link `thigh` (2 kg) has a negative principal moment of inertia"), "{err}");
 }
 
 #[test]
-fn a_dummy_base_link_with_1e_6_entries_loads_with_a_warning_and_no_mass() {
+fn a_dummy_base_link_with_1e_6_entries_loads_as_written_with_a_warning() {
+    // Every entry 1e-6: principal moments 0, 0, 3e-6, a rod-like rank-one inertia that Pinocchio
+    // also takes as written. Merged into the 5 kg trunk, the base body is sound.
     let loaded = load_urdf_file(fixture("dummy_base.urdf")).expect("loads");
     assert_eq!(loaded.findings.len(), 1, "{:?}", loaded.findings);
     let f = &loaded.findings[0];
-    assert_eq!(f.kind, FindingKind::MasslessLink);
+    assert_eq!(f.kind, FindingKind::ZeroMoment);
     assert_eq!(f.element, "link `base_link`");
-    assert!(f.to_string().contains("treated as massless"), "{f}");
-    // The trunk (5 kg) and thigh (1 kg) are all that is left: the dummy contributes nothing.
-    assert_eq!(loaded.model.total_mass(), 6.0);
+    assert!(f.to_string().contains("2 of its principal moments"), "{f}");
+    assert_eq!(loaded.model.total_mass(), 6.000001);
 }
 
 #[test]
-fn a_triangle_inequality_violation_loads_with_a_warning_naming_the_link() {
+fn a_triangle_inequality_violation_is_judged_on_the_merged_body() {
+    // camera_link alone breaks it; merged into the 5 kg base the body is physical: no warning.
     let loaded = load_urdf_file(fixture("triangle.urdf")).expect("loads");
+    assert!(loaded.findings.is_empty(), "{:?}", loaded.findings);
+    assert!((loaded.model.total_mass() - 6.2).abs() < 1e-12);
+    // On a movable joint the camera is a body of its own: the warning names it.
+    let moving = std::fs::read_to_string(fixture("triangle.urdf")).unwrap().replace(r#"name="camera_joint" type="fixed""#, r#"name="camera_joint" type="continuous""#);
+    let loaded = load_urdf_str(&moving).expect("loads");
     assert_eq!(loaded.findings.len(), 1, "{:?}", loaded.findings);
     assert_eq!(loaded.findings[0].kind, FindingKind::TriangleInequality);
-    assert_eq!(loaded.findings[0].element, "link `camera_link`");
-    // Loaded as given: the camera's 0.2 kg is merged into the base.
-    assert!((loaded.model.total_mass() - 6.2).abs() < 1e-12);
+    assert_eq!(loaded.findings[0].element, "body `camera_link`");
 }
 
 #[test]
 fn a_light_link_with_a_positive_definite_inertia_keeps_its_mass_without_a_warning() {
-    // A1's imu_link is exactly 1 g with a valid inertia: not below the threshold, kept.
+    // A1's imu_link is exactly 1 g with a valid inertia: kept as written.
     let loaded = load_urdf_file(fixture("a1.urdf")).expect("loads");
     assert!(loaded.findings.is_empty(), "{:?}", loaded.findings);
     let trunk = &loaded.model.bodies[0];
