@@ -1,6 +1,9 @@
 //! Independent cross-check against Pinocchio (PyPI `pin`): runs tools/pinocchio_crosscheck.py
-//! on the LLAMA URDF, the A1 fixture and a synthetic tree with rpy origins, unaligned axes,
-//! prismatic and continuous joints; every quantity must agree to 1e-9 relative.
+//! on the LLAMA URDF, the A1 fixture, a synthetic tree with rpy origins, unaligned axes,
+//! prismatic and continuous joints, ANYmal C as published (a rank-one hatch with round-off
+//! moments, cameras breaking the triangle inequality, an IMU, 1 g links on every movable joint)
+//! and a synthetic tree of zero-inertia sensor and contact links, rods and point-mass bodies;
+//! every quantity must agree to 1e-9 relative.
 //!
 //! Installs `pin` with pip when python3 cannot import it. Without network (pip fails) it says
 //! plainly why and returns, unless CAIRN_REQUIRE_PINOCCHIO=1, which makes that a failure (CI).
@@ -16,7 +19,7 @@ fn python_has_pinocchio() -> bool {
 }
 
 #[test]
-fn dynamics_agree_with_pinocchio_on_llama_a1_and_a_skewed_tree() {
+fn dynamics_agree_with_pinocchio_on_llama_a1_a_skewed_tree_anymal_c_and_sensor_links() {
     let required = std::env::var("CAIRN_REQUIRE_PINOCCHIO").is_ok_and(|v| v == "1");
     if !python_has_pinocchio() {
         let pip = Command::new("python3").args(["-m", "pip", "install", "--quiet", "pin"]).output();
@@ -48,7 +51,11 @@ fn dynamics_agree_with_pinocchio_on_llama_a1_and_a_skewed_tree() {
         .arg(robots_dir().join("fixtures/a1.urdf"))
         .args(["--feet", "FR_foot", "FL_foot", "RR_foot", "RL_foot", "--urdf"])
         .arg(robots_dir().join("fixtures/skewed_tree.urdf"))
-        .args(["--feet", "sensor", "link11", "link3"])
+        .args(["--feet", "sensor", "link11", "link3", "--urdf"])
+        .arg(robots_dir().join("anymal_c/anymal_c.urdf"))
+        .args(["--feet", "LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT", "--urdf"])
+        .arg(robots_dir().join("fixtures/sensor_links.urdf"))
+        .args(["--feet", "FL_contact", "FR_contact", "trunk_imu"])
         .output()
         .expect("python3 runs");
     let stdout = String::from_utf8_lossy(&out.stdout);
