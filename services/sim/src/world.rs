@@ -1,5 +1,7 @@
 //! The rapier3d world: terrain colliders from a course, and the robot as one reduced-coordinate
-//! multibody with a free-floating base, built from the same URDF and TOML as `robots/`.
+//! multibody with a free-floating base, built from the same URDF and TOML as `robots/`: one
+//! rigid body per model body (fixed-joint links merged, as the dynamics see them), with its
+//! mass properties and its colliders.
 //!
 //! Owns the mapping from the robot model (bodies, joints, feet) to rapier handles and degrees of
 //! freedom, joint torques applied as equal and opposite body torques (rapier has no joint-torque
@@ -9,7 +11,8 @@
 
 use cairn_robots::config::Robot;
 use cairn_robots::model::JointKind;
-use cairn_robots::spatial::Se3;
+use cairn_robots::inertia_check::zero_tolerance;
+use cairn_robots::spatial::{Inertia, Se3};
 use rapier3d_f64::prelude::*;
 use rapier3d_f64::math::{Mat3, Pose, Rotation, Vector};
 
@@ -181,6 +184,27 @@ pub fn add_free_box(world: &mut PhysicsWorld, pose: Pose, half_m: Vector, mass_k
     rb
 }
 
+/// Fraction of a body's largest principal moment added on every axis when some (not all) of
+/// its moments are zero: far below anything measurable, enough for rapier to keep the others.
+pub const SINGULAR_MOMENT_FLOOR: f64 = 1e-6;
+
+/// Rapier's mass properties of a model body (the URDF links merged into it). Rapier keeps the
+/// inverse principal moments and rebuilds the inertia by inverting their matrix, which gives
+/// zero as soon as one moment is zero: a rod-like body would lose all its rotational inertia,
+/// and its joint could be left with none. Such a body gets [`SINGULAR_MOMENT_FLOOR`] of its
+/// largest moment added on every axis; a point mass (all moments zero) stays one, and a body
+/// with a positive-definite inertia is handed over unchanged.
+pub fn body_mass_properties(i: &Inertia) -> MassProperties {
+    let r = &i.rotational_com;
+    let mut inertia = Mat3::from_cols(Vector::new(r[(0, 0)], r[(1, 0)], r[(2, 0)]), Vector::new(r[(0, 1)], r[(1, 1)], r[(2, 1)]), Vector::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]));
+    let moments = i.principal_moments();
+    let tol = zero_tolerance(&moments);
+    if moments[0] <= tol && moments[2] > tol {
+        inertia += Mat3::IDENTITY * (SINGULAR_MOMENT_FLOOR * moments[2]);
+    }
+    MassProperties::with_inertia_matrix(vec3(&i.com), i.mass, inertia)
+}
+
 /// What a robot collider is, for contact reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Part {
@@ -258,11 +282,7 @@ impl RobotPhysics {
                 Some(p) => world_poses[p] * pose_of(&body.joint.placement(&body.parent_X_joint, body.placement_is_translation, q_body[b])),
             };
             world_poses.push(pose);
-            let i = &body.inertia;
-            let r = &i.rotational_com;
-            let inertia = Mat3::from_cols(Vector::new(r[(0, 0)], r[(1, 0)], r[(2, 0)]), Vector::new(r[(0, 1)], r[(1, 1)], r[(2, 1)]), Vector::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]));
-            let mprops = MassProperties::with_inertia_matrix(vec3(&i.com), i.mass, inertia);
-            let rb = RigidBodyBuilder::dynamic().pose(pose).additional_mass_properties(mprops).can_sleep(false);
+            let rb = RigidBodyBuilder::dynamic().pose(pose).additional_mass_properties(body_mass_properties(&body.inertia)).can_sleep(false);
             bodies.push(world.bodies.insert(rb));
         }
         let mut root_joint = None;
