@@ -100,3 +100,26 @@ fn unknown_channels_and_missing_files_are_refused_clearly() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no health sample from a supervisor"));
 }
+
+#[test]
+fn check_urdf_loads_a_published_description_and_prints_each_merged_body() {
+    // ANYmal C as published: the hatch (0.142 kg, principal moments about -8e-19, 1e-19, 0.003)
+    // is round-off on a rank-one inertia and merges into the base; it loads with a warning.
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/anymal_c/anymal_c.urdf");
+    let o = Command::new(env!("CARGO_BIN_EXE_cairn")).args(["check-urdf", urdf]).output().unwrap();
+    let text = stdout(&o);
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("13 bodies, 12 movable joints"), "{text}");
+    assert!(text.contains("warning: link `hatch`: 2 of its principal moments"), "{text}");
+    let knee = text.lines().find(|l| l.trim_start().starts_with("LF_SHANK via revolute `LF_KFE`")).unwrap_or_else(|| panic!("{text}"));
+    assert!(knee.contains("principal moments [") && knee.contains("merged links [\"LF_shank_fixed\", \"LF_FOOT\"]"), "{knee}");
+    // A massless moving leaf is refused naming its joint and link.
+    let dir = std::env::temp_dir().join(format!("cairn-check-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let leaf = dir.join("leaf.urdf");
+    std::fs::write(&leaf, r#"<robot name="r"><link name="base"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link><link name="arm"/><joint name="j" type="continuous"><parent link="base"/><child link="arm"/></joint></robot>"#).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cairn")).arg("check-urdf").arg(&leaf).output().unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(!o.status.success());
+    assert!(stdout(&o).contains("error: joint `j` moves link `arm`, which with everything it carries has no inertia"), "{}", stdout(&o));
+}
