@@ -207,7 +207,7 @@ fn check_pivots(model: &Model) -> Result<(), InertiaCheckError> {
     for k in (0..model.nv).rev() {
         let pivot = h[(k, k)];
         let tol = INERTIA_RELATIVE_TOLERANCE * data.mass_matrix[(k, k)].abs() + INERTIA_ABSOLUTE_TOLERANCE_KG_M2;
-        if !(pivot > tol) {
+        if pivot.is_nan() || pivot <= tol {
             let body = &model.bodies[owner[k]];
             return Err(if k < 6 {
                 InertiaCheckError::BaseInertiaSingular { link: body.name.clone() }
