@@ -1,10 +1,10 @@
 //! `cairn-controller`: runs the controller of the deployment named by `CAIRN_DEPLOYMENT` until
-//! SIGTERM or SIGINT.
+//! SIGTERM or SIGINT. Exits 2 on a bad config or robot, 1 on a failure while running (the
+//! workspace README's rule).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use cairn_controller::run::{run_process, ControllerRunError};
 use clap::Parser;
 
 /// Cairn's whole-body controller.
@@ -19,15 +19,5 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     cairn_runtime::process::init_logging();
-    match run_process(&args.config) {
-        Ok(_) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("{e}");
-            // 2: fix the config; 1: anything else.
-            ExitCode::from(match e {
-                ControllerRunError::Config(_) | ControllerRunError::Robot(_) | ControllerRunError::Create(_) => 2,
-                _ => 1,
-            })
-        }
-    }
+    cairn_runtime::process::exit_with(cairn_controller::run::run_process(&args.config))
 }

@@ -15,12 +15,11 @@ use std::path::Path;
 use std::time::Duration;
 
 use cairn_robots::config::{load_robot, RobotLoadError};
-use cairn_runtime::ChannelOpenError;
 use cairn_runtime::clock::monotonic_ns;
 use cairn_runtime::config::ConfigLoadError;
-use cairn_runtime::process::{Shutdown, Systemd};
+use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
 use cairn_runtime::stats::{TickStats, TickSummary};
-use cairn_runtime::{Runtime, RuntimeInitError, Wake};
+use cairn_runtime::{PublisherOpenError, Runtime, RuntimeInitError, SubscriberOpenError, Wake};
 use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, IMU, JOINT_COMMAND, JOINT_STATE, OPERATOR_MODE, PLANAR_REGIONS};
 use shared_types::{OperatorModeKind, PlanarRegions};
 use tracing::{info, warn};
@@ -43,12 +42,25 @@ pub enum ControllerRunError {
     /// The deployment could not be joined.
     #[error(transparent)]
     Runtime(#[from] RuntimeInitError),
-    /// A channel could not be opened.
+    /// A command, status or estimate channel could not be opened for writing.
     #[error(transparent)]
-    Channel(#[from] ChannelOpenError),
+    Publisher(#[from] PublisherOpenError),
+    /// A state, IMU, mode, plan or regions channel could not be opened for reading.
+    #[error(transparent)]
+    Subscriber(#[from] SubscriberOpenError),
     /// Signal handlers could not be installed.
     #[error("cannot install signal handlers: {0}")]
     Signals(std::io::Error),
+}
+
+impl ClassifyExit for ControllerRunError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            Self::Config(_) | Self::Robot(_) | Self::Create(_) => ExitClass::Config,
+            Self::Runtime(e) => e.exit_class(),
+            Self::Publisher(_) | Self::Subscriber(_) | Self::Signals(_) => ExitClass::Runtime,
+        }
+    }
 }
 
 /// What a run did, for the log.

@@ -10,7 +10,11 @@
 //! Backends own their I/O and may read the wall clock (deadlines are absolute
 //! `CLOCK_MONOTONIC` ns); the driver core never sees either.
 
+use std::io;
+use std::sync::Arc;
+
 use bytemuck::Zeroable;
+use cairn_runtime::PublishError;
 use shared_types::{CanFrame, MAX_CAN_FRAMES};
 
 /// A fixed-capacity batch of frames: the driver's cycle never allocates.
@@ -71,6 +75,10 @@ impl<F: Copy + Zeroable> Frames<F> {
     }
 }
 
+// The errors below are built in the 1 kHz cycle: they hold the system's error and a shared
+// interface name, never a formatted `String`, so a failing bus allocates nothing per cycle (the
+// driver formats them only when its rate-limited log prints).
+
 /// Sending a batch failed.
 #[derive(Debug, thiserror::Error)]
 pub enum BusSendError {
@@ -83,27 +91,36 @@ pub enum BusSendError {
         buses: usize,
     },
     /// The interface refused the frame.
-    #[error("cannot send on bus {bus} ({interface}): {reason}")]
+    #[error("cannot send on bus {bus} ({interface}): {source}")]
     Io {
         /// Bus index.
         bus: u8,
-        /// Interface or channel name.
-        interface: String,
-        /// Why.
-        reason: String,
+        /// Interface name.
+        interface: Arc<str>,
+        /// The system's reason.
+        source: io::Error,
     },
+    /// The simulator's bus channel refused the batch.
+    #[error(transparent)]
+    Channel(#[from] PublishError),
 }
 
 /// Receiving replies failed (a quiet bus is not an error: it returns fewer frames).
 #[derive(Debug, thiserror::Error)]
-#[error("cannot receive on bus {bus} ({interface}): {reason}")]
-pub struct BusReceiveError {
-    /// Bus index.
-    pub bus: u8,
-    /// Interface or channel name.
-    pub interface: String,
-    /// Why.
-    pub reason: String,
+pub enum BusReceiveError {
+    /// Reading an interface failed.
+    #[error("cannot receive on bus {bus} ({interface}): {source}")]
+    Io {
+        /// Bus index.
+        bus: u8,
+        /// Interface name.
+        interface: Arc<str>,
+        /// The system's reason.
+        source: io::Error,
+    },
+    /// Waiting for the interfaces to become readable failed.
+    #[error("cannot wait for replies (ppoll): {0}")]
+    Poll(io::Error),
 }
 
 /// One cycle's exchange failed.

@@ -1,10 +1,10 @@
 //! `cairn-motor-driver`: runs the motor driver of the deployment named by `CAIRN_DEPLOYMENT`
-//! until SIGTERM or SIGINT.
+//! until SIGTERM or SIGINT. Exits 2 on a bad config, 1 on a failure while running, motors that
+//! do not answer at start included (the workspace README's rule).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use cairn_motor_driver::run::{run_process, DriverRunError};
 use clap::Parser;
 
 /// Cairn's motor driver.
@@ -19,16 +19,5 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     cairn_runtime::process::init_logging();
-    match run_process(&args.config) {
-        Ok(_) => ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("{e}");
-            // 2: fix the config; 3: the motors refused to start; 1: anything else.
-            ExitCode::from(match e {
-                DriverRunError::Config(_) => 2,
-                DriverRunError::Start(_) => 3,
-                _ => 1,
-            })
-        }
-    }
+    cairn_runtime::process::exit_with(cairn_motor_driver::run::run_process(&args.config))
 }

@@ -12,8 +12,8 @@
 
 use std::path::Path;
 
-use cairn_runtime::process::{Shutdown, Systemd};
-use cairn_runtime::{monotonic_ns, ChannelOpenError, PeriodicTimer, Runtime, RuntimeInitError, Wake};
+use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
+use cairn_runtime::{monotonic_ns, PeriodicTimer, PublishError, PublisherOpenError, Runtime, RuntimeInitError, SubscriberOpenError, Wake};
 use shared_types::channels::{ESTOP, IMU, JOINT_COMMAND, JOINT_STATE, SIM_IMU, SUPERVISOR_REQUEST};
 use shared_types::{CanFrame, SupervisorAction};
 use tracing::{error, info, warn};
@@ -22,7 +22,7 @@ use crate::bus::{Bus, BusExchangeError, Frames};
 use crate::config::{Backend, DriverConfigLoadError, DriverSetup};
 use crate::core::{DampReason, Driver, DriverCounters, DriverCreateError, DriverInput, DriverOutput, Safety};
 use crate::mit::MitSpecial;
-use crate::sim_bus::SimBus;
+use crate::sim_bus::{SimBus, SimBusOpenError};
 use crate::socketcan_bus::{SocketCanBus, SocketCanOpenError};
 
 /// Start-up was refused.
@@ -50,9 +50,15 @@ pub enum DriverRunError {
     /// The runtime could not join the deployment.
     #[error(transparent)]
     Runtime(#[from] RuntimeInitError),
-    /// A channel could not be opened.
+    /// A joint-state or IMU channel could not be opened for writing.
     #[error(transparent)]
-    Channel(#[from] ChannelOpenError),
+    Publisher(#[from] PublisherOpenError),
+    /// A command, e-stop, request or IMU channel could not be opened for reading.
+    #[error(transparent)]
+    Subscriber(#[from] SubscriberOpenError),
+    /// The simulator's bus could not be opened.
+    #[error(transparent)]
+    SimBus(#[from] SimBusOpenError),
     /// A CAN interface could not be opened.
     #[error(transparent)]
     SocketCan(#[from] SocketCanOpenError),
@@ -65,6 +71,19 @@ pub enum DriverRunError {
     /// The signal handlers could not be installed.
     #[error("cannot install signal handlers: {0}")]
     Signals(std::io::Error),
+}
+
+impl ClassifyExit for DriverRunError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            // The resolved parameters come from the config files.
+            Self::Config(_) | Self::Create(_) => ExitClass::Config,
+            Self::Runtime(e) => e.exit_class(),
+            // Motors that do not answer are a failure of the run (power, wiring), like a CAN
+            // interface that cannot be opened.
+            Self::Publisher(_) | Self::Subscriber(_) | Self::SimBus(_) | Self::SocketCan(_) | Self::Start(_) | Self::Signals(_) => ExitClass::Runtime,
+        }
+    }
 }
 
 /// What a run did, for the final log line and the tests.
@@ -115,6 +134,15 @@ fn reason_text(s: Safety) -> &'static str {
     }
 }
 
+/// Counts a failed publish; logs the first failures in full, then ever more rarely (powers of
+/// two), never a flood and never a format on a cycle that does not log.
+fn count_publish_error(errors: &mut u64, e: PublishError) {
+    *errors += 1;
+    if errors.is_power_of_two() {
+        warn!("sample not published ({errors} so far): {e}");
+    }
+}
+
 /// Runs the driver over `bus` until `shutdown` is requested; `imu_passthrough` republishes the
 /// simulator's IMU on `IMU`.
 pub fn run<B: Bus<Frame = CanFrame>>(
@@ -142,7 +170,9 @@ pub fn run<B: Bus<Frame = CanFrame>>(
     if !silent.is_empty() {
         // Leave the motors that did answer as we found them.
         driver.special_frames(MitSpecial::ExitMotorMode, &mut frames);
-        let _ = bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut Frames::default());
+        if let Err(e) = bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut Frames::default()) {
+            error!("exit motor mode failed: {e}");
+        }
         let joints = silent
             .iter()
             .map(|&i| {
@@ -184,13 +214,12 @@ pub fn run<B: Bus<Frame = CanFrame>>(
         driver.step(&input, &mut out);
         drop(command);
         if let Err(e) = state_pub.publish(|s| *s = out.state) {
-            publish_errors += 1;
-            if publish_errors.is_power_of_two() {
-                warn!("joint state not published ({publish_errors} so far): {e}");
-            }
+            count_publish_error(&mut publish_errors, e);
         }
         if let Some(imu) = imu_in.as_ref().and_then(|s| s.latest()) {
-            let _ = imu_pub.publish(|m| *m = *imu);
+            if let Err(e) = imu_pub.publish(|m| *m = *imu) {
+                count_publish_error(&mut publish_errors, e);
+            }
         }
         if out.safety != last_safety {
             match out.safety {

@@ -4,11 +4,22 @@
 
 use std::time::Duration;
 
-use cairn_runtime::{ChannelOpenError, Publisher, Runtime, Subscriber, Wake};
+use cairn_runtime::{Publisher, PublisherOpenError, Runtime, Subscriber, SubscriberOpenError, Wake};
 use shared_types::channels::{CAN_RX, CAN_TX};
 use shared_types::{CanFrame, CanFrameBatch, MAX_CAN_FRAMES};
 
 use crate::bus::{Bus, BusReceiveError, BusSendError, Frames};
+
+/// Opening the simulator's bus channels failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SimBusOpenError {
+    /// `CAN_TX` could not be opened for writing.
+    #[error(transparent)]
+    Tx(#[from] PublisherOpenError),
+    /// `CAN_RX` could not be opened for reading.
+    #[error(transparent)]
+    Rx(#[from] SubscriberOpenError),
+}
 
 /// The simulator's bus.
 pub struct SimBus {
@@ -20,7 +31,7 @@ pub struct SimBus {
 impl SimBus {
     /// Opens `CAN_TX` for writing and `CAN_RX` for reading (woken on publish, so the wait for
     /// replies sleeps instead of spinning).
-    pub fn open(runtime: &Runtime) -> Result<Self, ChannelOpenError> {
+    pub fn open(runtime: &Runtime) -> Result<Self, SimBusOpenError> {
         Ok(Self { tx: runtime.publisher(&CAN_TX)?, rx: runtime.subscriber_with(&CAN_RX, CAN_RX.spec.buffer, Wake::OnPublish)?, late: 0 })
     }
 
@@ -46,7 +57,7 @@ impl Bus for SimBus {
                 b.frames[..n].copy_from_slice(&frames[..n]);
             })
             .map(|_| ())
-            .map_err(|e| BusSendError::Io { bus: 0, interface: CAN_TX.spec.name.to_string(), reason: e.to_string() })
+            .map_err(BusSendError::Channel)
     }
 
     fn receive_until(&mut self, deadline_ns: u64, expected: usize, replies: &mut Frames) -> Result<usize, BusReceiveError> {

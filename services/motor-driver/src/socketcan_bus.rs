@@ -8,6 +8,7 @@
 
 use std::io;
 use std::os::fd::{AsRawFd, RawFd};
+use std::sync::Arc;
 
 use shared_types::CanFrame;
 use socketcan::{CanSocket, EmbeddedFrame, ExtendedId, Id, Socket, StandardId};
@@ -87,7 +88,8 @@ impl CanPort for SocketPort {
 
 /// The SocketCAN bus: ports by bus index.
 pub struct SocketCanBus<P: CanPort = SocketPort> {
-    ports: Vec<(String, P)>,
+    // Shared names: an error names its interface without allocating.
+    ports: Vec<(Arc<str>, P)>,
     pollfds: Vec<libc::pollfd>,
 }
 
@@ -121,6 +123,7 @@ impl<P: CanPort> SocketCanBus<P> {
     /// A bus over given ports (named for messages), bus `i` on `ports[i]`.
     pub fn with_ports(ports: Vec<(String, P)>) -> Self {
         let pollfds = ports.iter().filter_map(|(_, p)| p.fd()).map(|fd| libc::pollfd { fd, events: libc::POLLIN, revents: 0 }).collect();
+        let ports = ports.into_iter().map(|(name, p)| (Arc::from(name), p)).collect();
         Self { ports, pollfds }
     }
 
@@ -133,7 +136,7 @@ impl<P: CanPort> SocketCanBus<P> {
                         replies.push(f);
                     }
                     Ok(None) => break,
-                    Err(e) => return Err(BusReceiveError { bus: bus as u8, interface: name.clone(), reason: e.to_string() }),
+                    Err(source) => return Err(BusReceiveError::Io { bus: bus as u8, interface: Arc::clone(name), source }),
                 }
             }
         }
@@ -148,7 +151,7 @@ impl<P: CanPort> Bus for SocketCanBus<P> {
         let buses = self.ports.len();
         for f in frames {
             let (name, port) = self.ports.get_mut(usize::from(f.bus)).ok_or(BusSendError::NoSuchBus { bus: f.bus, buses })?;
-            port.send(f).map_err(|e| BusSendError::Io { bus: f.bus, interface: name.clone(), reason: e.to_string() })?;
+            port.send(f).map_err(|source| BusSendError::Io { bus: f.bus, interface: Arc::clone(name), source })?;
         }
         Ok(())
     }
@@ -171,7 +174,7 @@ impl<P: CanPort> Bus for SocketCanBus<P> {
             if r < 0 {
                 let e = io::Error::last_os_error();
                 if e.kind() != io::ErrorKind::Interrupted {
-                    return Err(BusReceiveError { bus: 0, interface: "poll".into(), reason: e.to_string() });
+                    return Err(BusReceiveError::Poll(e));
                 }
             }
         }

@@ -225,6 +225,7 @@ fn the_driver_refuses_to_start_naming_the_motors_that_do_not_answer() {
     bench.reply(&replies);
     let status = scope.wait_exit(pid, Duration::from_secs(10)).expect("driver exits");
     let text = std::fs::read_to_string(&log).unwrap();
-    assert_eq!(status.code(), Some(3), "{text}");
+    // A failure of the run, not of the config: exit 1 (the README's exit rule).
+    assert_eq!(status.code(), Some(1), "{text}");
     assert!(text.contains("2 motor(s) did not answer \"enter motor mode\" within 3000 ms: fl_knee (bus 0 id 3), hl_hip_pitch (bus 1 id 2)"), "{text}");
 }

@@ -32,21 +32,31 @@ pub enum RecordingReadError {
         source: std::io::Error,
     },
     /// The file does not start like an MCAP file.
-    #[error("{path} is not an MCAP file: {reason}")]
+    #[error("{path}: {source}")]
     NotMcap {
         /// The file.
         path: PathBuf,
         /// What the reader found.
-        reason: String,
+        source: RecordingParseError,
     },
 }
 
+impl cairn_runtime::process::ClassifyExit for RecordingReadError {
+    fn exit_class(&self) -> cairn_runtime::process::ExitClass {
+        // The file named is missing or is not a recording: the caller's argument is wrong.
+        cairn_runtime::process::ExitClass::Config
+    }
+}
+
 /// Bytes held in memory are not an MCAP recording: not even its header is readable.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("not an MCAP file: {reason}")]
-pub struct RecordingParseError {
-    /// What the MCAP reader found.
-    pub reason: String,
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingParseError {
+    /// The MCAP reader refused the first bytes (no magic, a broken header record).
+    #[error("not an MCAP file: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// The bytes hold no record at all.
+    #[error("not an MCAP file: no MCAP header")]
+    NoHeader,
 }
 
 /// How the file ended.
@@ -144,7 +154,7 @@ pub fn read_recording(path: &Path) -> Result<Recording, RecordingReadError> {
 /// Reads the recording at `path`.
 pub fn read_recording_with(path: &Path, options: ReadOptions) -> Result<Recording, RecordingReadError> {
     let bytes = std::fs::read(path).map_err(|source| RecordingReadError::Open { path: path.to_path_buf(), source })?;
-    parse_recording(&bytes, options).map_err(|e| RecordingReadError::NotMcap { path: path.to_path_buf(), reason: e.reason })
+    parse_recording(&bytes, options).map_err(|source| RecordingReadError::NotMcap { path: path.to_path_buf(), source })
 }
 
 struct Schema {
@@ -162,17 +172,16 @@ struct Linker {
 
 /// Reads a recording held in memory; `Err` only when not even the MCAP header is readable.
 pub fn parse_recording(bytes: &[u8], options: ReadOptions) -> Result<Recording, RecordingParseError> {
-    let refuse = |reason: String| RecordingParseError { reason };
     let mut out = Recording { channels: BTreeMap::new(), metadata: Vec::new(), chunks: 0, end: RecordingEnd::Complete };
     let mut linker = Linker::default();
-    let mut records = mcap::read::LinearReader::new(bytes).map_err(|e| refuse(e.to_string()))?;
+    let mut records = mcap::read::LinearReader::new(bytes)?;
     let mut header_seen = false;
     let mut data_ended = false;
     loop {
         let record = match records.next() {
             None => break,
             Some(Ok(r)) => r,
-            Some(Err(e)) if !header_seen => return Err(refuse(e.to_string())),
+            Some(Err(e)) if !header_seen => return Err(e.into()),
             Some(Err(e)) => {
                 let reason = e.to_string();
                 out.end = if data_ended { RecordingEnd::SummaryDamaged { reason } } else { RecordingEnd::Truncated { reason } };
@@ -214,7 +223,7 @@ pub fn parse_recording(bytes: &[u8], options: ReadOptions) -> Result<Recording, 
         }
     }
     if !header_seen {
-        return Err(refuse("no MCAP header".to_string()));
+        return Err(RecordingParseError::NoHeader);
     }
     Ok(out)
 }

@@ -16,9 +16,10 @@ use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use cairn_runtime::process::{Shutdown, Systemd};
-use cairn_runtime::{monotonic_ns, AnySubscriber, ChannelOpenError, Deployment, Runtime, RuntimeInitError};
+use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
+use cairn_runtime::{monotonic_ns, AnySubscriber, Deployment, PublisherOpenError, Runtime, RuntimeInitError};
 use iceoryx2::prelude::*;
+use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 use shared_types::{channels, ChannelSpec, Header};
 
 use crate::discovery::{self, Plan, ServicesListError};
@@ -120,13 +121,42 @@ pub enum RecorderRunError {
     },
     /// The stats publisher could not be opened.
     #[error(transparent)]
-    StatsChannel(#[from] ChannelOpenError),
+    StatsChannel(#[from] PublisherOpenError),
     /// The deployment's services could not be listed.
     #[error(transparent)]
     Discovery(#[from] ServicesListError),
-    /// The `WaitSet` could not be created, attached or waited on.
+    /// iceoryx2 could not create the `WaitSet`.
+    #[error("cannot create the wait set: {0}")]
+    WaitSetCreate(WaitSetCreateError),
+    /// The discovery interval or a channel's listener could not be attached to the `WaitSet`.
+    #[error("cannot attach {what} to the wait set: {source}")]
+    WaitSetAttach {
+        /// The discovery interval, or the channel.
+        what: &'static str,
+        /// iceoryx2's reason.
+        source: WaitSetAttachmentError,
+    },
+    /// A recorded channel was opened without a listener, so it could never wake the recorder.
+    #[error("`{channel}` was opened without a listener")]
+    NoListener {
+        /// The channel.
+        channel: &'static str,
+    },
+    /// Waiting on the `WaitSet` failed.
     #[error("waiting for samples failed: {0}")]
-    Wait(String),
+    Wait(WaitSetRunError),
+}
+
+impl ClassifyExit for RecorderRunError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            Self::Runtime(e) => e.exit_class(),
+            // `output_path` names a file that cannot be created (a missing directory, no
+            // permission): the configuration's to fix.
+            Self::CreateFile { .. } => ExitClass::Config,
+            _ => ExitClass::Runtime,
+        }
+    }
 }
 
 /// What discovery has seen. The subscribers themselves are kept apart, index for index with
@@ -204,13 +234,16 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
-        let _tick = waitset.attach_interval(Duration::from_nanos(cfg.discovery_period_ns())).map_err(|e| RecorderRunError::Wait(format!("{e:?}")))?;
+            .map_err(RecorderRunError::WaitSetCreate)?;
+        let _tick = waitset
+            .attach_interval(Duration::from_nanos(cfg.discovery_period_ns()))
+            .map_err(|source| RecorderRunError::WaitSetAttach { what: "the discovery interval", source })?;
         let guards = subs
             .iter()
             .map(|s| {
-                let l = s.listener().ok_or_else(|| RecorderRunError::Wait("a recorded channel was opened without a listener".into()))?;
-                waitset.attach_notification(l).map_err(|e| RecorderRunError::Wait(format!("{e:?}")))
+                let channel = s.spec().name;
+                let l = s.listener().ok_or(RecorderRunError::NoListener { channel })?;
+                waitset.attach_notification(l).map_err(|source| RecorderRunError::WaitSetAttach { what: channel, source })
             })
             .collect::<Result<Vec<_>, _>>()?;
         let mut fired: Vec<usize> = Vec::with_capacity(guards.len());
@@ -224,9 +257,7 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
                 },
                 timeout,
             );
-            if let Err(e) = woke {
-                return Err(RecorderRunError::Wait(format!("{e:?}")));
-            }
+            woke.map_err(RecorderRunError::Wait)?;
             // An unconsumed wake-up would leave its listener readable and the WaitSet spinning.
             for &i in &fired {
                 subs[i].drain_wakeups();

@@ -10,15 +10,20 @@
 use std::cell::Cell;
 use std::time::Duration;
 
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher as IoxPublisher;
-use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError};
+use iceoryx2::port::publisher::{Publisher as IoxPublisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber as IoxSubscriber, SubscriberCreateError};
+use iceoryx2::port::{LoanError, SendError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
+use iceoryx2::service::service_name::ServiceNameError;
 use iceoryx2::sample::Sample as IoxSample;
 use shared_types::{ChannelSpec, Header, Sample, SampleValidateError};
 
 use crate::clock::monotonic_ns;
+use crate::process::{ClassifyExit, ExitClass};
 
 /// Most publishers on one channel: two lets a hot-swapped process overlap its predecessor.
 pub const MAX_PUBLISHERS: usize = 4;
@@ -27,20 +32,138 @@ pub const MAX_SUBSCRIBERS: usize = 8;
 /// Most nodes attached to one channel.
 pub const MAX_NODES: usize = 24;
 
-/// Opening a channel failed.
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("cannot open channel `{channel}` ({what}): {reason}")]
-pub struct ChannelOpenError {
+/// The channel carries another sample type than the one asked for: the ports would never
+/// connect, so opening is refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("channel `{channel}` carries {carries}, not {asked}")]
+pub struct SampleTypeMismatch {
     /// Channel name.
     pub channel: &'static str,
-    /// Which part failed (service, publisher, subscriber, event, notifier, listener).
-    pub what: &'static str,
-    /// iceoryx2's reason.
-    pub reason: String,
+    /// The type the channel carries.
+    pub carries: &'static str,
+    /// The type asked for.
+    pub asked: &'static str,
+}
+
+/// A channel cannot be opened as asked, whatever shared memory holds: checked before every
+/// open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ChannelCheckError {
+    /// The channel carries another sample type.
+    #[error(transparent)]
+    WrongType(#[from] SampleTypeMismatch),
+    /// The channel's name is not a valid iceoryx2 service name.
+    #[error("channel name `{channel}` is not a valid iceoryx2 service name: {source}")]
+    Name {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: ServiceNameError,
+    },
+}
+
+/// Opening a channel's publish-subscribe service failed: the first step of opening a
+/// publisher or a subscriber, and all of [`Runtime::pubsub_service`](crate::Runtime::pubsub_service).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ServiceOpenError {
+    /// The channel's type or name is wrong.
+    #[error(transparent)]
+    Check(#[from] ChannelCheckError),
+    /// iceoryx2 could neither open nor create the service (another QoS or payload layout
+    /// than the registry's, shared memory exhausted or corrupted).
+    #[error("cannot open the publish-subscribe service of `{channel}`: {source}")]
+    PublishSubscribe {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: PublishSubscribeOpenOrCreateError,
+    },
+}
+
+/// Opening a [`Publisher`] failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PublisherOpenError {
+    /// The channel's publish-subscribe service could not be opened.
+    #[error(transparent)]
+    Service(#[from] ServiceOpenError),
+    /// iceoryx2 refused the publisher port (the channel has its most publishers already, or
+    /// shared memory is exhausted).
+    #[error("cannot create a publisher on `{channel}`: {source}")]
+    Port {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: PublisherCreateError,
+    },
+    /// The channel's event service could not be opened or created.
+    #[error("cannot open the event service of `{channel}`: {source}")]
+    Events {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: EventOpenOrCreateError,
+    },
+    /// iceoryx2 refused the notifier that wakes the channel's readers.
+    #[error("cannot create a notifier on `{channel}`: {source}")]
+    Notifier {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: NotifierCreateError,
+    },
+}
+
+/// Opening a [`Subscriber`] failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum SubscriberOpenError {
+    /// The channel's publish-subscribe service could not be opened.
+    #[error(transparent)]
+    Service(#[from] ServiceOpenError),
+    /// iceoryx2 refused the subscriber port (the channel has its most subscribers already, or
+    /// shared memory is exhausted).
+    #[error("cannot create a subscriber on `{channel}`: {source}")]
+    Port {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: SubscriberCreateError,
+    },
+    /// The channel's event service could not be opened or created.
+    #[error("cannot open the event service of `{channel}`: {source}")]
+    Events {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: EventOpenOrCreateError,
+    },
+    /// iceoryx2 refused the listener that wakes this subscriber.
+    #[error("cannot create a listener on `{channel}`: {source}")]
+    Listener {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: ListenerCreateError,
+    },
+}
+
+/// Counting the ports of an existing channel failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PortCountError {
+    /// The channel's type or name is wrong.
+    #[error(transparent)]
+    Check(#[from] ChannelCheckError),
+    /// The service could not be opened; `DoesNotExist` when no process has created it.
+    #[error("cannot open the publish-subscribe service of `{channel}`: {source}")]
+    Open {
+        /// Channel name.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: PublishSubscribeOpenError,
+    },
 }
 
 /// Publishing a sample failed. The sample was not sent.
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum PublishError {
     /// The filled sample failed validation.
     #[error("refused to publish on `{channel}`: {source}")]
@@ -51,47 +174,58 @@ pub enum PublishError {
         source: SampleValidateError,
     },
     /// Shared memory could not be loaned (every slot in use).
-    #[error("cannot loan a sample on `{channel}`: {reason}")]
+    #[error("cannot loan a sample on `{channel}`: {}", loan_reason(*source))]
     Loan {
         /// Channel name.
         channel: &'static str,
         /// iceoryx2's reason.
-        reason: &'static str,
+        source: LoanError,
     },
     /// Sending failed.
-    #[error("cannot send on `{channel}`: {reason}")]
+    #[error("cannot send on `{channel}`: {}", send_reason(*source))]
     Send {
         /// Channel name.
         channel: &'static str,
         /// iceoryx2's reason.
-        reason: &'static str,
+        source: SendError,
     },
 }
 
-fn open_err(channel: &'static str, what: &'static str) -> impl FnOnce(&dyn core::fmt::Debug) -> ChannelOpenError {
-    move |e| ChannelOpenError { channel, what, reason: format!("{e:?}") }
-}
-
-/// A channel opened as a type other than its registered one would never connect: refuse it.
-pub(crate) fn check_type<T: Sample>(spec: &ChannelSpec) -> Result<(), ChannelOpenError> {
-    if spec.type_name == T::TYPE_NAME {
-        Ok(())
-    } else {
-        Err(ChannelOpenError { channel: spec.name, what: "type", reason: format!("channel carries {}, not {}", spec.type_name, T::TYPE_NAME) })
+// Opening a channel of the registry fails only at run time (shared memory, port limits); a
+// wrong type or name is a build's bug, not something the configuration can fix.
+impl ClassifyExit for PublisherOpenError {
+    fn exit_class(&self) -> ExitClass {
+        ExitClass::Runtime
     }
 }
 
-fn service_name(spec: &ChannelSpec) -> Result<ServiceName, ChannelOpenError> {
-    ServiceName::new(spec.name).map_err(|e| open_err(spec.name, "service name")(&e))
+impl ClassifyExit for SubscriberOpenError {
+    fn exit_class(&self) -> ExitClass {
+        ExitClass::Runtime
+    }
 }
 
+/// The service name of `spec`, opened as `T`. A channel opened as a type other than its
+/// registered one would never connect: refused.
+fn checked_name<T: Sample>(spec: &ChannelSpec) -> Result<ServiceName, ChannelCheckError> {
+    let channel = spec.name;
+    if spec.type_name != T::TYPE_NAME {
+        return Err(SampleTypeMismatch { channel, carries: spec.type_name, asked: T::TYPE_NAME }.into());
+    }
+    ServiceName::new(channel).map_err(|source| ChannelCheckError::Name { channel, source })
+}
+
+type PubSubFactory<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+type EventFactory = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
 /// Opens (or creates) the publish-subscribe service of `spec` with the registry's QoS, so every
-/// process opens it with the same settings.
-pub(crate) fn open_pubsub<T: Sample>(
-    node: &Node<ipc::Service>,
-    spec: &ChannelSpec,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>, ChannelOpenError> {
-    node.service_builder(&service_name(spec)?)
+/// process opens it with the same settings. Returns the service's name too, for its event
+/// service.
+pub(crate) fn open_pubsub<T: Sample>(node: &Node<ipc::Service>, spec: &ChannelSpec) -> Result<(ServiceName, PubSubFactory<T>), ServiceOpenError> {
+    let channel = spec.name;
+    let name = checked_name::<T>(spec)?;
+    let factory = node
+        .service_builder(&name)
         .publish_subscribe::<T>()
         .history_size(spec.history)
         .subscriber_max_buffer_size(spec.buffer)
@@ -99,31 +233,25 @@ pub(crate) fn open_pubsub<T: Sample>(
         .max_subscribers(MAX_SUBSCRIBERS)
         .max_nodes(MAX_NODES)
         .open_or_create()
-        .map_err(|e| open_err(spec.name, "publish-subscribe service")(&e))
+        .map_err(|source| ServiceOpenError::PublishSubscribe { channel, source })?;
+    Ok((name, factory))
 }
 
-/// Opens (or creates) the event service paired with `spec`.
-pub(crate) fn open_event(
-    node: &Node<ipc::Service>,
-    spec: &ChannelSpec,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, ChannelOpenError> {
-    node.service_builder(&service_name(spec)?)
+/// Opens (or creates) the event service named `name`, paired with a channel.
+fn open_event(node: &Node<ipc::Service>, name: &ServiceName) -> Result<EventFactory, EventOpenOrCreateError> {
+    node.service_builder(name)
         .event()
         .max_notifiers(MAX_PUBLISHERS * 2)
         .max_listeners(MAX_SUBSCRIBERS * 2)
         .max_nodes(MAX_NODES)
         .open_or_create()
-        .map_err(|e| open_err(spec.name, "event service")(&e))
 }
 
 /// Publishers and subscribers currently connected to an existing channel (for `cairn topics`).
-pub(crate) fn port_counts<T: Sample>(node: &Node<ipc::Service>, spec: &ChannelSpec) -> Result<(usize, usize), ChannelOpenError> {
-    check_type::<T>(spec)?;
-    let factory = node
-        .service_builder(&service_name(spec)?)
-        .publish_subscribe::<T>()
-        .open()
-        .map_err(|e| open_err(spec.name, "publish-subscribe service")(&e))?;
+pub(crate) fn port_counts<T: Sample>(node: &Node<ipc::Service>, spec: &ChannelSpec) -> Result<(usize, usize), PortCountError> {
+    let channel = spec.name;
+    let name = checked_name::<T>(spec)?;
+    let factory = node.service_builder(&name).publish_subscribe::<T>().open().map_err(|source| PortCountError::Open { channel, source })?;
     let dynamic = factory.dynamic_config();
     Ok((dynamic.number_of_publishers(), dynamic.number_of_subscribers()))
 }
@@ -135,20 +263,18 @@ pub struct Publisher<T: Sample> {
     notifier: Notifier<ipc::Service>,
     // Kept to count the channel's listeners: with none (every reader polls), the publish skips
     // the wake-up, which costs about as much as the rest of a publish.
-    events: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    events: EventFactory,
     writer_id: u64,
     seq: u64,
 }
 
 impl<T: Sample> Publisher<T> {
-    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, writer_id: u64) -> Result<Self, ChannelOpenError> {
-        check_type::<T>(&spec)?;
-        let publisher = open_pubsub::<T>(node, &spec)?
-            .publisher_builder()
-            .create()
-            .map_err(|e| open_err(spec.name, "publisher")(&e))?;
-        let events = open_event(node, &spec)?;
-        let notifier = events.notifier_builder().create().map_err(|e| open_err(spec.name, "notifier")(&e))?;
+    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, writer_id: u64) -> Result<Self, PublisherOpenError> {
+        let channel = spec.name;
+        let (name, service) = open_pubsub::<T>(node, &spec)?;
+        let publisher = service.publisher_builder().create().map_err(|source| PublisherOpenError::Port { channel, source })?;
+        let events = open_event(node, &name).map_err(|source| PublisherOpenError::Events { channel, source })?;
+        let notifier = events.notifier_builder().create().map_err(|source| PublisherOpenError::Notifier { channel, source })?;
         Ok(Self { spec, publisher, notifier, events, writer_id, seq: 0 })
     }
 
@@ -171,7 +297,7 @@ impl<T: Sample> Publisher<T> {
     /// As [`publish`](Self::publish), with the stamp given (simulated or lock-step time).
     pub fn publish_stamped(&mut self, stamp_ns: u64, fill: impl FnOnce(&mut T)) -> Result<Header, PublishError> {
         let channel = self.spec.name;
-        let mut loan = self.publisher.loan_uninit().map_err(|e| PublishError::Loan { channel, reason: loan_reason(e) })?;
+        let mut loan = self.publisher.loan_uninit().map_err(|source| PublishError::Loan { channel, source })?;
         // SAFETY: every sample type is `Zeroable`: all-zero bytes are a valid value.
         let mut sample = unsafe {
             loan.payload_mut().as_mut_ptr().write_bytes(0, 1);
@@ -182,7 +308,7 @@ impl<T: Sample> Publisher<T> {
         let header = Header { stamp_ns, seq: self.seq + 1, writer_id: self.writer_id };
         *payload.header_mut() = header;
         payload.validate().map_err(|source| PublishError::Invalid { channel, source })?;
-        sample.send().map_err(|e| PublishError::Send { channel, reason: send_reason(e) })?;
+        sample.send().map_err(|source| PublishError::Send { channel, source })?;
         self.seq += 1;
         if self.events.dynamic_config().number_of_listeners() > 0 {
             // A listener that cannot be woken still gets the sample at its next read; not an error.
@@ -192,18 +318,18 @@ impl<T: Sample> Publisher<T> {
     }
 }
 
-fn loan_reason(e: iceoryx2::port::LoanError) -> &'static str {
+fn loan_reason(e: LoanError) -> &'static str {
     match e {
-        iceoryx2::port::LoanError::OutOfMemory => "out of shared memory",
-        iceoryx2::port::LoanError::ExceedsMaxLoans => "too many samples loaned at once",
+        LoanError::OutOfMemory => "out of shared memory",
+        LoanError::ExceedsMaxLoans => "too many samples loaned at once",
         _ => "loan failed",
     }
 }
 
-fn send_reason(e: iceoryx2::port::SendError) -> &'static str {
+fn send_reason(e: SendError) -> &'static str {
     match e {
-        iceoryx2::port::SendError::ConnectionBrokenSinceSenderNoLongerExists => "connection broken",
-        iceoryx2::port::SendError::ConnectionCorrupted => "connection corrupted",
+        SendError::ConnectionBrokenSinceSenderNoLongerExists => "connection broken",
+        SendError::ConnectionCorrupted => "connection corrupted",
         _ => "send failed",
     }
 }
@@ -278,19 +404,21 @@ struct ReceiveCounts {
 }
 
 impl<T: Sample> Subscriber<T> {
-    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, buffer: usize, wake: Wake) -> Result<Self, ChannelOpenError> {
-        check_type::<T>(&spec)?;
-        let subscriber = open_pubsub::<T>(node, &spec)?
+    pub(crate) fn open(node: &Node<ipc::Service>, spec: ChannelSpec, buffer: usize, wake: Wake) -> Result<Self, SubscriberOpenError> {
+        let channel = spec.name;
+        let (name, service) = open_pubsub::<T>(node, &spec)?;
+        let subscriber = service
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, spec.buffer))
             .create()
-            .map_err(|e| open_err(spec.name, "subscriber")(&e))?;
+            .map_err(|source| SubscriberOpenError::Port { channel, source })?;
         let listener = match wake {
             Wake::OnPublish => Some(
-                open_event(node, &spec)?
+                open_event(node, &name)
+                    .map_err(|source| SubscriberOpenError::Events { channel, source })?
                     .listener_builder()
                     .create()
-                    .map_err(|e| open_err(spec.name, "listener")(&e))?,
+                    .map_err(|source| SubscriberOpenError::Listener { channel, source })?,
             ),
             Wake::Poll => None,
         };

@@ -63,6 +63,13 @@ pub enum ConfigLoadError {
     },
 }
 
+impl crate::process::ClassifyExit for ConfigLoadError {
+    fn exit_class(&self) -> crate::process::ExitClass {
+        // A config file that cannot be read is as much a configuration error as a bad key.
+        crate::process::ExitClass::Config
+    }
+}
+
 /// Parses `text` (from `path`, for messages) as `T` and validates it.
 pub fn parse<T: DeserializeOwned + ValidateConfig>(text: &str, path: &Path) -> Result<T, ConfigLoadError> {
     let de = toml::Deserializer::new(text);

@@ -27,6 +27,12 @@ pub struct DeploymentNameError {
     pub reason: &'static str,
 }
 
+impl crate::process::ClassifyExit for DeploymentNameError {
+    fn exit_class(&self) -> crate::process::ExitClass {
+        crate::process::ExitClass::Config
+    }
+}
+
 /// One deployment: a validated name and its iceoryx2 config.
 #[derive(Debug, Clone)]
 pub struct Deployment {

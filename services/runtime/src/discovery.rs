@@ -19,11 +19,11 @@ pub struct DiscoveredService {
 }
 
 /// Listing the deployment's services failed.
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("cannot list the services of the deployment: {reason}")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("cannot list the services of the deployment: {source}")]
 pub struct ServicesListError {
     /// iceoryx2's reason.
-    pub reason: String,
+    pub source: iceoryx2::service::ServiceListError,
 }
 
 /// Every publish-subscribe service of the deployment whose `config` is given.
@@ -41,7 +41,7 @@ pub fn list_services(config: &iceoryx2::config::Config) -> Result<Vec<Discovered
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| ServicesListError { reason: format!("{e:?}") })?;
+    .map_err(|source| ServicesListError { source })?;
     out.sort_by(|a, b| a.name.cmp(&b.name));
     Ok(out)
 }

@@ -6,7 +6,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 use shared_types::{ChannelSpec, Header, Sample, SampleVisitor};
 
-use crate::channel::{ChannelOpenError, ReceiveStats, Subscriber};
+use crate::channel::{PortCountError, ReceiveStats, Subscriber, SubscriberOpenError};
 use crate::Runtime;
 
 /// A subscriber whose payload type was chosen at run time.
@@ -72,7 +72,7 @@ pub enum AnySubscriberOpenError {
     },
     /// iceoryx2 refused.
     #[error(transparent)]
-    Open(#[from] ChannelOpenError),
+    Open(#[from] SubscriberOpenError),
 }
 
 impl Runtime {
@@ -84,7 +84,7 @@ impl Runtime {
             buffer: usize,
         }
         impl SampleVisitor for Open<'_> {
-            type Output = Result<Box<dyn AnySubscriber>, ChannelOpenError>;
+            type Output = Result<Box<dyn AnySubscriber>, SubscriberOpenError>;
             fn visit<T: Sample>(self) -> Self::Output {
                 Ok(Box::new(self.runtime.subscriber_for_spec::<T>(self.spec, self.buffer)?))
             }
@@ -96,13 +96,13 @@ impl Runtime {
 
     /// Publishers and subscribers on `spec` of whatever type it carries; `None` for a type this
     /// build does not know.
-    pub fn any_port_counts(&self, spec: &ChannelSpec) -> Option<Result<(usize, usize), ChannelOpenError>> {
+    pub fn any_port_counts(&self, spec: &ChannelSpec) -> Option<Result<(usize, usize), PortCountError>> {
         struct Counts<'a> {
             runtime: &'a Runtime,
             spec: &'a ChannelSpec,
         }
         impl SampleVisitor for Counts<'_> {
-            type Output = Result<(usize, usize), ChannelOpenError>;
+            type Output = Result<(usize, usize), PortCountError>;
             fn visit<T: Sample>(self) -> Self::Output {
                 self.runtime.port_counts::<T>(self.spec)
             }

@@ -21,7 +21,7 @@ pub mod process;
 pub mod rt;
 pub mod stats;
 
-pub use channel::{ChannelOpenError, PublishError, Publisher, ReceiveStats, Received, Subscriber, Wake};
+pub use channel::{ChannelCheckError, PortCountError, PublishError, Publisher, PublisherOpenError, ReceiveStats, Received, SampleTypeMismatch, ServiceOpenError, Subscriber, SubscriberOpenError, Wake};
 pub use clock::{monotonic_ns, PeriodicTimer, Tick};
 pub use deployment::{Deployment, DeploymentNameError};
 pub use erased::{AnySubscriber, AnySubscriberOpenError};
@@ -29,7 +29,9 @@ pub use stats::{Percentiles, TickStats, TickSummary};
 
 pub use iceoryx2;
 
+use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
+use process::{ClassifyExit, ExitClass};
 use shared_types::{Channel, ChannelSpec, Sample};
 
 /// Creating a [`Runtime`] failed.
@@ -39,16 +41,31 @@ pub enum RuntimeInitError {
     #[error(transparent)]
     Deployment(#[from] DeploymentNameError),
     /// The node name is unusable.
-    #[error("node name `{0}` is invalid")]
-    NodeName(String),
+    #[error("node name `{name}` is invalid: {source}")]
+    NodeName {
+        /// Node name.
+        name: String,
+        /// iceoryx2's reason.
+        source: SemanticStringError,
+    },
     /// iceoryx2 refused to create the node.
-    #[error("cannot create the iceoryx2 node `{name}`: {reason}")]
+    #[error("cannot create the iceoryx2 node `{name}`: {source}")]
     Node {
         /// Node name.
         name: String,
         /// iceoryx2's reason.
-        reason: String,
+        source: NodeCreationFailure,
     },
+}
+
+impl ClassifyExit for RuntimeInitError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            // Both names come from the configuration (`CAIRN_DEPLOYMENT`, the launch file).
+            Self::Deployment(_) | Self::NodeName { .. } => ExitClass::Config,
+            Self::Node { .. } => ExitClass::Runtime,
+        }
+    }
 }
 
 /// One process's membership of a deployment.
@@ -66,7 +83,7 @@ impl Runtime {
 
     /// Joins `deployment` as node `name`.
     pub fn new(deployment: Deployment, name: &str) -> Result<Self, RuntimeInitError> {
-        let node_name = NodeName::new(name).map_err(|_| RuntimeInitError::NodeName(name.to_string()))?;
+        let node_name = NodeName::new(name).map_err(|source| RuntimeInitError::NodeName { name: name.to_string(), source })?;
         // Signals are ours to handle (`process::Shutdown`); an explicit config means iceoryx2
         // never searches for, nor warns about, a config file.
         let node = NodeBuilder::new()
@@ -74,7 +91,7 @@ impl Runtime {
             .config(deployment.config())
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| RuntimeInitError::Node { name: name.to_string(), reason: format!("{e:?}") })?;
+            .map_err(|source| RuntimeInitError::Node { name: name.to_string(), source })?;
         let writer_id = writer_id_for(std::process::id(), monotonic_ns());
         Ok(Self { deployment, node, writer_id })
     }
@@ -95,31 +112,31 @@ impl Runtime {
     }
 
     /// A publisher on `channel`.
-    pub fn publisher<T: Sample>(&self, channel: &Channel<T>) -> Result<Publisher<T>, ChannelOpenError> {
+    pub fn publisher<T: Sample>(&self, channel: &Channel<T>) -> Result<Publisher<T>, PublisherOpenError> {
         Publisher::open(&self.node, channel.spec, self.writer_id)
     }
 
     /// A subscriber on `channel` with the registry's queue depth, woken on every publish.
-    pub fn subscriber<T: Sample>(&self, channel: &Channel<T>) -> Result<Subscriber<T>, ChannelOpenError> {
+    pub fn subscriber<T: Sample>(&self, channel: &Channel<T>) -> Result<Subscriber<T>, SubscriberOpenError> {
         Subscriber::open(&self.node, channel.spec, channel.spec.buffer, Wake::OnPublish)
     }
 
     /// A subscriber on `channel` queueing at most `buffer` samples (1 for latest-value readers),
     /// woken as `wake` says.
-    pub fn subscriber_with<T: Sample>(&self, channel: &Channel<T>, buffer: usize, wake: Wake) -> Result<Subscriber<T>, ChannelOpenError> {
+    pub fn subscriber_with<T: Sample>(&self, channel: &Channel<T>, buffer: usize, wake: Wake) -> Result<Subscriber<T>, SubscriberOpenError> {
         Subscriber::open(&self.node, channel.spec, buffer, wake)
     }
 
     /// A subscriber for a channel known only at run time (discovered by the recorder or named on
     /// the command line), after dispatching on its type with `shared_types::visit_type`. Refused
     /// when `T` is not the type `spec` carries.
-    pub fn subscriber_for_spec<T: Sample>(&self, spec: ChannelSpec, buffer: usize) -> Result<Subscriber<T>, ChannelOpenError> {
+    pub fn subscriber_for_spec<T: Sample>(&self, spec: ChannelSpec, buffer: usize) -> Result<Subscriber<T>, SubscriberOpenError> {
         Subscriber::open(&self.node, spec, buffer, Wake::OnPublish)
     }
 
     /// A publisher for a channel known only at run time (`cairn bench`, tools); as
     /// [`subscriber_for_spec`](Self::subscriber_for_spec).
-    pub fn publisher_for_spec<T: Sample>(&self, spec: ChannelSpec) -> Result<Publisher<T>, ChannelOpenError> {
+    pub fn publisher_for_spec<T: Sample>(&self, spec: ChannelSpec) -> Result<Publisher<T>, PublisherOpenError> {
         Publisher::open(&self.node, spec, self.writer_id)
     }
 
@@ -129,13 +146,12 @@ impl Runtime {
     pub fn pubsub_service<T: Sample>(
         &self,
         spec: &ChannelSpec,
-    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>, ChannelOpenError> {
-        channel::check_type::<T>(spec)?;
-        channel::open_pubsub::<T>(&self.node, spec)
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>, ServiceOpenError> {
+        channel::open_pubsub::<T>(&self.node, spec).map(|(_, service)| service)
     }
 
     /// Publishers and subscribers connected to the existing channel `spec` (never creates it).
-    pub fn port_counts<T: Sample>(&self, spec: &ChannelSpec) -> Result<(usize, usize), ChannelOpenError> {
+    pub fn port_counts<T: Sample>(&self, spec: &ChannelSpec) -> Result<(usize, usize), PortCountError> {
         channel::port_counts::<T>(&self.node, spec)
     }
 

@@ -25,14 +25,42 @@ pub fn quieten_iceoryx2() {
     iceoryx2::prelude::set_log_level(level);
 }
 
+/// Which kind of failure ended a process. Every Cairn process exits by one rule (the
+/// workspace README): 0 on a clean stop, 2 on bad configuration or arguments (the message names
+/// the key or the file), 1 on a failure while running.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExitClass {
+    /// The configuration or the arguments are wrong: restarting will not help, fixing them will.
+    Config,
+    /// Something failed while running: shared memory, a device, a peer that did not answer.
+    Runtime,
+}
+
+impl ExitClass {
+    /// The exit code of this class: 2 for [`Config`](Self::Config), 1 for
+    /// [`Runtime`](Self::Runtime).
+    pub fn code(self) -> u8 {
+        match self {
+            Self::Config => 2,
+            Self::Runtime => 1,
+        }
+    }
+}
+
+/// An error that knows whether it is the configuration's fault or the run's.
+pub trait ClassifyExit {
+    /// The class of this failure, hence the process's exit code.
+    fn exit_class(&self) -> ExitClass;
+}
+
 /// The exit code of a process whose `run` returned `result`: success, or the error logged and
-/// exit code 1. What every service's `main` ends with.
-pub fn exit_with<E: std::fmt::Display>(result: Result<(), E>) -> std::process::ExitCode {
+/// the code of its [`ExitClass`]. What every process's `main` ends with.
+pub fn exit_with<T, E: std::fmt::Display + ClassifyExit>(result: Result<T, E>) -> std::process::ExitCode {
     match result {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(_) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e}");
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(e.exit_class().code())
         }
     }
 }

@@ -229,12 +229,12 @@ pub enum CourseLoadError {
         source: std::io::Error,
     },
     /// Not TOML of this format (unknown keys are refused here).
-    #[error("course {path}: {message}")]
+    #[error("course {path}: {}", source.message())]
     Parse {
         /// The file.
         path: String,
-        /// The parser's message, naming the key.
-        message: String,
+        /// The parser's error; its message names the key.
+        source: toml::de::Error,
     },
     /// A value does not make a course.
     #[error("course {path}: `{key}`: {message}")]
@@ -262,7 +262,7 @@ pub const NAMED_COURSES: [&str; 6] = ["stepping-stones", "slope-trot", "gym-plat
 impl Course {
     /// Parses a course from TOML text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Self, CourseLoadError> {
-        let c: Course = toml::from_str(text).map_err(|e| CourseLoadError::Parse { path: source.to_string(), message: e.message().to_string() })?;
+        let c: Course = toml::from_str(text).map_err(|e| CourseLoadError::Parse { path: source.to_string(), source: e })?;
         c.validate().map_err(|(key, message)| CourseLoadError::Invalid { path: source.to_string(), key, message })?;
         Ok(c)
     }

@@ -14,7 +14,7 @@
 use std::time::Duration;
 
 use cairn_runtime::process::{Shutdown, Systemd};
-use cairn_runtime::{monotonic_ns, ChannelOpenError, PeriodicTimer, PublishError, Publisher, Runtime, Subscriber, Wake};
+use cairn_runtime::{monotonic_ns, PeriodicTimer, PublishError, Publisher, PublisherOpenError, Runtime, Subscriber, SubscriberOpenError, Wake};
 use shared_types::channels::{CAN_RX, CAN_TX, GROUND_TRUTH, POINT_CLOUD, SIM_IMU};
 use shared_types::{CanFrame, CanFrameBatch, GroundTruth, Imu, PointCloud, MAX_CAN_FRAMES};
 
@@ -25,9 +25,12 @@ use crate::sim::{Sim, SimOutput};
 /// Why the simulator's loop stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum SimRunError {
-    /// A channel could not be opened.
+    /// A reply or sensor channel could not be opened.
     #[error(transparent)]
-    Open(#[from] ChannelOpenError),
+    Publisher(#[from] PublisherOpenError),
+    /// The command channel could not be opened.
+    #[error(transparent)]
+    Subscriber(#[from] SubscriberOpenError),
 }
 
 /// What a run did.
@@ -56,7 +59,7 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(runtime: &Runtime, mode: ClockMode) -> Result<Self, ChannelOpenError> {
+    fn open(runtime: &Runtime, mode: ClockMode) -> Result<Self, SimRunError> {
         // Lockstep sleeps until a batch is published; realtime reads its queue each tick.
         let wake = if mode == ClockMode::Lockstep { Wake::OnPublish } else { Wake::Poll };
         Ok(Self {

@@ -41,12 +41,12 @@ pub enum WorldBuildError {
         foot: String,
     },
     /// A height field that parry refused.
-    #[error("height field {index}: {message}")]
+    #[error("height field {index}: {source}")]
     HeightField {
         /// Index in the course.
         index: usize,
-        /// parry's message.
-        message: String,
+        /// parry's reason.
+        source: parry3d_f64::shape::TriMeshBuilderError,
     },
     /// More joints or feet than the samples carry.
     #[error("{what}: {got}, at most {max}")]
@@ -140,7 +140,7 @@ pub fn add_terrain(world: &mut PhysicsWorld, course: &Course) -> Result<Vec<Coll
                 indices.push([k(i, j), k(i + 1, j + 1), k(i, j + 1)]);
             }
         }
-        let shape = ColliderBuilder::trimesh(vertices, indices).map_err(|e| WorldBuildError::HeightField { index, message: e.to_string() })?;
+        let shape = ColliderBuilder::trimesh(vertices, indices).map_err(|source| WorldBuildError::HeightField { index, source })?;
         out.push(world.colliders.insert(terrain(shape, h.friction)));
     }
     Ok(out)

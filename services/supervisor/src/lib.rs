@@ -21,8 +21,9 @@ use std::process::Child;
 use std::time::Duration;
 
 use cairn_runtime::iceoryx2::prelude::*;
-use cairn_runtime::process::{Shutdown, Systemd};
-use cairn_runtime::{monotonic_ns, ChannelOpenError, PublishError, Publisher, Runtime};
+use cairn_runtime::iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError};
+use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
+use cairn_runtime::{monotonic_ns, PublishError, Publisher, PublisherOpenError, Runtime, SubscriberOpenError};
 use shared_types::channels::{ESTOP, SUPERVISOR_HEALTH, SUPERVISOR_REPLY, SUPERVISOR_REQUEST};
 use shared_types::{text, EStop, SupervisorAction, SupervisorHealth, SupervisorReply};
 use tracing::{error, info, warn};
@@ -34,15 +35,32 @@ use crate::table::{ExitDecision, Table, WatchEvent};
 /// Running the supervisor failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorRunError {
-    /// A channel could not be opened.
+    /// A health, e-stop or reply publisher could not be opened.
     #[error(transparent)]
-    Channel(#[from] ChannelOpenError),
+    Publisher(#[from] PublisherOpenError),
+    /// The request subscriber could not be opened.
+    #[error(transparent)]
+    Subscriber(#[from] SubscriberOpenError),
     /// A watched channel could not be tapped.
     #[error(transparent)]
     Tap(#[from] cairn_runtime::AnySubscriberOpenError),
-    /// The WaitSet could not be set up.
-    #[error("cannot set up the wait set: {0}")]
-    WaitSet(String),
+    /// iceoryx2 could not create the WaitSet.
+    #[error("cannot create the wait set: {0}")]
+    WaitSetCreate(WaitSetCreateError),
+    /// A listener could not be attached to the WaitSet.
+    #[error("cannot attach `{channel}` to the wait set: {source}")]
+    WaitSetAttach {
+        /// The channel whose listener was refused.
+        channel: &'static str,
+        /// iceoryx2's reason.
+        source: WaitSetAttachmentError,
+    },
+    /// A watched channel was opened without a listener, so it could never wake the supervisor.
+    #[error("`{channel}` was opened without a listener")]
+    NoListener {
+        /// The channel.
+        channel: &'static str,
+    },
     /// Publishing health or e-stop failed.
     #[error(transparent)]
     Publish(#[from] PublishError),
@@ -286,12 +304,12 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?;
-    let listeners = taps.iter().map(|t| t.listener()).chain([requests.listener()]);
+        .map_err(SupervisorRunError::WaitSetCreate)?;
+    let listeners = taps.iter().map(|t| (t.spec().name, t.listener())).chain([(requests.spec().name, requests.listener())]);
     let mut guards = Vec::with_capacity(taps.len() + 1);
-    for l in listeners {
-        let l = l.ok_or_else(|| SupervisorRunError::WaitSet("a watched channel was opened without a listener".into()))?;
-        guards.push(waitset.attach_notification(l).map_err(|e| SupervisorRunError::WaitSet(format!("{e:?}")))?);
+    for (channel, l) in listeners {
+        let l = l.ok_or(SupervisorRunError::NoListener { channel })?;
+        guards.push(waitset.attach_notification(l).map_err(|source| SupervisorRunError::WaitSetAttach { channel, source })?);
     }
 
     let mut systemd = Systemd::from_env();
@@ -420,9 +438,22 @@ pub enum SupervisorStartError {
     /// The deployment or node could not be set up.
     #[error(transparent)]
     Runtime(#[from] cairn_runtime::RuntimeInitError),
+    /// Signal handlers could not be installed.
+    #[error("cannot install signal handlers: {0}")]
+    Signals(std::io::Error),
     /// Running failed.
     #[error(transparent)]
     Run(#[from] SupervisorRunError),
+}
+
+impl ClassifyExit for SupervisorStartError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            Self::Launch(_) => ExitClass::Config,
+            Self::Runtime(e) => e.exit_class(),
+            Self::Signals(_) | Self::Run(_) => ExitClass::Runtime,
+        }
+    }
 }
 
 /// Loads `launch_path` (commands found beside the running executable first), joins the

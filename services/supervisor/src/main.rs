@@ -1,8 +1,11 @@
-//! `cairn-supervisor LAUNCH.toml`: runs a deployment until SIGTERM or SIGINT.
+//! `cairn-supervisor LAUNCH.toml`: runs a deployment until SIGTERM or SIGINT. Exits 2 on a bad
+//! launch file or deployment name, 1 on a failure while running (the workspace README's rule).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use cairn_runtime::process::{self, Shutdown};
+use cairn_supervisor::SupervisorStartError;
 use clap::Parser;
 
 /// Launches, watches and restarts the processes of a Cairn deployment.
@@ -17,20 +20,11 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    cairn_runtime::process::init_logging();
-    let args = Args::parse();
-    let shutdown = match cairn_runtime::process::Shutdown::install() {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("cairn-supervisor: cannot install signal handlers: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    match cairn_supervisor::main_with(&args.launch, args.deployment.as_deref(), &shutdown, &mut |_| {}) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("cairn-supervisor: {e}");
-            ExitCode::from(2)
-        }
-    }
+    process::init_logging();
+    process::exit_with(run(&Args::parse()))
+}
+
+fn run(args: &Args) -> Result<(), SupervisorStartError> {
+    let shutdown = Shutdown::install().map_err(SupervisorStartError::Signals)?;
+    cairn_supervisor::main_with(&args.launch, args.deployment.as_deref(), &shutdown, &mut |_| {})
 }

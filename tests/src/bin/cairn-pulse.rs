@@ -1,11 +1,11 @@
 //! `cairn-pulse --channel test/pulse_fast`: publishes synthetic `Pulse` samples at a fixed
 //! rate on the absolute clock, for supervisor, recorder and IPC tests. Stops on SIGTERM/SIGINT
-//! or after `--count` samples.
+//! or after `--count` samples. Exits 2 on bad arguments, 1 on a failure while running.
 
 use std::process::ExitCode;
 
-use cairn_runtime::process::{init_logging, Shutdown, Systemd};
-use cairn_runtime::{PeriodicTimer, Runtime};
+use cairn_runtime::process::{exit_with, init_logging, ClassifyExit, ExitClass, Shutdown, Systemd};
+use cairn_runtime::{PeriodicTimer, PublishError, PublisherOpenError, Runtime, RuntimeInitError};
 use clap::Parser;
 use shared_types::channels::{PULSE_FAST, PULSE_MEDIUM, PULSE_SLOW};
 
@@ -23,45 +23,78 @@ struct Args {
     count: u64,
 }
 
+/// Why `cairn-pulse` stopped with an error.
+#[derive(Debug)]
+enum PulseError {
+    /// `--channel` names no pulse channel.
+    NotAPulseChannel(String),
+    /// `--rate-hz` is not a positive number.
+    BadRate(f64),
+    /// Signal handlers could not be installed.
+    Signals(std::io::Error),
+    /// The deployment could not be joined.
+    Runtime(RuntimeInitError),
+    /// The channel could not be opened.
+    Open(PublisherOpenError),
+    /// A pulse could not be published.
+    Publish(PublishError),
+}
+
+impl std::fmt::Display for PulseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NotAPulseChannel(c) => write!(f, "`--channel {c}` is not a pulse channel (test/pulse_fast, test/pulse_medium, test/pulse_slow)"),
+            Self::BadRate(r) => write!(f, "`--rate-hz {r}` must be a positive number"),
+            Self::Signals(e) => write!(f, "cannot install signal handlers: {e}"),
+            Self::Runtime(e) => e.fmt(f),
+            Self::Open(e) => e.fmt(f),
+            Self::Publish(e) => e.fmt(f),
+        }
+    }
+}
+
+impl ClassifyExit for PulseError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            Self::NotAPulseChannel(_) | Self::BadRate(_) => ExitClass::Config,
+            Self::Runtime(e) => e.exit_class(),
+            Self::Signals(_) | Self::Open(_) | Self::Publish(_) => ExitClass::Runtime,
+        }
+    }
+}
+
 fn main() -> ExitCode {
     init_logging();
-    let args = Args::parse();
-    let Some(channel) = [&PULSE_FAST, &PULSE_MEDIUM, &PULSE_SLOW].into_iter().find(|c| c.spec.name == args.channel) else {
-        eprintln!("cairn-pulse: `--channel {}` is not a pulse channel (test/pulse_fast, test/pulse_medium, test/pulse_slow)", args.channel);
-        return ExitCode::from(2);
-    };
+    exit_with(run(&Args::parse()))
+}
+
+fn run(args: &Args) -> Result<(), PulseError> {
+    let channel = [&PULSE_FAST, &PULSE_MEDIUM, &PULSE_SLOW]
+        .into_iter()
+        .find(|c| c.spec.name == args.channel)
+        .ok_or_else(|| PulseError::NotAPulseChannel(args.channel.clone()))?;
     let rate = args.rate_hz.unwrap_or(channel.spec.rate_hz);
     if !(rate.is_finite() && rate > 0.0) {
-        eprintln!("cairn-pulse: `--rate-hz {rate}` must be a positive number");
-        return ExitCode::from(2);
+        return Err(PulseError::BadRate(rate));
     }
     let name = std::env::var("CAIRN_PROCESS_NAME").unwrap_or_else(|_| "pulse".into());
-    let run = || -> Result<u64, Box<dyn std::error::Error>> {
-        let shutdown = Shutdown::install()?;
-        let runtime = Runtime::from_env(&name)?;
-        let mut publisher = runtime.publisher(channel)?;
-        let mut systemd = Systemd::from_env();
-        systemd.ready();
-        let mut timer = PeriodicTimer::from_rate_hz(rate);
-        while !shutdown.requested() && (args.count == 0 || publisher.sent() < args.count) {
-            let tick = timer.wait();
-            let n = publisher.sent() + 1;
-            publisher.publish(|p| {
+    let shutdown = Shutdown::install().map_err(PulseError::Signals)?;
+    let runtime = Runtime::from_env(&name).map_err(PulseError::Runtime)?;
+    let mut publisher = runtime.publisher(channel).map_err(PulseError::Open)?;
+    let mut systemd = Systemd::from_env();
+    systemd.ready();
+    let mut timer = PeriodicTimer::from_rate_hz(rate);
+    while !shutdown.requested() && (args.count == 0 || publisher.sent() < args.count) {
+        let tick = timer.wait();
+        let n = publisher.sent() + 1;
+        publisher
+            .publish(|p| {
                 p.counter = n;
                 p.values[0] = tick.scheduled_ns as f64 * 1e-9;
-            })?;
-            systemd.keep_alive(tick.woke_ns);
-        }
-        Ok(publisher.sent())
-    };
-    match run() {
-        Ok(sent) => {
-            println!("published {sent}");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("cairn-pulse: {e}");
-            ExitCode::FAILURE
-        }
+            })
+            .map_err(PulseError::Publish)?;
+        systemd.keep_alive(tick.woke_ns);
     }
+    println!("published {}", publisher.sent());
+    Ok(())
 }

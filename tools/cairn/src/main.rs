@@ -5,6 +5,7 @@ mod cmd;
 
 use std::process::ExitCode;
 
+use cairn_runtime::process::{ClassifyExit, ExitClass};
 use clap::{Parser, Subcommand};
 
 /// Cairn: autonomous quadruped locomotion over rough terrain.
@@ -74,8 +75,43 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("cairn: {}", error_chain(&e));
-            ExitCode::from(2)
+            ExitCode::from(exit_class(&e).code())
         }
+    }
+}
+
+/// The class of a subcommand's failure (the README's exit rule): that of the first error in the
+/// chain that knows its class, else [`ExitClass::Config`], since what `cairn` refuses by itself
+/// is an argument (an unknown channel, a file that does not load, a request the supervisor
+/// refused).
+fn exit_class(e: &anyhow::Error) -> ExitClass {
+    e.chain().find_map(class_of).unwrap_or(ExitClass::Config)
+}
+
+fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
+    use cairn_runtime::{config::ConfigLoadError, AnySubscriberOpenError, DeploymentNameError, PublishError, PublisherOpenError, RuntimeInitError, SubscriberOpenError};
+    let classify = |e: &dyn ClassifyExit| Some(e.exit_class());
+    if let Some(e) = cause.downcast_ref::<cairn_supervisor::SupervisorStartError>() {
+        classify(e)
+    } else if let Some(e) = cause.downcast_ref::<cairn_recorder::RecorderRunError>() {
+        classify(e)
+    } else if let Some(e) = cause.downcast_ref::<cairn_recorder::RecordingReadError>() {
+        classify(e)
+    } else if let Some(e) = cause.downcast_ref::<ConfigLoadError>() {
+        classify(e)
+    } else if let Some(e) = cause.downcast_ref::<DeploymentNameError>() {
+        classify(e)
+    } else if let Some(e) = cause.downcast_ref::<RuntimeInitError>() {
+        classify(e)
+    } else if cause.is::<PublisherOpenError>()
+        || cause.is::<SubscriberOpenError>()
+        || cause.is::<AnySubscriberOpenError>()
+        || cause.is::<PublishError>()
+        || cause.is::<cmd::SupervisorSilentError>()
+    {
+        Some(ExitClass::Runtime)
+    } else {
+        None
     }
 }
 

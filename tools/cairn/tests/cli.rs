@@ -96,7 +96,8 @@ fn unknown_channels_and_missing_files_are_refused_clearly() {
     let o = cairn(&scope, &["info", "/nonexistent/file.mcap"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/file.mcap"));
+    // No supervisor answering is a failure of the run, not of the arguments.
     let o = cairn(&scope, &["status", "--timeout-s", "0.2"]);
-    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no health sample from a supervisor"));
 }

@@ -115,15 +115,15 @@ struct Raw {
 impl Raw {
     fn new(deployment: &Deployment, tx: &str, rx: &str, event: bool) -> anyhow::Result<Self> {
         let node = NodeBuilder::new().config(deployment.config()).signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>()?;
-        let service_name = |name: &str| ServiceName::new(name).map_err(|e| anyhow::anyhow!("service name `{name}`: {e:?}"));
+        let service_name = |name: &str| ServiceName::new(name).with_context(|| format!("service name `{name}`"));
         let (tx_name, rx_name) = (service_name(tx)?, service_name(rx)?);
         let open = |name: &ServiceName| node.service_builder(name).publish_subscribe::<JointState>().open_or_create();
-        let publisher = open(&tx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.publisher_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let subscriber = open(&rx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.subscriber_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let publisher = open(&tx_name)?.publisher_builder().create()?;
+        let subscriber = open(&rx_name)?.subscriber_builder().create()?;
         let wake = if event {
             let ev = |name: &ServiceName| node.service_builder(name).event().open_or_create();
-            let notifier = ev(&tx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.notifier_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let listener = ev(&rx_name).map_err(|e| anyhow::anyhow!("{e:?}"))?.listener_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let notifier = ev(&tx_name)?.notifier_builder().create()?;
+            let listener = ev(&rx_name)?.listener_builder().create()?;
             Some((notifier, listener))
         } else {
             None
@@ -134,10 +134,10 @@ impl Raw {
 
 impl Endpoint for Raw {
     fn send(&mut self, id: u64) -> anyhow::Result<()> {
-        let sample = self.publisher.loan_uninit().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        sample.write_payload(joint_state_with(id)).send().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let sample = self.publisher.loan_uninit()?;
+        sample.write_payload(joint_state_with(id)).send()?;
         if let Some((n, _)) = &self.wake {
-            n.notify().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            n.notify()?;
         }
         Ok(())
     }
@@ -145,7 +145,7 @@ impl Endpoint for Raw {
     fn recv(&mut self, timeout: Duration) -> anyhow::Result<Option<u64>> {
         let end = Instant::now() + timeout;
         loop {
-            if let Some(s) = self.subscriber.receive().map_err(|e| anyhow::anyhow!("{e:?}"))? {
+            if let Some(s) = self.subscriber.receive()? {
                 return Ok(Some(u64::from(s.payload().status[0])));
             }
             let left = end.saturating_duration_since(Instant::now());

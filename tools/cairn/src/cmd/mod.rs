@@ -16,6 +16,41 @@ pub mod up;
 use anyhow::Context;
 use cairn_runtime::{Deployment, Runtime};
 
+/// The supervisor of the deployment did not answer in time: a failure of the run (exit 1), not
+/// of the arguments.
+#[derive(Debug)]
+pub enum SupervisorSilentError {
+    /// No health sample arrived.
+    NoHealth {
+        /// The deployment asked.
+        deployment: String,
+        /// How long `cairn` waited, s.
+        timeout_s: f64,
+    },
+    /// No supervisor subscribes to requests.
+    NotListening {
+        /// The deployment asked.
+        deployment: String,
+    },
+    /// The supervisor did not reply to a request.
+    NoReply {
+        /// How long `cairn` waited, s.
+        timeout_s: f64,
+    },
+}
+
+impl std::fmt::Display for SupervisorSilentError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NoHealth { deployment, timeout_s } => write!(f, "no health sample from a supervisor in deployment `{deployment}` within {timeout_s} s: is it running (`cairn up`)?"),
+            Self::NotListening { deployment } => write!(f, "no supervisor listens in deployment `{deployment}` (is `cairn up` running?)"),
+            Self::NoReply { timeout_s } => write!(f, "no reply from the supervisor within {timeout_s} s"),
+        }
+    }
+}
+
+impl std::error::Error for SupervisorSilentError {}
+
 /// The deployment named by `--deployment`, `CAIRN_DEPLOYMENT` or the default.
 pub fn deployment(name: Option<&str>) -> anyhow::Result<Deployment> {
     Ok(match name {

@@ -3,6 +3,8 @@
 use std::time::{Duration, Instant};
 
 use anyhow::bail;
+
+use super::SupervisorSilentError;
 use shared_types::channels::{SUPERVISOR_REPLY, SUPERVISOR_REQUEST};
 use shared_types::{text, SupervisorAction};
 
@@ -62,7 +64,7 @@ pub fn run(args: RequestArgs, deployment: Option<&str>) -> anyhow::Result<()> {
     // The supervisor's subscriber may connect a moment after ours: wait until it is there.
     while rt.any_port_counts(&SUPERVISOR_REQUEST.spec).and_then(Result::ok).is_none_or(|(_, subs)| subs == 0) {
         if Instant::now() >= end {
-            bail!("no supervisor listens in deployment `{}` (is `cairn up` running?)", rt.deployment().name());
+            return Err(SupervisorSilentError::NotListening { deployment: rt.deployment().name().to_string() }.into());
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -85,5 +87,5 @@ pub fn run(args: RequestArgs, deployment: Option<&str>) -> anyhow::Result<()> {
         }
         replies.wait(Duration::from_millis(100));
     }
-    bail!("no reply from the supervisor within {} s", args.timeout_s)
+    Err(SupervisorSilentError::NoReply { timeout_s: args.timeout_s }.into())
 }

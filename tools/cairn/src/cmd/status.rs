@@ -2,7 +2,6 @@
 
 use std::time::Duration;
 
-use anyhow::bail;
 use shared_types::channels::SUPERVISOR_HEALTH;
 use shared_types::schema::Describe;
 
@@ -33,7 +32,7 @@ pub fn run(args: StatusArgs, deployment: Option<&str>) -> anyhow::Result<()> {
             return Ok(());
         }
         if std::time::Instant::now() >= end {
-            bail!("no health sample from a supervisor in deployment `{}` within {} s: is it running (`cairn up`)?", rt.deployment().name(), args.timeout_s);
+            return Err(super::SupervisorSilentError::NoHealth { deployment: rt.deployment().name().to_string(), timeout_s: args.timeout_s }.into());
         }
         sub.wait(Duration::from_millis(100));
     }
