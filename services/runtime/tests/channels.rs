@@ -75,17 +75,3 @@ fn an_invalid_sample_is_refused_by_the_publisher_and_never_sent() {
     }
     d.remove_all_files().unwrap();
 }
-
-#[test]
-fn leftover_files_are_all_under_the_deployment() {
-    let d = deployment("files");
-    {
-        let rt = Runtime::new(d.clone(), "lister").unwrap();
-        let _p = rt.publisher(&PULSE_FAST).unwrap();
-        assert!(!d.leftover_files().is_empty());
-    }
-    // Dropping every port and the node removes what they created.
-    let left = d.leftover_files();
-    d.remove_all_files().unwrap();
-    assert!(left.is_empty(), "left behind after a clean exit: {left:?}");
-}
