@@ -3,7 +3,7 @@
 
 mod common;
 
-use cairn_tests::alloc::{allocations_in, CountingAllocator};
+use cairn_alloc_counter::{allocations_in, CountingAllocator};
 
 use cairn_robots::aba::aba;
 use cairn_robots::centroidal::{ccrba, center_of_mass, centroidal_momentum_time_variation, jacobian_center_of_mass};

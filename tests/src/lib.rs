@@ -7,8 +7,6 @@
 //! also when the test panics.
 #![warn(missing_docs)]
 
-pub mod alloc;
-
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};

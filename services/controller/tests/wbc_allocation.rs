@@ -6,9 +6,9 @@
 //! caller cannot switch off), and nothing in Cairn's formulation; a fresh clarabel setup
 //! allocates about a hundred times.
 
-use cairn_tests::alloc::{allocations_in, CountingAllocator};
 use std::path::Path;
 
+use cairn_alloc_counter::{allocations_in, CountingAllocator};
 use cairn_controller::inverse_dynamics_qp::{
     BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpConfig, InverseDynamicsQpInput, QpSolver,
 };

@@ -3,8 +3,8 @@
 
 mod common;
 
+use cairn_alloc_counter::{allocations_in, CountingAllocator};
 use cairn_motor_driver::{Driver, DriverInput, DriverOutput, Frames};
-use cairn_tests::alloc::{allocations_in, CountingAllocator};
 use common::*;
 
 #[global_allocator]

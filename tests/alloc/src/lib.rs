@@ -1,8 +1,14 @@
+//! # cairn-alloc-counter
+//!
 //! A counting global allocator for the zero-allocation tests of the hot paths (dynamics, driver
 //! step, whole-body QP tick). Counting is per thread, so the test harness's other threads cannot
 //! disturb a measurement. A test binary installs it with
-//! `#[global_allocator] static GLOBAL: cairn_tests::alloc::CountingAllocator = cairn_tests::alloc::CountingAllocator;`
+//! `#[global_allocator] static GLOBAL: cairn_alloc_counter::CountingAllocator = cairn_alloc_counter::CountingAllocator;`
 //! and measures with [`allocations_in`].
+//!
+//! The crate has no dependencies, so a crate low in the workspace (the robot model) can use it
+//! without pulling in the process-level test helpers of `cairn-tests`.
+#![warn(missing_docs)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
