@@ -11,9 +11,9 @@ use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use bytemuck::Zeroable;
-use cairn_motor_driver::actuator::{Actuator, JointReading};
+use cairn_bus_protocol::actuator::{Actuator, JointReading};
+use cairn_bus_protocol::mit::{decode_command, encode_reply, MitFrame};
 use cairn_motor_driver::config::DriverSetup;
-use cairn_motor_driver::mit::{decode_command, encode_reply, MitFrame};
 use cairn_motor_driver::sim_bus::SimBus;
 use cairn_motor_driver::{Bus, Driver, DriverInput, DriverOutput, Frames};
 use cairn_runtime::{monotonic_ns, Deployment, Percentiles, Runtime, Wake};

@@ -8,11 +8,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use cairn_bus_protocol::actuator::{Actuator, ActuatorMapError, WireSide};
 use cairn_robots::config::{load_robot, RobotLoadError};
 use cairn_runtime::config::{ConfigLoadError, ConfigValueError, ValidateConfig};
 use serde::Deserialize;
 
-use crate::actuator::{Actuator, ActuatorMapError, WireSide};
 use crate::core::{DriverParams, JointLimits};
 
 /// Which bus the driver talks over.

@@ -36,12 +36,12 @@
 //! [`Driver::step`] allocates nothing and never panics: [`Driver::new`] refuses parameters whose
 //! tables it could not index.
 
+use cairn_bus_protocol::actuator::{Actuator, JointReading};
+use cairn_bus_protocol::mit::{decode_reply, encode_command, encode_special, MitCommand, MitSpecial};
 use shared_types::joint_status::{CLAMPED, DAMPING, OUT_OF_RANGE, REPLY_MISSING};
 use shared_types::{CanFrame, JointCommand, JointMode, JointState, Validate, MAX_JOINTS};
 
-use crate::actuator::{Actuator, JointReading};
 use crate::bus::Frames;
-use crate::mit::{decode_reply, encode_command, encode_special, MitCommand, MitSpecial};
 
 /// Safety limits of one joint, joint side.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,6 +12,7 @@
 
 use std::path::Path;
 
+use cairn_bus_protocol::mit::MitSpecial;
 use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::{monotonic_ns, ChannelOpenError, PeriodicTimer, Runtime, RuntimeInitError, Wake};
 use shared_types::channels::{ESTOP, IMU, JOINT_COMMAND, JOINT_STATE, SIM_IMU, SUPERVISOR_REQUEST};
@@ -21,7 +22,6 @@ use tracing::{error, info, warn};
 use crate::bus::{Bus, BusExchangeError, Frames};
 use crate::config::{Backend, DriverConfigLoadError, DriverSetup};
 use crate::core::{DampReason, Driver, DriverCounters, DriverCreateError, DriverInput, DriverOutput, Safety};
-use crate::mit::MitSpecial;
 use crate::sim_bus::SimBus;
 use crate::socketcan_bus::{SocketCanBus, SocketCanOpenError};
 

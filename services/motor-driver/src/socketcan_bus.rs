@@ -181,7 +181,7 @@ impl<P: CanPort> Bus for SocketCanBus<P> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mit::{decode_command, encode_command, encode_reply, MitCommand, MitFrame, MitReply, MitScale};
+    use cairn_bus_protocol::mit::{decode_command, encode_command, encode_reply, MitCommand, MitFrame, MitReply, MitScale};
     use std::collections::VecDeque;
 
     const S: MitScale = MitScale::MINI_CHEETAH;

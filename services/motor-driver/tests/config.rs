@@ -3,8 +3,8 @@
 
 mod common;
 
+use cairn_bus_protocol::actuator::WireSide;
 use cairn_motor_driver::config::{Backend, DriverConfig};
-use cairn_motor_driver::actuator::WireSide;
 use common::*;
 
 fn scratch(tag: &str) -> std::path::PathBuf {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use cairn_motor_driver::actuator::JointReading;
+use cairn_bus_protocol::actuator::JointReading;
 use cairn_motor_driver::{DampReason, Driver, DriverInput, DriverOutput, Frames, Safety};
 use common::*;
 use shared_types::joint_status::{CLAMPED, DAMPING, OUT_OF_RANGE, REPLY_MISSING};
@@ -31,7 +31,7 @@ impl Rig {
         self.out.safety
     }
 
-    fn sent(&self) -> Vec<cairn_motor_driver::mit::MitCommand> {
+    fn sent(&self) -> Vec<cairn_bus_protocol::mit::MitCommand> {
         decoded(&self.driver.params().actuators, self.out.frames.as_slice())
     }
 
@@ -367,7 +367,7 @@ fn parameters_the_step_could_not_index_are_refused_at_construction() {
     p.limits[3].position_rad = [0.5, -0.5];
     assert_eq!(Driver::new(p).unwrap_err().to_string(), "limits of joint 3 (`fr_hip_roll`) need finite values, min <= max and non-negative speed, torque and gain bounds");
     let mut p = good.clone();
-    p.actuators[0].motor_scale.torque_nm = cairn_motor_driver::mit::Range::new(1.0, f64::NAN);
+    p.actuators[0].motor_scale.torque_nm = cairn_bus_protocol::mit::Range::new(1.0, f64::NAN);
     assert!(Driver::new(p).unwrap_err().to_string().starts_with("MIT range `torque_nm` of joint `fl_hip_roll`"));
     let mut p = good;
     p.damping_kd_nms_per_rad = -1.0;

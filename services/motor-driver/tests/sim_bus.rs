@@ -17,8 +17,8 @@ mod common;
 use std::fs::File;
 use std::time::Duration;
 
-use cairn_motor_driver::actuator::{Actuator, JointReading};
-use cairn_motor_driver::mit::{encode_reply, MitSpecial};
+use cairn_bus_protocol::actuator::{Actuator, JointReading};
+use cairn_bus_protocol::mit::{encode_reply, MitSpecial};
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use cairn_tests::Scope;
 use shared_types::channels::{CAN_RX, CAN_TX, IMU, JOINT_STATE, SIM_IMU};

@@ -13,8 +13,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use cairn_motor_driver::actuator::JointReading;
-use cairn_motor_driver::mit::{decode_command, encode_reply, MitFrame};
+use cairn_bus_protocol::actuator::JointReading;
+use cairn_bus_protocol::mit::{decode_command, encode_reply, MitFrame};
 use cairn_motor_driver::socketcan_bus::{from_socketcan, to_socketcan, SocketCanBus};
 use cairn_motor_driver::{Bus, Driver, DriverInput, DriverOutput, Frames, Safety};
 use common::*;
@@ -94,7 +94,7 @@ fn the_socketcan_backend_exchanges_llama_frames_over_two_vcan_interfaces() {
     let mut driver = Driver::new(setup.params).unwrap();
     let mut frames = Frames::default();
     let mut replies = Frames::default();
-    driver.special_frames(cairn_motor_driver::mit::MitSpecial::EnterMotorMode, &mut frames);
+    driver.special_frames(cairn_bus_protocol::mit::MitSpecial::EnterMotorMode, &mut frames);
     let deadline = || cairn_runtime::monotonic_ns() + 2_000_000_000;
     let got = bus.exchange(frames.as_slice(), 12, deadline(), &mut replies).unwrap();
     assert_eq!(got, 12);

@@ -16,7 +16,7 @@ mod common;
 use std::fs::File;
 use std::time::Duration;
 
-use cairn_motor_driver::mit::MitSpecial;
+use cairn_bus_protocol::mit::MitSpecial;
 use cairn_runtime::{Runtime, Wake};
 use cairn_tests::{poll, Scope};
 use shared_types::channels::{CAN_TX, JOINT_STATE};

@@ -7,8 +7,8 @@
 
 use std::time::Duration;
 
-use cairn_motor_driver::actuator::{Actuator, WireSide};
-use cairn_motor_driver::mit::{self, MitCommand, MitSpecial};
+use cairn_bus_protocol::actuator::{Actuator, WireSide};
+use cairn_bus_protocol::mit::{self, MitCommand, MitSpecial};
 use cairn_robots::config::load_robot;
 use cairn_sim::course::HeightField;
 use cairn_sim::lidar::Lidar;

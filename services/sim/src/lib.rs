@@ -2,8 +2,8 @@
 //!
 //! Stands in for the robot and its sensors on a machine with no robot, and is the default of
 //! the demo and of every closed-loop test. It publishes what hardware would: motor replies as
-//! raw MIT-mode CAN frames (answering the motor-driver's command frames through the one shared
-//! codec), IMU samples with noise and bias, LIDAR sweeps from ray casts; and, for tests and
+//! raw MIT-mode CAN frames (answering the motor-driver's command frames through the codec both
+//! share, `cairn-bus-protocol`), IMU samples with noise and bias, LIDAR sweeps from ray casts; and, for tests and
 //! evaluation only, ground truth, which no controller may read.
 //!
 //! - [`sim`]: the pure core, [`Sim::step`] (time injected, one seeded RNG, deterministic).

@@ -1,6 +1,6 @@
 //! The simulated motor controllers on the simulated CAN buses: each decodes the command frames
-//! addressed to it with the motor-driver's own MIT codec and answers with a reply frame, as the
-//! reference firmware does.
+//! addressed to it with the MIT codec the motor-driver encodes with (`cairn-bus-protocol`) and
+//! answers with a reply frame, as the reference firmware does.
 //!
 //! Owns each motor's protocol state (motor mode, zero offset, last command) and the bus
 //! counters. It does not move anything: [`SimMotor::torque`] turns a command into a requested
@@ -13,11 +13,11 @@
 //! extended id is ignored and counted. A motor keeps its last command when a period brings none
 //! (counted as missed while in motor mode).
 //!
-//! Wire values are mapped to the joint with the motor-driver's own map (direction, and the
-//! gear ratio for motor-side firmware), so both ends of the bus share one codec and one map.
+//! Wire values are mapped to the joint with the driver's own wire map (direction, and the gear
+//! ratio for motor-side firmware), so both ends of the bus share one codec and one map.
 
-use cairn_motor_driver::actuator::{Actuator as WireMap, JointReading};
-use cairn_motor_driver::mit::{self, MitCommand, MitFrame, MitSpecial};
+use cairn_bus_protocol::actuator::{Actuator as WireMap, JointReading};
+use cairn_bus_protocol::mit::{self, MitCommand, MitFrame, MitSpecial};
 use shared_types::CanFrame;
 
 /// One simulated motor.

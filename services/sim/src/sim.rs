@@ -24,14 +24,13 @@
 //! over the next physics steps (push-recovery tests). Both are deterministic: the same seed,
 //! frames and pushes give bit-identical runs.
 
+use cairn_bus_protocol::actuator::{Actuator as WireMap, ActuatorMapError, WireSide};
 use cairn_robots::config::Robot;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::prelude::*;
 use shared_types::{CanFrame, GroundTruth, Imu, PointCloud, Pose as SamplePose};
-
-use cairn_motor_driver::actuator::{Actuator as WireMap, ActuatorMapError, WireSide};
 
 use crate::actuator::Actuator;
 use crate::config::SimConfig;
@@ -51,7 +50,7 @@ pub enum SimBuildError {
     /// configs built in code).
     #[error("joint `{0}` has no actuator")]
     NoActuator(String),
-    /// The motor-driver's joint-to-wire map refused the config.
+    /// The bus protocol's joint-to-wire map refused the config.
     #[error(transparent)]
     Wire(#[from] ActuatorMapError),
     /// A `[start]` joint the robot does not have.

@@ -2,7 +2,7 @@
 
 mod common;
 
-use cairn_motor_driver::mit::{self, MitCommand};
+use cairn_bus_protocol::mit::{self, MitCommand};
 use cairn_sim::{Course, Sim, SimOutput};
 
 #[test]

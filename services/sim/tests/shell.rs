@@ -6,7 +6,7 @@ mod common;
 use std::path::Path;
 use std::time::Duration;
 
-use cairn_motor_driver::mit;
+use cairn_bus_protocol::mit;
 use cairn_runtime::{Runtime, Wake};
 use cairn_sim::SimConfig;
 use cairn_tests::{poll, Scope};

@@ -10,11 +10,11 @@
 
 use std::path::PathBuf;
 
+use cairn_bus_protocol::mit::MitSpecial;
 use cairn_controller::config::ControllerConfig;
 use cairn_controller::controller::{Controller, ControllerInput, ControllerOutput};
 use cairn_motor_driver::config::DriverSetup;
 use cairn_motor_driver::core::{Driver, DriverInput, DriverOutput};
-use cairn_motor_driver::mit::MitSpecial;
 use cairn_motor_driver::bus::Frames;
 use cairn_robots::config::{load_robot, Robot};
 use cairn_sim::config::SimConfig;

@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use bytemuck::Zeroable;
-use cairn_motor_driver::actuator::{Actuator, JointReading};
+use cairn_bus_protocol::actuator::{Actuator, JointReading};
+use cairn_bus_protocol::mit::{decode_command, encode_reply, MitCommand, MitFrame};
 use cairn_motor_driver::config::DriverSetup;
-use cairn_motor_driver::mit::{decode_command, encode_reply, MitCommand, MitFrame};
 use cairn_motor_driver::Frames;
 use shared_types::{CanFrame, JointCommand, JointMode};
 
@@ -85,7 +85,7 @@ pub fn is_damping(c: &MitCommand) -> bool {
 #[derive(Debug, Clone)]
 pub enum Batch {
     /// Mode frames (the same for every motor).
-    Special(cairn_motor_driver::mit::MitSpecial),
+    Special(cairn_bus_protocol::mit::MitSpecial),
     /// One set point per motor, bus order.
     Commands(Vec<MitCommand>),
 }

@@ -1,9 +1,9 @@
 //! What the simulator's tests share: the LLAMA robot, a config, and MIT frames for its motors.
 #![allow(dead_code)]
 
-use cairn_motor_driver::mit::{self, MitCommand, MitSpecial};
+use cairn_bus_protocol::actuator::{Actuator, WireSide};
+use cairn_bus_protocol::mit::{self, MitCommand, MitSpecial};
 use cairn_robots::config::{load_robot, Robot};
-use cairn_motor_driver::actuator::{Actuator, WireSide};
 use cairn_sim::{Course, Sim, SimConfig, SimOutput};
 use shared_types::CanFrame;
 

@@ -6,8 +6,8 @@
 //! quantisation step.
 //! Values outside the range saturate at its ends (never wrap); NaN is refused before any byte is
 //! written, so a NaN can never reach a motor. Decoding refuses frames of the wrong length or
-//! id. All quantities are in SI units at the side of the range given (the driver converts
-//! between motor and joint side with gear ratio and direction).
+//! id. All quantities are in SI units at the side of the range given ([`crate::actuator`]
+//! converts between motor and joint side with gear ratio and direction).
 //!
 //! Layouts (big-endian bit packing, as the original firmware):
 //!
