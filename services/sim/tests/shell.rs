@@ -77,9 +77,17 @@ fn a_lockstep_sim_process_steps_once_per_command_batch_and_answers_every_frame()
     assert!(status.success(), "{status:?}");
 }
 
-/// Runs `cairn-sim` with `clock` settings and no command publisher; returns the last ground
-/// truth's simulated time once the process exits by itself.
-fn run_without_commands(tag: &str, clock: &str) -> u64 {
+/// A ground-truth sample as a test sees it: simulated time, and the monotonic clock at
+/// publication (the header stamp, on the clock this process reads too), ns.
+#[derive(Debug, Clone, Copy)]
+struct Published {
+    sim_time_ns: u64,
+    stamp_ns: u64,
+}
+
+/// Runs `cairn-sim` with `clock` settings and no command publisher; returns the first and the
+/// last ground truth it read once the process exits by itself.
+fn run_without_commands(tag: &str, clock: &str) -> (Published, Published) {
     let mut scope = Scope::new(tag);
     let config = scope.write("sim.toml", &format!("robot_config = {:?}\n[clock]\n{clock}\n[lidar]\nenabled = false\n", cairn_sim::config::default_robot_config()));
     let runtime = Runtime::new(scope.deployment.clone(), "sim-test").unwrap();
@@ -88,11 +96,13 @@ fn run_without_commands(tag: &str, clock: &str) -> u64 {
     cmd.arg("--config").arg(&config);
     let pid = scope.spawn(cmd);
     // Read while it runs: a publisher's samples go with it when it exits.
-    let mut last = None;
+    let (mut first, mut last) = (None, None);
     let deadline = std::time::Instant::now() + Duration::from_secs(30);
     let status = loop {
         while let Some(s) = truth.receive() {
-            last = Some(s.sim_time_ns);
+            let p = Published { sim_time_ns: s.sim_time_ns, stamp_ns: s.header.stamp_ns };
+            first.get_or_insert(p);
+            last = Some(p);
         }
         if let Some(st) = scope.wait_exit(pid, Duration::from_millis(2)) {
             break st;
@@ -100,18 +110,29 @@ fn run_without_commands(tag: &str, clock: &str) -> u64 {
         assert!(std::time::Instant::now() < deadline, "did not exit after max_steps");
     };
     assert!(status.success(), "{status:?}");
-    last.expect("ground truth was published")
+    (first.expect("ground truth was published"), last.expect("ground truth was published"))
 }
 
 // The last few samples may go with the process before the test reads them, hence a window.
+//
+// Wall time, from the samples' publication stamps: the timer skips a late tick instead of
+// catching up, so no step comes before its place on the timer's phase, and two samples are at
+// least their simulated time apart in wall time, less how late the first one was (under a
+// period, plus its step): 50 ms of slack covers a loaded machine. A simulator ignoring its
+// clock covers the 500 ms in about 100 ms (0.2 ms a step). The upper bound only catches one
+// that stalls: 4x is far above what skipped ticks cost on a loaded 2-core machine.
 #[test]
-fn a_realtime_sim_steps_on_its_clock_without_commands() {
-    let t = run_without_commands("sim-realtime", "mode = \"realtime\"\nmax_steps = 200");
-    assert!((190_000_000..=200_000_000).contains(&t), "last simulated time {t} ns");
+fn a_realtime_sim_steps_on_the_wall_clock_without_commands() {
+    let (first, last) = run_without_commands("sim-realtime", "mode = \"realtime\"\nmax_steps = 500");
+    assert!((490_000_000..=500_000_000).contains(&last.sim_time_ns), "last simulated time {} ns", last.sim_time_ns);
+    let sim_ns = last.sim_time_ns - first.sim_time_ns;
+    let wall_ns = last.stamp_ns - first.stamp_ns;
+    assert!(wall_ns + 50_000_000 >= sim_ns, "{sim_ns} ns simulated in {wall_ns} ns of wall time: ahead of the clock");
+    assert!(wall_ns <= 4 * sim_ns, "{sim_ns} ns simulated in {wall_ns} ns of wall time: stalled");
 }
 
 #[test]
 fn a_lockstep_sim_steps_after_the_timeout_when_no_command_comes() {
-    let t = run_without_commands("sim-timeout", "mode = \"lockstep\"\nlockstep_timeout_ms = 2\nmax_steps = 20");
-    assert!((15_000_000..=20_000_000).contains(&t), "last simulated time {t} ns");
+    let (_, last) = run_without_commands("sim-timeout", "mode = \"lockstep\"\nlockstep_timeout_ms = 2\nmax_steps = 20");
+    assert!((15_000_000..=20_000_000).contains(&last.sim_time_ns), "last simulated time {} ns", last.sim_time_ns);
 }
