@@ -11,6 +11,7 @@ use cairn_robots::config::Robot;
 use cairn_robots::model::JointKind;
 use cairn_robots::spatial::Se3;
 use rapier3d_f64::prelude::*;
+use rapier3d_f64::utils::OrthonormalBasis;
 use rapier3d_f64::math::{Mat3, Pose, Rotation, Vector};
 
 use crate::config::{PhysicsConfig, ShapesConfig};
@@ -417,22 +418,26 @@ impl RobotPhysics {
     }
 
     /// Contact force the terrain and objects exert on robot collider `c` over the last step,
-    /// world frame, N: normal impulses plus friction, divided by the step.
+    /// world frame, N: the normal and friction impulses the solver applied to it, divided by the
+    /// step (so +z holds a foot up and friction opposes its slip).
+    ///
+    /// The solver pushes a pair's collider 1 along `-normal` (the manifold normal points from
+    /// collider 1 to collider 2) and builds the friction basis on that direction: `impulse` is
+    /// the size of the push on collider 1, and `tangent_impulse` its friction in the basis
+    /// `t1 = (-normal).orthonormal_vector()`, `t2 = -normal x t1`, both summed over the step's
+    /// substeps. Collider 2 gets the opposite of both.
     pub fn contact_force(world: &PhysicsWorld, c: ColliderHandle) -> Vector {
         let dt = world.integration_parameters.dt;
         let mut total = Vector::ZERO;
         for pair in world.narrow_phase.contact_pairs_with(c) {
-            // The solver's impulses push collider1 along -normal; flip for collider2.
-            let sign = if pair.collider1 == c { -1.0 } else { 1.0 };
+            let sign = if pair.collider1 == c { 1.0 } else { -1.0 };
             for m in pair.solver_manifolds() {
+                let dir1 = -m.data.normal;
+                let t1 = dir1.orthonormal_vector();
+                let t2 = dir1.cross(t1);
                 for p in &m.points {
                     let d = &p.data;
-                    // The friction impulse's direction is only kept from the last substep
-                    // (`warmstart_tangent_world`); its size over the whole step is
-                    // `tangent_impulse`.
-                    let t = d.warmstart_tangent_world;
-                    let tangent = if t.length() > 0.0 { t.normalize() * d.tangent_impulse.norm() } else { Vector::ZERO };
-                    total += (m.data.normal * d.impulse + tangent) * sign;
+                    total += (dir1 * d.impulse + t1 * d.tangent_impulse.x + t2 * d.tangent_impulse.y) * sign;
                 }
             }
         }

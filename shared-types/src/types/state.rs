@@ -146,7 +146,9 @@ pub struct GroundTruth {
     pub qd_rad_s: [f64; MAX_JOINTS],
     /// Foot positions, world frame, by quadrant, m.
     pub foot_pos_world_m: [[f64; 3]; LEGS],
-    /// Contact force on each foot, world frame, by quadrant, N.
+    /// Contact force on each foot, world frame, by quadrant, N: the force the terrain (and any
+    /// object) exerts on the foot, averaged over the last physics step. +z holds a foot up on
+    /// level ground; friction, the part along the terrain, opposes the foot's slip.
     pub foot_force_world_n: [[f64; 3]; LEGS],
 }
 crate::describe_struct!(GroundTruth {

@@ -45,8 +45,13 @@ pub fn nominal_q(robot: &Robot) -> Vec<f64> {
 
 /// A simulator on flat ground with the motors entered and holding the nominal stance.
 pub fn standing(config: &SimConfig) -> (Sim, Robot, Vec<CanFrame>) {
+    standing_on(config, &Course::flat(0.8))
+}
+
+/// A simulator on `course` with the motors entered and holding the nominal stance.
+pub fn standing_on(config: &SimConfig, course: &Course) -> (Sim, Robot, Vec<CanFrame>) {
     let robot = llama();
-    let mut sim = Sim::new(config, &robot, &Course::flat(0.8)).expect("sim builds");
+    let mut sim = Sim::new(config, &robot, course).expect("sim builds");
     let mut out = SimOutput::default();
     sim.step(&enter_frames(&robot), &mut out);
     let n = robot.config.bus_joint_order.len();
