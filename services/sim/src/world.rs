@@ -425,7 +425,8 @@ impl RobotPhysics {
     /// collider 1 to collider 2) and builds the friction basis on that direction: `impulse` is
     /// the size of the push on collider 1, and `tangent_impulse` its friction in the basis
     /// `t1 = (-normal).orthonormal_vector()`, `t2 = -normal x t1`, both summed over the step's
-    /// substeps. Collider 2 gets the opposite of both.
+    /// substeps. Collider 2 gets the opposite of both. (This is rapier's per-point Coulomb
+    /// friction, which it always uses for a multibody such as the robot.)
     pub fn contact_force(world: &PhysicsWorld, c: ColliderHandle) -> Vector {
         let dt = world.integration_parameters.dt;
         let mut total = Vector::ZERO;

@@ -210,12 +210,13 @@ fn issue_21_the_friction_basis_the_report_rebuilds_is_the_solvers_own() {
     // solver's own world-space record of its last substep's friction must agree with it.
     let (mut sim, _, frames) = common::standing(&common::config());
     let mut out = SimOutput::default();
-    let mut checked = 0;
+    let (mut checked, mut robot_first) = (0, 0);
     for _ in 0..200 {
         sim.step(&frames, &mut out);
     }
     for &(c, _) in &sim.robot.parts {
         for pair in sim.world.narrow_phase.contact_pairs_with(c) {
+            robot_first += usize::from(pair.collider1 == c && pair.has_any_active_contact());
             for m in pair.solver_manifolds() {
                 let dir1 = -m.data.normal;
                 let (t1, t2) = (dir1.orthonormal_vector(), dir1.cross(dir1.orthonormal_vector()));
@@ -230,5 +231,6 @@ fn issue_21_the_friction_basis_the_report_rebuilds_is_the_solvers_own() {
             }
         }
     }
+    println!("{checked} loaded contacts; the robot's collider is collider 1 in {robot_first} of their pairs");
     assert!(checked >= 4, "only {checked} loaded contacts");
 }
