@@ -21,9 +21,8 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use cairn_controller::dense_qp::{BoundState, DenseQp};
+use cairn_controller::dense_qp::{BoundState, DenseQp, RecordedQp};
 use cairn_controller::inverse_dynamics_qp::{ClarabelSolvers, InverseDynamicsQpConfig, QpSolver};
-use cairn_controller::recorded_qp::RecordedQp;
 use common::closed_loop::{controller_config, seed};
 use criterion::{black_box, Criterion};
 
@@ -57,7 +56,7 @@ impl Solvers {
         let iterations = match solver {
             0 | 1 => {
                 let clarabel = if solver == 0 { &mut self.fresh } else { &mut self.kept };
-                qp.solve_clarabel(clarabel).map(|s| s.iterations).ok()
+                clarabel.solve_recorded(qp).map(|s| s.iterations).ok()
             }
             _ => {
                 let start = if solver == 2 { &qp.warm_start[..] } else { &self.cold[..qp.n()] };

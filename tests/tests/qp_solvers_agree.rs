@@ -27,9 +27,8 @@
 
 mod common;
 
-use cairn_controller::dense_qp::{BoundState, DenseQp};
+use cairn_controller::dense_qp::{BoundState, DenseQp, RecordedQp, RecordedQpSolution};
 use cairn_controller::inverse_dynamics_qp::{ClarabelSolvers, QpSolver};
-use cairn_controller::recorded_qp::{RecordedQp, RecordedQpSolution};
 use common::closed_loop::{controller_config, seed};
 use common::trot::record_trot;
 
@@ -71,7 +70,7 @@ fn the_dense_solver_reaches_clarabels_optimum_on_every_qp_of_a_trot() {
     let mut failures = [vec![], vec![]];
     let mut active = 0usize;
     for (tick, qp) in problems.iter().enumerate() {
-        let clarabel = qp.solve_clarabel(&mut reference).unwrap_or_else(|e| panic!("tick {tick}: clarabel: {e}"));
+        let clarabel = reference.solve_recorded(qp).unwrap_or_else(|e| panic!("tick {tick}: clarabel: {e}"));
         for (k, start) in [&qp.warm_start[..], &cold_start[..qp.n()]].into_iter().enumerate() {
             let (solution, report) = match qp.solve_dense(&mut dense, start) {
                 Ok(solved) => solved,
@@ -98,7 +97,7 @@ fn the_dense_solver_reaches_clarabels_optimum_on_every_qp_of_a_trot() {
     }
     // The worst x difference is clarabel's: tightened, it comes to the dense optimum.
     let qp = &problems[worst_tick];
-    let tight = qp.solve_clarabel(&mut ClarabelSolvers::new(1e-12, 200, true, false)).expect("clarabel at 1e-12");
+    let tight = ClarabelSolvers::new(1e-12, 200, true, false).solve_recorded(qp).expect("clarabel at 1e-12");
     let (dense_worst, _) = qp.solve_dense(&mut dense, &qp.warm_start).expect("solved above");
     let tightened = agreement(qp, &dense_worst, &tight).x;
 

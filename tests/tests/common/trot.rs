@@ -4,7 +4,7 @@
 //! (`InverseDynamicsQp::last_problem`), so the test and the bench see the same problems.
 
 use cairn_controller::config::ControllerConfig;
-use cairn_controller::recorded_qp::RecordedQp;
+use cairn_controller::dense_qp::RecordedQp;
 use cairn_sim::course::Course;
 use shared_types::OperatorModeKind;
 

@@ -1,17 +1,14 @@
-//! An owned copy of one box-and-equality QP (the whole-body QP of
-//! [`crate::inverse_dynamics_qp`] as [`InverseDynamicsQp::last_problem`] copies it) and the
-//! solves of it that tests and benches compare: clarabel, set up exactly as the tick sets it up
-//! (the reference), and the dense active-set solver of [`crate::dense_qp`].
+//! An owned box-and-equality QP, the form [`DenseQp`](super::DenseQp) solves: a copy of one
+//! tick's whole-body QP (`InverseDynamicsQp::last_problem`) with the working set the tick
+//! started from, or a problem built by hand; and the solution of it that tests and benches
+//! compare between solvers (clarabel's side is `ClarabelSolvers::solve_recorded` of
+//! [`crate::inverse_dynamics_qp`]).
 //!
-//! Everything here allocates (the copy, clarabel's setup): it is for tests and benches, never
-//! for the tick.
-//!
-//! [`InverseDynamicsQp::last_problem`]: crate::inverse_dynamics_qp::InverseDynamicsQp::last_problem
+//! Everything here allocates: it is for tests and benches, never for the tick.
 
 use nalgebra::DMatrix;
 
-use crate::dense_qp::{BoundState, DenseQp, DenseQpProblem, DenseQpReport, DenseQpSolveError};
-use crate::inverse_dynamics_qp::{dense_to_csc, empty_csc, fill_cones, write_box_rows, ClarabelSolvers, InverseDynamicsQpSolveError, QpStatus};
+use super::{BoundState, DenseQp, DenseQpProblem, DenseQpReport, DenseQpSolveError};
 
 /// `minimise 0.5 x^T P x + q^T x` subject to `A x = b`, `lower <= x <= upper`.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,34 +68,25 @@ impl RecordedQp {
         f
     }
 
-    /// Solves with clarabel through `solvers` (a fresh setup unless they keep one of this
-    /// pattern), the constraints laid out as the tick lays them out: the equalities, then a
-    /// pair of rows per variable bound.
-    pub fn solve_clarabel(&self, solvers: &mut ClarabelSolvers) -> Result<RecordedQpSolution, InverseDynamicsQpSolveError> {
-        let (n, n_eq) = (self.n(), self.n_eq());
-        let mut a = DMatrix::zeros(n_eq + 2 * n, n);
-        a.rows_mut(0, n_eq).copy_from(&self.a);
-        let mut b = Vec::with_capacity(n_eq + 2 * n);
-        b.extend_from_slice(&self.b);
-        let m = write_box_rows(&mut a, &mut b, n_eq, &self.lower, &self.upper);
-        let mut cones = Vec::with_capacity(2);
-        fill_cones(&mut cones, n_eq, m);
-        let mut p_csc = empty_csc(n, n * n);
-        let mut a_csc = empty_csc(n, m * n);
-        dense_to_csc(self.p.as_view(), true, &mut p_csc);
-        dense_to_csc(a.as_view(), false, &mut a_csc);
-        let (solution, _) = solvers.solve(&p_csc, &self.q, &a_csc, &b, &cones)?;
-        let status = QpStatus::from(solution.status);
-        if !status.is_usable() {
-            return Err(InverseDynamicsQpSolveError::NotSolved { status });
-        }
-        Ok(RecordedQpSolution { x: solution.x.clone(), objective: self.objective(&solution.x), iterations: solution.iterations })
-    }
-
     /// Solves with the dense solver from the working set `initial` (n entries).
     pub fn solve_dense(&self, solver: &mut DenseQp, initial: &[BoundState]) -> Result<(RecordedQpSolution, DenseQpReport), DenseQpSolveError> {
         let report = solver.solve(&self.problem(), initial)?;
         let x = solver.x().to_vec();
         Ok((RecordedQpSolution { objective: self.objective(&x), x, iterations: report.iterations }, report))
+    }
+
+    /// A problem from the rows of `P` and `A`, all variables free at the start (for unit tests).
+    #[cfg(test)]
+    pub(crate) fn from_rows(p: &[&[f64]], q: &[f64], a: &[&[f64]], b: &[f64], lower: &[f64], upper: &[f64]) -> Self {
+        let n = q.len();
+        Self {
+            p: DMatrix::from_fn(n, n, |r, c| p[r][c]),
+            q: q.to_vec(),
+            a: DMatrix::from_fn(b.len(), n, |r, c| a[r][c]),
+            b: b.to_vec(),
+            lower: lower.to_vec(),
+            upper: upper.to_vec(),
+            warm_start: vec![BoundState::Free; n],
+        }
     }
 }

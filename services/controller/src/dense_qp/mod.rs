@@ -56,8 +56,15 @@
 //! iterations.
 //!
 //! No allocation after [`DenseQp::new`], no panics on any input (dimensions are checked first).
+//!
+//! [`RecordedQp`] is an owned problem (a copy of a tick's whole-body QP with the working set
+//! the tick started from, or one built by hand) for tests and benches.
+
+mod problem;
 
 use nalgebra::DMatrixView;
+
+pub use self::problem::{RecordedQp, RecordedQpSolution};
 
 /// A variable's place in the working set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -419,52 +426,61 @@ impl DenseQp {
         }
         forward_substitute(&self.l, nf, ld, &mut self.r[..nf]);
         if m > 0 {
-            // W = L^-1 A_F^T; t = (b - A_A x_A) + W^T (L^-1 r).
-            for e in 0..m {
-                let col = &mut self.w[e * ld..e * ld + nf];
-                for (k, &i) in free.iter().enumerate() {
-                    col[k] = p.a[(e, i)];
-                }
-                forward_substitute(&self.l, nf, ld, col);
-                let mut t = p.b[e];
-                for j in 0..n {
-                    if self.set[j] != BoundState::Free {
-                        t -= p.a[(e, j)] * self.x[j];
-                    }
-                }
-                self.t[e] = t + dot(col, &self.r[..nf]);
-            }
-            // S = W^T W (lower triangle), S y = -t.
-            let ls = self.m_max;
-            for c in 0..m {
-                for r in c..m {
-                    self.s[r + c * ls] = dot(&self.w[r * ld..r * ld + nf], &self.w[c * ld..c * ld + nf]);
-                }
-            }
-            if !cholesky_in_place(&mut self.s, m, ls, &mut self.diagonal) {
-                return Err(DenseQpSolveError::RankDeficientEqualities { iteration });
-            }
-            for e in 0..m {
-                self.y[e] = -self.t[e];
-            }
-            forward_substitute(&self.s, m, ls, &mut self.y[..m]);
-            backward_substitute(&self.s, m, ls, &mut self.y[..m]);
-            // L^-1 r + W y.
-            for e in 0..m {
-                let ye = self.y[e];
-                for (rk, wk) in self.r[..nf].iter_mut().zip(&self.w[e * ld..e * ld + nf]) {
-                    *rk += wk * ye;
-                }
-            }
+            self.solve_equality_multipliers(p, n, m, nf, iteration)?;
         }
         // x_F = -L^-T (L^-1 r + W y).
         backward_substitute(&self.l, nf, ld, &mut self.r[..nf]);
-        for (k, &i) in free.iter().enumerate() {
+        for (k, &i) in self.free[..nf].iter().enumerate() {
             self.x[i] = -self.r[k];
         }
         // z = -(P x + q + A^T y) on the fixed variables, zero on the free ones.
         for i in 0..n {
             self.z[i] = if self.set[i] == BoundState::Free { 0.0 } else { -self.gradient(p, i, m) };
+        }
+        Ok(())
+    }
+
+    /// With `L` and `L^-1 r` of the `nf` free variables: the equality multipliers `y` from the
+    /// Schur complement, and `r` advanced to `L^-1 r + W y`.
+    fn solve_equality_multipliers(&mut self, p: &DenseQpProblem, n: usize, m: usize, nf: usize, iteration: u32) -> Result<(), DenseQpSolveError> {
+        let ld = self.n_max;
+        let free = &self.free[..nf];
+        // W = L^-1 A_F^T; t = (b - A_A x_A) + W^T (L^-1 r).
+        for e in 0..m {
+            let col = &mut self.w[e * ld..e * ld + nf];
+            for (k, &i) in free.iter().enumerate() {
+                col[k] = p.a[(e, i)];
+            }
+            forward_substitute(&self.l, nf, ld, col);
+            let mut t = p.b[e];
+            for j in 0..n {
+                if self.set[j] != BoundState::Free {
+                    t -= p.a[(e, j)] * self.x[j];
+                }
+            }
+            self.t[e] = t + dot(col, &self.r[..nf]);
+        }
+        // S = W^T W (lower triangle), S y = -t.
+        let ls = self.m_max;
+        for c in 0..m {
+            for r in c..m {
+                self.s[r + c * ls] = dot(&self.w[r * ld..r * ld + nf], &self.w[c * ld..c * ld + nf]);
+            }
+        }
+        if !cholesky_in_place(&mut self.s, m, ls, &mut self.diagonal) {
+            return Err(DenseQpSolveError::RankDeficientEqualities { iteration });
+        }
+        for e in 0..m {
+            self.y[e] = -self.t[e];
+        }
+        forward_substitute(&self.s, m, ls, &mut self.y[..m]);
+        backward_substitute(&self.s, m, ls, &mut self.y[..m]);
+        // L^-1 r + W y.
+        for e in 0..m {
+            let ye = self.y[e];
+            for (rk, wk) in self.r[..nf].iter_mut().zip(&self.w[e * ld..e * ld + nf]) {
+                *rk += wk * ye;
+            }
         }
         Ok(())
     }
@@ -657,24 +673,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::inverse_dynamics_qp::ClarabelSolvers;
-    use crate::recorded_qp::RecordedQp;
-    use nalgebra::DMatrix;
 
     const SETTINGS: DenseQpSettings = DenseQpSettings { max_iterations: 100, tolerance: 1e-9 };
-
-    fn qp(p: &[&[f64]], q: &[f64], a: &[&[f64]], b: &[f64], lower: &[f64], upper: &[f64]) -> RecordedQp {
-        let n = q.len();
-        RecordedQp {
-            p: DMatrix::from_fn(n, n, |r, c| p[r][c]),
-            q: q.to_vec(),
-            a: DMatrix::from_fn(b.len(), n, |r, c| a[r][c]),
-            b: b.to_vec(),
-            lower: lower.to_vec(),
-            upper: upper.to_vec(),
-            warm_start: vec![BoundState::Free; n],
-        }
-    }
 
     fn cold(qp: &RecordedQp) -> Result<(Vec<f64>, DenseQp, DenseQpReport), DenseQpSolveError> {
         let mut solver = DenseQp::new(qp.n(), qp.n_eq(), SETTINGS);
@@ -682,27 +682,10 @@ mod tests {
         Ok((solver.x().to_vec(), solver, report))
     }
 
-    /// splitmix64: a seeded, dependency-free source for the random problems.
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        }
-
-        fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-            lo + (hi - lo) * self.next()
-        }
-    }
-
     #[test]
     fn a_box_only_problem_with_diagonal_p_is_the_clipped_unconstrained_minimum() {
         // x = clip(-q / P_ii): 2 is inside [-1, 3], -5 below -1, 8 above 3.
-        let p = qp(&[&[1.0, 0.0, 0.0], &[0.0, 2.0, 0.0], &[0.0, 0.0, 0.5]], &[-2.0, 10.0, -4.0], &[], &[], &[-1.0; 3], &[3.0; 3]);
+        let p = RecordedQp::from_rows(&[&[1.0, 0.0, 0.0], &[0.0, 2.0, 0.0], &[0.0, 0.0, 0.5]], &[-2.0, 10.0, -4.0], &[], &[], &[-1.0; 3], &[3.0; 3]);
         let (x, solver, report) = cold(&p).unwrap();
         assert_eq!(x, vec![2.0, -1.0, 3.0]);
         assert_eq!(solver.working_set(), &[BoundState::Free, BoundState::Lower, BoundState::Upper]);
@@ -716,7 +699,7 @@ mod tests {
         // min 0.5 |x|^2 - x1 - x2, x1 + x2 = 1, 0 <= x1 <= 0.3, 0 <= x2 <= 2. Without the bound
         // x = (0.5, 0.5); with it x1 = 0.3, x2 = 0.7, y = 1 - 0.7 = 0.3 and
         // z1 = -(0.3 - 1 + 0.3) = 0.4 > 0 at the upper bound.
-        let p = qp(&[&[1.0, 0.0], &[0.0, 1.0]], &[-1.0, -1.0], &[&[1.0, 1.0]], &[1.0], &[0.0, 0.0], &[0.3, 2.0]);
+        let p = RecordedQp::from_rows(&[&[1.0, 0.0], &[0.0, 1.0]], &[-1.0, -1.0], &[&[1.0, 1.0]], &[1.0], &[0.0, 0.0], &[0.3, 2.0]);
         let (x, solver, report) = cold(&p).unwrap();
         assert!((x[0] - 0.3).abs() < 1e-15 && (x[1] - 0.7).abs() < 1e-15, "{x:?}");
         assert!((solver.y()[0] - 0.3).abs() < 1e-15, "{:?}", solver.y());
@@ -734,96 +717,22 @@ mod tests {
         // free and x2 at the other bound. At (3, 3, 3) the multipliers over P_ii are -1 and -8
         // (wrong sign), 2.5 (right): x2 jumps to its lower bound (-8 is below -(hi - lo) = -4),
         // and x1's change, under half the largest, waits a solve; the third solve confirms.
-        let p = qp(&[&[1.0, 0.0, 0.0], &[0.0, 2.0, 0.0], &[0.0, 0.0, 0.5]], &[-2.0, 10.0, -4.0], &[], &[], &[-1.0; 3], &[3.0; 3]);
+        let p = RecordedQp::from_rows(&[&[1.0, 0.0, 0.0], &[0.0, 2.0, 0.0], &[0.0, 0.0, 0.5]], &[-2.0, 10.0, -4.0], &[], &[], &[-1.0; 3], &[3.0; 3]);
         let mut solver = DenseQp::new(3, 0, SETTINGS);
         let report = solver.solve(&p.problem(), &[BoundState::Upper, BoundState::Upper, BoundState::Upper]).unwrap();
         assert_eq!(solver.x(), &[2.0, -1.0, 3.0]);
         assert_eq!(report.iterations, 3, "{report:?}");
         // With the equality row, fixing both variables leaves it no free variable: they are
         // freed again and the hand solution follows.
-        let p = qp(&[&[1.0, 0.0], &[0.0, 1.0]], &[-1.0, -1.0], &[&[1.0, 1.0]], &[1.0], &[0.0, 0.0], &[0.3, 2.0]);
+        let p = RecordedQp::from_rows(&[&[1.0, 0.0], &[0.0, 1.0]], &[-1.0, -1.0], &[&[1.0, 1.0]], &[1.0], &[0.0, 0.0], &[0.3, 2.0]);
         let mut solver = DenseQp::new(2, 1, SETTINGS);
         solver.solve(&p.problem(), &[BoundState::Lower, BoundState::Upper]).unwrap();
         assert!((solver.x()[0] - 0.3).abs() < 1e-15 && (solver.x()[1] - 0.7).abs() < 1e-15, "{:?}", solver.x());
     }
 
     #[test]
-    fn random_positive_definite_problems_reach_clarabels_optimum() {
-        // 300 problems, n from 2 to 34, up to min(n - 1, 18) equalities, a feasible point
-        // inside the box by construction; clarabel at 1e-10 with iterative refinement is the
-        // reference. Harder than the whole-body QP (dense random P, |q| large against narrow
-        // boxes: 4.7 active bounds per problem). Measured: worst x difference 3.3e-7 of the
-        // solution's size, objective 4.5e-11 relative, at most 14 iterations; 5 of 300 end in
-        // an error (cycling), which the controller would hand to clarabel. Errors are allowed,
-        // wrong answers are not.
-        let mut rng = Rng(7);
-        let mut reference = ClarabelSolvers::new(1e-10, 200, true, false);
-        let (mut worst_x, mut worst_f, mut failures, mut max_iterations, mut active) = (0.0f64, 0.0f64, 0, 0, 0);
-        let problems = 300;
-        for _ in 0..problems {
-            let n = 2 + (rng.next() * 33.0) as usize;
-            let m = ((rng.next() * n.min(19) as f64) as usize).min(n - 1);
-            let b_mat = DMatrix::from_fn(n, n, |_, _| rng.uniform(-1.0, 1.0));
-            let p = &b_mat * b_mat.transpose() + DMatrix::identity(n, n) * 1e-2;
-            let q: Vec<f64> = (0..n).map(|_| rng.uniform(-5.0, 5.0)).collect();
-            let a = DMatrix::from_fn(m, n, |_, _| rng.uniform(-1.0, 1.0));
-            let lower: Vec<f64> = (0..n).map(|_| rng.uniform(-2.0, 0.0)).collect();
-            let upper: Vec<f64> = (0..n).map(|_| rng.uniform(0.1, 2.0)).collect();
-            let inside: Vec<f64> = (0..n).map(|i| lower[i] + (upper[i] - lower[i]) * rng.uniform(0.1, 0.9)).collect();
-            let b = (0..m).map(|r| (0..n).map(|c| a[(r, c)] * inside[c]).sum()).collect();
-            let problem = RecordedQp { p, q, a, b, lower, upper, warm_start: vec![BoundState::Free; n] };
-            let clarabel = problem.solve_clarabel(&mut reference).expect("clarabel solves a feasible strictly convex QP");
-            let mut solver = DenseQp::new(n, m, SETTINGS);
-            match problem.solve_dense(&mut solver, &problem.warm_start) {
-                Ok((dense, report)) => {
-                    let scale = 1.0 + clarabel.x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                    let dx = dense.x.iter().zip(&clarabel.x).fold(0.0f64, |a, (d, c)| a.max((d - c).abs())) / scale;
-                    let df = (dense.objective - clarabel.objective).abs() / (1.0 + clarabel.objective.abs());
-                    worst_x = worst_x.max(dx);
-                    worst_f = worst_f.max(df);
-                    max_iterations = max_iterations.max(report.iterations);
-                    active += solver.working_set().iter().filter(|s| **s != BoundState::Free).count();
-                    assert!(dx < 1e-6 && df < 1e-9, "n {n} m {m}: x differs by {dx:e} (relative), objective by {df:e}");
-                    // The dense optimum is at least as good as the interior point's.
-                    assert!(dense.objective <= clarabel.objective + 1e-9 * (1.0 + clarabel.objective.abs()));
-                }
-                Err(e @ (DenseQpSolveError::Cycling { .. } | DenseQpSolveError::MaxIterations { .. })) => {
-                    eprintln!("n {n} m {m}: {e}");
-                    failures += 1;
-                }
-                Err(e) => panic!("n {n} m {m}: {e}"),
-            }
-        }
-        eprintln!(
-            "random QPs: {problems}, worst relative x difference {worst_x:.1e}, objective {worst_f:.1e}, most iterations {max_iterations}, {active} active bounds in all, {failures} cycling or capped"
-        );
-        assert!(active > problems, "the bounds bind: {active} active in {problems} problems");
-        assert!(failures * 100 <= 3 * problems, "{failures} of {problems} did not converge");
-    }
-
-    #[test]
-    fn a_problem_on_which_block_changes_cycle_is_solved_one_change_at_a_time() {
-        // Found by a random search over small integer problems (prototype of this method:
-        // 1.4 % of them need the switch): the block changes bring a working set back on the
-        // fourth solve; one change at a time then reaches clarabel's optimum.
-        let p = qp(
-            &[&[27.0, 2.0, 14.0, -9.0], &[2.0, 20.0, -1.0, 13.0], &[14.0, -1.0, 14.0, -2.0], &[-9.0, 13.0, -2.0, 19.0]],
-            &[-3.0, -6.0, -7.0, 3.0],
-            &[&[-2.0, -1.0, -1.0, 0.0]],
-            &[2.0],
-            &[-1.0; 4],
-            &[1.0; 4],
-        );
-        let (x, _, report) = cold(&p).unwrap();
-        let reference = p.solve_clarabel(&mut ClarabelSolvers::new(1e-10, 200, true, false)).unwrap();
-        eprintln!("block-cycling example: {report:?}, x {x:?}, clarabel {:?}", reference.x);
-        assert!(report.one_at_a_time > 0, "{report:?}");
-        assert!(x.iter().zip(&reference.x).all(|(d, c)| (d - c).abs() < 1e-8), "{x:?} vs {:?}", reference.x);
-    }
-
-    #[test]
     fn the_iteration_cap_is_an_error() {
-        let p = qp(&[&[1.0, 0.0], &[0.0, 1.0]], &[-1.0, -1.0], &[&[1.0, 1.0]], &[1.0], &[0.0, 0.0], &[0.3, 2.0]);
+        let p = RecordedQp::from_rows(&[&[1.0, 0.0], &[0.0, 1.0]], &[-1.0, -1.0], &[&[1.0, 1.0]], &[1.0], &[0.0, 0.0], &[0.3, 2.0]);
         let mut solver = DenseQp::new(2, 1, DenseQpSettings { max_iterations: 1, ..SETTINGS });
         assert_eq!(solver.solve(&p.problem(), &p.warm_start), Err(DenseQpSolveError::MaxIterations { iterations: 1 }));
     }
@@ -834,25 +743,25 @@ mod tests {
         // x1 + x2 = 5 in the unit box: no point. Both variables go to their upper bounds, which
         // leaves the row no free variable; freed again, they go back. One at a time, the same:
         // the cycling guard stops it.
-        let infeasible = qp(&eye, &[0.0, 0.0], &[&[1.0, 1.0]], &[5.0], &[0.0, 0.0], &[1.0, 1.0]);
+        let infeasible = RecordedQp::from_rows(&eye, &[0.0, 0.0], &[&[1.0, 1.0]], &[5.0], &[0.0, 0.0], &[1.0, 1.0]);
         assert!(matches!(cold(&infeasible).map(|_| ()), Err(DenseQpSolveError::Cycling { .. })));
         // The same row twice: dependent equalities.
-        let dependent = qp(&eye, &[0.0, 0.0], &[&[1.0, 1.0], &[1.0, 1.0]], &[1.0, 1.0], &[-9.0, -9.0], &[9.0, 9.0]);
+        let dependent = RecordedQp::from_rows(&eye, &[0.0, 0.0], &[&[1.0, 1.0], &[1.0, 1.0]], &[1.0, 1.0], &[-9.0, -9.0], &[9.0, 9.0]);
         assert_eq!(cold(&dependent).map(|_| ()), Err(DenseQpSolveError::RankDeficientEqualities { iteration: 1 }));
         // More equalities than variables (consistent ones, still refused).
-        let over = qp(&eye, &[0.0, 0.0], &[&[1.0, 0.0], &[0.0, 1.0], &[1.0, 1.0]], &[0.5, 0.5, 1.0], &[-9.0, -9.0], &[9.0, 9.0]);
+        let over = RecordedQp::from_rows(&eye, &[0.0, 0.0], &[&[1.0, 0.0], &[0.0, 1.0], &[1.0, 1.0]], &[0.5, 0.5, 1.0], &[-9.0, -9.0], &[9.0, 9.0]);
         assert_eq!(cold(&over).map(|_| ()), Err(DenseQpSolveError::RankDeficientEqualities { iteration: 1 }));
         // Indefinite P, and a zero on its diagonal.
-        let indefinite = qp(&[&[1.0, 2.0], &[2.0, 1.0]], &[0.0, 0.0], &[], &[], &[-1.0, -1.0], &[1.0, 1.0]);
+        let indefinite = RecordedQp::from_rows(&[&[1.0, 2.0], &[2.0, 1.0]], &[0.0, 0.0], &[], &[], &[-1.0, -1.0], &[1.0, 1.0]);
         assert_eq!(cold(&indefinite).map(|_| ()), Err(DenseQpSolveError::NotPositiveDefinite { iteration: 1 }));
-        let semidefinite = qp(&[&[1.0, 0.0], &[0.0, 0.0]], &[0.0, 0.0], &[], &[], &[-1.0, -1.0], &[1.0, 1.0]);
+        let semidefinite = RecordedQp::from_rows(&[&[1.0, 0.0], &[0.0, 0.0]], &[0.0, 0.0], &[], &[], &[-1.0, -1.0], &[1.0, 1.0]);
         assert_eq!(cold(&semidefinite).map(|_| ()), Err(DenseQpSolveError::NotPositiveDefinite { iteration: 0 }));
         // An empty box, a NaN, wrong dimensions, more variables than the solver was built for.
-        let empty = qp(&eye, &[0.0, 0.0], &[], &[], &[0.0, 2.0], &[1.0, 1.0]);
+        let empty = RecordedQp::from_rows(&eye, &[0.0, 0.0], &[], &[], &[0.0, 2.0], &[1.0, 1.0]);
         assert_eq!(cold(&empty).map(|_| ()), Err(DenseQpSolveError::EmptyBox { variable: 1 }));
-        let nan = qp(&eye, &[0.0, f64::NAN], &[], &[], &[0.0, 0.0], &[1.0, 1.0]);
+        let nan = RecordedQp::from_rows(&eye, &[0.0, f64::NAN], &[], &[], &[0.0, 0.0], &[1.0, 1.0]);
         assert_eq!(cold(&nan).map(|_| ()), Err(DenseQpSolveError::NotFinite { argument: "q" }));
-        let mut short = qp(&eye, &[0.0, 0.0], &[], &[], &[0.0, 0.0], &[1.0, 1.0]);
+        let mut short = RecordedQp::from_rows(&eye, &[0.0, 0.0], &[], &[], &[0.0, 0.0], &[1.0, 1.0]);
         short.upper.pop();
         assert!(matches!(cold(&short).map(|_| ()), Err(DenseQpSolveError::WrongDimensions { argument: "upper", .. })));
         let mut small = DenseQp::new(1, 0, SETTINGS);
