@@ -12,11 +12,11 @@
 //!
 //! Whole-body control (section 5.2): [`inverse_dynamics_qp`] (the QP of eqs 19-27 and the joint
 //! torques of eq 19), [`dense_qp`] (the dense active-set solver that solves it, clarabel the
-//! fallback, and the owned copies of it that tests and benches solve), [`friction_cone`] (the basis
-//! vectors of eq 23), [`privileged_configuration`] (eqs 25-26), [`leaky_integration`] (eqs
-//! 28-29) and [`joint_impedance`] (impedance plus feed-forward joint command). Clarabel's setup,
-//! when a tick falls back to it or is configured to use it, is the one allocating step of a tick
-//! (see [`inverse_dynamics_qp`]).
+//! fallback, and the owned copies of it that tests and benches solve), [`friction_cone`] (the
+//! basis vectors of eq 23), [`privileged_configuration`] (eqs 25-26), [`leaky_integration`]
+//! (eqs 28-29) and [`joint_impedance`] (impedance plus feed-forward joint command). Clarabel's
+//! setup, when a tick falls back to it or is configured to use it, is the one allocating step of
+//! a tick (see [`inverse_dynamics_qp`]).
 //!
 //! [`modes`] holds the mode state machine and its smooth posture transitions.
 //!

@@ -15,7 +15,8 @@ use nalgebra::{DMatrix, DMatrixView};
 
 use super::config::InverseDynamicsQpConfig;
 use super::error::InverseDynamicsQpSolveError;
-use super::io::{InverseDynamicsQpOutput, QpStatus};
+use super::io::InverseDynamicsQpOutput;
+use super::status::QpStatus;
 use super::matrices::QpMatrices;
 use crate::dense_qp::{RecordedQp, RecordedQpSolution};
 

@@ -18,7 +18,7 @@ use super::variables::Variables;
 /// contact and floating-base equalities) x (non-negative orthant for the eliminated
 /// formulation's base limits), and `qp.lower`, `qp.upper` with the variable bounds; records the
 /// size, the equality rows and the general rows. The bounds' own rows are clarabel's alone
-/// ([`super::clarabel::ClarabelBackend::solve`]).
+/// (`clarabel.rs` writes them).
 pub(super) fn build(qp: &mut QpMatrices, vars: &mut Variables, cfg: &InverseDynamicsQpConfig, rigid_body: &RigidBodyTerms, contacts: &Contacts) {
     qp.b.clear();
     let mut row = stance_feet_rows(qp, vars, rigid_body, contacts);

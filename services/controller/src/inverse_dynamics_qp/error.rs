@@ -2,7 +2,7 @@
 
 use cairn_robots::DynamicsInputError;
 
-use super::io::QpStatus;
+use super::status::QpStatus;
 use crate::privileged_configuration::NullSpaceProjectError;
 
 /// Why [`InverseDynamicsQp::new`](super::InverseDynamicsQp::new) refused to build a solver.

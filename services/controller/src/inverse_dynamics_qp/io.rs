@@ -1,11 +1,12 @@
-//! What one QP tick takes and gives: the foot and body references, the input, the output and the
-//! solver status, and the input check that runs before anything is computed.
+//! What one QP tick takes and gives: the foot and body references, the input and the output,
+//! and the input check that runs before anything is computed.
 
 use cairn_robots::Model;
 use nalgebra::{DVector, UnitQuaternion, Vector3, Vector6};
 
 use super::config::QpSolver;
 use super::error::InverseDynamicsQpSolveError;
+use super::status::QpStatus;
 use crate::dense_qp::DenseQpSolveError;
 
 /// One foot's contact state and swing reference, in world frame.
@@ -67,33 +68,6 @@ pub struct InverseDynamicsQpInput<'a> {
     /// Privileged joint positions `q_p` of eq 25, n, rad, in the model's joint order (that of
     /// `q[7..]`; the nominal stance, usually). The privileged velocity `qd_p` is zero.
     pub privileged_joint_positions_rad: &'a [f64],
-}
-
-/// Solver outcome, clarabel's status in Cairn's terms.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum QpStatus {
-    /// No solve has run yet.
-    #[default]
-    Unsolved,
-    /// Solved to the configured tolerance.
-    Solved,
-    /// Solved to clarabel's reduced tolerances: usable.
-    AlmostSolved,
-    /// The constraints cannot all hold (e.g. the limits forbid carrying the weight).
-    PrimalInfeasible,
-    /// The cost is unbounded below (cannot happen with positive regularisation weights).
-    DualInfeasible,
-    /// The iteration limit was reached.
-    MaxIterations,
-    /// Anything else clarabel reports (time limit, numerical error, insufficient progress).
-    NumericalTrouble,
-}
-
-impl QpStatus {
-    /// True when the solution may be used.
-    pub fn is_usable(self) -> bool {
-        matches!(self, QpStatus::Solved | QpStatus::AlmostSolved)
-    }
 }
 
 /// What one QP tick produces. Sized by

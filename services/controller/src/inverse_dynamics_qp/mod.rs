@@ -98,12 +98,13 @@
 //!
 //! # Parts
 //!
-//! One concern per file: `config.rs` (the configuration and its validation), `io.rs` (input,
-//! output, status), `error.rs`, `rigid_body.rs` (the terms of eqs 19-22 at `(q, v)`), `contacts.rs`
-//! (eq 23), `variables.rs` (the variables, and the floating-base rows solved for the base),
-//! `matrices.rs` (the dense QP of one tick), `tasks.rs`, `constraints.rs`, `dense.rs` and
+//! One concern per file: `config.rs` (the configuration and its validation), `io.rs` (input and
+//! output), `status.rs`, `error.rs`, `rigid_body.rs` (the terms of eqs 19-22 at `(q, v)`),
+//! `contacts.rs` (eq 23), `variables.rs` (the variables, and the floating-base rows solved for the
+//! base), `matrices.rs` (the dense QP of one tick), `tasks.rs`, `constraints.rs`, `dense.rs` and
 //! `clarabel.rs` (the two solvers), `solution.rs` (forces and torques of eq 19) and `solve.rs` (the
-//! tick's pipeline).
+//! tick's pipeline). Imports run one way, from `solve.rs` and this file down to `status.rs` and
+//! `rigid_body.rs`, which import no sibling.
 
 mod clarabel;
 mod config;
@@ -116,6 +117,7 @@ mod matrices;
 mod rigid_body;
 mod solution;
 mod solve;
+mod status;
 mod tasks;
 #[cfg(test)]
 mod tests;
@@ -128,7 +130,8 @@ use nalgebra::{DVector, Vector3, Vector6};
 pub use self::clarabel::ClarabelSolvers;
 pub use self::config::{InverseDynamicsQpConfig, QpFormulation, QpSolver};
 pub use self::error::{InverseDynamicsQpCreateError, InverseDynamicsQpSolveError};
-pub use self::io::{BodyOrientationTarget, FootInput, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
+pub use self::io::{BodyOrientationTarget, FootInput, InverseDynamicsQpInput, InverseDynamicsQpOutput};
+pub use self::status::QpStatus;
 use crate::dense_qp::RecordedQp;
 
 use self::clarabel::ClarabelBackend;

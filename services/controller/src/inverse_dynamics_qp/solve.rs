@@ -7,7 +7,8 @@ use nalgebra::Vector3;
 
 use super::config::QpSolver;
 use super::error::InverseDynamicsQpSolveError;
-use super::io::{check_input, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
+use super::io::{check_input, InverseDynamicsQpInput, InverseDynamicsQpOutput};
+use super::status::QpStatus;
 use super::{constraints, solution, tasks, InverseDynamicsQp};
 
 impl InverseDynamicsQp {
