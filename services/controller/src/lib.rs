@@ -21,21 +21,29 @@
 //! [`modes`] holds the mode state machine and its smooth posture transitions.
 //!
 //! [`controller`] wires them into one tick (Figure 10) and [`config`] reads their TOML; the
-//! process in `main.rs` and [`run`] only connects that tick to the channels and the clock.
+//! balance part of the tick runs as stages: [`kinematics`] (the configuration and the virtual
+//! foot forces), [`gait_schedule`] (the active plan and each leg's place in it), [`dcm_planner`]
+//! (contact sequence, CoP waypoints and DCM plan from the steps ahead) and the functions of
+//! [`balance`] between them. The process in `main.rs` and [`run`] only connects that tick to the
+//! channels and the clock.
 #![warn(missing_docs)]
 
+pub mod balance;
 pub mod config;
 pub mod contact;
 pub mod contact_detection;
 pub mod controller;
 pub mod cop;
 pub mod dcm;
+pub mod dcm_planner;
 pub mod dense_qp;
 pub mod estimator;
 pub mod foothold_region;
 pub mod friction_cone;
+pub mod gait_schedule;
 pub mod inverse_dynamics_qp;
 pub mod joint_impedance;
+pub mod kinematics;
 pub mod leaky_integration;
 pub mod modes;
 pub mod momentum;

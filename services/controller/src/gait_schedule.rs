@@ -1,0 +1,446 @@
+//! The gait schedule: the active footstep plan in absolute time and each leg's place in it (its
+//! next step, its swing in flight, the foothold it stands on), with the rules that move a leg
+//! along the plan:
+//! - a step whose touchdown time passed before its leg could lift is skipped;
+//! - while a swinging foot is past its touchdown time, every lift-off that is due is held (the
+//!   held steps move later whole), so the robot is never left on one or no foot
+//!   (`balance.hold_lift_off_for_late_feet`);
+//! - a leg lifts off when its next step is due (within half a tick) and contact detection has
+//!   let the foot go;
+//! - a leg lands when contact detection reports its touchdown, or when it is later than
+//!   `balance.max_late_touchdown_s` ([`GaitSchedule::overdue_touchdown`]: the plan must go on).
+//!
+//! The schedule holds no buffers beyond the plan's (`MAX_STEPS` steps, reserved at
+//! construction) and allocates nothing after it.
+
+use nalgebra::Vector3;
+use shared_types::{FootstepPlan, PlanarRegions, MAX_STEPS, NO_REGION};
+
+use crate::contact::{Step, LEGS};
+use crate::contact_detection::Touchdown;
+use crate::foothold_region::region_polygon_world;
+use crate::polygon::ConvexPolygon;
+use crate::step_adjustment::StepAdjuster;
+use crate::swing::FootState;
+
+/// A step of the active plan, absolute time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanStep {
+    /// The step, lift-off and touchdown on the plans' clock, s.
+    pub step: Step,
+    /// The unit normal of the surface it lands on, world.
+    pub normal: Vector3<f64>,
+    /// The world-x-y polygon of the planar region the step was planned on, when the plan names
+    /// one and it was among the regions given with the plan.
+    pub region: Option<ConvexPolygon>,
+}
+
+/// The steps of `plan` (validated) in absolute time, and how many there are: a surface normal
+/// too short to be one is taken as flat ground; a step's region is looked up in `regions` when
+/// the plan names one.
+pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>) -> ([PlanStep; MAX_STEPS], usize) {
+    let start_s = plan.start_ns as f64 * 1e-9;
+    let n = (plan.len as usize).min(MAX_STEPS);
+    let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None }; MAX_STEPS];
+    for (k, s) in plan.steps[..n].iter().enumerate() {
+        let normal = Vector3::from(s.surface_normal_world);
+        let touchdown_world = Vector3::from(s.touchdown_world_m);
+        steps[k] = PlanStep {
+            step: Step { leg: usize::from(s.quadrant), start_s: start_s + s.start_time_s, end_s: start_s + s.end_time_s, touchdown_world },
+            normal: if normal.norm() > 0.5 { normal.normalize() } else { Vector3::z() },
+            region: regions.filter(|_| s.region_id != NO_REGION).and_then(|r| region_polygon_world(r, s.region_id, &touchdown_world)),
+        };
+    }
+    (steps, n)
+}
+
+/// A leg's swing in progress.
+#[derive(Debug, Clone, Copy)]
+pub struct Swing {
+    /// The step being flown.
+    pub planned: PlanStep,
+    /// Touchdown time after speed-up, s.
+    pub touchdown_s: f64,
+    /// Where the foot lifted off, world, m.
+    pub lift_off_world: Vector3<f64>,
+    /// Where the foot is flying to (the planned touchdown after step adjustment), world, m.
+    pub target_world: Vector3<f64>,
+    /// The swing reference of this tick.
+    pub desired: FootState,
+    /// The step adjustment's state for this swing.
+    pub adjuster: StepAdjuster,
+}
+
+/// One leg's place in the schedule.
+#[derive(Debug, Clone, Copy)]
+pub struct Leg {
+    /// Index in the plan of this leg's next step not yet lifted, if any.
+    pub next: Option<usize>,
+    /// The swing in flight, if any.
+    pub swing: Option<Swing>,
+    /// The unit normal of the surface the foot stands on, world.
+    pub normal: Vector3<f64>,
+    /// The planned touchdown of the last swing, world, m.
+    pub planned_foothold: Vector3<f64>,
+    /// The adjusted touchdown of the last swing, world, m.
+    pub adjusted_foothold: Vector3<f64>,
+    /// Actual minus planned touchdown time of the last landing, s.
+    pub touchdown_error_s: f64,
+    /// The planned height of the foothold this foot stands on, when it landed from a planned
+    /// step (for the estimator's anchor).
+    pub stance_planned_height_m: Option<f64>,
+}
+
+impl Default for Leg {
+    fn default() -> Self {
+        Self {
+            next: None,
+            swing: None,
+            normal: Vector3::z(),
+            planned_foothold: Vector3::zeros(),
+            adjusted_foothold: Vector3::zeros(),
+            touchdown_error_s: 0.0,
+            stance_planned_height_m: None,
+        }
+    }
+}
+
+/// The active plan and every leg's place in it.
+#[derive(Debug, Clone)]
+pub struct GaitSchedule {
+    plan: Vec<PlanStep>,
+    allows_adjustment: bool,
+    legs: [Leg; LEGS],
+}
+
+impl Default for GaitSchedule {
+    fn default() -> Self {
+        Self { plan: Vec::with_capacity(MAX_STEPS), allows_adjustment: false, legs: [Leg::default(); LEGS] }
+    }
+}
+
+/// The first step of `leg` after index `after` in `plan`.
+fn next_step_of(plan: &[PlanStep], leg: usize, after: usize) -> Option<usize> {
+    (after + 1..plan.len()).find(|&k| plan[k].step.leg == leg)
+}
+
+impl GaitSchedule {
+    /// Every leg as it stands (no plan, no swing, standing on flat ground); the plan is dropped.
+    pub fn reset(&mut self) {
+        self.legs = [Leg::default(); LEGS];
+        self.plan.clear();
+    }
+
+    /// The legs, by quadrant.
+    pub fn legs(&self) -> &[Leg; LEGS] {
+        &self.legs
+    }
+
+    /// The legs, by quadrant, for the step adjustment and the swing references.
+    pub fn legs_mut(&mut self) -> &mut [Leg; LEGS] {
+        &mut self.legs
+    }
+
+    /// Whether the active plan allows step adjustment.
+    pub fn allows_adjustment(&self) -> bool {
+        self.allows_adjustment
+    }
+
+    /// Which legs are in swing.
+    pub fn swinging(&self) -> [bool; LEGS] {
+        self.legs.map(|l| l.swing.is_some())
+    }
+
+    /// Stops walking: swings in flight finish, no new step starts.
+    pub fn stop(&mut self) {
+        self.plan.clear();
+        for leg in &mut self.legs {
+            leg.next = None;
+        }
+    }
+
+    /// Each leg's next step: the first of its steps lifting off from `now_s` on (after the one
+    /// in flight, for a swinging leg).
+    pub fn start(&mut self, now_s: f64) {
+        for (leg_index, leg) in self.legs.iter_mut().enumerate() {
+            let in_flight = leg.swing.map(|s| s.planned.step);
+            let after = in_flight.map_or(now_s, |s| s.end_s.max(now_s));
+            leg.next = self.plan.iter().position(|p| p.step.leg == leg_index && p.step.start_s >= after - 1e-9 && Some(p.step) != in_flight);
+        }
+    }
+
+    /// Makes `steps` the active plan at once: a swinging leg keeps its swing unless the new plan
+    /// has a step of its in progress at `now_s`, which then takes over; when `walking`, each
+    /// leg's next step is picked from the new plan ([`GaitSchedule::start`]).
+    pub fn replace_plan(&mut self, steps: &[PlanStep], allows_adjustment: bool, now_s: f64, walking: bool) {
+        self.plan.clear();
+        self.plan.extend_from_slice(steps);
+        self.allows_adjustment = allows_adjustment;
+        for (leg_index, leg) in self.legs.iter_mut().enumerate() {
+            if let Some(sw) = &mut leg.swing {
+                if let Some(p) = self.plan.iter().find(|p| p.step.leg == leg_index && p.step.start_s <= now_s && p.step.end_s > now_s) {
+                    sw.planned = *p;
+                    sw.touchdown_s = p.step.end_s;
+                }
+            }
+        }
+        if walking {
+            self.start(now_s);
+        }
+    }
+
+    /// The schedule's clock rules for a tick at `now_s` while walking: steps whose touchdown
+    /// time passed before they could lift are skipped; with `hold_for_late_feet`, a foot past
+    /// its touchdown time holds every lift-off due by the next tick (`now_s + dt_s`).
+    pub fn advance(&mut self, now_s: f64, dt_s: f64, hold_for_late_feet: bool) {
+        for (leg_index, leg) in self.legs.iter_mut().enumerate() {
+            while let Some(k) = leg.next {
+                if leg.swing.is_none() && self.plan[k].step.end_s <= now_s {
+                    leg.next = next_step_of(&self.plan, leg_index, k);
+                } else {
+                    break;
+                }
+            }
+        }
+        // Lifting on the clock while a foot is late would leave the robot on one or no foot.
+        let late = hold_for_late_feet && self.legs.iter().any(|l| l.swing.is_some_and(|sw| now_s > sw.touchdown_s));
+        if late {
+            for leg in &self.legs {
+                if let (None, Some(k)) = (leg.swing, leg.next) {
+                    let step = &mut self.plan[k].step;
+                    if step.start_s <= now_s + dt_s {
+                        let delay = now_s + dt_s - step.start_s;
+                        step.start_s += delay;
+                        step.end_s += delay;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The swing contact detection should expect of `leg`: the one in flight, or (when
+    /// `walking`) its next step's, as `(lift_off_s, touchdown_s)`.
+    pub fn planned_swing_s(&self, leg: usize, walking: bool) -> Option<(f64, f64)> {
+        let l = &self.legs[leg];
+        match (l.swing, l.next) {
+            (Some(sw), _) => Some((sw.planned.step.start_s, sw.touchdown_s)),
+            (None, Some(k)) if walking => Some((self.plan[k].step.start_s, self.plan[k].step.end_s)),
+            _ => None,
+        }
+    }
+
+    /// The touchdown to declare for `leg` at `now_s` when its swing is more than `max_late_s`
+    /// past its touchdown time (the caller checks the foot is still in the air).
+    pub fn overdue_touchdown(&self, leg: usize, now_s: f64, max_late_s: f64) -> Option<Touchdown> {
+        let sw = self.legs[leg].swing?;
+        (now_s > sw.touchdown_s + max_late_s).then(|| Touchdown { leg, time_s: now_s, error_s: now_s - sw.touchdown_s, assumed: true })
+    }
+
+    /// Landings and lift-offs at `now_s`: a swinging leg with a touchdown lands (its touchdown
+    /// error, foothold height and surface normal recorded); a leg out of contact and not
+    /// swinging lifts off from `feet_world` when `walking` and its next step is due within half
+    /// a tick. Returns the number of landings.
+    pub fn land_and_lift(&mut self, now_s: f64, dt_s: f64, walking: bool, touchdowns: &[Option<Touchdown>; LEGS], contacts: &[bool; LEGS], feet_world: &[Vector3<f64>; LEGS]) -> u64 {
+        let mut landings = 0;
+        for leg in 0..LEGS {
+            let l = &mut self.legs[leg];
+            if touchdowns[leg].is_some() {
+                if let Some(sw) = l.swing.take() {
+                    l.touchdown_error_s = now_s - sw.planned.step.end_s;
+                    l.stance_planned_height_m = Some(sw.planned.step.touchdown_world.z);
+                    l.normal = sw.planned.normal;
+                    landings += 1;
+                }
+            }
+            if contacts[leg] || l.swing.is_some() {
+                continue;
+            }
+            let Some(k) = l.next.filter(|&k| walking && self.plan[k].step.start_s <= now_s + 0.5 * dt_s) else { continue };
+            let planned = self.plan[k];
+            let foot = feet_world[leg];
+            l.swing = Some(Swing {
+                planned,
+                touchdown_s: planned.step.end_s,
+                lift_off_world: foot,
+                target_world: planned.step.touchdown_world,
+                desired: FootState { position_world_m: foot, velocity_world_m_s: Vector3::zeros(), acceleration_world_m_s2: Vector3::zeros() },
+                adjuster: StepAdjuster::default(),
+            });
+            l.planned_foothold = planned.step.touchdown_world;
+            l.stance_planned_height_m = None;
+            l.next = next_step_of(&self.plan, leg, k);
+        }
+        landings
+    }
+
+    /// The steps ahead at `now_s`, into `out` (cleared first) sorted by lift-off: the swings in
+    /// flight (landing at their sped-up time, at least a tick `dt_s` from now), then each leg's
+    /// steps from its next one on.
+    pub fn upcoming_steps(&self, now_s: f64, dt_s: f64, out: &mut Vec<Step>) {
+        out.clear();
+        for leg in &self.legs {
+            if let Some(sw) = leg.swing {
+                let mut s = sw.planned.step;
+                s.end_s = sw.touchdown_s.max(now_s + dt_s);
+                out.push(s);
+            }
+        }
+        let firsts = self.legs.map(|l| l.next);
+        let from = firsts.iter().flatten().copied().min();
+        if let Some(from) = from {
+            for k in from..self.plan.len() {
+                let p = self.plan[k].step;
+                if firsts[p.leg].is_some_and(|f| k >= f) {
+                    out.push(p);
+                }
+            }
+        }
+        // Unstable: the standard stable sort allocates, and steps lifting at one instant are
+        // different legs.
+        out.sort_unstable_by(|a, b| a.start_s.total_cmp(&b.start_s));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 0.001;
+
+    fn step(leg: usize, start_s: f64, end_s: f64) -> PlanStep {
+        PlanStep { step: Step { leg, start_s, end_s, touchdown_world: Vector3::new(0.1 * leg as f64, 0.0, 0.02) }, normal: Vector3::z(), region: None }
+    }
+
+    /// A trot: legs 0 and 3 at 0.2-0.5 s, legs 1 and 2 at 0.6-0.9 s, legs 0 and 3 again at
+    /// 1.0-1.3 s.
+    fn trot() -> Vec<PlanStep> {
+        vec![step(0, 0.2, 0.5), step(3, 0.2, 0.5), step(1, 0.6, 0.9), step(2, 0.6, 0.9), step(0, 1.0, 1.3), step(3, 1.0, 1.3)]
+    }
+
+    fn walking(plan: &[PlanStep], now_s: f64) -> GaitSchedule {
+        let mut s = GaitSchedule::default();
+        s.replace_plan(plan, true, now_s, true);
+        s
+    }
+
+    const FEET: [Vector3<f64>; LEGS] = [Vector3::new(0.3, 0.2, 0.0), Vector3::new(0.3, -0.2, 0.0), Vector3::new(-0.3, 0.2, 0.0), Vector3::new(-0.3, -0.2, 0.0)];
+    const ALL_DOWN: [bool; LEGS] = [true; LEGS];
+    const NO_TOUCHDOWN: [Option<Touchdown>; LEGS] = [None; LEGS];
+
+    fn touchdown(leg: usize, time_s: f64) -> Option<Touchdown> {
+        Some(Touchdown { leg, time_s, error_s: 0.0, assumed: false })
+    }
+
+    #[test]
+    fn walking_picks_each_legs_first_step_and_standing_none() {
+        let s = walking(&trot(), 0.0);
+        assert_eq!(s.legs().map(|l| l.next), [Some(0), Some(2), Some(3), Some(1)]);
+        let mut standing = GaitSchedule::default();
+        standing.replace_plan(&trot(), false, 0.0, false);
+        assert_eq!(standing.legs().map(|l| l.next), [None; LEGS]);
+        assert!(!standing.allows_adjustment());
+        assert_eq!(standing.planned_swing_s(0, false), None);
+    }
+
+    #[test]
+    fn a_leg_lifts_off_when_its_step_is_due_and_its_foot_is_free_then_lands_on_touchdown() {
+        let mut s = walking(&trot(), 0.0);
+        let free = [false, true, true, false];
+        assert_eq!(s.land_and_lift(0.1, DT, true, &NO_TOUCHDOWN, &free, &FEET), 0);
+        assert_eq!(s.swinging(), [false; LEGS], "not due before 0.2 s");
+        s.land_and_lift(0.2 - 0.4 * DT, DT, true, &NO_TOUCHDOWN, &ALL_DOWN, &FEET);
+        assert_eq!(s.swinging(), [false; LEGS], "due, but contact detection holds the feet");
+        s.land_and_lift(0.2 - 0.4 * DT, DT, true, &NO_TOUCHDOWN, &free, &FEET);
+        assert_eq!(s.swinging(), [true, false, false, true], "due within half a tick");
+        let sw = s.legs()[0].swing.expect("swinging");
+        assert_eq!((sw.lift_off_world, sw.target_world, sw.touchdown_s), (FEET[0], trot()[0].step.touchdown_world, 0.5));
+        assert_eq!(s.legs()[0].next, Some(4), "the leg's next step is its second");
+        assert_eq!(s.planned_swing_s(0, true), Some((0.2, 0.5)));
+        let landed = s.land_and_lift(0.52, DT, true, &[touchdown(0, 0.52), None, None, None], &[true, false, false, false], &FEET);
+        assert_eq!(landed, 1);
+        let leg = s.legs()[0];
+        assert!(leg.swing.is_none());
+        assert!((leg.touchdown_error_s - 0.02).abs() < 1e-12, "{}", leg.touchdown_error_s);
+        assert_eq!(leg.stance_planned_height_m, Some(0.02));
+    }
+
+    #[test]
+    fn a_step_whose_touchdown_passed_before_its_leg_could_lift_is_skipped() {
+        let mut s = walking(&trot(), 0.0);
+        s.advance(0.5, DT, true);
+        assert_eq!(s.legs()[0].next, Some(4));
+        assert_eq!(s.legs()[1].next, Some(2), "leg 1's step is still ahead");
+        s.advance(1.3, DT, true);
+        assert_eq!(s.legs().map(|l| l.next), [None; LEGS], "every step passed");
+    }
+
+    #[test]
+    fn a_late_foot_holds_the_lift_offs_that_are_due_and_the_held_steps_keep_their_duration() {
+        let plan = trot();
+        let mut s = walking(&plan, 0.0);
+        s.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
+        // At 0.6 s legs 0 and 3 are 0.1 s late; legs 1 and 2 are due.
+        s.advance(0.6, DT, true);
+        let (lift_off_s, touchdown_s) = s.planned_swing_s(1, true).expect("leg 1's next step");
+        assert!((lift_off_s - (0.6 + DT)).abs() < 1e-12 && (touchdown_s - (0.9 + DT)).abs() < 1e-12, "{lift_off_s} {touchdown_s}");
+        s.land_and_lift(0.6, DT, true, &NO_TOUCHDOWN, &[false; LEGS], &FEET);
+        assert_eq!(s.swinging(), [true, false, false, true], "legs 1 and 2 wait");
+        let mut eager = walking(&plan, 0.0);
+        eager.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
+        eager.advance(0.6, DT, false);
+        assert_eq!(eager.planned_swing_s(1, true), Some((0.6, 0.9)), "without the rule the clock rules");
+    }
+
+    #[test]
+    fn a_foot_later_than_the_limit_is_declared_down_with_its_lateness() {
+        let mut s = walking(&trot(), 0.0);
+        s.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
+        assert_eq!(s.overdue_touchdown(0, 0.9, 0.5), None);
+        assert_eq!(s.overdue_touchdown(1, 2.0, 0.5), None, "leg 1 is not swinging");
+        let t = s.overdue_touchdown(0, 1.1, 0.5).expect("declared");
+        assert!(t.assumed && t.leg == 0 && (t.error_s - 0.6).abs() < 1e-12, "{t:?}");
+    }
+
+    #[test]
+    fn a_new_plan_takes_over_the_swing_in_flight_when_it_has_the_legs_step_in_progress() {
+        let mut s = walking(&trot(), 0.0);
+        s.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
+        let mut replanned = trot();
+        replanned[0].step.end_s = 0.45;
+        replanned[0].step.touchdown_world.x = 0.5;
+        s.replace_plan(&replanned[..1], true, 0.3, true);
+        let sw = s.legs()[0].swing.expect("swinging");
+        assert_eq!((sw.touchdown_s, sw.planned.step.touchdown_world.x), (0.45, 0.5));
+        assert_eq!(s.legs()[3].swing.expect("leg 3 keeps its swing").planned, trot()[1]);
+        assert_eq!(s.legs()[0].next, None, "the step in flight is not the next one");
+    }
+
+    #[test]
+    fn stopping_lets_the_swings_finish_and_starts_no_step() {
+        let mut s = walking(&trot(), 0.0);
+        s.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
+        s.stop();
+        assert_eq!(s.swinging(), [true, false, false, true]);
+        s.land_and_lift(0.6, DT, false, &NO_TOUCHDOWN, &[false; LEGS], &FEET);
+        assert_eq!(s.swinging(), [true, false, false, true]);
+        let mut steps = Vec::with_capacity(8);
+        s.upcoming_steps(0.6, DT, &mut steps);
+        let mut legs: Vec<_> = steps.iter().map(|s| s.leg).collect();
+        legs.sort_unstable();
+        assert_eq!(legs, [0, 3], "only the swings in flight");
+        assert!(steps.iter().all(|s| s.end_s == 0.6 + DT), "a late swing lands at least a tick from now");
+    }
+
+    #[test]
+    fn the_upcoming_steps_are_the_swings_then_each_legs_steps_from_its_next_one_by_lift_off() {
+        let mut s = walking(&trot(), 0.0);
+        s.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
+        let mut steps = Vec::with_capacity(8);
+        s.upcoming_steps(0.3, DT, &mut steps);
+        assert!(steps.windows(2).all(|w| w[0].start_s <= w[1].start_s), "by lift-off");
+        // Steps lifting at one instant may come in either order.
+        let mut starts: Vec<_> = steps.iter().map(|s| (s.start_s, s.leg)).collect();
+        starts.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        assert_eq!(starts, [(0.2, 0), (0.2, 3), (0.6, 1), (0.6, 2), (1.0, 0), (1.0, 3)]);
+    }
+}
