@@ -27,7 +27,7 @@
 
 use cairn_robots::config::Robot;
 use cairn_robots::model::quaternion_xyzw;
-use cairn_robots::{DynamicsInputError, Model};
+use cairn_robots::{Data, DynamicsInputError, Model};
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, PlanarRegions, SampleValidateError, MAX_JOINTS};
 
@@ -43,7 +43,7 @@ use crate::joint_impedance::{joint_impedance_command, JointCommand};
 use crate::kinematics::RobotKinematics;
 use crate::leaky_integration::LeakyIntegrator;
 use crate::modes::{Mode, ModeMachine, ModeRequest};
-use crate::momentum::{momentum_rate, MomentumInput};
+use crate::momentum::{momentum_rate, MomentumInput, MomentumOutput};
 
 /// Why a controller could not be built for a robot.
 #[derive(Debug, thiserror::Error)]
@@ -163,6 +163,8 @@ pub struct Controller {
     balance_start_s: f64,
     heading_rad: f64,
     kinematics: RobotKinematics,
+    /// The kinematics buffers of the tick, lent to the kinematics and the estimator in turn.
+    data: Data,
     /// The measured joint state, model order.
     q_joints: Vec<f64>,
     qd_joints: Vec<f64>,
@@ -244,15 +246,17 @@ impl Controller {
         let qp_out = qp.new_output();
         // The nominal CoM height over the feet: the height the balance modes hold.
         let mut kinematics = RobotKinematics::new(&model);
+        let mut data = Data::new(&model);
         let zero = Vector3::zeros();
         kinematics.set(&zero, &UnitQuaternion::identity(), &zero, &zero, &stance[..n], &vec![0.0; n]);
-        let com_height_m = kinematics.com_height_over_feet_m(&model, &feet).map_err(ControllerCreateError::StanceCenterOfMass)?;
+        let com_height_m = kinematics.com_height_over_feet_m(&model, &mut data, &feet).map_err(ControllerCreateError::StanceCenterOfMass)?;
         Ok(Self {
             dt_s: config.period_s(),
             mass_kg: model.total_mass(),
             estimator: Estimator::new(&model, feet),
             leaky: LeakyIntegrator::new(n),
             kinematics,
+            data,
             q_joints: vec![0.0; n],
             qd_joints: vec![0.0; n],
             tau_joints: vec![0.0; n],
@@ -453,7 +457,7 @@ impl Controller {
             Some(s) => self.kinematics.set_from_estimate(&EstimatorState { base_orientation_world: orientation, ..*s }, &self.q_joints, &self.qd_joints),
             None => self.kinematics.set(&Vector3::zeros(), &orientation, &Vector3::zeros(), &Vector3::zeros(), &self.q_joints, &self.qd_joints),
         }
-        let feet = self.kinematics.foot_forces_and_velocities(&self.model, &self.feet, &self.tau_joints, &self.tau_ff, self.schedule.swinging());
+        let feet = self.kinematics.foot_forces_and_velocities(&self.model, &mut self.data, &self.feet, &self.tau_joints, &self.tau_ff, self.schedule.swinging());
         // Schedule and contact detection.
         if walking {
             self.schedule.advance(now_s, dt, self.config.balance.hold_lift_off_for_late_feet);
@@ -472,31 +476,16 @@ impl Controller {
             planned_height_m: self.schedule.legs().map(|l| l.stance_planned_height_m),
             foot_force_z_n: feet.force_world_n.map(|f| f.z),
         };
-        let Ok(est) = self.estimator.update(&self.model, &self.config.estimator, dt, &est_in) else { return false };
+        let Ok(est) = self.estimator.update(&self.model, &mut self.data, &self.config.estimator, dt, &est_in) else { return false };
         self.kinematics.set_from_estimate(&est, &self.q_joints, &self.qd_joints);
         self.counters.touchdowns += self.schedule.land_and_lift(now_s, dt, walking, &events.touchdowns, &contacts, &est.foot_position_world_m);
         // CoM, DCM and the DCM plan from now.
-        let Ok((com, vcom)) = self.kinematics.center_of_mass(&self.model) else { return false };
+        let Ok((com, vcom)) = self.kinematics.center_of_mass(&self.model, &mut self.data) else { return false };
         let omega = self.config.dcm.omega();
         let (reference, replan_error) = self.dcm_planner.plan(&self.config, &self.schedule, now_s, dt, self.heading_rad, &est.foot_position_world_m);
         self.counters.plan_errors += u64::from(replan_error.is_some());
         let dcm = DcmState { omega, dcm_world: com + vcom / omega, reference };
-        let m = momentum_rate(
-            &self.config.momentum,
-            &MomentumInput {
-                mass_kg: self.mass_kg,
-                omega,
-                gravity_m_s2: self.config.dcm.gravity_m_s2,
-                com_world: com,
-                dcm_world: dcm.dcm_world,
-                dcm_reference_world: reference.dcm_world,
-                vrp_reference_world: reference.vrp_world,
-                height_desired_m: self.com_height_m,
-                height_m: com.z - support_height_m(&contacts, &est.foot_position_world_m),
-                height_rate_desired_m_s: 0.0,
-                height_rate_m_s: vcom.z,
-            },
-        );
+        let m = self.momentum(&com, &vcom, &dcm, support_height_m(&contacts, &est.foot_position_world_m));
         // Step adjustment and speed-up, then the swing references.
         if self.config.balance.step_adjustment && self.schedule.allows_adjustment() {
             let mut adjusted_any = false;
@@ -518,6 +507,25 @@ impl Controller {
         fill_balance_status(&mut out.status, &dcm, &com, &m.vrp_desired_world, &self.qp_out, qp_status_code(self.qp_out.status), self.schedule.legs());
         fill_estimate(&mut out.estimate, &est, &contacts);
         true
+    }
+
+    /// Momentum-rate control (eqs 9-14) of the CoM at `com_world` moving at `com_velocity_world`
+    /// towards the DCM reference, at the nominal height over the support at `support_height_m`.
+    fn momentum(&self, com_world: &Vector3<f64>, com_velocity_world: &Vector3<f64>, dcm: &DcmState, support_height_m: f64) -> MomentumOutput {
+        let input = MomentumInput {
+            mass_kg: self.mass_kg,
+            omega: dcm.omega,
+            gravity_m_s2: self.config.dcm.gravity_m_s2,
+            com_world: *com_world,
+            dcm_world: dcm.dcm_world,
+            dcm_reference_world: dcm.reference.dcm_world,
+            vrp_reference_world: dcm.reference.vrp_world,
+            height_desired_m: self.com_height_m,
+            height_m: com_world.z - support_height_m,
+            height_rate_desired_m_s: 0.0,
+            height_rate_m_s: com_velocity_world.z,
+        };
+        momentum_rate(&self.config.momentum, &input)
     }
 
     /// The whole-body QP at the kinematics' `q`, `v` with the foot tasks `feet` and the desired

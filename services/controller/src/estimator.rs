@@ -135,11 +135,12 @@ impl Vec3Sum {
     }
 }
 
-/// The complementary-filter estimator; owns its kinematics buffers.
+/// The complementary-filter estimator; owns its configuration buffers, and is lent the
+/// kinematics buffers (`Data`) by its caller, which may share them with other computations
+/// (nothing is kept in them between updates).
 #[derive(Debug, Clone)]
 pub struct Estimator {
     feet: [usize; LEGS],
-    data: Data,
     q: Vec<f64>,
     v: Vec<f64>,
     state: Option<EstimatorState>,
@@ -151,7 +152,7 @@ pub struct Estimator {
 impl Estimator {
     /// An estimator for `model` with the foot frames `foot_frames` (by quadrant).
     pub fn new(model: &Model, foot_frames: [usize; LEGS]) -> Self {
-        Self { feet: foot_frames, data: Data::new(model), q: vec![0.0; model.nq], v: vec![0.0; model.nv], state: None, anchors: [None; LEGS], anchor_age_s: [0.0; LEGS] }
+        Self { feet: foot_frames, q: vec![0.0; model.nq], v: vec![0.0; model.nv], state: None, anchors: [None; LEGS], anchor_age_s: [0.0; LEGS] }
     }
 
     /// Forgets the estimate and the stance anchors: the next update starts afresh with the
@@ -168,10 +169,10 @@ impl Estimator {
 
     /// Foot offsets from the base and their velocities relative to it (world axes) at the
     /// measured joint state; the base placed at the origin.
-    fn legs(&mut self, model: &Model, orientation: &UnitQuaternion<f64>, i: &EstimatorInput) -> Result<(PerFoot, PerFoot), DynamicsInputError> {
-        let qv = orientation.quaternion().coords; // x, y, z, w
+    fn legs(&mut self, model: &Model, data: &mut Data, orientation: &UnitQuaternion<f64>, i: &EstimatorInput) -> Result<(PerFoot, PerFoot), DynamicsInputError> {
         self.q[..3].fill(0.0);
-        self.q[3..7].copy_from_slice(&[qv.x, qv.y, qv.z, qv.w]);
+        // A quaternion's coordinates are stored x, y, z, w.
+        self.q[3..7].copy_from_slice(orientation.quaternion().coords.as_slice());
         let n = self.q.len() - 7;
         if i.q_joints.len() != n || i.qd_joints.len() != n {
             let got = if i.q_joints.len() != n { i.q_joints.len() } else { i.qd_joints.len() };
@@ -181,28 +182,28 @@ impl Estimator {
         self.v[..3].fill(0.0);
         self.v[3..6].copy_from_slice(i.angular_velocity_body_rad_s.as_slice());
         self.v[6..].copy_from_slice(i.qd_joints);
-        forward_kinematics_velocity(model, &mut self.data, &self.q, &self.v)?;
-        update_frame_placements(model, &mut self.data);
+        forward_kinematics_velocity(model, data, &self.q, &self.v)?;
+        update_frame_placements(model, data);
         let mut r = [Vector3::zeros(); LEGS];
         let mut rd = [Vector3::zeros(); LEGS];
         for leg in 0..LEGS {
-            r[leg] = self.data.world_X_frame[self.feet[leg]].translation;
-            rd[leg] = frame_velocity(model, &self.data, self.feet[leg], ReferenceFrame::LocalWorldAligned)?.linear;
+            r[leg] = data.world_X_frame[self.feet[leg]].translation;
+            rd[leg] = frame_velocity(model, data, self.feet[leg], ReferenceFrame::LocalWorldAligned)?.linear;
         }
         Ok((r, rd))
     }
 
-    /// One tick of `dt_s`.
+    /// One tick of `dt_s`, computing the legs' kinematics in `data`.
     // Per-leg loops index the offsets, anchors and contacts together.
     #[allow(clippy::needless_range_loop)]
-    pub fn update(&mut self, model: &Model, config: &EstimatorConfig, dt_s: f64, i: &EstimatorInput) -> Result<EstimatorState, EstimatorUpdateError> {
+    pub fn update(&mut self, model: &Model, data: &mut Data, config: &EstimatorConfig, dt_s: f64, i: &EstimatorInput) -> Result<EstimatorState, EstimatorUpdateError> {
         let [x, y, z, w] = i.orientation_world_xyzw;
         let norm = (x * x + y * y + z * z + w * w).sqrt();
         if !(norm.is_finite() && (norm - 1.0).abs() < 1e-3) {
             return Err(EstimatorUpdateError::BadOrientation(i.orientation_world_xyzw));
         }
         let orientation = quaternion_xyzw(i.orientation_world_xyzw);
-        let (r, rd) = self.legs(model, &orientation, i)?;
+        let (r, rd) = self.legs(model, data, &orientation, i)?;
         let stance: usize = i.contact.iter().filter(|&&c| c).count();
         let mut s = match self.state {
             Some(s) => s,
@@ -309,10 +310,11 @@ mod tests {
         let (robot, q) = llama();
         let qd = vec![0.0; q.len()];
         let mut e = Estimator::new(&robot.model, feet(&robot));
+        let mut data = Data::new(&robot.model);
         let cfg = EstimatorConfig::default();
         let mut s = None;
         for _ in 0..2000 {
-            s = Some(e.update(&robot.model, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.0, 0.0, 9.81))).unwrap());
+            s = Some(e.update(&robot.model, &mut data, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.0, 0.0, 9.81))).unwrap());
         }
         let s = s.unwrap();
         assert!((s.base_position_world_m.z - robot.config.nominal_stance.base_height_m).abs() < 1e-3, "{}", s.base_position_world_m);
@@ -325,11 +327,12 @@ mod tests {
         let (robot, q) = llama();
         let qd = vec![0.0; q.len()];
         let mut e = Estimator::new(&robot.model, feet(&robot));
+        let mut data = Data::new(&robot.model);
         let cfg = EstimatorConfig::default();
         let mut s = None;
         // 0.2 m/s^2 of forward bias for 10 s would integrate to 10 m of drift on its own.
         for _ in 0..10_000 {
-            s = Some(e.update(&robot.model, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.2, 0.0, 9.81))).unwrap());
+            s = Some(e.update(&robot.model, &mut data, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.2, 0.0, 9.81))).unwrap());
         }
         let s = s.unwrap();
         assert!(s.base_velocity_world_m_s.x.abs() < 0.01, "{}", s.base_velocity_world_m_s);
@@ -342,12 +345,13 @@ mod tests {
         // forwards over planted feet: the estimate follows without any IMU acceleration.
         let (robot, q) = llama();
         let mut e = Estimator::new(&robot.model, feet(&robot));
+        let mut data = Data::new(&robot.model);
         let cfg = EstimatorConfig::default();
         let names = robot.model.joint_names();
         let qd: Vec<f64> = names.iter().map(|n| if n.ends_with("hip_pitch") { 0.3 } else { 0.0 }).collect();
-        let s = (0..200).map(|_| e.update(&robot.model, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.0, 0.0, 9.81))).unwrap()).last().unwrap();
+        let s = (0..200).map(|_| e.update(&robot.model, &mut data, &cfg, 0.001, &input(&q, &qd, Vector3::new(0.0, 0.0, 9.81))).unwrap()).last().unwrap();
         // Each foot's velocity relative to the base, from the same kinematics, negated.
-        let (_, rd) = e.legs(&robot.model, &UnitQuaternion::identity(), &input(&q, &qd, Vector3::zeros())).unwrap();
+        let (_, rd) = e.legs(&robot.model, &mut data, &UnitQuaternion::identity(), &input(&q, &qd, Vector3::zeros())).unwrap();
         let expected = -(rd.iter().sum::<Vector3<f64>>() / 4.0);
         assert!(expected.norm() > 0.05, "the test moves the feet: {expected}");
         assert!((s.base_velocity_world_m_s - expected).norm() < 1e-3, "{} vs {expected}", s.base_velocity_world_m_s);
@@ -360,15 +364,16 @@ mod tests {
         let run = |weight: f64| {
             let cfg = EstimatorConfig { plan_height_weight: weight, ..EstimatorConfig::default() };
             let mut e = Estimator::new(&robot.model, feet(&robot));
+            let mut data = Data::new(&robot.model);
             let mut i = input(&q, &qd, Vector3::new(0.0, 0.0, 9.81));
             i.contact = [true, true, true, false];
             for _ in 0..500 {
-                e.update(&robot.model, &cfg, 0.001, &i).unwrap();
+                e.update(&robot.model, &mut data, &cfg, 0.001, &i).unwrap();
             }
             // Foot 3 lands where the plan put the ground 1 cm higher than odometry finds it.
             i.contact = [true; LEGS];
             i.planned_height_m[3] = Some(0.01);
-            (0..2000).map(|_| e.update(&robot.model, &cfg, 0.001, &i).unwrap()).last().unwrap()
+            (0..2000).map(|_| e.update(&robot.model, &mut data, &cfg, 0.001, &i).unwrap()).last().unwrap()
         };
         let odometry = run(0.0);
         let half = run(0.5);
@@ -386,10 +391,11 @@ mod tests {
         let qd: Vec<f64> = robot.model.joint_names().iter().map(|n| if *n == "hr_hip_pitch" { 1.0 } else { 0.0 }).collect();
         let cfg = EstimatorConfig::default();
         let mut e = Estimator::new(&robot.model, feet(&robot));
+        let mut data = Data::new(&robot.model);
         let mut i = input(&q, &qd, Vector3::new(0.0, 0.0, 9.81));
         i.foot_force_z_n = [240.0, 240.0, 240.0, 0.0];
-        let s = (0..200).map(|_| e.update(&robot.model, &cfg, 0.001, &i).unwrap()).last().unwrap();
-        let (_, rd) = e.legs(&robot.model, &UnitQuaternion::identity(), &i).unwrap();
+        let s = (0..200).map(|_| e.update(&robot.model, &mut data, &cfg, 0.001, &i).unwrap()).last().unwrap();
+        let (_, rd) = e.legs(&robot.model, &mut data, &UnitQuaternion::identity(), &i).unwrap();
         assert!(rd[3].norm() > 0.3, "the test moves foot 3: {}", rd[3]);
         let expected = -rd[3] / 721.0;
         assert!((s.base_velocity_world_m_s - expected).norm() < 1e-3, "{} vs {expected}", s.base_velocity_world_m_s);
@@ -400,11 +406,12 @@ mod tests {
         let (robot, q) = llama();
         let qd = vec![0.0; q.len()];
         let mut e = Estimator::new(&robot.model, feet(&robot));
+        let mut data = Data::new(&robot.model);
         let mut i = input(&q, &qd, Vector3::zeros());
         i.orientation_world_xyzw = [0.0, 0.0, 0.0, 2.0];
-        assert!(matches!(e.update(&robot.model, &EstimatorConfig::default(), 0.001, &i), Err(EstimatorUpdateError::BadOrientation(_))));
+        assert!(matches!(e.update(&robot.model, &mut data, &EstimatorConfig::default(), 0.001, &i), Err(EstimatorUpdateError::BadOrientation(_))));
         let short = &q[..3];
         let i = input(short, short, Vector3::zeros());
-        assert!(matches!(e.update(&robot.model, &EstimatorConfig::default(), 0.001, &i), Err(EstimatorUpdateError::Model(_))));
+        assert!(matches!(e.update(&robot.model, &mut data, &EstimatorConfig::default(), 0.001, &i), Err(EstimatorUpdateError::Model(_))));
     }
 }

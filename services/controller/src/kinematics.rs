@@ -4,8 +4,10 @@
 //! 5.3, for contact detection and the estimator's load weights), and the centre of mass.
 //!
 //! `q` holds the base position, its orientation as x, y, z, w, then the joints; `v` the base's
-//! linear and angular velocity in the base frame, then the joints'. Buffers are sized at
-//! construction; nothing here allocates afterwards.
+//! linear and angular velocity in the base frame, then the joints'. The kinematics are computed
+//! in a `Data` the caller lends (the controller's one, which the estimator uses too: nothing is
+//! kept in it between computations). Buffers are sized at construction; nothing here allocates
+//! afterwards.
 
 use cairn_robots::centroidal::center_of_mass;
 use cairn_robots::forward_kinematics::update_frame_placements;
@@ -25,10 +27,9 @@ pub struct FootMeasurements {
     pub velocity_world_m_s: [Vector3<f64>; LEGS],
 }
 
-/// `q`, `v` and the kinematics buffers computed at them.
+/// `q`, `v` and a frame Jacobian's buffer.
 #[derive(Debug, Clone)]
 pub struct RobotKinematics {
-    data: Data,
     q: Vec<f64>,
     v: Vec<f64>,
     /// One foot's frame Jacobian, 6 x nv.
@@ -43,7 +44,7 @@ fn linear_column(jacobian: &DMatrix<f64>, k: usize) -> Vector3<f64> {
 impl RobotKinematics {
     /// Buffers for `model`, at its neutral configuration at rest.
     pub fn new(model: &Model) -> Self {
-        Self { data: Data::new(model), q: model.neutral(), v: vec![0.0; model.nv], jacobian: DMatrix::zeros(6, model.nv) }
+        Self { q: model.neutral(), v: vec![0.0; model.nv], jacobian: DMatrix::zeros(6, model.nv) }
     }
 
     /// The configuration.
@@ -84,17 +85,17 @@ impl RobotKinematics {
     }
 
     /// The virtual force of each foot from the sensed joint torques `tau_joints` (model order),
-    /// and each foot's velocity, at `q` and `v`. A leg in `swinging` has the feed-forward
-    /// `tau_ff` it was commanded taken off first. A foot whose Jacobian cannot be computed gets
-    /// zeros.
-    pub fn foot_forces_and_velocities(&mut self, model: &Model, feet: &[usize; LEGS], tau_joints: &[f64], tau_ff: &[f64], swinging: [bool; LEGS]) -> FootMeasurements {
+    /// and each foot's velocity, at `q` and `v` (in `data`). A leg in `swinging` has the
+    /// feed-forward `tau_ff` it was commanded taken off first. A foot whose Jacobian cannot be
+    /// computed gets zeros.
+    pub fn foot_forces_and_velocities(&mut self, model: &Model, data: &mut Data, feet: &[usize; LEGS], tau_joints: &[f64], tau_ff: &[f64], swinging: [bool; LEGS]) -> FootMeasurements {
         let mut forces = [Vector3::zeros(); LEGS];
         let mut velocities = [Vector3::zeros(); LEGS];
-        if compute_joint_jacobians(model, &mut self.data, &self.q).is_err() {
+        if compute_joint_jacobians(model, data, &self.q).is_err() {
             return FootMeasurements { force_world_n: forces, velocity_world_m_s: velocities };
         }
         for (leg, force) in forces.iter_mut().enumerate() {
-            if frame_jacobian(model, &self.data, feet[leg], ReferenceFrame::LocalWorldAligned, &mut self.jacobian).is_err() {
+            if frame_jacobian(model, data, feet[leg], ReferenceFrame::LocalWorldAligned, &mut self.jacobian).is_err() {
                 continue;
             }
             // J_j^T f = -tau on the leg's joints (leg gravity neglected): f = -(A A^T)^-1 A tau.
@@ -120,17 +121,17 @@ impl RobotKinematics {
         FootMeasurements { force_world_n: forces, velocity_world_m_s: velocities }
     }
 
-    /// The centre of mass and its velocity, world, at `q` and `v`.
-    pub fn center_of_mass(&mut self, model: &Model) -> Result<(Vector3<f64>, Vector3<f64>), DynamicsInputError> {
-        center_of_mass(model, &mut self.data, &self.q, &self.v)?;
-        Ok((self.data.com, self.data.vcom))
+    /// The centre of mass and its velocity, world, at `q` and `v` (in `data`).
+    pub fn center_of_mass(&self, model: &Model, data: &mut Data) -> Result<(Vector3<f64>, Vector3<f64>), DynamicsInputError> {
+        center_of_mass(model, data, &self.q, &self.v)?;
+        Ok((data.com, data.vcom))
     }
 
-    /// The centre of mass's height above the mean height of `feet`, at `q`.
-    pub fn com_height_over_feet_m(&mut self, model: &Model, feet: &[usize; LEGS]) -> Result<f64, DynamicsInputError> {
-        let (com, _) = self.center_of_mass(model)?;
-        update_frame_placements(model, &mut self.data);
-        let foot_z = feet.iter().map(|&f| self.data.world_X_frame[f].translation.z).sum::<f64>() / LEGS as f64;
+    /// The centre of mass's height above the mean height of `feet`, at `q` (in `data`).
+    pub fn com_height_over_feet_m(&self, model: &Model, data: &mut Data, feet: &[usize; LEGS]) -> Result<f64, DynamicsInputError> {
+        let (com, _) = self.center_of_mass(model, data)?;
+        update_frame_placements(model, data);
+        let foot_z = feet.iter().map(|&f| data.world_X_frame[f].translation.z).sum::<f64>() / LEGS as f64;
         Ok(com.z - foot_z)
     }
 }
