@@ -9,9 +9,8 @@ mod common;
 use cairn_sim::config::StartConfig;
 use cairn_sim::course::Course;
 use common::closed_loop::*;
-use common::gait::{Gait, GaitPlan};
-use nalgebra::Vector3;
-use shared_types::{OperatorModeKind, PlanarRegions, Pose};
+use common::gait::{squares_around, Gait, GaitPlan};
+use shared_types::OperatorModeKind;
 
 fn base(l: &ClosedLoop) -> [f64; 3] {
     l.truth().world_pose_base.position_m
@@ -277,23 +276,6 @@ fn a_lateral_push_while_trotting_at_0_45_m_s_is_recovered_by_step_adjustment_and
 #[test]
 fn a_lateral_push_while_trotting_in_place_is_recovered_by_step_adjustment_and_falls_without() {
     push_needs_step_adjustment(0.0);
-}
-
-/// Planar regions for a plan made with `region_per_leg`: region `l` a flat square of half-width
-/// `half_m` centred on foot `l`.
-fn squares_around(feet_world: &[Vector3<f64>; 4], half_m: f64) -> Box<PlanarRegions> {
-    let mut regions: Box<PlanarRegions> = bytemuck::zeroed_box();
-    for (leg, foot) in feet_world.iter().enumerate() {
-        let r = &mut regions.regions[leg];
-        r.id = leg as u32;
-        r.world_pose_region = Pose { position_m: [foot.x, foot.y, foot.z], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
-        r.polygon_count = 1;
-        let h = half_m as f32;
-        r.polygons[0].len = 4;
-        r.polygons[0].vertices_region_m[..4].copy_from_slice(&[[-h, -h], [h, -h], [h, h], [-h, h]]);
-    }
-    regions.len = 4;
-    regions
 }
 
 /// The largest distance (per axis) of an adjusted touchdown from its planned one during the

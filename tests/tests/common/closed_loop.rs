@@ -7,6 +7,9 @@
 //! period from the frames. Deterministic for a seed; nothing waits on a clock.
 //!
 //! The controller reads only what the driver and the IMU give; ground truth is for the test.
+//! A loop can also count each tick's allocations ([`ClosedLoop::tick_allocations`], under the
+//! counting allocator of `cairn_tests::alloc`) and record every controller input in order
+//! ([`ClosedLoop::record_inputs`]) for a replay.
 
 use std::path::PathBuf;
 
@@ -20,7 +23,8 @@ use cairn_robots::config::{load_robot, Robot};
 use cairn_sim::config::SimConfig;
 use cairn_sim::course::Course;
 use cairn_sim::sim::{Sim, SimOutput};
-use shared_types::{FootstepPlan, GroundTruth, JointCommand, OperatorModeKind, PlanarRegions};
+use cairn_tests::alloc::allocations_in;
+use shared_types::{FootstepPlan, GroundTruth, Imu, JointCommand, JointState, OperatorModeKind, PlanarRegions};
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
@@ -51,6 +55,44 @@ pub fn controller_config() -> ControllerConfig {
     ControllerConfig::load(&workspace().join("services/controller/controller.toml")).expect("controller.toml loads")
 }
 
+/// One input the controller was given, in the order it was given, or a tick's outcome.
+pub enum RecordedInput {
+    /// An operator mode request.
+    Mode {
+        /// The mode asked for.
+        kind: OperatorModeKind,
+        /// When.
+        now_ns: u64,
+    },
+    /// A footstep plan, with the planar regions handed over with it.
+    Plan {
+        /// The plan.
+        plan: Box<FootstepPlan>,
+        /// Its regions, if any.
+        regions: Option<Box<PlanarRegions>>,
+        /// When.
+        now_ns: u64,
+    },
+    /// A tick's measurements and the joint command the controller gave.
+    Tick {
+        /// The tick's time.
+        now_ns: u64,
+        /// The joint state from the driver.
+        joint_state: JointState,
+        /// The IMU sample.
+        imu: Imu,
+        /// The command given.
+        command: JointCommand,
+    },
+}
+
+/// A heap copy of `regions` (0.8 MB: never on the stack).
+pub fn boxed_regions(regions: &PlanarRegions) -> Box<PlanarRegions> {
+    let mut copy: Box<PlanarRegions> = bytemuck::zeroed_box();
+    bytemuck::bytes_of_mut(&mut *copy).copy_from_slice(bytemuck::bytes_of(regions));
+    copy
+}
+
 /// Sim, driver and controller in lockstep.
 pub struct ClosedLoop {
     /// The simulator (tests may push it).
@@ -71,6 +113,10 @@ pub struct ClosedLoop {
     pub tick_ns: Vec<u64>,
     /// The planar regions plans are made on (`send_plan` hands them over), if any.
     pub regions: Option<Box<PlanarRegions>>,
+    /// Allocations the controller's last tick made (non-zero only under a counting allocator).
+    pub tick_allocations: usize,
+    /// Every controller input since [`ClosedLoop::record_inputs`], if called.
+    pub recording: Option<Vec<RecordedInput>>,
 }
 
 impl ClosedLoop {
@@ -98,7 +144,7 @@ impl ClosedLoop {
         for f in &sim_out.replies {
             replies.push(*f);
         }
-        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false, tick_ns: Vec::new(), regions: None }
+        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false, tick_ns: Vec::new(), regions: None, tick_allocations: 0, recording: None }
     }
 
     /// Simulated time, ns (the controller's and the plans' clock).
@@ -116,16 +162,28 @@ impl ClosedLoop {
         &self.sim_out.ground_truth
     }
 
+    /// Records every controller input from now on into [`ClosedLoop::recording`]; called
+    /// before the first step, the recording replays the controller's whole life.
+    pub fn record_inputs(&mut self) {
+        self.recording = Some(Vec::new());
+    }
+
     /// Asks the controller for `mode` now.
     pub fn request(&mut self, mode: OperatorModeKind) {
         let now = self.now_ns();
         self.controller.request_mode(mode, now);
+        if let Some(r) = &mut self.recording {
+            r.push(RecordedInput::Mode { kind: mode, now_ns: now });
+        }
     }
 
     /// Hands the controller a plan now, with [`ClosedLoop::regions`].
     pub fn send_plan(&mut self, plan: &FootstepPlan) {
         let now = self.now_ns();
         self.controller.set_plan(plan, self.regions.as_deref(), now).expect("plan accepted");
+        if let Some(r) = &mut self.recording {
+            r.push(RecordedInput::Plan { plan: Box::new(*plan), regions: self.regions.as_deref().map(boxed_regions), now_ns: now });
+        }
     }
 
     /// One control period.
@@ -133,10 +191,18 @@ impl ClosedLoop {
         let input = DriverInput { now_ns: self.now_ns(), command: self.command.as_ref(), commands_refused_upstream: 0, estop: None, rearm: false, replies: self.replies.as_slice() };
         self.driver.step(&input, &mut self.driver_out);
         let imu = self.sim_out.imu;
-        let t0 = std::time::Instant::now();
-        self.controller.tick(&ControllerInput { now_ns: self.now_ns(), joint_state: &self.driver_out.state, imu: &imu }, &mut self.out);
-        self.tick_ns.push(t0.elapsed().as_nanos() as u64);
+        let now_ns = self.now_ns();
+        let mut tick_ns = 0;
+        self.tick_allocations = allocations_in(|| {
+            let t0 = std::time::Instant::now();
+            self.controller.tick(&ControllerInput { now_ns, joint_state: &self.driver_out.state, imu: &imu }, &mut self.out);
+            tick_ns = t0.elapsed().as_nanos() as u64;
+        });
+        self.tick_ns.push(tick_ns);
         self.command = Some(self.out.command);
+        if let Some(r) = &mut self.recording {
+            r.push(RecordedInput::Tick { now_ns, joint_state: self.driver_out.state, imu, command: self.out.command });
+        }
         self.sim.step(self.driver_out.frames.as_slice(), &mut self.sim_out);
         self.replies.clear();
         for f in &self.sim_out.replies {

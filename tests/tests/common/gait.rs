@@ -8,7 +8,7 @@
 //! The body reference accelerates to `speed` over `ramp_s`.
 
 use nalgebra::Vector3;
-use shared_types::{Footstep, FootstepPlan, MAX_STEPS};
+use shared_types::{Footstep, FootstepPlan, PlanarRegions, Pose, MAX_STEPS};
 
 /// Gaits by leg phase offset (legs by quadrant: FL, FR, HL, HR).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -129,4 +129,21 @@ impl GaitPlan {
         p.len = n as u32;
         p
     }
+}
+
+/// Planar regions for a plan made with `region_per_leg`: region `l` a flat square of half-width
+/// `half_m` centred on foot `l`.
+pub fn squares_around(feet_world: &[Vector3<f64>; 4], half_m: f64) -> Box<PlanarRegions> {
+    let mut regions: Box<PlanarRegions> = bytemuck::zeroed_box();
+    for (leg, foot) in feet_world.iter().enumerate() {
+        let r = &mut regions.regions[leg];
+        r.id = leg as u32;
+        r.world_pose_region = Pose { position_m: [foot.x, foot.y, foot.z], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        r.polygon_count = 1;
+        let h = half_m as f32;
+        r.polygons[0].len = 4;
+        r.polygons[0].vertices_region_m[..4].copy_from_slice(&[[-h, -h], [h, -h], [h, h], [-h, h]]);
+    }
+    regions.len = 4;
+    regions
 }

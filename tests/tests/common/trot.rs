@@ -15,12 +15,19 @@ use super::gait::{Gait, GaitPlan};
 /// endless trot starting 0.5 s later; the first plan window is sent.
 pub fn trotting_loop(config: ControllerConfig, seed: u64) -> (ClosedLoop, GaitPlan) {
     let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(seed), config);
+    let plan = start_trot(&mut l, |_, _| {});
+    (l, plan)
+}
+
+/// [`trotting_loop`]'s lying, stand-up, standing and walk request on a loop not yet stepped;
+/// `adapt` may change the plan (and the loop's regions) before its first window is sent.
+pub fn start_trot(l: &mut ClosedLoop, adapt: impl FnOnce(&mut ClosedLoop, &mut GaitPlan)) -> GaitPlan {
     l.run_for(0.5, |_| {});
     l.request(OperatorModeKind::StandUp);
     l.run_for(4.0, |_| {});
     let est = *l.controller.estimate().expect("standing");
     l.request(OperatorModeKind::Walk);
-    let plan = GaitPlan {
+    let mut plan = GaitPlan {
         gait: Gait::Trot,
         cycle_s: 0.8,
         swing_s: 0.35,
@@ -33,8 +40,9 @@ pub fn trotting_loop(config: ControllerConfig, seed: u64) -> (ClosedLoop, GaitPl
         step_adjustment: true,
         region_per_leg: false,
     };
+    adapt(l, &mut plan);
     l.send_plan(&plan.window(1, l.now_s()));
-    (l, plan)
+    plan
 }
 
 /// One period, and the next plan window on every whole second (`id` counts the windows).
