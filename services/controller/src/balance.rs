@@ -34,6 +34,8 @@ pub struct ContactEvents {
 /// [`ContactDetector::update`] on the measured `feet`, expecting the swings the schedule plans,
 /// then a foot still in the air `balance.max_late_touchdown_s` after its touchdown time is
 /// declared down (the plan must go on).
+// Per-leg loops index several per-leg arrays at once; iterators would hide that.
+#[allow(clippy::needless_range_loop)]
 pub fn detect_contacts(detector: &mut ContactDetector, config: &ControllerConfig, schedule: &GaitSchedule, now_s: f64, walking: bool, feet: &FootMeasurements) -> ContactEvents {
     let observations: [FootObservation; LEGS] = std::array::from_fn(|leg| FootObservation {
         virtual_force_z_n: feet.force_world_n[leg].z,
@@ -161,6 +163,7 @@ pub fn fill_balance_status(st: &mut ControllerStatus, dcm: &DcmState, com_world:
 }
 
 /// The estimate sample of `est` with `contacts`.
+#[allow(clippy::needless_range_loop)]
 pub fn fill_estimate(e: &mut EstimateSample, est: &EstimatorState, contacts: &[bool; LEGS]) {
     e.world_pose_base.position_m = est.base_position_world_m.into();
     e.world_pose_base.orientation_xyzw = est.base_orientation_world.quaternion().coords.into();

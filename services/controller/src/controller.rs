@@ -593,3 +593,40 @@ pub fn qp_status_code(s: QpStatus) -> u32 {
         QpStatus::NumericalTrouble => 6,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::{Footstep, Problem};
+
+    fn controller() -> Controller {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/llama/llama.toml");
+        let robot = cairn_robots::config::load_robot(&path, None).expect("LLAMA loads");
+        Controller::new(&robot, ControllerConfig::default()).expect("controller builds")
+    }
+
+    /// A plan of leg 0 stepping at 0.1-0.4 s and again at `second_start_s`-1.0 s, the second
+    /// step by leg `second_quadrant`.
+    fn plan(second_quadrant: u8, second_start_s: f64) -> FootstepPlan {
+        let mut p: FootstepPlan = bytemuck::Zeroable::zeroed();
+        let step = |quadrant, start_time_s, end_time_s| Footstep { quadrant, start_time_s, end_time_s, surface_normal_world: [0.0, 0.0, 1.0], ..bytemuck::Zeroable::zeroed() };
+        p.steps[0] = step(0, 0.1, 0.4);
+        p.steps[1] = step(second_quadrant, second_start_s, 1.0);
+        p.len = 2;
+        p
+    }
+
+    #[test]
+    fn a_refused_plan_names_the_check_that_failed_and_the_step() {
+        let mut c = controller();
+        assert_eq!(c.set_plan(&plan(0, 0.5), None, 0), Ok(()));
+        let unknown_leg = c.set_plan(&plan(7, 0.5), None, 0);
+        assert!(
+            matches!(unknown_leg, Err(PlanSetError::Invalid(SampleValidateError { field: "steps.quadrant", index: Some(1), problem: Problem::UnknownCode { value: 7 }, .. }))),
+            "{unknown_leg:?}"
+        );
+        let overlap = c.set_plan(&plan(0, 0.3), None, 0);
+        assert!(matches!(overlap, Err(PlanSetError::Sequence(ContactSequenceError::Overlap { index: 1, leg: 0, .. }))), "{overlap:?}");
+        assert_eq!(overlap.map_err(|e| e.to_string()), Err("footstep plan refused: step 1 lifts leg 0 off at 0.3 s, before its previous step lands at 0.4 s".to_string()));
+    }
+}

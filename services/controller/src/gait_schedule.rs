@@ -233,7 +233,7 @@ impl GaitSchedule {
     /// past its touchdown time (the caller checks the foot is still in the air).
     pub fn overdue_touchdown(&self, leg: usize, now_s: f64, max_late_s: f64) -> Option<Touchdown> {
         let sw = self.legs[leg].swing?;
-        (now_s > sw.touchdown_s + max_late_s).then(|| Touchdown { leg, time_s: now_s, error_s: now_s - sw.touchdown_s, assumed: true })
+        (now_s > sw.touchdown_s + max_late_s).then_some(Touchdown { leg, time_s: now_s, error_s: now_s - sw.touchdown_s, assumed: true })
     }
 
     /// Landings and lift-offs at `now_s`: a swinging leg with a touchdown lands (its touchdown

@@ -56,6 +56,8 @@ pub fn controller_config() -> ControllerConfig {
 }
 
 /// One input the controller was given, in the order it was given, or a tick's outcome.
+// Ticks are nearly all of a recording: boxing them would only add an allocation each.
+#[allow(clippy::large_enum_variant)]
 pub enum RecordedInput {
     /// An operator mode request.
     Mode {
