@@ -57,7 +57,7 @@ fn a_whole_tick_while_trotting_allocates_nothing_but_a_qp_fallback_to_clarabel()
     eprintln!("whole-tick allocations: {checked} trotting ticks checked, {fallbacks} QP fallbacks to clarabel excused, {} allocating", allocating.len());
     assert!(!l.fell(), "the trot and the push are walked through");
     assert!(checked > ticks / 2, "most ticks are checked ({checked} of {ticks})");
-    assert!(allocating.is_empty(), "ticks (index, allocations) that allocated without a QP fallback: {allocating:?}");
+    assert!(allocating.is_empty(), "{} ticks allocated without a QP fallback; the first (tick, allocations): {:?}", allocating.len(), &allocating[..allocating.len().min(10)]);
 }
 
 /// Replays `recording` into a fresh controller: the ticks whose command differs from the
