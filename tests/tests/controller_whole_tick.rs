@@ -2,7 +2,7 @@
 //! rule), and a tick is a function of the controller's inputs alone (a replay of them into a
 //! fresh controller gives the same commands, byte for byte).
 //!
-//! The allocation count is per thread (`cairn_tests::alloc`), of `Controller::tick` only. The
+//! The allocation count is per thread (`cairn_alloc_counter`), of `Controller::tick` only. The
 //! one allocating step a tick may take is clarabel's setup when the dense QP solver falls back
 //! to it (`InverseDynamicsQp::dense_fallbacks` counts those ticks); every other tick must
 //! allocate nothing.
@@ -13,7 +13,7 @@ use cairn_controller::controller::{Controller, ControllerInput, ControllerOutput
 use cairn_controller::inverse_dynamics_qp::QpSolver;
 use cairn_controller::modes::Mode;
 use cairn_sim::course::Course;
-use cairn_tests::alloc::{allocations_in, CountingAllocator};
+use cairn_alloc_counter::{allocations_in, CountingAllocator};
 use common::closed_loop::{controller_config, llama, sim_config, ClosedLoop, RecordedInput};
 use common::gait::squares_around;
 use common::trot::{start_trot, step_streaming, trotting_loop};

@@ -8,7 +8,7 @@
 //!
 //! The controller reads only what the driver and the IMU give; ground truth is for the test.
 //! A loop can also count each tick's allocations ([`ClosedLoop::tick_allocations`], under the
-//! counting allocator of `cairn_tests::alloc`) and record every controller input in order
+//! counting allocator of `cairn_alloc_counter`) and record every controller input in order
 //! ([`ClosedLoop::record_inputs`]) for a replay.
 
 use std::path::PathBuf;
@@ -23,7 +23,7 @@ use cairn_robots::config::{load_robot, Robot};
 use cairn_sim::config::SimConfig;
 use cairn_sim::course::Course;
 use cairn_sim::sim::{Sim, SimOutput};
-use cairn_tests::alloc::allocations_in;
+use cairn_alloc_counter::allocations_in;
 use shared_types::{FootstepPlan, GroundTruth, Imu, JointCommand, JointState, OperatorModeKind, PlanarRegions};
 
 /// The workspace root.
