@@ -1,5 +1,5 @@
 //! The per-robot TOML beside the URDF: feet, bus joint order, actuator parameters, nominal
-//! stance; and [`load_robot`], which loads both and checks them against each other.
+//! stance, optional collision shapes; and [`load_robot`], which loads both and checks them against each other.
 //!
 //! Owns the config schema (`#[serde(deny_unknown_fields)]` everywhere, keys with units) and its
 //! validation, whose errors name the offending key as a path (`actuator_types.knee.gear_ratio`).
@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::collision::CollisionShape;
 use crate::model::Model;
 use crate::spatial::Se3;
 use crate::urdf::{load_urdf_file, UrdfFinding, UrdfLoadError};
@@ -32,6 +33,26 @@ pub struct RobotConfig {
     pub actuators: BTreeMap<String, ActuatorAssignment>,
     /// The nominal standing posture.
     pub nominal_stance: NominalStance,
+    /// Collision shapes stated here rather than in the URDF. Default: none (the URDF's
+    /// primitive `<collision>` shapes, then the simulator's defaults, apply).
+    #[serde(default)]
+    pub collision: CollisionConfig,
+}
+
+/// Collision shapes for a robot whose URDF has none usable (meshes, or no `<collision>`): each
+/// key given replaces what the URDF says for that part.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CollisionConfig {
+    /// The body as one box: full side lengths x, y, z in the base frame, m. Replaces the URDF
+    /// shapes of the base body (the base link and the links fixed to it).
+    pub body_size_m: Option<[f64; 3]>,
+    /// Centre of that box in the base frame, m. Default zero.
+    #[serde(default)]
+    pub body_center_m: [f64; 3],
+    /// Foot sphere radius, m; the sphere's lowest point is the foot frame. Replaces a URDF
+    /// sphere at the foot.
+    pub foot_radius_m: Option<f64>,
 }
 
 /// A foot: a frame or link of the URDF plus an offset, giving a new frame called `name`.
@@ -259,7 +280,7 @@ impl RobotConfig {
         if let Some(j) = joints.iter().find(|j| !s.joint_positions_rad.contains_key(**j)) {
             return Err(invalid("nominal_stance.joint_positions_rad", format!("joint `{j}` is missing")));
         }
-        Ok(())
+        self.collision.validate()
     }
 
     /// Operational foot frames to add to the model: (name, body, body_X_foot). Call after
@@ -274,6 +295,19 @@ impl RobotConfig {
                 Some((foot.name.clone(), f.body, f.body_X_frame.compose(&offset)))
             })
             .collect()
+    }
+}
+
+impl CollisionConfig {
+    fn validate(&self) -> Result<(), RobotConfigLoadError> {
+        let positive = |key: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(invalid(key, format!("must be positive, got {v}"))) };
+        for v in self.body_size_m.iter().flatten() {
+            positive("collision.body_size_m", *v)?;
+        }
+        if let Some(v) = self.body_center_m.iter().find(|v| !v.is_finite()) {
+            return Err(invalid("collision.body_center_m", format!("must be finite, got {v}")));
+        }
+        self.foot_radius_m.map_or(Ok(()), |r| positive("collision.foot_radius_m", r))
     }
 }
 
@@ -346,6 +380,8 @@ pub struct Robot {
     pub foot_frames: Vec<usize>,
     /// Warnings from the URDF.
     pub findings: Vec<UrdfFinding>,
+    /// The URDF's primitive collision shapes, placed on the model's bodies.
+    pub collisions: Vec<CollisionShape>,
 }
 
 /// Loads a config and the URDF it names, validates one against the other and adds the foot
@@ -361,5 +397,5 @@ pub fn load_robot(config_path: &Path, urdf_override: Option<&Path>) -> Result<Ro
     let frames = config.foot_frames(&loaded.model);
     let model = loaded.model.with_frames(frames);
     let foot_frames = config.feet.iter().filter_map(|f| model.frame_id(&f.name)).collect();
-    Ok(Robot { model, config, foot_frames, findings: loaded.findings })
+    Ok(Robot { model, config, foot_frames, findings: loaded.findings, collisions: loaded.collisions })
 }

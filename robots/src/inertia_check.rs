@@ -96,6 +96,8 @@ pub enum FindingKind {
     BodyInertiaSingular,
     /// A body's principal moments of inertia break the triangle inequality.
     TriangleInequality,
+    /// A `<collision>` mesh, which is not loaded (see [`crate::collision`]).
+    MeshCollisionIgnored,
 }
 
 /// A warning raised while loading: the model loaded, but this element looked wrong.

@@ -43,6 +43,7 @@
 //!
 //! - [`config`]: the robot TOML beside the URDF (feet, bus joint order, actuator parameters,
 //!   nominal stance), validated against the URDF with errors naming the key.
+//! - [`collision`]: the URDF's primitive collision shapes, placed on the merged bodies.
 //! - [`ik`]: leg inverse kinematics that reports unreachable targets.
 //! - [`report`]: the pure functions behind `cairn dyn` and `cairn check-urdf`.
 
@@ -50,6 +51,7 @@
 
 pub mod aba;
 pub mod centroidal;
+pub mod collision;
 pub mod config;
 pub mod crba;
 pub mod data;

@@ -10,12 +10,15 @@
 //! error). It does not compute dynamics.
 //!
 //! A link with no `<inertial>` (mass 0, inertia 0) is a plain massless frame and raises nothing.
+//! The links' primitive `<collision>` shapes are placed on the merged bodies by
+//! [`crate::collision`].
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use nalgebra::{Matrix3, Unit, Vector3};
 
+use crate::collision::{collision_shapes, CollisionReadError, CollisionShape};
 use crate::inertia_check::{check_bodies, judge_link, InertiaCheckError};
 pub use crate::inertia_check::{FindingKind, UrdfFinding};
 use crate::model::{FrameKind, JointKind, JointLimits, Model, ModelBuilder};
@@ -105,6 +108,9 @@ pub enum UrdfLoadError {
     /// axis, a robot without mass.
     #[error(transparent)]
     Inertia(#[from] InertiaCheckError),
+    /// A `<collision>` element has a non-finite or non-positive size or origin.
+    #[error(transparent)]
+    Collision(#[from] CollisionReadError),
     /// A joint axis has zero length.
     #[error("joint `{joint}` has a zero axis")]
     ZeroAxis {
@@ -136,6 +142,9 @@ pub struct LoadedUrdf {
     pub model: Model,
     /// Warnings, in link order.
     pub findings: Vec<UrdfFinding>,
+    /// The primitive `<collision>` shapes, placed on the model's bodies (meshes are skipped
+    /// with a warning in `findings`).
+    pub collisions: Vec<CollisionShape>,
 }
 
 /// Loads a URDF file. See [`load_urdf_str`].
@@ -321,7 +330,8 @@ fn build(robot: &urdf_rs::Robot) -> Result<LoadedUrdf, UrdfLoadError> {
     tree.visit(&mut builder, root, 0, Se3::identity())?;
     let model = builder.build();
     check_bodies(&model, &mut findings)?;
-    Ok(LoadedUrdf { model, findings })
+    let collisions = collision_shapes(&robot.links, &model, &mut findings)?;
+    Ok(LoadedUrdf { model, findings, collisions })
 }
 
 struct Tree<'a> {
