@@ -3,8 +3,11 @@
   ANYmal C quadruped: kinematics and inertias of urdf/anymal.urdf from the public repository
   ANYbotics/anymal_c_simple_description (commit 87b68511622f0f17e78d9ddca7d862f150a93fb4,
   2023-05-12; package.xml: <license>BSD-3</license>). Reduced to links, joints (origin, parent,
-  child, axis, limit) and inertials, in the original order; visuals, collisions, materials and
-  comments are dropped because Cairn does not use them. Numbers are copied as published,
+  child, axis, limit), inertials and the collision shapes Cairn's simulator uses, in the
+  original order: those of the links that make up the base body (base box and drive-housing
+  cylinders, front and rear faces, IMU, LIDAR cage) and each FOOT link's sphere. Visuals,
+  materials, comments and the other leg collisions are dropped (the simulator gives thighs and
+  shins capsules of its own). Numbers are copied as published,
   including what public URDFs carry and Cairn must load: the hatch link (0.142 kg, 0.001 in
   every inertia entry: principal moments about -8e-19, 1e-19, 0.003 kg m^2), depth cameras
   whose moments break the triangle inequality, a 10 g IMU and the many massless frames, all on
@@ -41,7 +44,38 @@
   OF THIS SOFTWARE, EVEN IF ADVISED OF THE POSSIBILITY OF SUCH DAMAGE.
 -->
 <robot name="anymal">
-  <link name="base"/>
+  <link name="base">
+    <collision>
+      <origin rpy="0 0 0" xyz="0 0 0"/>
+      <geometry>
+        <box size="0.58 0.14 0.18"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="0.2175 0.07 0"/>
+      <geometry>
+        <cylinder length="0.145" radius="0.09"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="-0.2175 0.07 0"/>
+      <geometry>
+        <cylinder length="0.145" radius="0.09"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="0.2175 -0.07 0"/>
+      <geometry>
+        <cylinder length="0.145" radius="0.09"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="-0.2175 -0.07 0"/>
+      <geometry>
+        <cylinder length="0.145" radius="0.09"/>
+      </geometry>
+    </collision>
+  </link>
   <joint name="base_to_base_inertia" type="fixed">
     <origin rpy="0 0 0" xyz="0 0 0"/>
     <parent link="base"/>
@@ -108,6 +142,24 @@
     <child link="face_front"/>
   </joint>
   <link name="face_front">
+    <collision>
+      <origin rpy="0 0 0" xyz="0.055 0 0"/>
+      <geometry>
+        <box size="0.11 0.14 0.18"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="0.055 0.07 0"/>
+      <geometry>
+        <cylinder length="0.11" radius="0.09"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="0.055 -0.07 0"/>
+      <geometry>
+        <cylinder length="0.11" radius="0.09"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin rpy="0 0 0" xyz="0.042 -0.001 0.004"/>
       <mass value="0.73"/>
@@ -174,6 +226,24 @@
     <child link="face_rear"/>
   </joint>
   <link name="face_rear">
+    <collision>
+      <origin rpy="0 0 0" xyz="0.055 0 0"/>
+      <geometry>
+        <box size="0.11 0.14 0.18"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="0.055 0.07 0"/>
+      <geometry>
+        <cylinder length="0.11" radius="0.09"/>
+      </geometry>
+    </collision>
+    <collision>
+      <origin rpy="0 1.57079632679 0" xyz="0.055 -0.07 0"/>
+      <geometry>
+        <cylinder length="0.11" radius="0.09"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin rpy="0 0 0" xyz="0.042 -0.001 0.004"/>
       <mass value="0.73"/>
@@ -259,6 +329,12 @@
     </inertial>
   </link>
   <link name="imu_link">
+    <collision>
+      <origin rpy="0 0 0" xyz="0 0 0.005"/>
+      <geometry>
+        <box size="0.024 0.024 0.01"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin xyz="0 0 0"/>
       <mass value="0.01"/>
@@ -348,6 +424,12 @@
     <child link="lidar_cage"/>
   </joint>
   <link name="lidar_cage">
+    <collision>
+      <origin rpy="0 0 0" xyz="0 0 0.06"/>
+      <geometry>
+        <cylinder length="0.12" radius="0.07"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin rpy="0.0 0.0 0.0" xyz="0.002 0.0 0.099"/>
       <mass value="0.545"/>
@@ -486,6 +568,12 @@
     <child link="LF_FOOT"/>
   </joint>
   <link name="LF_FOOT">
+    <collision>
+      <origin xyz="0 0 0.0225"/>
+      <geometry>
+        <sphere radius="0.03"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin rpy="0 0 0" xyz="0.00948 -0.00948 0.1468"/>
       <mass value="0.25"/>
@@ -612,6 +700,12 @@
     <child link="RF_FOOT"/>
   </joint>
   <link name="RF_FOOT">
+    <collision>
+      <origin xyz="0 0 0.0225"/>
+      <geometry>
+        <sphere radius="0.03"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin rpy="0 0 0" xyz="0.00948 0.00948 0.1468"/>
       <mass value="0.25"/>
@@ -738,6 +832,12 @@
     <child link="LH_FOOT"/>
   </joint>
   <link name="LH_FOOT">
+    <collision>
+      <origin xyz="0 0 0.0225"/>
+      <geometry>
+        <sphere radius="0.03"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin rpy="0 0 0" xyz="-0.00948 -0.00948 0.1468"/>
       <mass value="0.25"/>
@@ -864,6 +964,12 @@
     <child link="RH_FOOT"/>
   </joint>
   <link name="RH_FOOT">
+    <collision>
+      <origin xyz="0 0 0.0225"/>
+      <geometry>
+        <sphere radius="0.03"/>
+      </geometry>
+    </collision>
     <inertial>
       <origin rpy="0 0 0" xyz="-0.00948 0.00948 0.1468"/>
       <mass value="0.25"/>

@@ -34,7 +34,8 @@ pub struct SimConfig {
     pub seed: u64,
     /// Physics engine settings.
     pub physics: PhysicsConfig,
-    /// Collision shapes of the robot.
+    /// Collision shapes of the robot where its description gives none (see
+    /// [`crate::robot_shapes`]), and its friction.
     pub shapes: ShapesConfig,
     /// Actuator model settings that the robot TOML does not carry.
     pub actuators: ActuatorSimConfig,
@@ -95,18 +96,22 @@ impl Default for PhysicsConfig {
 }
 
 /// Collision shapes: spheres at the feet, capsules along shins and thighs, a box for the body.
+/// The body and foot values are defaults: a robot whose TOML `[collision]` or URDF
+/// `<collision>` gives its body shapes or foot spheres uses those ([`crate::robot_shapes`]);
+/// LLAMA's gives none, so these are LLAMA's.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShapesConfig {
-    /// Foot sphere radius, m; the sphere's lowest point is the foot frame. Default 0.025
-    /// (a rubber point foot).
+    /// Foot sphere radius, m, for a robot that gives none; the sphere's lowest point is the
+    /// foot frame. Default 0.025 (a rubber point foot).
     pub foot_radius_m: f64,
     /// Shin capsule radius, m. Default 0.03.
     pub shin_radius_m: f64,
     /// Thigh capsule radius, m. Default 0.045.
     pub thigh_radius_m: f64,
-    /// Body box size (x, y, z), m, centred on the base frame. Default 1.2 x 0.3 x 0.2: it
-    /// spans the hip roll axes at x +-0.52 m and stays inside the hips at y +-0.175 m.
+    /// Body box size (x, y, z), m, centred on the base frame, for a robot that gives no body
+    /// shapes. Default 1.2 x 0.3 x 0.2 (LLAMA's): it spans the hip roll axes at x +-0.52 m
+    /// and stays inside the hips at y +-0.175 m.
     pub body_size_m: [f64; 3],
     /// Friction coefficient of the robot's shapes (combined with the surface's by taking the
     /// smaller, so a surface's friction governs). Default 1.0.

@@ -7,7 +7,8 @@
 //! evaluation only, ground truth, which no controller may read.
 //!
 //! - [`sim`]: the pure core, [`Sim::step`] (time injected, one seeded RNG, deterministic).
-//! - [`world`]: rapier3d-f64 physics: the URDF robot as a multibody, terrain from a course.
+//! - [`world`]: rapier3d-f64 physics: the URDF robot as a multibody, terrain from a course;
+//!   [`robot_shapes`]: which collision shapes it gets (the robot's own, else `[shapes]`).
 //! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers.
 //! - [`imu`], [`lidar`]: sensors.
 //! - [`course`], [`render`]: course files, their seeded variants, top-view pictures.
@@ -21,6 +22,7 @@ pub mod imu;
 pub mod lidar;
 pub mod motor;
 pub mod render;
+pub mod robot_shapes;
 pub mod run;
 pub mod sim;
 pub mod world;

@@ -1,7 +1,7 @@
 //! The rapier3d world: terrain colliders from a course, and the robot as one reduced-coordinate
 //! multibody with a free-floating base, built from the same URDF and TOML as `robots/`: one
 //! rigid body per model body (fixed-joint links merged, as the dynamics see them), with its
-//! mass properties and its colliders.
+//! mass properties and its colliders (chosen by [`crate::robot_shapes`]).
 //!
 //! Owns the mapping from the robot model (bodies, joints, feet) to rapier handles and degrees of
 //! freedom, joint torques applied as equal and opposite body torques (rapier has no joint-torque
@@ -9,6 +9,7 @@
 //! that joint's coordinate), and the contact queries behind ground truth. It knows nothing of
 //! buses, sensors or clocks.
 
+use cairn_robots::collision::CollisionGeometry;
 use cairn_robots::config::Robot;
 use cairn_robots::model::JointKind;
 use cairn_robots::inertia_check::zero_tolerance;
@@ -18,6 +19,7 @@ use rapier3d_f64::math::{Mat3, Pose, Rotation, Vector};
 
 use crate::config::{PhysicsConfig, ShapesConfig};
 use crate::course::Course;
+use crate::robot_shapes::{body_shapes, foot_sphere, FootPlacement};
 
 /// Collision group of terrain colliders.
 pub const TERRAIN: Group = Group::GROUP_1;
@@ -205,10 +207,25 @@ pub fn body_mass_properties(i: &Inertia) -> MassProperties {
     MassProperties::with_inertia_matrix(vec3(&i.com), i.mass, inertia)
 }
 
+/// A rapier collider of `geometry` placed at `body_X_shape` on its body.
+#[allow(non_snake_case)]
+pub fn collider(geometry: &CollisionGeometry, body_X_shape: &Se3) -> ColliderBuilder {
+    let pose = pose_of(body_X_shape);
+    match *geometry {
+        CollisionGeometry::Box { size_m: [x, y, z] } => ColliderBuilder::cuboid(x / 2.0, y / 2.0, z / 2.0).position(pose),
+        CollisionGeometry::Sphere { radius_m } => ColliderBuilder::ball(radius_m).position(pose),
+        CollisionGeometry::Capsule { radius_m, length_m } => ColliderBuilder::capsule_z(length_m / 2.0, radius_m).position(pose),
+        // parry's cylinder runs along its y axis, the URDF's along z: turn y onto z.
+        CollisionGeometry::Cylinder { radius_m, length_m } => {
+            ColliderBuilder::cylinder(length_m / 2.0, radius_m).position(pose * Pose::from_rotation(Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2)))
+        }
+    }
+}
+
 /// What a robot collider is, for contact reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Part {
-    /// The body box.
+    /// A shape of the body (the base): a box, or the robot's own shapes.
     Body,
     /// A thigh capsule.
     Thigh,
@@ -343,9 +360,10 @@ impl RobotPhysics {
         let member = groups(ROBOT, TERRAIN | OBJECT);
         let shape = |c: ColliderBuilder| c.density(0.0).friction(shapes.robot_friction).friction_combine_rule(CoefficientCombineRule::Min).collision_groups(member);
         let mut parts = Vec::new();
-        let [bx, by, bz] = shapes.body_size_m;
-        let c = world.colliders.insert_with_parent(shape(ColliderBuilder::cuboid(bx / 2.0, by / 2.0, bz / 2.0)), bodies[0], &mut world.bodies);
-        parts.push((c, Part::Body));
+        for s in body_shapes(robot, shapes) {
+            let c = world.colliders.insert_with_parent(shape(collider(&s.geometry, &s.base_X_shape)), bodies[0], &mut world.bodies);
+            parts.push((c, Part::Body));
+        }
         let mut feet = Vec::new();
         for (k, &f) in robot.foot_frames.iter().enumerate() {
             let frame = &model.frames[f];
@@ -354,8 +372,13 @@ impl RobotPhysics {
             feet.push((shin, frame.body_X_frame));
             let foot = vec3(&frame.body_X_frame.translation);
             let up = if foot.length() > 0.0 { -foot.normalize() } else { Vector::Z };
-            let r = shapes.foot_radius_m;
-            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::ball(r)).translation(foot + up * r), bodies[shin], &mut world.bodies);
+            let placement = foot_sphere(robot, shapes, shin, &frame.body_X_frame.translation);
+            let r = placement.radius_m();
+            let centre = match placement {
+                FootPlacement::BelowFrame { .. } => foot + up * r,
+                FootPlacement::Urdf(f) => vec3(&f.centre_shin_m),
+            };
+            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::ball(r)).translation(centre), bodies[shin], &mut world.bodies);
             parts.push((c, Part::Foot(k)));
             // The shin capsule stops two foot radii above the sole, so only the foot touches
             // level ground.
@@ -387,7 +410,7 @@ impl RobotPhysics {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The lowest point of any robot collider (body box, thighs, shins, feet), world z, m.
+    /// The lowest point of any robot collider (body, thighs, shins, feet), world z, m.
     pub fn lowest_z(&self, world: &PhysicsWorld) -> f64 {
         self.parts.iter().filter_map(|(c, _)| world.colliders.get(*c)).map(|c| c.compute_aabb().mins.z).fold(f64::INFINITY, f64::min)
     }
