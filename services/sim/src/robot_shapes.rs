@@ -106,3 +106,67 @@ impl FootPlacement {
 fn translation(xyz: [f64; 3]) -> Se3 {
     Se3::new(nalgebra::Matrix3::identity(), Vector3::from(xyz))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_robots::config::load_robot;
+
+    fn load(name: &str) -> Robot {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../robots/{name}/{name}.toml"));
+        load_robot(&path, None).unwrap_or_else(|e| panic!("{name} loads: {e}"))
+    }
+
+    /// The foot frame of foot `k`: its shin body and its position there.
+    fn foot(robot: &Robot, k: usize) -> (usize, Vector3<f64>) {
+        let f = &robot.model.frames[robot.foot_frames[k]];
+        (f.body, f.body_X_frame.translation)
+    }
+
+    #[test]
+    fn llama_describes_no_shapes_so_it_gets_the_sim_configs() {
+        let (robot, shapes) = (load("llama"), ShapesConfig::default());
+        assert!(robot.collisions.is_empty());
+        assert_eq!(body_shapes(&robot, &shapes), [BodyShape { base_X_shape: Se3::identity(), geometry: CollisionGeometry::Box { size_m: shapes.body_size_m } }]);
+        let (shin, at) = foot(&robot, 0);
+        assert_eq!(foot_sphere(&robot, &shapes, shin, &at), FootPlacement::BelowFrame { radius_m: shapes.foot_radius_m });
+    }
+
+    #[test]
+    fn anymal_gets_its_urdf_body_shapes_and_foot_spheres() {
+        let (robot, shapes) = (load("anymal_c"), ShapesConfig::default());
+        let body = body_shapes(&robot, &shapes);
+        // Base box and four drive-housing cylinders, two faces of three shapes, IMU, LIDAR cage.
+        assert_eq!(body.len(), 13);
+        assert_eq!(body[0].geometry, CollisionGeometry::Box { size_m: [0.58, 0.14, 0.18] });
+        for k in 0..4 {
+            let (shin, at) = foot(&robot, k);
+            let FootPlacement::Urdf(s) = foot_sphere(&robot, &shapes, shin, &at) else { panic!("foot {k} not the URDF's sphere") };
+            assert_eq!(s.radius_m, 0.03);
+            // The sole is the sphere's lowest point along the FOOT link's z.
+            assert!(((s.centre_shin_m - at).norm() - 0.03).abs() < 1e-12, "foot {k}: {} from the sole", (s.centre_shin_m - at).norm());
+        }
+    }
+
+    #[test]
+    fn the_robot_tomls_collision_keys_replace_the_urdfs_shapes() {
+        let (mut robot, shapes) = (load("anymal_c"), ShapesConfig::default());
+        robot.config.collision.body_size_m = Some([0.7, 0.3, 0.2]);
+        robot.config.collision.body_center_m = [0.0, 0.0, 0.02];
+        robot.config.collision.foot_radius_m = Some(0.025);
+        let body = body_shapes(&robot, &shapes);
+        assert_eq!(body.len(), 1);
+        assert_eq!(body[0].geometry, CollisionGeometry::Box { size_m: [0.7, 0.3, 0.2] });
+        assert_eq!(body[0].base_X_shape.translation, Vector3::new(0.0, 0.0, 0.02));
+        let (shin, at) = foot(&robot, 0);
+        assert_eq!(foot_sphere(&robot, &shapes, shin, &at), FootPlacement::BelowFrame { radius_m: 0.025 });
+    }
+
+    #[test]
+    fn a_urdf_sphere_that_does_not_hold_the_foot_frame_is_not_the_foot() {
+        let (robot, shapes) = (load("anymal_c"), ShapesConfig::default());
+        let (shin, at) = foot(&robot, 0);
+        let below = at - Vector3::new(0.0, 0.0, 0.1);
+        assert_eq!(foot_sphere(&robot, &shapes, shin, &below), FootPlacement::BelowFrame { radius_m: shapes.foot_radius_m });
+    }
+}

@@ -1,7 +1,7 @@
 //! A public quadruped other than LLAMA simulates from its published URDF and a small robot
 //! TOML: ANYmal C (robots/anymal_c), whose description carries a rank-one hatch with round-off
 //! moments, cameras breaking the triangle inequality, an IMU and 1 g links on every movable
-//! joint, stands under joint PD.
+//! joint, stands under joint PD on the collision shapes its URDF publishes.
 
 mod common;
 
@@ -17,6 +17,13 @@ fn anymal_c_held_in_its_nominal_stance_by_joint_pd_stands_for_five_seconds() {
     let mut config = common::config();
     config.robot_config = path;
     let mut sim = Sim::new(&config, &robot, &Course::flat(0.8)).expect("sim builds");
+    // It collides with its own published shapes, not the simulator's LLAMA-sized defaults: the
+    // 13 primitives of its base body and a 0.03 m sphere on each foot.
+    let parts = &sim.robot.parts;
+    assert_eq!(parts.iter().filter(|(_, p)| *p == world::Part::Body).count(), 13);
+    for (c, _) in parts.iter().filter(|(_, p)| matches!(p, world::Part::Foot(_))) {
+        assert_eq!(sim.world.colliders[*c].shape().as_ball().map(|b| b.radius), Some(0.03));
+    }
     // The simulated bodies carry the model's mass, merged links included.
     let mass = robot.model.total_mass();
     let rapier_mass: f64 = sim.robot.bodies.iter().map(|&h| sim.world.bodies[h].mass()).sum();
