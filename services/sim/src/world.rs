@@ -273,8 +273,9 @@ pub struct RobotPhysics {
 
 impl RobotPhysics {
     /// Builds the robot as a multibody with its base at `world_pose_base` and its joints at
-    /// `q_rad` (bus order), at rest. Self-collision is off: robot colliders only meet terrain
-    /// and objects.
+    /// `q_rad` (bus order), at rest, with the colliders [`crate::robot_shapes`] chooses from
+    /// the robot's description and `shapes`. Self-collision is off: robot colliders only meet
+    /// terrain and objects.
     pub fn build(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, world_pose_base: Pose, q_rad: &[f64]) -> Result<Self, WorldBuildError> {
         let model = &robot.model;
         let n = robot.config.bus_joint_order.len();
