@@ -312,15 +312,24 @@ impl Driver {
         }
     }
 
-    /// One control cycle.
-    // Indexing by joint reads several per-joint arrays in step; iterators would hide that.
-    #[allow(clippy::needless_range_loop)]
+    /// One control cycle: the stages below, in the order of the rules in the module docs.
     pub fn step(&mut self, input: &DriverInput<'_>, out: &mut DriverOutput) {
-        let n = self.motors();
+        self.take_signals(input);
+        let fresh = self.read_replies(input.replies);
+        let (mut status, lost) = self.judge_health(&fresh);
+        let (refused, current) = self.judge_command(input);
+        self.time_out(current);
+        self.arm(current, lost);
+        self.encode_frames(refused, &mut status, &mut out.frames);
+        self.fill_state(&status, &mut out.state);
+        out.safety = self.safety;
+    }
+
+    /// Rule 1 and the re-arm request: counts the cycle and the transport's refusals, latches
+    /// or clears the e-stop and opens the re-arm window.
+    fn take_signals(&mut self, input: &DriverInput<'_>) {
         self.counters.cycles += 1;
         self.counters.commands_refused = self.counters.commands_refused.saturating_add(input.commands_refused_upstream);
-
-        // 1. E-stop.
         match input.estop {
             Some(true) => {
                 self.estop_engaged = true;
@@ -332,10 +341,12 @@ impl Driver {
         if input.rearm {
             self.rearm_wait = self.p.rearm_window_periods.max(1);
         }
+    }
 
-        // 2. Replies.
+    /// Decodes `replies` into the joint readings; returns which motors answered this cycle.
+    fn read_replies(&mut self, replies: &[CanFrame]) -> [bool; MAX_JOINTS] {
         let mut fresh = [false; MAX_JOINTS];
-        for f in input.replies {
+        for f in replies {
             let Some(i) = self.reply_index(f) else {
                 self.counters.replies_unknown += 1;
                 continue;
@@ -348,9 +359,17 @@ impl Driver {
                 Err(_) => self.counters.replies_malformed += 1,
             }
         }
+        fresh
+    }
+
+    /// Rule 2: each motor's health bits from whether it answered (`fresh`), and the first lost
+    /// critical motor, which latches damping.
+    // Indexing by joint reads several per-joint arrays; iterators would hide that.
+    #[allow(clippy::needless_range_loop)]
+    fn judge_health(&mut self, fresh: &[bool; MAX_JOINTS]) -> ([u32; MAX_JOINTS], Option<usize>) {
         let mut status = [0u32; MAX_JOINTS];
         let mut lost = None;
-        for i in 0..n {
+        for i in 0..self.motors() {
             if fresh[i] {
                 self.missing_run[i] = 0;
                 if self.out_of_range(i) {
@@ -368,11 +387,16 @@ impl Driver {
         if let Some(joint) = lost {
             self.latch(DampReason::MotorLost { joint });
         }
+        (status, lost)
+    }
 
-        // 3. Command.
-        let mut refused = false;
+    /// Rule 3: accepts or refuses this cycle's command; returns whether the motors are damped
+    /// for a refused command this cycle, and whether a valid command is current (not timed out).
+    fn judge_command(&mut self, input: &DriverInput<'_>) -> (bool, bool) {
+        let refused;
         match input.command {
-            Some(c) if c.len as usize == n && c.validate().is_ok() => {
+            Some(c) if c.len as usize == self.motors() && c.validate().is_ok() => {
+                refused = false;
                 self.last_command = Some(*c);
                 self.cycles_since_command = 0;
                 self.counters.commands_accepted += 1;
@@ -390,13 +414,19 @@ impl Driver {
             }
         }
         let current = self.last_command.is_some() && self.cycles_since_command < self.p.command_timeout_periods;
+        (refused, current)
+    }
 
-        // 4. Timeout.
+    /// Rule 4: an armed driver without a current command latches damping.
+    fn time_out(&mut self, current: bool) {
         if !current && self.safety == Safety::Armed {
             self.latch(DampReason::CommandTimeout);
         }
+    }
 
-        // 5. Arming.
+    /// Rule 5: arms (first command or re-arm request) when a command is current, no e-stop is
+    /// engaged and no critical motor is `lost`; otherwise runs down the re-arm window.
+    fn arm(&mut self, current: bool, lost: Option<usize>) {
         let can_arm = current && !self.estop_engaged && lost.is_none();
         match self.safety {
             Safety::Waiting if can_arm && (self.p.arm_on_first_command || self.rearm_wait > 0) => {
@@ -417,49 +447,67 @@ impl Driver {
             }
             _ => {}
         }
+    }
 
-        // 6. Frames.
-        out.frames.clear();
+    /// Rule 6 and damping: one command frame per motor into `frames`, marking `status`.
+    fn encode_frames(&mut self, refused: bool, status: &mut [u32; MAX_JOINTS], frames: &mut Frames) {
+        frames.clear();
         let damping = MitCommand::damping(self.p.damping_kd_nms_per_rad);
         let armed = self.safety == Safety::Armed && !refused;
-        for i in 0..n {
-            let joint_cmd = match (armed, &self.last_command) {
-                (true, Some(c)) => match JointMode::from_code(c.mode[i]) {
-                    Some(JointMode::Impedance) => {
-                        let (cmd, clamped) = self.clamp(i, c);
-                        if clamped {
-                            status[i] |= CLAMPED;
-                            self.counters.clamps += 1;
-                        }
-                        cmd
-                    }
-                    Some(JointMode::Off) => MitCommand::damping(0.0),
-                    _ => {
-                        status[i] |= DAMPING;
-                        damping
-                    }
-                },
-                _ => {
-                    status[i] |= DAMPING;
-                    damping
-                }
-            };
-            let a = &self.p.actuators[i];
-            let frame = match encode_command(&a.motor_scale, a.bus, u32::from(a.can_id), &a.command_to_motor(&joint_cmd)) {
-                Ok(f) => Ok(f),
-                Err(_) => {
-                    self.counters.encode_refused += 1;
-                    status[i] |= DAMPING;
-                    encode_command(&a.motor_scale, a.bus, u32::from(a.can_id), &a.command_to_motor(&damping))
-                }
-            };
-            if let Ok(f) = frame {
-                out.frames.push(f);
+        for (i, joint_status) in status.iter_mut().enumerate().take(self.motors()) {
+            let joint_cmd = self.joint_command(i, armed, damping, joint_status);
+            if let Some(f) = self.encode_joint(i, &joint_cmd, &damping, joint_status) {
+                frames.push(f);
             }
         }
+    }
 
-        // 7. Joint state.
-        let s = &mut out.state;
+    /// Joint `i`'s command: the last command clamped when `armed` and in impedance mode, zero
+    /// gains when off, else `damping` (marked in `status`).
+    fn joint_command(&mut self, i: usize, armed: bool, damping: MitCommand, status: &mut u32) -> MitCommand {
+        match (armed, &self.last_command) {
+            (true, Some(c)) => match JointMode::from_code(c.mode[i]) {
+                Some(JointMode::Impedance) => {
+                    let (cmd, clamped) = self.clamp(i, c);
+                    if clamped {
+                        *status |= CLAMPED;
+                        self.counters.clamps += 1;
+                    }
+                    cmd
+                }
+                Some(JointMode::Off) => MitCommand::damping(0.0),
+                _ => {
+                    *status |= DAMPING;
+                    damping
+                }
+            },
+            _ => {
+                *status |= DAMPING;
+                damping
+            }
+        }
+    }
+
+    /// Joint `i`'s frame for `joint_cmd`, or for `damping` if the codec refuses it (counted and
+    /// marked in `status`); `None` if the codec refuses both.
+    fn encode_joint(&mut self, i: usize, joint_cmd: &MitCommand, damping: &MitCommand, status: &mut u32) -> Option<CanFrame> {
+        let a = &self.p.actuators[i];
+        let frame = match encode_command(&a.motor_scale, a.bus, u32::from(a.can_id), &a.command_to_motor(joint_cmd)) {
+            Ok(f) => Ok(f),
+            Err(_) => {
+                self.counters.encode_refused += 1;
+                *status |= DAMPING;
+                encode_command(&a.motor_scale, a.bus, u32::from(a.can_id), &a.command_to_motor(damping))
+            }
+        };
+        frame.ok()
+    }
+
+    /// Copies the readings and `status` into the joint state; unused slots are zeroed.
+    // Indexing by joint reads several per-joint arrays; iterators would hide that.
+    #[allow(clippy::needless_range_loop)]
+    fn fill_state(&self, status: &[u32; MAX_JOINTS], s: &mut JointState) {
+        let n = self.motors();
         s.len = n as u32;
         for i in 0..n {
             s.q_rad[i] = self.readings[i].q_rad;
@@ -470,7 +518,6 @@ impl Driver {
         for i in n..MAX_JOINTS {
             (s.q_rad[i], s.qd_rad_s[i], s.tau_measured_nm[i], s.status[i]) = (0.0, 0.0, 0.0, 0);
         }
-        out.safety = self.safety;
     }
 
     fn out_of_range(&self, i: usize) -> bool {
