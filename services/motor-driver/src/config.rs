@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use cairn_bus_protocol::actuator::{Actuator, ActuatorMapError, WireSide};
-use cairn_robots::config::{load_robot, RobotLoadError};
+use cairn_robots::config::{load_robot, Robot, RobotLoadError};
 use cairn_runtime::config::{ConfigLoadError, ConfigValueError, ValidateConfig};
 use serde::Deserialize;
 
@@ -225,72 +225,14 @@ impl DriverSetup {
         let robot_path = path.parent().unwrap_or(Path::new(".")).join(&config.robot_config);
         let robot = load_robot(&robot_path, None)?;
         let actuators = Actuator::from_robot(&robot.config, config.frame_side)?;
-        let invalid = |source| DriverConfigLoadError::Invalid { path: path.to_path_buf(), source };
+        let invalid = |source: ConfigValueError| DriverConfigLoadError::Invalid { path: path.to_path_buf(), source };
         let names: Vec<&str> = actuators.iter().map(|a| a.joint.as_str()).collect();
-        for joint in config.limits.keys() {
-            if !names.contains(&joint.as_str()) {
-                return Err(invalid(ConfigValueError::new(format!("limits.{joint}"), format!("`{joint}` is not a joint of the robot"))));
-            }
-        }
-        let mut limits = Vec::with_capacity(actuators.len());
-        for a in &actuators {
-            let t = &robot.config.actuator_types[&robot.config.actuators[&a.joint].actuator_type];
-            let urdf = robot.model.body_of_joint(&a.joint).and_then(|b| robot.model.bodies[b].limits);
-            let scale = a.joint_scale;
-            let outer = [
-                urdf.map_or(scale.position_rad.min, |l| l.lower.max(scale.position_rad.min)),
-                urdf.map_or(scale.position_rad.max, |l| l.upper.min(scale.position_rad.max)),
-            ];
-            let o = config.limits.get(&a.joint).copied().unwrap_or_default();
-            let key = |k: &str| format!("limits.{}.{k}", a.joint);
-            let position = o.position_rad.unwrap_or(outer);
-            if position[0] < outer[0] || position[1] > outer[1] {
-                return Err(invalid(ConfigValueError::new(key("position_rad"), format!("{position:?} rad is wider than the joint limits {outer:?}"))));
-            }
-            let velocity = o.velocity_rad_s.unwrap_or(t.speed_limit_rad_s);
-            if velocity > t.speed_limit_rad_s {
-                return Err(invalid(ConfigValueError::new(key("velocity_rad_s"), format!("{velocity} rad/s exceeds the actuator's {} rad/s", t.speed_limit_rad_s))));
-            }
-            let torque = o.torque_nm.unwrap_or(t.torque_limit_nm);
-            if torque > t.torque_limit_nm {
-                return Err(invalid(ConfigValueError::new(key("torque_nm"), format!("{torque} N m exceeds the actuator's {} N m", t.torque_limit_nm))));
-            }
-            limits.push(JointLimits {
-                position_rad: position,
-                velocity_rad_s: velocity,
-                torque_nm: torque,
-                kp_max_nm_per_rad: scale.kp_nm_per_rad.max,
-                kd_max_nms_per_rad: scale.kd_nms_per_rad.max,
-            });
-        }
-        let critical = match &config.critical_joints {
-            None => vec![true; actuators.len()],
-            Some(list) => {
-                let mut c = vec![false; actuators.len()];
-                for (k, j) in list.iter().enumerate() {
-                    let i = names.iter().position(|n| n == j).ok_or_else(|| {
-                        invalid(ConfigValueError::new(format!("critical_joints[{k}]"), format!("`{j}` is not a joint of the robot")))
-                    })?;
-                    c[i] = true;
-                }
-                c
-            }
-        };
-        let max_bus = actuators.iter().map(|a| a.bus).max().unwrap_or(0);
-        if config.backend == Backend::Socketcan && usize::from(max_bus) >= config.interfaces.len() {
-            return Err(invalid(ConfigValueError::new(
-                "interfaces",
-                format!("the robot uses bus {max_bus} but only {} interface(s) are configured", config.interfaces.len()),
-            )));
-        }
+        check_limit_keys(&config, &names).map_err(invalid)?;
+        let limits = resolve_limits(&config, &robot, &actuators).map_err(invalid)?;
+        let critical = resolve_critical(&config, &names).map_err(invalid)?;
+        check_interfaces(&config, &actuators).map_err(invalid)?;
         let period_ns = (1e9 / config.control_rate_hz).round() as u64;
-        let kd_max = params_kd_max(&limits);
-        if config.damping_kd_nms_per_rad > kd_max {
-            return Err(invalid(ConfigValueError::new(
-                "damping_kd_nms_per_rad",
-                format!("{} N m s/rad exceeds the MIT kd range ({kd_max}) of a joint", config.damping_kd_nms_per_rad),
-            )));
-        }
+        check_damping(&config, &limits).map_err(invalid)?;
         let params = DriverParams {
             actuators,
             limits,
@@ -304,6 +246,96 @@ impl DriverSetup {
         };
         Ok(Self { config, params, period_ns })
     }
+}
+
+/// Every `limits` key of `config` names a joint among `names`.
+fn check_limit_keys(config: &DriverConfig, names: &[&str]) -> Result<(), ConfigValueError> {
+    for joint in config.limits.keys() {
+        if !names.contains(&joint.as_str()) {
+            return Err(ConfigValueError::new(format!("limits.{joint}"), format!("`{joint}` is not a joint of the robot")));
+        }
+    }
+    Ok(())
+}
+
+/// The limits of each of `actuators`: `config`'s override, or else the outer bound (the URDF's
+/// joint limits within the wire range, the actuator type's speed and torque limits); an override
+/// wider than the outer bound is refused.
+fn resolve_limits(config: &DriverConfig, robot: &Robot, actuators: &[Actuator]) -> Result<Vec<JointLimits>, ConfigValueError> {
+    let mut limits = Vec::with_capacity(actuators.len());
+    for a in actuators {
+        let t = &robot.config.actuator_types[&robot.config.actuators[&a.joint].actuator_type];
+        let urdf = robot.model.body_of_joint(&a.joint).and_then(|b| robot.model.bodies[b].limits);
+        let scale = a.joint_scale;
+        let outer = [
+            urdf.map_or(scale.position_rad.min, |l| l.lower.max(scale.position_rad.min)),
+            urdf.map_or(scale.position_rad.max, |l| l.upper.min(scale.position_rad.max)),
+        ];
+        let o = config.limits.get(&a.joint).copied().unwrap_or_default();
+        let key = |k: &str| format!("limits.{}.{k}", a.joint);
+        let position = o.position_rad.unwrap_or(outer);
+        if position[0] < outer[0] || position[1] > outer[1] {
+            return Err(ConfigValueError::new(key("position_rad"), format!("{position:?} rad is wider than the joint limits {outer:?}")));
+        }
+        let velocity = o.velocity_rad_s.unwrap_or(t.speed_limit_rad_s);
+        if velocity > t.speed_limit_rad_s {
+            return Err(ConfigValueError::new(key("velocity_rad_s"), format!("{velocity} rad/s exceeds the actuator's {} rad/s", t.speed_limit_rad_s)));
+        }
+        let torque = o.torque_nm.unwrap_or(t.torque_limit_nm);
+        if torque > t.torque_limit_nm {
+            return Err(ConfigValueError::new(key("torque_nm"), format!("{torque} N m exceeds the actuator's {} N m", t.torque_limit_nm)));
+        }
+        limits.push(JointLimits {
+            position_rad: position,
+            velocity_rad_s: velocity,
+            torque_nm: torque,
+            kp_max_nm_per_rad: scale.kp_nm_per_rad.max,
+            kd_max_nms_per_rad: scale.kd_nms_per_rad.max,
+        });
+    }
+    Ok(limits)
+}
+
+/// Whether each joint of `names` is critical: all of them without `critical_joints`, else the
+/// ones it lists.
+fn resolve_critical(config: &DriverConfig, names: &[&str]) -> Result<Vec<bool>, ConfigValueError> {
+    Ok(match &config.critical_joints {
+        None => vec![true; names.len()],
+        Some(list) => {
+            let mut c = vec![false; names.len()];
+            for (k, j) in list.iter().enumerate() {
+                let i = names.iter().position(|n| n == j).ok_or_else(|| {
+                    ConfigValueError::new(format!("critical_joints[{k}]"), format!("`{j}` is not a joint of the robot"))
+                })?;
+                c[i] = true;
+            }
+            c
+        }
+    })
+}
+
+/// With SocketCAN, every bus the robot's `actuators` use has an interface.
+fn check_interfaces(config: &DriverConfig, actuators: &[Actuator]) -> Result<(), ConfigValueError> {
+    let max_bus = actuators.iter().map(|a| a.bus).max().unwrap_or(0);
+    if config.backend == Backend::Socketcan && usize::from(max_bus) >= config.interfaces.len() {
+        return Err(ConfigValueError::new(
+            "interfaces",
+            format!("the robot uses bus {max_bus} but only {} interface(s) are configured", config.interfaces.len()),
+        ));
+    }
+    Ok(())
+}
+
+/// The damping gain fits every joint's MIT kd range.
+fn check_damping(config: &DriverConfig, limits: &[JointLimits]) -> Result<(), ConfigValueError> {
+    let kd_max = params_kd_max(limits);
+    if config.damping_kd_nms_per_rad > kd_max {
+        return Err(ConfigValueError::new(
+            "damping_kd_nms_per_rad",
+            format!("{} N m s/rad exceeds the MIT kd range ({kd_max}) of a joint", config.damping_kd_nms_per_rad),
+        ));
+    }
+    Ok(())
 }
 
 fn params_kd_max(limits: &[JointLimits]) -> f64 {
