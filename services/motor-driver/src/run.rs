@@ -14,9 +14,11 @@ use std::path::Path;
 
 use cairn_bus_protocol::mit::MitSpecial;
 use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
-use cairn_runtime::{monotonic_ns, PeriodicTimer, PublishError, PublisherOpenError, Runtime, RuntimeInitError, SubscriberOpenError, Wake};
+use cairn_runtime::{
+    monotonic_ns, PeriodicTimer, PublishError, Publisher, PublisherOpenError, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake,
+};
 use shared_types::channels::{ESTOP, IMU, JOINT_COMMAND, JOINT_STATE, SIM_IMU, SUPERVISOR_REQUEST};
-use shared_types::{CanFrame, SupervisorAction};
+use shared_types::{CanFrame, EStop, Imu, JointCommand, JointState, SupervisorAction, SupervisorRequest};
 use tracing::{error, info, warn};
 
 use crate::bus::{Bus, BusExchangeError, Frames};
@@ -153,37 +155,113 @@ pub fn run<B: Bus<Frame = CanFrame>>(
     shutdown: &Shutdown,
 ) -> Result<RunSummary, DriverRunError> {
     let mut driver = Driver::new(setup.params.clone())?;
-    let n = driver.motors();
-    let commands = runtime.subscriber_with(&JOINT_COMMAND, JOINT_COMMAND.spec.buffer, Wake::Poll)?;
-    let estops = runtime.subscriber_with(&ESTOP, ESTOP.spec.buffer, Wake::Poll)?;
-    let requests = runtime.subscriber_with(&SUPERVISOR_REQUEST, SUPERVISOR_REQUEST.spec.buffer, Wake::Poll)?;
-    let imu_in = if imu_passthrough { Some(runtime.subscriber_with(&SIM_IMU, SIM_IMU.spec.buffer, Wake::Poll)?) } else { None };
-    let mut state_pub = runtime.publisher(&JOINT_STATE)?;
-    let mut imu_pub = runtime.publisher(&IMU)?;
-
+    let mut channels = DriverChannels::open(runtime, imu_passthrough)?;
     let mut frames = Frames::default();
     let mut replies = Frames::default();
     let startup_ns = setup.config.startup_timeout_ms * 1_000_000;
-    driver.special_frames(MitSpecial::EnterMotorMode, &mut frames);
-    bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut replies).map_err(DriverStartError::from)?;
-    let silent = driver.silent_motors(replies.as_slice());
-    if !silent.is_empty() {
-        // Leave the motors that did answer as we found them.
-        driver.special_frames(MitSpecial::ExitMotorMode, &mut frames);
-        if let Err(e) = bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut Frames::default()) {
-            error!("exit motor mode failed: {e}");
-        }
-        let joints = silent
-            .iter()
-            .map(|&i| {
-                let a = &driver.params().actuators[i];
-                format!("{} (bus {} id {})", a.joint, a.bus, a.can_id)
-            })
-            .collect();
-        return Err(DriverStartError::MotorsSilent { joints, timeout_ms: setup.config.startup_timeout_ms }.into());
-    }
-    info!("{n} motors in motor mode; cycle {} us, backend {:?}", setup.period_ns / 1000, setup.config.backend);
+    enter_motor_mode(setup, &driver, &mut bus, &mut frames, &mut replies, startup_ns)?;
+    info!("{} motors in motor mode; cycle {} us, backend {:?}", driver.motors(), setup.period_ns / 1000, setup.config.backend);
+    let (bus_errors, overruns) = serve(setup, &mut driver, &mut bus, &mut channels, &mut replies, shutdown);
+    exit_motor_mode(&driver, &mut bus, &mut frames, &mut replies, startup_ns);
+    let summary = RunSummary { counters: driver.counters(), bus_errors, late_frames: bus.late_frames(), overruns };
+    info!("motors out of motor mode; {summary:?}");
+    Ok(summary)
+}
 
+/// The channels the loop reads and writes.
+struct DriverChannels {
+    commands: Subscriber<JointCommand>,
+    estops: Subscriber<EStop>,
+    requests: Subscriber<SupervisorRequest>,
+    /// The simulator's IMU, with `imu_passthrough`.
+    imu_in: Option<Subscriber<Imu>>,
+    state_pub: Publisher<JointState>,
+    imu_pub: Publisher<Imu>,
+}
+
+impl DriverChannels {
+    fn open(runtime: &Runtime, imu_passthrough: bool) -> Result<Self, DriverRunError> {
+        let commands = runtime.subscriber_with(&JOINT_COMMAND, JOINT_COMMAND.spec.buffer, Wake::Poll)?;
+        let estops = runtime.subscriber_with(&ESTOP, ESTOP.spec.buffer, Wake::Poll)?;
+        let requests = runtime.subscriber_with(&SUPERVISOR_REQUEST, SUPERVISOR_REQUEST.spec.buffer, Wake::Poll)?;
+        let imu_in = if imu_passthrough { Some(runtime.subscriber_with(&SIM_IMU, SIM_IMU.spec.buffer, Wake::Poll)?) } else { None };
+        let state_pub = runtime.publisher(&JOINT_STATE)?;
+        let imu_pub = runtime.publisher(&IMU)?;
+        Ok(Self { commands, estops, requests, imu_in, state_pub, imu_pub })
+    }
+
+    /// Whether a re-arm request arrived since the last call (drains the requests).
+    fn rearm_requested(&self) -> bool {
+        let mut rearm = false;
+        while let Some(r) = self.requests.receive() {
+            rearm |= SupervisorAction::from_code(r.action) == Some(SupervisorAction::Rearm);
+        }
+        rearm
+    }
+
+    /// Publishes the joint state of `out` and passes the newest IMU sample through, counting
+    /// failures in `errors`.
+    fn publish(&mut self, out: &DriverOutput, errors: &mut u64) {
+        if let Err(e) = self.state_pub.publish(|s| *s = out.state) {
+            count_publish_error(errors, e);
+        }
+        if let Some(imu) = self.imu_in.as_ref().and_then(|s| s.latest()) {
+            if let Err(e) = self.imu_pub.publish(|m| *m = *imu) {
+                count_publish_error(errors, e);
+            }
+        }
+    }
+}
+
+/// Puts every motor in motor mode, waiting up to `startup_ns`; `replies` keeps their answers for
+/// the first cycle. Refuses to start, naming them, when motors stay silent (the others are taken
+/// back out of motor mode first).
+fn enter_motor_mode<B: Bus<Frame = CanFrame>>(
+    setup: &DriverSetup,
+    driver: &Driver,
+    bus: &mut B,
+    frames: &mut Frames,
+    replies: &mut Frames,
+    startup_ns: u64,
+) -> Result<(), DriverStartError> {
+    driver.special_frames(MitSpecial::EnterMotorMode, frames);
+    bus.exchange(frames.as_slice(), driver.motors(), monotonic_ns() + startup_ns, replies)?;
+    let silent = driver.silent_motors(replies.as_slice());
+    if silent.is_empty() {
+        return Ok(());
+    }
+    // Leave the motors that did answer as we found them.
+    exit_motor_mode(driver, bus, frames, &mut Frames::default(), startup_ns);
+    let joints = silent
+        .iter()
+        .map(|&i| {
+            let a = &driver.params().actuators[i];
+            format!("{} (bus {} id {})", a.joint, a.bus, a.can_id)
+        })
+        .collect();
+    Err(DriverStartError::MotorsSilent { joints, timeout_ms: setup.config.startup_timeout_ms })
+}
+
+/// Takes every motor out of motor mode, waiting up to `startup_ns` for `replies`; a failure is
+/// logged (there is nothing more to do about it).
+fn exit_motor_mode<B: Bus<Frame = CanFrame>>(driver: &Driver, bus: &mut B, frames: &mut Frames, replies: &mut Frames, startup_ns: u64) {
+    driver.special_frames(MitSpecial::ExitMotorMode, frames);
+    if let Err(e) = bus.exchange(frames.as_slice(), driver.motors(), monotonic_ns() + startup_ns, replies) {
+        error!("exit motor mode failed: {e}");
+    }
+}
+
+/// The periodic cycle until `shutdown` is requested, between systemd's ready and stopping
+/// notices; returns the failed exchanges and the timer's overruns.
+fn serve<B: Bus<Frame = CanFrame>>(
+    setup: &DriverSetup,
+    driver: &mut Driver,
+    bus: &mut B,
+    channels: &mut DriverChannels,
+    replies: &mut Frames,
+    shutdown: &Shutdown,
+) -> (u64, u64) {
+    let n = driver.motors();
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let mut timer = PeriodicTimer::new(setup.period_ns);
@@ -195,13 +273,10 @@ pub fn run<B: Bus<Frame = CanFrame>>(
     let reply_ns = setup.config.reply_timeout_us * 1000;
     while !shutdown.requested() {
         let tick = timer.wait();
-        let command = commands.latest();
-        let invalid = commands.stats().invalid;
-        let estop = estops.latest().map(|e| e.engaged != 0);
-        let mut rearm = false;
-        while let Some(r) = requests.receive() {
-            rearm |= SupervisorAction::from_code(r.action) == Some(SupervisorAction::Rearm);
-        }
+        let command = channels.commands.latest();
+        let invalid = channels.commands.stats().invalid;
+        let estop = channels.estops.latest().map(|e| e.engaged != 0);
+        let rearm = channels.rearm_requested();
         let input = DriverInput {
             now_ns: tick.woke_ns,
             command: command.as_deref(),
@@ -213,26 +288,12 @@ pub fn run<B: Bus<Frame = CanFrame>>(
         invalid_seen = invalid;
         driver.step(&input, &mut out);
         drop(command);
-        if let Err(e) = state_pub.publish(|s| *s = out.state) {
-            count_publish_error(&mut publish_errors, e);
-        }
-        if let Some(imu) = imu_in.as_ref().and_then(|s| s.latest()) {
-            if let Err(e) = imu_pub.publish(|m| *m = *imu) {
-                count_publish_error(&mut publish_errors, e);
-            }
-        }
+        channels.publish(&out, &mut publish_errors);
         if out.safety != last_safety {
-            match out.safety {
-                Safety::Damping(DampReason::MotorLost { joint }) => {
-                    if let Some(a) = driver.params().actuators.get(joint) {
-                        warn!("{}: {} (bus {} id {}) stopped replying", reason_text(out.safety), a.joint, a.bus, a.can_id);
-                    }
-                }
-                s => info!("{}", reason_text(s)),
-            }
+            log_transition(driver, out.safety);
             last_safety = out.safety;
         }
-        if let Err(e) = bus.exchange(out.frames.as_slice(), n, monotonic_ns() + reply_ns, &mut replies) {
+        if let Err(e) = bus.exchange(out.frames.as_slice(), n, monotonic_ns() + reply_ns, replies) {
             bus_errors += 1;
             // Powers of two: the first errors in full, then ever more rarely, never a flood.
             if bus_errors.is_power_of_two() {
@@ -241,13 +302,18 @@ pub fn run<B: Bus<Frame = CanFrame>>(
         }
         systemd.keep_alive(tick.woke_ns);
     }
-
     systemd.stopping();
-    driver.special_frames(MitSpecial::ExitMotorMode, &mut frames);
-    if let Err(e) = bus.exchange(frames.as_slice(), n, monotonic_ns() + startup_ns, &mut replies) {
-        error!("exit motor mode failed: {e}");
+    (bus_errors, timer.overruns())
+}
+
+/// Logs a change of the safety state to `safety`, naming a lost motor.
+fn log_transition(driver: &Driver, safety: Safety) {
+    match safety {
+        Safety::Damping(DampReason::MotorLost { joint }) => {
+            if let Some(a) = driver.params().actuators.get(joint) {
+                warn!("{}: {} (bus {} id {}) stopped replying", reason_text(safety), a.joint, a.bus, a.can_id);
+            }
+        }
+        s => info!("{}", reason_text(s)),
     }
-    let summary = RunSummary { counters: driver.counters(), bus_errors, late_frames: bus.late_frames(), overruns: timer.overruns() };
-    info!("motors out of motor mode; {summary:?}");
-    Ok(summary)
 }
