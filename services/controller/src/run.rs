@@ -19,9 +19,9 @@ use cairn_runtime::clock::monotonic_ns;
 use cairn_runtime::config::ConfigLoadError;
 use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
 use cairn_runtime::stats::{TickStats, TickSummary};
-use cairn_runtime::{PublisherOpenError, Runtime, RuntimeInitError, SubscriberOpenError, Wake};
+use cairn_runtime::{Publisher, PublisherOpenError, Received, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake};
 use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, IMU, JOINT_COMMAND, JOINT_STATE, OPERATOR_MODE, PLANAR_REGIONS};
-use shared_types::{OperatorModeKind, PlanarRegions};
+use shared_types::{ControllerStatus, EstimatorState, FootstepPlan, Imu, JointCommand, JointState, OperatorMode, OperatorModeKind, PlanarRegions};
 use tracing::{info, warn};
 
 use crate::config::{ClockSource, ControllerConfig, StartMode};
@@ -95,91 +95,168 @@ pub fn run_process(config_path: &Path) -> Result<RunSummary, ControllerRunError>
 
 /// Runs `controller` on the channels of `runtime` until `shutdown`.
 pub fn run(runtime: &Runtime, mut controller: Controller, shutdown: &Shutdown) -> Result<RunSummary, ControllerRunError> {
-    let states = runtime.subscriber_with(&JOINT_STATE, JOINT_STATE.spec.buffer, Wake::OnPublish)?;
-    let imus = runtime.subscriber_with(&IMU, IMU.spec.buffer, Wake::Poll)?;
-    let modes = runtime.subscriber_with(&OPERATOR_MODE, OPERATOR_MODE.spec.buffer, Wake::Poll)?;
-    let plans = runtime.subscriber_with(&FOOTSTEP_PLAN, FOOTSTEP_PLAN.spec.buffer, Wake::Poll)?;
-    let region_samples = runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?;
-    // About 0.8 MB: allocated here, never in the loop.
-    let mut regions: Box<PlanarRegions> = bytemuck::zeroed_box();
-    let mut have_regions = false;
-    let mut command_pub = runtime.publisher(&JOINT_COMMAND)?;
-    let mut status_pub = runtime.publisher(&CONTROLLER_STATUS)?;
-    let mut estimate_pub = runtime.publisher(&ESTIMATOR_STATE)?;
-    let period_ns = (1e9 / controller.config().control_rate_hz) as u64;
-    let mut stats = TickStats::new(period_ns, 4096);
-    let mut out = ControllerOutput::default();
-    let mut imu = None;
-    let mut pending_start = controller.config().start_mode == StartMode::StandUp;
-    let clock = controller.config().clock;
-    let mut first_stamp_ns = None;
-    let mut ticks = 0u64;
-    let mut plans_refused = 0u64;
-    let mut publish_errors = 0u64;
+    let mut channels = Channels::open(runtime)?;
+    let mut state = LoopState::new(controller.config());
     let mut systemd = Systemd::from_env();
     systemd.ready();
     info!("controller ready: {} Hz, waiting for joint states", controller.config().control_rate_hz);
     while !shutdown.requested() {
-        if !states.wait(Duration::from_millis(100)) {
+        if !channels.states.wait(Duration::from_millis(100)) {
             continue;
         }
-        let Some(state) = states.latest() else { continue };
-        let start_ns = monotonic_ns();
-        if let Some(i) = imus.latest() {
-            imu = Some(*i);
+        let Some(joint_state) = channels.states.latest() else { continue };
+        let Some(end_ns) = state.tick(&mut controller, &channels, joint_state) else { continue };
+        state.publish(&mut channels);
+        systemd.keep_alive(end_ns);
+    }
+    systemd.stopping();
+    let summary = RunSummary { counters: controller.counters(), ticks: state.stats.summary(), plans_refused: state.plans_refused, publish_errors: state.publish_errors };
+    info!("controller stopped: {summary:?}");
+    Ok(summary)
+}
+
+/// The channels the loop reads and writes, all opened before the first tick.
+struct Channels {
+    /// Paces the loop: it wakes on every publish.
+    states: Subscriber<JointState>,
+    imus: Subscriber<Imu>,
+    modes: Subscriber<OperatorMode>,
+    plans: Subscriber<FootstepPlan>,
+    region_samples: Subscriber<PlanarRegions>,
+    command_pub: Publisher<JointCommand>,
+    status_pub: Publisher<ControllerStatus>,
+    estimate_pub: Publisher<EstimatorState>,
+}
+
+impl Channels {
+    fn open(runtime: &Runtime) -> Result<Self, ControllerRunError> {
+        Ok(Self {
+            states: runtime.subscriber_with(&JOINT_STATE, JOINT_STATE.spec.buffer, Wake::OnPublish)?,
+            imus: runtime.subscriber_with(&IMU, IMU.spec.buffer, Wake::Poll)?,
+            modes: runtime.subscriber_with(&OPERATOR_MODE, OPERATOR_MODE.spec.buffer, Wake::Poll)?,
+            plans: runtime.subscriber_with(&FOOTSTEP_PLAN, FOOTSTEP_PLAN.spec.buffer, Wake::Poll)?,
+            region_samples: runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?,
+            command_pub: runtime.publisher(&JOINT_COMMAND)?,
+            status_pub: runtime.publisher(&CONTROLLER_STATUS)?,
+            estimate_pub: runtime.publisher(&ESTIMATOR_STATE)?,
+        })
+    }
+}
+
+/// What the loop carries from one tick to the next, all allocated before the first.
+struct LoopState {
+    // About 0.8 MB: allocated here, never in the loop.
+    regions: Box<PlanarRegions>,
+    have_regions: bool,
+    period_ns: u64,
+    stats: TickStats,
+    out: ControllerOutput,
+    /// The newest IMU sample so far.
+    imu: Option<Imu>,
+    /// A stand-up is still to be requested, on the first tick.
+    pending_start: bool,
+    clock: ClockSource,
+    first_stamp_ns: Option<u64>,
+    ticks: u64,
+    plans_refused: u64,
+    publish_errors: u64,
+}
+
+impl LoopState {
+    fn new(config: &ControllerConfig) -> Self {
+        let period_ns = (1e9 / config.control_rate_hz) as u64;
+        Self {
+            regions: bytemuck::zeroed_box(),
+            have_regions: false,
+            period_ns,
+            stats: TickStats::new(period_ns, 4096),
+            out: ControllerOutput::default(),
+            imu: None,
+            pending_start: config.start_mode == StartMode::StandUp,
+            clock: config.clock,
+            first_stamp_ns: None,
+            ticks: 0,
+            plans_refused: 0,
+            publish_errors: 0,
         }
-        let Some(imu_now) = imu else { continue };
-        let origin = *first_stamp_ns.get_or_insert(state.header.stamp_ns);
-        let now_ns = match clock {
-            ClockSource::Stamp => state.header.stamp_ns,
-            ClockSource::Ticks => origin + ticks * period_ns,
+    }
+
+    /// One tick on `joint_state`: reads the other inputs, ticks the controller into `self.out`
+    /// and times it. Returns the tick's end time, or `None` (nothing to publish) while no IMU
+    /// sample has arrived.
+    fn tick(&mut self, controller: &mut Controller, channels: &Channels, joint_state: Received<JointState>) -> Option<u64> {
+        let start_ns = monotonic_ns();
+        if let Some(i) = channels.imus.latest() {
+            self.imu = Some(*i);
+        }
+        let imu_now = self.imu?;
+        let now_ns = self.plan_clock_ns(joint_state.header.stamp_ns);
+        let input = ControllerInput { now_ns, joint_state: &joint_state, imu: &imu_now };
+        self.apply_requests(controller, channels, &input);
+        controller.tick(&input, &mut self.out);
+        drop(joint_state);
+        let end_ns = monotonic_ns();
+        self.stats.record(start_ns, end_ns);
+        self.out.status.tick_compute_ns = end_ns - start_ns;
+        self.out.status.tick_period_ns = self.period_ns;
+        self.out.status.overruns = self.stats.overruns();
+        Some(end_ns)
+    }
+
+    /// The plans' clock at a joint-state sample stamped `stamp_ns`; counts the tick.
+    fn plan_clock_ns(&mut self, stamp_ns: u64) -> u64 {
+        let origin = *self.first_stamp_ns.get_or_insert(stamp_ns);
+        let now_ns = match self.clock {
+            ClockSource::Stamp => stamp_ns,
+            ClockSource::Ticks => origin + self.ticks * self.period_ns,
         };
-        ticks += 1;
-        if pending_start {
+        self.ticks += 1;
+        now_ns
+    }
+
+    /// Hands the controller what arrived since the last tick: the start-up stand-up, operator
+    /// modes, the newest regions and plan.
+    fn apply_requests(&mut self, controller: &mut Controller, channels: &Channels, input: &ControllerInput) {
+        let now_ns = input.now_ns;
+        if self.pending_start {
             // The first tick reads the posture the stand-up blends from.
-            pending_start = false;
-            controller.tick(&ControllerInput { now_ns, joint_state: &state, imu: &imu_now }, &mut out);
+            self.pending_start = false;
+            controller.tick(input, &mut self.out);
             controller.request_mode(OperatorModeKind::StandUp, now_ns);
         }
-        while let Some(m) = modes.receive() {
+        while let Some(m) = channels.modes.receive() {
             if let Some(kind) = OperatorModeKind::from_code(m.mode) {
                 let mode = controller.request_mode(kind, now_ns);
                 info!("operator asked for {kind:?}: now {mode:?}");
             }
         }
-        if let Some(r) = region_samples.latest() {
+        if let Some(r) = channels.region_samples.latest() {
             // A byte copy: no 0.8 MB temporary on the stack.
-            bytemuck::bytes_of_mut(&mut *regions).copy_from_slice(bytemuck::bytes_of(&*r));
-            have_regions = true;
+            bytemuck::bytes_of_mut(&mut *self.regions).copy_from_slice(bytemuck::bytes_of(&*r));
+            self.have_regions = true;
         }
-        if let Some(plan) = plans.latest() {
-            if let Err(e) = controller.set_plan(&plan, have_regions.then_some(&*regions), now_ns) {
-                plans_refused += 1;
+        if let Some(plan) = channels.plans.latest() {
+            if let Err(e) = controller.set_plan(&plan, self.have_regions.then_some(&*self.regions), now_ns) {
+                self.plans_refused += 1;
                 warn!("{e}");
             }
         }
-        controller.tick(&ControllerInput { now_ns, joint_state: &state, imu: &imu_now }, &mut out);
-        drop(state);
-        let end_ns = monotonic_ns();
-        stats.record(start_ns, end_ns);
-        out.status.tick_compute_ns = end_ns - start_ns;
-        out.status.tick_period_ns = period_ns;
-        out.status.overruns = stats.overruns();
+    }
+
+    /// Publishes the last tick's command, status and estimate; failures are counted and logged
+    /// at powers of two.
+    fn publish(&mut self, channels: &mut Channels) {
+        let out = &self.out;
         let results = [
-            command_pub.publish(|c| *c = out.command).err(),
-            status_pub.publish(|s| *s = out.status).err(),
-            estimate_pub.publish(|e| *e = out.estimate).err(),
+            channels.command_pub.publish(|c| *c = out.command).err(),
+            channels.status_pub.publish(|s| *s = out.status).err(),
+            channels.estimate_pub.publish(|e| *e = out.estimate).err(),
         ];
         for e in results.into_iter().flatten() {
-            publish_errors += 1;
-            if publish_errors.is_power_of_two() {
-                warn!("publish failed ({publish_errors} so far): {e}");
+            self.publish_errors += 1;
+            if self.publish_errors.is_power_of_two() {
+                warn!("publish failed ({} so far): {e}", self.publish_errors);
             }
         }
-        systemd.keep_alive(end_ns);
     }
-    systemd.stopping();
-    let summary = RunSummary { counters: controller.counters(), ticks: stats.summary(), plans_refused, publish_errors };
-    info!("controller stopped: {summary:?}");
-    Ok(summary)
 }
