@@ -201,42 +201,84 @@ fn unix_now_ns() -> u128 {
 /// Records every publish-subscribe channel of `options.deployment` to `options.config.output_path`
 /// until `shutdown` is requested or `options.duration` has passed, then finishes the file.
 pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary, RecorderRunError> {
-    let cfg = &options.config;
-    let path = cfg.output_path.clone();
-    let write_err = |source| RecorderRunError::Write { path: path.clone(), source };
-    let runtime = Runtime::new(options.deployment.clone(), &options.node_name)?;
-    let file = File::create(&path).map_err(|source| RecorderRunError::CreateFile { path: path.clone(), source })?;
-    let settings = WriterSettings { flush_period_ns: cfg.flush_period_ns(), compression_level: cfg.compression_level, chunk_size_bytes: cfg.chunk_size_bytes };
-    let start_ns = monotonic_ns();
-    let mut writer = RecordingWriter::create(BufWriter::new(file), settings, start_ns, unix_now_ns()).map_err(write_err)?;
-    let mut stats_pub = if options.publish_stats { Some(runtime.publisher(&channels::RECORDER_STATS)?) } else { None };
-    tracing::info!(path = %path.display(), deployment = options.deployment.name(), "recording");
-
+    let mut rec = Recording::start(options)?;
     let mut subs: Vec<Box<dyn AnySubscriber>> = Vec::new();
-    let mut found = Found { handled: BTreeSet::new(), failed: BTreeMap::new(), unknown: Vec::new() };
-    let mut sched = Schedule {
-        next_stats_ns: start_ns + cfg.stats_period_ns(),
-        next_discovery_ns: start_ns,
-        next_progress_ns: start_ns + PROGRESS_PERIOD_NS,
-        stop_ns: options.duration.map(|d| start_ns + d.as_nanos() as u64),
-    };
     let mut to_open: Vec<(ChannelSpec, ChannelSource)> = Vec::new();
-    let mut warned_write = false;
-    // Under systemd with `WatchdogSec=` the loop pings the watchdog; elsewhere a no-op.
-    let mut systemd = Systemd::from_env();
-
-    'run: loop {
+    loop {
         // Channels found by the last scan join before the next WaitSet is built.
-        let added = open_channels(&runtime, &mut writer, &mut found, &mut subs, to_open.drain(..), monotonic_ns()).map_err(write_err)?;
+        let added = open_channels(&rec.runtime, &mut rec.writer, &mut rec.found, &mut subs, to_open.drain(..), monotonic_ns()).map_err(write_error(&rec.path))?;
         if added {
-            publish_stats(&mut stats_pub, &writer, &path);
+            publish_stats(&mut rec.stats_pub, &rec.writer, &rec.path);
         }
+        match rec.record_until_rescan(&subs, shutdown)? {
+            LoopExit::Stop => break,
+            LoopExit::Open(found) => to_open = found,
+        }
+    }
+    rec.finish(subs)
+}
+
+/// Why [`Recording::record_until_rescan`] returned.
+enum LoopExit {
+    /// Shutdown was requested or the run's duration has passed.
+    Stop,
+    /// Discovery found these channels: open them and build a new `WaitSet`.
+    Open(Vec<(ChannelSpec, ChannelSource)>),
+}
+
+/// The error of starting or finishing the MCAP file at `path`.
+fn write_error(path: &std::path::Path) -> impl Fn(RecordingWriteError) -> RecorderRunError + '_ {
+    |source| RecorderRunError::Write { path: path.to_path_buf(), source }
+}
+
+/// What a recording run owns apart from its subscribers (which a `WaitSet` borrows while this
+/// is updated).
+struct Recording<'a> {
+    cfg: &'a RecorderConfig,
+    path: PathBuf,
+    writer: RecordingWriter<BufWriter<File>>,
+    stats_pub: Option<cairn_runtime::Publisher<shared_types::RecorderStats>>,
+    start_ns: u64,
+    found: Found,
+    sched: Schedule,
+    warned_write: bool,
+    // Under systemd with `WatchdogSec=` the loop pings the watchdog; elsewhere a no-op.
+    systemd: Systemd,
+    // Last, so that it is dropped after the publisher and the subscribers it opened.
+    runtime: Runtime,
+}
+
+impl<'a> Recording<'a> {
+    /// Joins the deployment, creates the file and starts the MCAP writer.
+    fn start(options: &'a RecordOptions) -> Result<Self, RecorderRunError> {
+        let cfg = &options.config;
+        let path = cfg.output_path.clone();
+        let runtime = Runtime::new(options.deployment.clone(), &options.node_name)?;
+        let file = File::create(&path).map_err(|source| RecorderRunError::CreateFile { path: path.clone(), source })?;
+        let settings = WriterSettings { flush_period_ns: cfg.flush_period_ns(), compression_level: cfg.compression_level, chunk_size_bytes: cfg.chunk_size_bytes };
+        let start_ns = monotonic_ns();
+        let writer = RecordingWriter::create(BufWriter::new(file), settings, start_ns, unix_now_ns()).map_err(write_error(&path))?;
+        let stats_pub = if options.publish_stats { Some(runtime.publisher(&channels::RECORDER_STATS)?) } else { None };
+        tracing::info!(path = %path.display(), deployment = options.deployment.name(), "recording");
+        let found = Found { handled: BTreeSet::new(), failed: BTreeMap::new(), unknown: Vec::new() };
+        let sched = Schedule {
+            next_stats_ns: start_ns + cfg.stats_period_ns(),
+            next_discovery_ns: start_ns,
+            next_progress_ns: start_ns + PROGRESS_PERIOD_NS,
+            stop_ns: options.duration.map(|d| start_ns + d.as_nanos() as u64),
+        };
+        Ok(Self { cfg, path, writer, stats_pub, start_ns, found, sched, warned_write: false, systemd: Systemd::from_env(), runtime })
+    }
+
+    /// Sleeps in a `WaitSet` on the listeners of `subs` and the discovery interval, recording
+    /// what each wake brings, until the run ends or discovery finds channels to open.
+    fn record_until_rescan(&mut self, subs: &[Box<dyn AnySubscriber>], shutdown: &Shutdown) -> Result<LoopExit, RecorderRunError> {
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(RecorderRunError::WaitSetCreate)?;
         let _tick = waitset
-            .attach_interval(Duration::from_nanos(cfg.discovery_period_ns()))
+            .attach_interval(Duration::from_nanos(self.cfg.discovery_period_ns()))
             .map_err(|source| RecorderRunError::WaitSetAttach { what: "the discovery interval", source })?;
         let guards = subs
             .iter()
@@ -248,7 +290,7 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
             .collect::<Result<Vec<_>, _>>()?;
         let mut fired: Vec<usize> = Vec::with_capacity(guards.len());
         loop {
-            let timeout = sched.timeout(monotonic_ns(), writer.flush_deadline_ns());
+            let timeout = self.sched.timeout(monotonic_ns(), self.writer.flush_deadline_ns());
             fired.clear();
             let woke = waitset.wait_and_process_once_with_timeout(
                 |id| {
@@ -262,57 +304,72 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
             for &i in &fired {
                 subs[i].drain_wakeups();
             }
-            drain_all(&subs, &mut writer, &mut warned_write);
-
-            let now = monotonic_ns();
-            systemd.keep_alive(now);
-            if writer.flush_due(now) {
-                if let Err(e) = writer.flush(now) {
-                    tracing::error!("flush failed: {e}");
-                }
-            }
-            if now >= sched.next_stats_ns {
-                sched.next_stats_ns = next_period(sched.next_stats_ns, cfg.stats_period_ns(), now);
-                publish_stats(&mut stats_pub, &writer, &path);
-            }
-            if now >= sched.next_progress_ns {
-                sched.next_progress_ns = next_period(sched.next_progress_ns, PROGRESS_PERIOD_NS, now);
-                log_progress(&writer, now - start_ns);
-            }
-            if shutdown.requested() || sched.stop_ns.is_some_and(|t| now >= t) {
-                break 'run;
-            }
-            if now >= sched.next_discovery_ns {
-                sched.next_discovery_ns = next_period(sched.next_discovery_ns, cfg.discovery_period_ns(), now);
-                to_open = discover(&runtime, &mut writer, &mut found, now)?;
-                if !to_open.is_empty() {
-                    continue 'run;
-                }
+            drain_all(subs, &mut self.writer, &mut self.warned_write);
+            if let Some(exit) = self.run_due_tasks(monotonic_ns(), shutdown)? {
+                return Ok(exit);
             }
         }
     }
 
-    // What arrived since the last wake-up still goes in; then the summary and footer.
-    drain_all(&subs, &mut writer, &mut warned_write);
-    let channels = writer.channels().to_vec();
-    let flushes = writer.flushes();
-    let out = writer.finish().map_err(write_err)?;
-    let file = out.into_inner().map_err(|e| RecorderRunError::CloseFile { path: path.clone(), source: e.into_error() })?;
-    file.sync_all().map_err(|source| RecorderRunError::CloseFile { path: path.clone(), source })?;
-    let bytes_written = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-    let mut unrecorded = found.unknown;
-    unrecorded.extend(found.failed.into_values().map(|(_, _, u)| u));
-    let summary = RecordSummary { path, channels, unrecorded, bytes_written, flushes, duration_s: (monotonic_ns() - start_ns) as f64 / 1e9 };
-    tracing::info!(
-        path = %summary.path.display(),
-        channels = summary.channels.len(),
-        written = summary.total().written,
-        dropped = summary.total().dropped(),
-        unrecorded = summary.unrecorded.len(),
-        bytes = summary.bytes_written,
-        "recording finished"
-    );
-    Ok(summary)
+    /// After a wake at `now`: the watchdog, then whichever of flush, stats, progress, the end of
+    /// the run and discovery is due. Returns why the `WaitSet` must be left, if it must.
+    fn run_due_tasks(&mut self, now: u64, shutdown: &Shutdown) -> Result<Option<LoopExit>, RecorderRunError> {
+        let cfg = self.cfg;
+        self.systemd.keep_alive(now);
+        if self.writer.flush_due(now) {
+            if let Err(e) = self.writer.flush(now) {
+                tracing::error!("flush failed: {e}");
+            }
+        }
+        let sched = &mut self.sched;
+        if now >= sched.next_stats_ns {
+            sched.next_stats_ns = next_period(sched.next_stats_ns, cfg.stats_period_ns(), now);
+            publish_stats(&mut self.stats_pub, &self.writer, &self.path);
+        }
+        if now >= sched.next_progress_ns {
+            sched.next_progress_ns = next_period(sched.next_progress_ns, PROGRESS_PERIOD_NS, now);
+            log_progress(&self.writer, now - self.start_ns);
+        }
+        if shutdown.requested() || sched.stop_ns.is_some_and(|t| now >= t) {
+            return Ok(Some(LoopExit::Stop));
+        }
+        if now >= sched.next_discovery_ns {
+            sched.next_discovery_ns = next_period(sched.next_discovery_ns, cfg.discovery_period_ns(), now);
+            let to_open = discover(&self.runtime, &mut self.writer, &mut self.found, now)?;
+            if !to_open.is_empty() {
+                return Ok(Some(LoopExit::Open(to_open)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Records what arrived since the last wake-up, writes the summary and footer, syncs the
+    /// file and logs what the run recorded.
+    fn finish(mut self, subs: Vec<Box<dyn AnySubscriber>>) -> Result<RecordSummary, RecorderRunError> {
+        drain_all(&subs, &mut self.writer, &mut self.warned_write);
+        let path = self.path;
+        let channels = self.writer.channels().to_vec();
+        let flushes = self.writer.flushes();
+        let out = self.writer.finish().map_err(write_error(&path))?;
+        let file = out.into_inner().map_err(|e| RecorderRunError::CloseFile { path: path.clone(), source: e.into_error() })?;
+        file.sync_all().map_err(|source| RecorderRunError::CloseFile { path: path.clone(), source })?;
+        let bytes_written = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        let mut unrecorded = self.found.unknown;
+        unrecorded.extend(self.found.failed.into_values().map(|(_, _, u)| u));
+        let summary = RecordSummary { path, channels, unrecorded, bytes_written, flushes, duration_s: (monotonic_ns() - self.start_ns) as f64 / 1e9 };
+        tracing::info!(
+            path = %summary.path.display(),
+            channels = summary.channels.len(),
+            written = summary.total().written,
+            dropped = summary.total().dropped(),
+            unrecorded = summary.unrecorded.len(),
+            bytes = summary.bytes_written,
+            "recording finished"
+        );
+        // The subscribers go before the node that opened them.
+        drop(subs);
+        Ok(summary)
+    }
 }
 
 /// Drains every subscriber into the writer and refreshes its loss counts.
