@@ -17,15 +17,16 @@ pub mod spawn;
 pub mod table;
 pub mod taps;
 
+use std::collections::VecDeque;
 use std::process::Child;
 use std::time::Duration;
 
 use cairn_runtime::iceoryx2::prelude::*;
 use cairn_runtime::iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError};
 use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
-use cairn_runtime::{monotonic_ns, PublishError, Publisher, PublisherOpenError, Runtime, SubscriberOpenError};
+use cairn_runtime::{monotonic_ns, AnySubscriber, PublishError, Publisher, PublisherOpenError, Runtime, Subscriber, SubscriberOpenError};
 use shared_types::channels::{ESTOP, SUPERVISOR_HEALTH, SUPERVISOR_REPLY, SUPERVISOR_REQUEST};
-use shared_types::{text, EStop, SupervisorAction, SupervisorHealth, SupervisorReply};
+use shared_types::{text, EStop, SupervisorAction, SupervisorHealth, SupervisorReply, SupervisorRequest};
 use tracing::{error, info, warn};
 
 use crate::launch::Launch;
@@ -286,19 +287,7 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
     if found > 0 {
         info!("removed stale resources of {cleaned} of {found} dead node(s) from an earlier run");
     }
-    let mut shell = Shell {
-        runtime,
-        table: Table::new(launch),
-        children: (0..launch.processes.len()).map(|_| None).collect(),
-        estop: None,
-        health: runtime.publisher(&SUPERVISOR_HEALTH)?,
-        estop_pub: runtime.publisher(&ESTOP)?,
-        replies: runtime.publisher(&SUPERVISOR_REPLY)?,
-        swaps: Vec::new(),
-        swap_timeout_ns: launch.swap_timeout_ns,
-        dirty: true,
-        observed: bytemuck::allocation::zeroed_box(),
-    };
+    let mut shell = Shell::new(launch, runtime)?;
     let requests = runtime.subscriber(&SUPERVISOR_REQUEST)?;
     let taps = shell.table.channels.iter().map(|c| taps::open(runtime, c.spec)).collect::<Result<Vec<_>, _>>()?;
     let waitset = WaitSetBuilder::new()
@@ -314,51 +303,62 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
 
     let mut systemd = Systemd::from_env();
     let now = monotonic_ns();
-    // Autostart processes yet to start, in launch order; with ordered start, one at a time.
-    let mut pending: std::collections::VecDeque<usize> = (0..launch.processes.len()).filter(|&i| launch.processes[i].entry.autostart).collect();
-    let mut waiting_for: Option<(usize, u64)> = None;
-    let mut start_pending = |shell: &mut Shell, now: u64| {
-        loop {
-            if let Some((i, since)) = waiting_for {
-                let running = shell.table.processes[i].state == shared_types::ProcessState::Running;
-                if !running && now.saturating_sub(since) < launch.start_timeout_ns {
-                    return;
-                }
-                if !running {
-                    warn!(process = %launch.processes[i].entry.name, "not running after the start timeout; starting the next process anyway");
-                }
-                waiting_for = None;
-            }
-            let Some(i) = pending.pop_front() else { return };
-            shell.start(i, now);
-            if launch.ordered_start {
-                waiting_for = Some((i, now));
-            }
-        }
-    };
-    start_pending(&mut shell, now);
+    let mut starter = Starter::new(launch);
+    starter.start_due(&mut shell, launch, now);
     systemd.ready();
-    let mut next_housekeeping = now;
-    let mut next_health = now;
-    let mut next_estop = now;
-    let mut next_dead_scan = now + launch.dead_node_scan_period_ns;
+    let mut timers = Timers::new(launch, now);
     let mut events = Vec::new();
     shell.table.roll_rates(now);
 
     while !shutdown.requested() {
         let now = monotonic_ns();
-        let wake_at = [Some(next_housekeeping), Some(next_health), Some(next_estop), shell.table.next_deadline_ns().map(|d| d + 1)]
-            .into_iter()
-            .flatten()
-            .min()
-            .unwrap_or(now);
+        let wake_at = timers.wake_at(&shell.table, now);
         if wake_at > now {
             // A failed or interrupted wait only means we look around earlier.
             let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_nanos(wake_at - now));
         }
         let now = monotonic_ns();
+        shell.read_inputs(&taps, &requests, now, &mut events);
+        shell.on_watch_events(&mut events, now);
+        timers.run_due(&mut shell, launch, &mut starter, &mut systemd, observer, now)?;
+    }
+
+    info!("shutting down: stopping every process");
+    systemd.stopping();
+    shell.stop_all_and_reap();
+    drop(guards);
+    // Best effort: the supervisor is leaving, and a failed last sample changes nothing.
+    let _ = shell.publish_health(observer);
+    let (found, _) = runtime.clean_dead_nodes();
+    if found > 0 {
+        info!("removed stale resources of {found} dead node(s)");
+    }
+    Ok(())
+}
+
+impl<'a> Shell<'a> {
+    /// The shell of `launch`'s processes, none started yet, with its publishers open.
+    fn new(launch: &Launch, runtime: &'a Runtime) -> Result<Self, SupervisorRunError> {
+        Ok(Shell {
+            runtime,
+            table: Table::new(launch),
+            children: (0..launch.processes.len()).map(|_| None).collect(),
+            estop: None,
+            health: runtime.publisher(&SUPERVISOR_HEALTH)?,
+            estop_pub: runtime.publisher(&ESTOP)?,
+            replies: runtime.publisher(&SUPERVISOR_REPLY)?,
+            swaps: Vec::new(),
+            swap_timeout_ns: launch.swap_timeout_ns,
+            dirty: true,
+            observed: bytemuck::allocation::zeroed_box(),
+        })
+    }
+
+    /// Reads what woke the loop at `now`: every tap's headers (into the table), every request,
+    /// then checks the deadlines; the table's reports are appended to `events`.
+    fn read_inputs(&mut self, taps: &[Box<dyn AnySubscriber>], requests: &Subscriber<SupervisorRequest>, now: u64, events: &mut Vec<WatchEvent>) {
         for (c, tap) in taps.iter().enumerate() {
-            let table = &mut shell.table;
+            let table = &mut self.table;
             taps::drain(tap.as_ref(), &mut |h| {
                 if let Some(ev) = table.on_sample(c, h, now) {
                     events.push(ev);
@@ -366,67 +366,133 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
             });
         }
         while let Some(req) = requests.receive() {
-            shell.handle_request(&req, now);
+            self.handle_request(&req, now);
         }
         requests.drain_wakeups();
-        shell.table.check_deadlines(now, &mut events);
+        self.table.check_deadlines(now, events);
+    }
+
+    /// Logs each of `events` (emptying it); a missed deadline on a critical channel engages the
+    /// e-stop.
+    fn on_watch_events(&mut self, events: &mut Vec<WatchEvent>, now: u64) {
         for ev in events.drain(..) {
-            shell.dirty = true;
+            self.dirty = true;
             match ev {
                 WatchEvent::Missed { channel, due_ns, critical } => {
-                    let name = shell.table.channels[channel].spec.name;
+                    let name = self.table.channels[channel].spec.name;
                     warn!(channel = name, late_us = (now - due_ns) / 1000, "deadline missed");
                     if critical {
-                        shell.engage_estop(format!("deadline missed on {name}"));
+                        self.engage_estop(format!("deadline missed on {name}"));
                     }
                 }
-                WatchEvent::Recovered { channel } => info!(channel = shell.table.channels[channel].spec.name, "samples again"),
+                WatchEvent::Recovered { channel } => info!(channel = self.table.channels[channel].spec.name, "samples again"),
             }
         }
-        if now >= next_housekeeping {
+    }
+
+    /// Stops every child in reverse launch order and waits until each has been reaped.
+    fn stop_all_and_reap(&mut self) {
+        let now = monotonic_ns();
+        for i in (0..self.children.len()).rev() {
+            self.stop(i, now);
+        }
+        while self.children.iter().any(Option::is_some) {
+            std::thread::sleep(Duration::from_millis(5));
+            self.housekeeping(monotonic_ns());
+        }
+    }
+}
+
+/// Starts the autostart processes in launch order; with ordered start, each once the one
+/// before runs or its start timeout has passed.
+struct Starter {
+    /// Autostart processes yet to start, in launch order.
+    pending: VecDeque<usize>,
+    /// The process an ordered start waits for, and when it was started.
+    waiting_for: Option<(usize, u64)>,
+}
+
+impl Starter {
+    fn new(launch: &Launch) -> Self {
+        Self { pending: (0..launch.processes.len()).filter(|&i| launch.processes[i].entry.autostart).collect(), waiting_for: None }
+    }
+
+    /// Starts every pending process that may start at `now`.
+    fn start_due(&mut self, shell: &mut Shell, launch: &Launch, now: u64) {
+        loop {
+            if let Some((i, since)) = self.waiting_for {
+                let running = shell.table.processes[i].state == shared_types::ProcessState::Running;
+                if !running && now.saturating_sub(since) < launch.start_timeout_ns {
+                    return;
+                }
+                if !running {
+                    warn!(process = %launch.processes[i].entry.name, "not running after the start timeout; starting the next process anyway");
+                }
+                self.waiting_for = None;
+            }
+            let Some(i) = self.pending.pop_front() else { return };
+            shell.start(i, now);
+            if launch.ordered_start {
+                self.waiting_for = Some((i, now));
+            }
+        }
+    }
+}
+
+/// When the loop's periodic tasks are next due, ns.
+struct Timers {
+    housekeeping: u64,
+    health: u64,
+    estop: u64,
+    dead_scan: u64,
+}
+
+impl Timers {
+    fn new(launch: &Launch, now: u64) -> Self {
+        Self { housekeeping: now, health: now, estop: now, dead_scan: now + launch.dead_node_scan_period_ns }
+    }
+
+    /// When the loop must wake at the latest, seen at `now`: the next periodic task or just
+    /// after the table's next deadline.
+    fn wake_at(&self, table: &Table, now: u64) -> u64 {
+        [Some(self.housekeeping), Some(self.health), Some(self.estop), table.next_deadline_ns().map(|d| d + 1)]
+            .into_iter()
+            .flatten()
+            .min()
+            .unwrap_or(now)
+    }
+
+    /// Runs what is due at `now`: housekeeping (reaping, restarts, kills, swaps, the next
+    /// autostarts, the watchdog), the scan for foreign dead nodes, and the health and e-stop
+    /// samples (also whenever the shell's state changed).
+    fn run_due(&mut self, shell: &mut Shell, launch: &Launch, starter: &mut Starter, systemd: &mut Systemd, observer: &mut dyn FnMut(&SupervisorHealth), now: u64) -> Result<(), SupervisorRunError> {
+        if now >= self.housekeeping {
             shell.housekeeping(now);
-            start_pending(&mut shell, now);
-            next_housekeeping = now + launch.housekeeping_period_ns;
+            starter.start_due(shell, launch, now);
+            self.housekeeping = now + launch.housekeeping_period_ns;
             systemd.keep_alive(now);
         }
-        if now >= next_dead_scan {
-            let (found, cleaned) = runtime.clean_dead_nodes();
+        if now >= self.dead_scan {
+            let (found, cleaned) = shell.runtime.clean_dead_nodes();
             if found > 0 {
                 warn!("found {found} dead node(s) not started by this supervisor; removed the resources of {cleaned}");
             }
-            next_dead_scan = now + launch.dead_node_scan_period_ns;
+            self.dead_scan = now + launch.dead_node_scan_period_ns;
         }
-        let periodic = now >= next_health;
+        let periodic = now >= self.health;
         if periodic {
             shell.table.roll_rates(now);
-            next_health = now + launch.health_period_ns;
+            self.health = now + launch.health_period_ns;
         }
         if periodic || shell.dirty {
             shell.publish_health(observer)?;
         }
-        if now >= next_estop || shell.dirty {
+        if now >= self.estop || shell.dirty {
             shell.publish_estop()?;
-            next_estop = now + launch.estop_period_ns;
+            self.estop = now + launch.estop_period_ns;
         }
+        Ok(())
     }
-
-    info!("shutting down: stopping every process");
-    systemd.stopping();
-    let now = monotonic_ns();
-    for i in (0..launch.processes.len()).rev() {
-        shell.stop(i, now);
-    }
-    while shell.children.iter().any(Option::is_some) {
-        std::thread::sleep(Duration::from_millis(5));
-        shell.housekeeping(monotonic_ns());
-    }
-    drop(guards);
-    let _ = shell.publish_health(observer);
-    let (found, _) = runtime.clean_dead_nodes();
-    if found > 0 {
-        info!("removed stale resources of {found} dead node(s)");
-    }
-    Ok(())
 }
 
 /// Starting the supervisor failed.
