@@ -199,6 +199,18 @@ impl RobotConfig {
     /// Checks every key against `model` (the URDF's). Errors name the key.
     pub fn validate(&self, model: &Model) -> Result<(), RobotConfigLoadError> {
         let joints: Vec<&str> = model.joint_names();
+        self.validate_feet(model)?;
+        self.validate_bus_joint_order(&joints)?;
+        for (name, t) in &self.actuator_types {
+            validate_actuator_type(&format!("actuator_types.{name}"), t)?;
+        }
+        self.validate_actuators(model, &joints)?;
+        self.validate_nominal_stance(model, &joints)?;
+        self.collision.validate()
+    }
+
+    /// `feet`: each names exactly one existing frame or link, a finite offset and a new name.
+    fn validate_feet(&self, model: &Model) -> Result<(), RobotConfigLoadError> {
         for (i, foot) in self.feet.iter().enumerate() {
             let key = format!("feet[{i}]");
             match (&foot.frame, &foot.link) {
@@ -219,6 +231,11 @@ impl RobotConfig {
                 return Err(invalid(format!("{key}.name"), format!("`{}` is already a frame name", foot.name)));
             }
         }
+        Ok(())
+    }
+
+    /// `bus_joint_order`: every movable joint of `joints` exactly once.
+    fn validate_bus_joint_order(&self, joints: &[&str]) -> Result<(), RobotConfigLoadError> {
         let mut seen = HashSet::new();
         for (i, j) in self.bus_joint_order.iter().enumerate() {
             let key = format!("bus_joint_order[{i}]");
@@ -232,9 +249,12 @@ impl RobotConfig {
         if let Some(j) = joints.iter().find(|j| !seen.contains(**j)) {
             return Err(invalid("bus_joint_order", format!("joint `{j}` is missing")));
         }
-        for (name, t) in &self.actuator_types {
-            validate_actuator_type(&format!("actuator_types.{name}"), t)?;
-        }
+        Ok(())
+    }
+
+    /// `actuators`: one per movable joint, of a known type, direction +-1, unique bus ids, and a
+    /// torque limit within the URDF's effort limit.
+    fn validate_actuators(&self, model: &Model, joints: &[&str]) -> Result<(), RobotConfigLoadError> {
         let mut ids = HashSet::new();
         for (joint, a) in &self.actuators {
             let key = format!("actuators.{joint}");
@@ -262,6 +282,12 @@ impl RobotConfig {
         if let Some(j) = joints.iter().find(|j| !self.actuators.contains_key(**j)) {
             return Err(invalid("actuators", format!("joint `{j}` has no actuator")));
         }
+        Ok(())
+    }
+
+    /// `nominal_stance`: a positive base height and every movable joint's position, within its
+    /// limits.
+    fn validate_nominal_stance(&self, model: &Model, joints: &[&str]) -> Result<(), RobotConfigLoadError> {
         let s = &self.nominal_stance;
         if !(s.base_height_m.is_finite() && s.base_height_m > 0.0) {
             return Err(invalid("nominal_stance.base_height_m", "must be positive"));
@@ -280,7 +306,7 @@ impl RobotConfig {
         if let Some(j) = joints.iter().find(|j| !s.joint_positions_rad.contains_key(**j)) {
             return Err(invalid("nominal_stance.joint_positions_rad", format!("joint `{j}` is missing")));
         }
-        self.collision.validate()
+        Ok(())
     }
 
     /// Operational foot frames to add to the model: (name, body, body_X_foot). Call after
