@@ -247,6 +247,27 @@ fn joint_kind(joint: &urdf_rs::Joint) -> Result<Option<(JointKind, Option<JointL
 }
 
 fn build(robot: &urdf_rs::Robot) -> Result<LoadedUrdf, UrdfLoadError> {
+    let link_index = index_links(robot)?;
+    let (parent_joint, children) = connect_links(robot, &link_index)?;
+    let root = find_root(robot, &link_index, &parent_joint, &children)?;
+
+    let mut findings = Vec::new();
+    let mut inertias = Vec::with_capacity(robot.links.len());
+    for link in &robot.links {
+        inertias.push(link_inertia(link, &mut findings)?);
+    }
+
+    let mut builder = ModelBuilder::new(&robot.name, &robot.links[root].name, inertias[root]);
+    let tree = Tree { robot, link_index: &link_index, children: &children, inertias: &inertias };
+    tree.visit(&mut builder, root, 0, Se3::identity())?;
+    let model = builder.build();
+    check_bodies(&model, &mut findings)?;
+    let collisions = collision_shapes(&robot.links, &model, &mut findings)?;
+    Ok(LoadedUrdf { model, findings, collisions })
+}
+
+/// Each link's index by name; an empty robot or a repeated link name is an error.
+fn index_links(robot: &urdf_rs::Robot) -> Result<HashMap<&str, usize>, UrdfLoadError> {
     if robot.links.is_empty() {
         return Err(UrdfLoadError::NoLinks);
     }
@@ -256,6 +277,12 @@ fn build(robot: &urdf_rs::Robot) -> Result<LoadedUrdf, UrdfLoadError> {
             return Err(UrdfLoadError::DuplicateLink { link: link.name.clone() });
         }
     }
+    Ok(link_index)
+}
+
+/// Each link's parent joint and child joints (in file order), by link index. A repeated joint
+/// name, a joint naming a missing link, or a link with two parents is an error.
+fn connect_links(robot: &urdf_rs::Robot, link_index: &HashMap<&str, usize>) -> Result<(Vec<Option<usize>>, Vec<Vec<usize>>), UrdfLoadError> {
     let mut joint_names: HashMap<&str, ()> = HashMap::new();
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
@@ -282,6 +309,12 @@ fn build(robot: &urdf_rs::Robot) -> Result<LoadedUrdf, UrdfLoadError> {
         parent_joint[c] = Some(j);
         children[p].push(j);
     }
+    Ok((parent_joint, children))
+}
+
+/// The one root link, from which every link is reached; several roots, or a link on a cycle,
+/// is an error.
+fn find_root(robot: &urdf_rs::Robot, link_index: &HashMap<&str, usize>, parent_joint: &[Option<usize>], children: &[Vec<usize>]) -> Result<usize, UrdfLoadError> {
     let parent_link = |l: usize| parent_joint[l].map(|j| link_index[robot.joints[j].parent.link.as_str()]);
     let roots: Vec<usize> = (0..robot.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
     if roots.len() > 1 {
@@ -317,21 +350,7 @@ fn build(robot: &urdf_rs::Robot) -> Result<LoadedUrdf, UrdfLoadError> {
         links.reverse();
         return Err(UrdfLoadError::Cycle { links });
     }
-    let root = roots[0];
-
-    let mut findings = Vec::new();
-    let mut inertias = Vec::with_capacity(robot.links.len());
-    for link in &robot.links {
-        inertias.push(link_inertia(link, &mut findings)?);
-    }
-
-    let mut builder = ModelBuilder::new(&robot.name, &robot.links[root].name, inertias[root]);
-    let tree = Tree { robot, link_index: &link_index, children: &children, inertias: &inertias };
-    tree.visit(&mut builder, root, 0, Se3::identity())?;
-    let model = builder.build();
-    check_bodies(&model, &mut findings)?;
-    let collisions = collision_shapes(&robot.links, &model, &mut findings)?;
-    Ok(LoadedUrdf { model, findings, collisions })
+    Ok(roots[0])
 }
 
 struct Tree<'a> {
