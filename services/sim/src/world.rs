@@ -279,118 +279,13 @@ impl RobotPhysics {
     /// terrain and objects.
     pub fn build(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, world_pose_base: Pose, q_rad: &[f64]) -> Result<Self, WorldBuildError> {
         let model = &robot.model;
-        let n = robot.config.bus_joint_order.len();
-        if n > shared_types::MAX_JOINTS {
-            return Err(WorldBuildError::TooMany { what: "joints", got: n, max: shared_types::MAX_JOINTS });
-        }
-        if robot.foot_frames.len() > shared_types::LEGS {
-            return Err(WorldBuildError::TooMany { what: "feet", got: robot.foot_frames.len(), max: shared_types::LEGS });
-        }
-        // Joint coordinates by model body, from the bus-order q.
-        let mut q_body = vec![0.0; model.bodies.len()];
-        for (i, name) in robot.config.bus_joint_order.iter().enumerate() {
-            if let Some(b) = model.body_of_joint(name) {
-                q_body[b] = q_rad.get(i).copied().unwrap_or(0.0);
-            }
-        }
-        let mut bodies = Vec::with_capacity(model.bodies.len());
-        let mut world_poses: Vec<Pose> = Vec::with_capacity(model.bodies.len());
-        for (b, body) in model.bodies.iter().enumerate() {
-            let pose = match body.parent {
-                None => world_pose_base,
-                Some(p) => world_poses[p] * pose_of(&body.joint.placement(&body.parent_X_joint, body.placement_is_translation, q_body[b])),
-            };
-            world_poses.push(pose);
-            let rb = RigidBodyBuilder::dynamic().pose(pose).additional_mass_properties(body_mass_properties(&body.inertia)).can_sleep(false);
-            bodies.push(world.bodies.insert(rb));
-        }
-        let mut root_joint = None;
-        let mut links = vec![None; model.bodies.len()];
-        for (b, body) in model.bodies.iter().enumerate().skip(1) {
-            let Some(p) = body.parent else { continue };
-            let axis = match body.joint {
-                JointKind::Revolute { axis, .. } => vec3(&axis.into_inner()),
-                other => return Err(WorldBuildError::UnsupportedJoint { joint: body.joint_name.clone(), kind: other.type_name() }),
-            };
-            // Rapier's revolute coordinate turns about the joint frame's x axis: align x with the
-            // URDF axis on both sides, so the coordinate is the URDF joint angle itself.
-            let align = Pose::from_rotation(Rotation::from_rotation_arc(Vector::X, axis));
-            let mut joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                .local_frame1(pose_of(&body.parent_X_joint) * align)
-                .local_frame2(align)
-                .contacts_enabled(false);
-            if let Some(l) = body.limits {
-                if l.lower.is_finite() && l.upper.is_finite() {
-                    joint = joint.limits(JointAxis::AngX, [l.lower, l.upper]);
-                }
-            }
-            let h = world.multibody_joints.insert(bodies[p], bodies[b], joint.build(), true).ok_or(WorldBuildError::UnsupportedJoint { joint: body.joint_name.clone(), kind: "a loop" })?;
-            root_joint.get_or_insert(h);
-            links[b] = Some(h);
-        }
-        let root_joint = root_joint.ok_or(WorldBuildError::TooMany { what: "joints (none)", got: 0, max: 0 })?;
-        let mut joints = Vec::with_capacity(n);
-        {
-            for name in &robot.config.bus_joint_order {
-                let b = model.body_of_joint(name).expect("config validated against the model");
-                let link_id = world.multibody_joints.rigid_body_link(bodies[b]).expect("every joint body is a link").id;
-                let axis = match model.bodies[b].joint {
-                    JointKind::Revolute { axis, .. } => vec3(&axis.into_inner()),
-                    _ => unreachable!("checked above"),
-                };
-                let limits = model.bodies[b].limits.map_or([f64::NEG_INFINITY, f64::INFINITY], |l| [l.lower, l.upper]);
-                joints.push(JointDof { name: name.clone(), body: b, dof: 0, link: link_id, axis_child: axis, limits });
-            }
-        }
-        let (mb, _) = world.multibody_joints.get_mut(root_joint).expect("just inserted");
-        for j in &mut joints {
-            j.dof = mb.link(j.link).expect("link exists").assembly_id();
-        }
-        // Start at q: the multibody's coordinates begin at zero; displace them to q and rerun
-        // its forward kinematics so bodies and coordinates agree.
-        let mut disp = vec![0.0; mb.ndofs()];
-        for (j, q) in joints.iter().zip(q_rad) {
-            disp[j.dof] = *q;
-        }
-        mb.apply_displacements(&disp);
-        // Rapier's joints damp at 0.1 N m s/rad by default; the actuator model owns all friction.
-        mb.damping_mut().fill(0.0);
-        mb.forward_kinematics(&world.bodies, true);
-        mb.update_rigid_bodies(&mut world.bodies, true);
-
-        // Collision shapes.
-        let member = groups(ROBOT, TERRAIN | OBJECT);
-        let shape = |c: ColliderBuilder| c.density(0.0).friction(shapes.robot_friction).friction_combine_rule(CoefficientCombineRule::Min).collision_groups(member);
-        let mut parts = Vec::new();
-        for s in body_shapes(robot, shapes) {
-            let c = world.colliders.insert_with_parent(shape(collider(&s.geometry, &s.base_X_shape)), bodies[0], &mut world.bodies);
-            parts.push((c, Part::Body));
-        }
-        let mut feet = Vec::new();
-        for (k, &f) in robot.foot_frames.iter().enumerate() {
-            let frame = &model.frames[f];
-            let shin = frame.body;
-            let thigh = model.bodies[shin].parent.filter(|&t| t != 0).ok_or_else(|| WorldBuildError::FootNotOnLeg { foot: frame.name.clone() })?;
-            feet.push((shin, frame.body_X_frame));
-            let foot = vec3(&frame.body_X_frame.translation);
-            let up = if foot.length() > 0.0 { -foot.normalize() } else { Vector::Z };
-            let placement = foot_sphere(robot, shapes, shin, &frame.body_X_frame.translation);
-            let r = placement.radius_m();
-            let centre = match placement {
-                FootPlacement::BelowFrame { .. } => foot + up * r,
-                FootPlacement::Urdf(f) => vec3(&f.centre_shin_m),
-            };
-            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::ball(r)).translation(centre), bodies[shin], &mut world.bodies);
-            parts.push((c, Part::Foot(k)));
-            // The shin capsule stops two foot radii above the sole, so only the foot touches
-            // level ground.
-            let shin_end = foot + up * (2.0 * r + shapes.shin_radius_m);
-            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::capsule_from_endpoints(Vector::ZERO, shin_end, shapes.shin_radius_m)), bodies[shin], &mut world.bodies);
-            parts.push((c, Part::Shin));
-            let knee = vec3(&model.bodies[shin].parent_X_joint.translation);
-            let c = world.colliders.insert_with_parent(shape(ColliderBuilder::capsule_from_endpoints(Vector::ZERO, knee, shapes.thigh_radius_m)), bodies[thigh], &mut world.bodies);
-            parts.push((c, Part::Thigh));
-        }
+        check_sizes(robot)?;
+        let q_body = joint_positions_by_body(robot, q_rad);
+        let bodies = insert_bodies(world, robot, world_pose_base, &q_body);
+        let root_joint = insert_joints(world, robot, &bodies)?;
+        let joints = joint_dofs(world, robot, &bodies, root_joint);
+        start_at(world, root_joint, &joints, q_rad);
+        let (feet, parts) = insert_colliders(world, robot, shapes, &bodies)?;
         Ok(Self {
             bodies,
             parents: model.bodies.iter().map(|b| b.parent).collect(),
@@ -508,4 +403,161 @@ impl RobotPhysics {
             terrain && pair.has_any_active_contact()
         })
     }
+}
+
+/// Rejects a robot with more joints or feet than the samples carry.
+fn check_sizes(robot: &Robot) -> Result<(), WorldBuildError> {
+    let n = robot.config.bus_joint_order.len();
+    if n > shared_types::MAX_JOINTS {
+        return Err(WorldBuildError::TooMany { what: "joints", got: n, max: shared_types::MAX_JOINTS });
+    }
+    if robot.foot_frames.len() > shared_types::LEGS {
+        return Err(WorldBuildError::TooMany { what: "feet", got: robot.foot_frames.len(), max: shared_types::LEGS });
+    }
+    Ok(())
+}
+
+/// Joint coordinates by model body, from the bus-order `q_rad` (0 where it is short).
+fn joint_positions_by_body(robot: &Robot, q_rad: &[f64]) -> Vec<f64> {
+    let model = &robot.model;
+    let mut q_body = vec![0.0; model.bodies.len()];
+    for (i, name) in robot.config.bus_joint_order.iter().enumerate() {
+        if let Some(b) = model.body_of_joint(name) {
+            q_body[b] = q_rad.get(i).copied().unwrap_or(0.0);
+        }
+    }
+    q_body
+}
+
+/// Inserts one dynamic rigid body per model body, in model order, with its mass properties, at
+/// its pose for the base at `world_pose_base` and the joints at `q_body`. Returns their handles.
+fn insert_bodies(world: &mut PhysicsWorld, robot: &Robot, world_pose_base: Pose, q_body: &[f64]) -> Vec<RigidBodyHandle> {
+    let model = &robot.model;
+    let mut bodies = Vec::with_capacity(model.bodies.len());
+    let mut world_poses: Vec<Pose> = Vec::with_capacity(model.bodies.len());
+    for (b, body) in model.bodies.iter().enumerate() {
+        let pose = match body.parent {
+            None => world_pose_base,
+            Some(p) => world_poses[p] * pose_of(&body.joint.placement(&body.parent_X_joint, body.placement_is_translation, q_body[b])),
+        };
+        world_poses.push(pose);
+        let rb = RigidBodyBuilder::dynamic().pose(pose).additional_mass_properties(body_mass_properties(&body.inertia)).can_sleep(false);
+        bodies.push(world.bodies.insert(rb));
+    }
+    bodies
+}
+
+/// Joins `bodies` into one multibody with a revolute joint per model joint, in model order.
+/// Returns the first joint's handle, by which the multibody is looked up.
+fn insert_joints(world: &mut PhysicsWorld, robot: &Robot, bodies: &[RigidBodyHandle]) -> Result<MultibodyJointHandle, WorldBuildError> {
+    let model = &robot.model;
+    let mut root_joint = None;
+    for (b, body) in model.bodies.iter().enumerate().skip(1) {
+        let Some(p) = body.parent else { continue };
+        let axis = match body.joint {
+            JointKind::Revolute { axis, .. } => vec3(&axis.into_inner()),
+            other => return Err(WorldBuildError::UnsupportedJoint { joint: body.joint_name.clone(), kind: other.type_name() }),
+        };
+        // Rapier's revolute coordinate turns about the joint frame's x axis: align x with the
+        // URDF axis on both sides, so the coordinate is the URDF joint angle itself.
+        let align = Pose::from_rotation(Rotation::from_rotation_arc(Vector::X, axis));
+        let mut joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_frame1(pose_of(&body.parent_X_joint) * align)
+            .local_frame2(align)
+            .contacts_enabled(false);
+        if let Some(l) = body.limits {
+            if l.lower.is_finite() && l.upper.is_finite() {
+                joint = joint.limits(JointAxis::AngX, [l.lower, l.upper]);
+            }
+        }
+        let h = world.multibody_joints.insert(bodies[p], bodies[b], joint.build(), true).ok_or(WorldBuildError::UnsupportedJoint { joint: body.joint_name.clone(), kind: "a loop" })?;
+        root_joint.get_or_insert(h);
+    }
+    root_joint.ok_or(WorldBuildError::TooMany { what: "joints (none)", got: 0, max: 0 })
+}
+
+/// The actuated joints in bus order: body, multibody link and coordinate, axis, limits.
+fn joint_dofs(world: &PhysicsWorld, robot: &Robot, bodies: &[RigidBodyHandle], root_joint: MultibodyJointHandle) -> Vec<JointDof> {
+    let model = &robot.model;
+    let mut joints = Vec::with_capacity(robot.config.bus_joint_order.len());
+    for name in &robot.config.bus_joint_order {
+        let b = model.body_of_joint(name).expect("config validated against the model");
+        let link_id = world.multibody_joints.rigid_body_link(bodies[b]).expect("every joint body is a link").id;
+        let axis = match model.bodies[b].joint {
+            JointKind::Revolute { axis, .. } => vec3(&axis.into_inner()),
+            _ => unreachable!("checked above"),
+        };
+        let limits = model.bodies[b].limits.map_or([f64::NEG_INFINITY, f64::INFINITY], |l| [l.lower, l.upper]);
+        joints.push(JointDof { name: name.clone(), body: b, dof: 0, link: link_id, axis_child: axis, limits });
+    }
+    let (mb, _) = world.multibody_joints.get(root_joint).expect("just inserted");
+    for j in &mut joints {
+        j.dof = mb.link(j.link).expect("link exists").assembly_id();
+    }
+    joints
+}
+
+/// Puts the multibody at rest at `q_rad` (bus order) without joint damping. Its coordinates
+/// begin at zero: displace them to q and rerun its forward kinematics so bodies and
+/// coordinates agree.
+fn start_at(world: &mut PhysicsWorld, root_joint: MultibodyJointHandle, joints: &[JointDof], q_rad: &[f64]) {
+    let (mb, _) = world.multibody_joints.get_mut(root_joint).expect("just inserted");
+    let mut disp = vec![0.0; mb.ndofs()];
+    for (j, q) in joints.iter().zip(q_rad) {
+        disp[j.dof] = *q;
+    }
+    mb.apply_displacements(&disp);
+    // Rapier's joints damp at 0.1 N m s/rad by default; the actuator model owns all friction.
+    mb.damping_mut().fill(0.0);
+    mb.forward_kinematics(&world.bodies, true);
+    mb.update_rigid_bodies(&mut world.bodies, true);
+}
+
+/// `c` as a robot collider: massless (the bodies carry the mass), with the robot's friction,
+/// meeting only terrain and objects.
+fn robot_collider(shapes: &ShapesConfig, c: ColliderBuilder) -> ColliderBuilder {
+    c.density(0.0).friction(shapes.robot_friction).friction_combine_rule(CoefficientCombineRule::Min).collision_groups(groups(ROBOT, TERRAIN | OBJECT))
+}
+
+/// Inserts the robot's colliders: the body's shapes, then per foot its sphere, shin and thigh.
+/// Returns the feet (model body, placement in it) and what each collider is.
+fn insert_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, bodies: &[RigidBodyHandle]) -> Result<(Vec<(usize, Se3)>, Vec<(ColliderHandle, Part)>), WorldBuildError> {
+    let mut parts = Vec::new();
+    for s in body_shapes(robot, shapes) {
+        let c = world.colliders.insert_with_parent(robot_collider(shapes, collider(&s.geometry, &s.base_X_shape)), bodies[0], &mut world.bodies);
+        parts.push((c, Part::Body));
+    }
+    let mut feet = Vec::new();
+    for (k, &f) in robot.foot_frames.iter().enumerate() {
+        let (foot, leg_parts) = insert_leg_colliders(world, robot, shapes, bodies, k, f)?;
+        feet.push(foot);
+        parts.extend(leg_parts);
+    }
+    Ok((feet, parts))
+}
+
+/// Inserts foot `k`'s sphere and shin capsule on the shin carrying model frame `frame_id`, and
+/// a thigh capsule on its parent. Returns the foot (shin body, placement in it) and the three
+/// colliders, foot first.
+fn insert_leg_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, bodies: &[RigidBodyHandle], k: usize, frame_id: usize) -> Result<((usize, Se3), [(ColliderHandle, Part); 3]), WorldBuildError> {
+    let model = &robot.model;
+    let frame = &model.frames[frame_id];
+    let shin = frame.body;
+    let thigh = model.bodies[shin].parent.filter(|&t| t != 0).ok_or_else(|| WorldBuildError::FootNotOnLeg { foot: frame.name.clone() })?;
+    let foot = vec3(&frame.body_X_frame.translation);
+    let up = if foot.length() > 0.0 { -foot.normalize() } else { Vector::Z };
+    let placement = foot_sphere(robot, shapes, shin, &frame.body_X_frame.translation);
+    let r = placement.radius_m();
+    let centre = match placement {
+        FootPlacement::BelowFrame { .. } => foot + up * r,
+        FootPlacement::Urdf(f) => vec3(&f.centre_shin_m),
+    };
+    let foot_c = world.colliders.insert_with_parent(robot_collider(shapes, ColliderBuilder::ball(r)).translation(centre), bodies[shin], &mut world.bodies);
+    // The shin capsule stops two foot radii above the sole, so only the foot touches
+    // level ground.
+    let shin_end = foot + up * (2.0 * r + shapes.shin_radius_m);
+    let shin_c = world.colliders.insert_with_parent(robot_collider(shapes, ColliderBuilder::capsule_from_endpoints(Vector::ZERO, shin_end, shapes.shin_radius_m)), bodies[shin], &mut world.bodies);
+    let knee = vec3(&model.bodies[shin].parent_X_joint.translation);
+    let thigh_c = world.colliders.insert_with_parent(robot_collider(shapes, ColliderBuilder::capsule_from_endpoints(Vector::ZERO, knee, shapes.thigh_radius_m)), bodies[thigh], &mut world.bodies);
+    Ok(((shin, frame.body_X_frame), [(foot_c, Part::Foot(k)), (shin_c, Part::Shin), (thigh_c, Part::Thigh)]))
 }
