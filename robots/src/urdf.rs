@@ -248,7 +248,7 @@ fn joint_kind(joint: &urdf_rs::Joint) -> Result<Option<(JointKind, Option<JointL
 
 fn build(robot: &urdf_rs::Robot) -> Result<LoadedUrdf, UrdfLoadError> {
     let link_index = index_links(robot)?;
-    let (parent_joint, children) = connect_links(robot, &link_index)?;
+    let Connections { parent_joint, children } = connect_links(robot, &link_index)?;
     let root = find_root(robot, &link_index, &parent_joint, &children)?;
 
     let mut findings = Vec::new();
@@ -280,9 +280,17 @@ fn index_links(robot: &urdf_rs::Robot) -> Result<HashMap<&str, usize>, UrdfLoadE
     Ok(link_index)
 }
 
-/// Each link's parent joint and child joints (in file order), by link index. A repeated joint
-/// name, a joint naming a missing link, or a link with two parents is an error.
-fn connect_links(robot: &urdf_rs::Robot, link_index: &HashMap<&str, usize>) -> Result<(Vec<Option<usize>>, Vec<Vec<usize>>), UrdfLoadError> {
+/// How the joints connect the links, by link index.
+struct Connections {
+    /// Each link's parent joint.
+    parent_joint: Vec<Option<usize>>,
+    /// Each link's child joints, in file order.
+    children: Vec<Vec<usize>>,
+}
+
+/// The links' connections. A repeated joint name, a joint naming a missing link, or a link with
+/// two parents is an error.
+fn connect_links(robot: &urdf_rs::Robot, link_index: &HashMap<&str, usize>) -> Result<Connections, UrdfLoadError> {
     let mut joint_names: HashMap<&str, ()> = HashMap::new();
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
@@ -309,7 +317,7 @@ fn connect_links(robot: &urdf_rs::Robot, link_index: &HashMap<&str, usize>) -> R
         parent_joint[c] = Some(j);
         children[p].push(j);
     }
-    Ok((parent_joint, children))
+    Ok(Connections { parent_joint, children })
 }
 
 /// The one root link, from which every link is reached; several roots, or a link on a cycle,

@@ -513,6 +513,11 @@ fn start_at(world: &mut PhysicsWorld, root_joint: MultibodyJointHandle, joints: 
     mb.update_rigid_bodies(&mut world.bodies, true);
 }
 
+/// A foot: the model body it is on and its placement in that body.
+type FootFrame = (usize, Se3);
+/// A robot collider and what it is.
+type PartCollider = (ColliderHandle, Part);
+
 /// `c` as a robot collider: massless (the bodies carry the mass), with the robot's friction,
 /// meeting only terrain and objects.
 fn robot_collider(shapes: &ShapesConfig, c: ColliderBuilder) -> ColliderBuilder {
@@ -521,7 +526,7 @@ fn robot_collider(shapes: &ShapesConfig, c: ColliderBuilder) -> ColliderBuilder 
 
 /// Inserts the robot's colliders: the body's shapes, then per foot its sphere, shin and thigh.
 /// Returns the feet (model body, placement in it) and what each collider is.
-fn insert_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, bodies: &[RigidBodyHandle]) -> Result<(Vec<(usize, Se3)>, Vec<(ColliderHandle, Part)>), WorldBuildError> {
+fn insert_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, bodies: &[RigidBodyHandle]) -> Result<(Vec<FootFrame>, Vec<PartCollider>), WorldBuildError> {
     let mut parts = Vec::new();
     for s in body_shapes(robot, shapes) {
         let c = world.colliders.insert_with_parent(robot_collider(shapes, collider(&s.geometry, &s.base_X_shape)), bodies[0], &mut world.bodies);
@@ -539,7 +544,7 @@ fn insert_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConf
 /// Inserts foot `k`'s sphere and shin capsule on the shin carrying model frame `frame_id`, and
 /// a thigh capsule on its parent. Returns the foot (shin body, placement in it) and the three
 /// colliders, foot first.
-fn insert_leg_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, bodies: &[RigidBodyHandle], k: usize, frame_id: usize) -> Result<((usize, Se3), [(ColliderHandle, Part); 3]), WorldBuildError> {
+fn insert_leg_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &ShapesConfig, bodies: &[RigidBodyHandle], k: usize, frame_id: usize) -> Result<(FootFrame, [PartCollider; 3]), WorldBuildError> {
     let model = &robot.model;
     let frame = &model.frames[frame_id];
     let shin = frame.body;
