@@ -10,17 +10,25 @@
 //!   is late, as on hardware.
 //!
 //! Headers are stamped with the monotonic clock at publication; payloads come from the core.
+//!
+//! [`run_process`] is the whole `cairn-sim` process behind its command line: config, course and
+//! robot loaded, the deployment joined, [`run`] until a signal; its error says which exit class
+//! it is (the workspace README's rule).
 
+use std::path::PathBuf;
 use std::time::Duration;
 
-use cairn_runtime::process::{Shutdown, Systemd};
-use cairn_runtime::{monotonic_ns, PeriodicTimer, PublishError, Publisher, PublisherOpenError, Runtime, Subscriber, SubscriberOpenError, Wake};
+use cairn_robots::config::{load_robot, RobotLoadError};
+use cairn_runtime::config::ConfigLoadError;
+use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
+use cairn_runtime::{monotonic_ns, PeriodicTimer, PublishError, Publisher, PublisherOpenError, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake};
 use shared_types::channels::{CAN_RX, CAN_TX, GROUND_TRUTH, POINT_CLOUD, SIM_IMU};
 use shared_types::{CanFrame, CanFrameBatch, GroundTruth, Imu, PointCloud, MAX_CAN_FRAMES};
 
-use crate::config::{ClockConfig, ClockMode};
+use crate::config::{ClockConfig, ClockMode, SimConfig};
+use crate::course::{Course, CourseLoadError};
 use crate::motor::BusStats;
-use crate::sim::{Sim, SimOutput};
+use crate::sim::{Sim, SimBuildError, SimOutput};
 
 /// Why the simulator's loop stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -156,4 +164,83 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
     summary.bus = sim.bus_stats();
     summary.fallen = out.ground_truth.fallen != 0;
     Ok(summary)
+}
+
+/// What the `cairn-sim` process is started with (its command line).
+#[derive(Debug, Clone, Default)]
+pub struct SimProcessOptions {
+    /// TOML config; the built-in defaults if `None`.
+    pub config: Option<PathBuf>,
+    /// A named course or a course file; a flat floor if `None`.
+    pub course: Option<String>,
+    /// Overrides the config's `seed`.
+    pub seed: Option<u64>,
+    /// Runs the course's randomised variant with this seed.
+    pub variant: Option<u64>,
+}
+
+/// Why the simulator process stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum SimProcessError {
+    /// The config file is unreadable or invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigLoadError),
+    /// The course is unknown, unreadable or invalid.
+    #[error(transparent)]
+    Course(#[from] CourseLoadError),
+    /// The robot config or URDF is invalid.
+    #[error(transparent)]
+    Robot(#[from] RobotLoadError),
+    /// The robot, course and config do not make a simulator.
+    #[error(transparent)]
+    Build(#[from] SimBuildError),
+    /// The deployment could not be joined.
+    #[error(transparent)]
+    Runtime(#[from] RuntimeInitError),
+    /// Signal handlers could not be installed.
+    #[error("cannot install signal handlers: {0}")]
+    Signals(std::io::Error),
+    /// The loop stopped with an error.
+    #[error(transparent)]
+    Run(#[from] SimRunError),
+}
+
+impl ClassifyExit for SimProcessError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            Self::Config(_) | Self::Course(_) | Self::Robot(_) | Self::Build(_) => ExitClass::Config,
+            Self::Runtime(e) => e.exit_class(),
+            Self::Signals(_) | Self::Run(_) => ExitClass::Runtime,
+        }
+    }
+}
+
+/// The `cairn-sim` process: loads the config, course and robot named by `options`, joins the
+/// deployment of `CAIRN_DEPLOYMENT` and simulates until SIGTERM or SIGINT (or the config's
+/// `clock.max_steps`).
+pub fn run_process(options: &SimProcessOptions) -> Result<(), SimProcessError> {
+    let mut config = match &options.config {
+        Some(path) => SimConfig::load(path)?,
+        None => SimConfig::default(),
+    };
+    if let Some(seed) = options.seed {
+        config.seed = seed;
+    }
+    let mut course = match &options.course {
+        Some(name) => Course::find(name)?,
+        None => Course::flat(0.8),
+    };
+    if let Some(v) = options.variant {
+        course = course.randomized(v);
+    }
+    let robot = load_robot(&config.robot_config, None)?;
+    let mut sim = Sim::new(&config, &robot, &course)?;
+    let runtime = Runtime::from_env("cairn-sim")?;
+    let shutdown = Shutdown::install().map_err(SimProcessError::Signals)?;
+    let mut systemd = Systemd::from_env();
+    tracing::info!(course = %course.name, clock = ?config.clock.mode, seed = config.seed, "simulating");
+    let s = run(&runtime, &mut sim, &config.clock, &shutdown, &mut systemd)?;
+    systemd.stopping();
+    tracing::info!(steps = s.steps, timeouts = s.timeouts, clouds = s.clouds, fallen = s.fallen, bus = ?s.bus, "stopped");
+    Ok(())
 }
