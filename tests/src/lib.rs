@@ -40,6 +40,15 @@ impl Scope {
         cmd
     }
 
+    /// Runs `cmd` to its end and checks that it was refused as bad configuration or arguments
+    /// (exit 2, the README's exit rule); returns its stderr, for the test to check what it named.
+    pub fn run_refused(&self, cmd: &mut Command) -> String {
+        let out = cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(2), "{cmd:?} should exit 2 (bad configuration); stderr: {stderr}");
+        stderr
+    }
+
     /// Starts `cmd` and keeps it to be killed when the scope ends. Returns its pid.
     pub fn spawn(&mut self, mut cmd: Command) -> u32 {
         let child = cmd.spawn().unwrap_or_else(|e| panic!("cannot start {cmd:?}: {e}"));

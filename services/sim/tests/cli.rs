@@ -7,17 +7,13 @@ use cairn_tests::Scope;
 fn a_config_with_an_unknown_key_stops_the_simulator_with_exit_2_and_the_key_named() {
     let scope = Scope::new("sim-cli-key");
     let config = scope.write("sim.toml", "[physics]\nsubstepz = 2\n");
-    let out = scope.command(env!("CARGO_BIN_EXE_cairn-sim")).arg("--config").arg(&config).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = scope.run_refused(scope.command(env!("CARGO_BIN_EXE_cairn-sim")).arg("--config").arg(&config));
     assert!(stderr.contains("key `physics.substepz`: unknown field `substepz`"), "{stderr}");
 }
 
 #[test]
 fn an_unknown_course_stops_the_simulator_with_exit_2_and_the_course_named() {
     let scope = Scope::new("sim-cli-course");
-    let out = scope.command(env!("CARGO_BIN_EXE_cairn-sim")).args(["--course", "no-such-course"]).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = scope.run_refused(scope.command(env!("CARGO_BIN_EXE_cairn-sim")).args(["--course", "no-such-course"]));
     assert!(stderr.contains("`no-such-course` is neither a course file nor one of the named courses"), "{stderr}");
 }
