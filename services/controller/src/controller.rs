@@ -38,6 +38,7 @@ use crate::contact_detection::ContactDetector;
 use crate::dcm_planner::DcmPlanner;
 use crate::estimator::{Estimator, EstimatorInput, EstimatorState};
 use crate::gait_schedule::{plan_steps, GaitSchedule};
+use crate::heading::{Heading, HeadingReference};
 use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpCreateError, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
 use crate::joint_impedance::{joint_impedance_command, JointCommand};
 use crate::kinematics::RobotKinematics;
@@ -83,6 +84,23 @@ pub enum PlanSetError {
     /// The steps do not form a walk (the contact sequence's check, naming the step).
     #[error("footstep plan refused: {0}")]
     Sequence(#[from] ContactSequenceError),
+}
+
+/// Why [`Controller::place_on_map`] refused a position fix (the estimate is unchanged).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PlaceOnMapError {
+    /// A value is not finite or lies outside the world's range.
+    #[error("position fix refused: base {base_xy_m:?} m, feet height {feet_height_m} m must be finite and within +-{} m", shared_types::MAX_WORLD_COORD_M)]
+    OutOfRange {
+        /// The base position given.
+        base_xy_m: [f64; 2],
+        /// The feet height given.
+        feet_height_m: f64,
+    },
+    /// The robot is walking (a leg swings or a plan runs): moving the estimate under a plan
+    /// would move the plan's footholds relative to the feet.
+    #[error("position fix refused: the robot is walking; fix its position while it stands")]
+    Walking,
 }
 
 /// One tick's measurements.
@@ -161,7 +179,9 @@ pub struct Controller {
     dcm_planner: DcmPlanner,
     schedule: GaitSchedule,
     balance_start_s: f64,
-    heading_rad: f64,
+    /// The body yaw when balance started, until the first estimate starts the yaw reference.
+    start_yaw_rad: f64,
+    heading: Heading,
     kinematics: RobotKinematics,
     /// The kinematics buffers of the tick, lent to the kinematics and the estimator in turn.
     data: Data,
@@ -278,7 +298,8 @@ impl Controller {
             dcm_planner: DcmPlanner::default(),
             schedule: GaitSchedule::default(),
             balance_start_s: 0.0,
-            heading_rad: 0.0,
+            start_yaw_rad: 0.0,
+            heading: Heading::default(),
             counters: ControllerCounters::default(),
             impedance_ticks: 0,
             config,
@@ -334,6 +355,24 @@ impl Controller {
             self.schedule.start(now_s);
         }
         after
+    }
+
+    /// Places the robot on a map: the estimate moves (without motion) so that the base is over
+    /// world `base_xy_m` and the stance feet's mean height is `feet_height_m`, as a localiser's
+    /// fix would; then plans made on that map's terrain and the estimate share one frame. While
+    /// standing the estimate moves at once; before balance (damp, stand-up) the next estimate
+    /// starts there. Refused while walking.
+    pub fn place_on_map(&mut self, base_xy_m: [f64; 2], feet_height_m: f64) -> Result<(), PlaceOnMapError> {
+        let finite = |v: f64| v.is_finite() && v.abs() <= shared_types::MAX_WORLD_COORD_M;
+        if !(base_xy_m.iter().all(|&v| finite(v)) && finite(feet_height_m)) {
+            return Err(PlaceOnMapError::OutOfRange { base_xy_m, feet_height_m });
+        }
+        if self.modes.mode() == Mode::Walk || self.schedule.swinging().iter().any(|&s| s) {
+            return Err(PlaceOnMapError::Walking);
+        }
+        let delta = self.estimator.place(base_xy_m, feet_height_m);
+        self.heading.shift(&delta.xy());
+        Ok(())
     }
 
     /// Makes `plan` the active plan (replacing the previous one at once: legs in swing keep
@@ -420,7 +459,8 @@ impl Controller {
         }
         self.schedule.reset();
         self.balance_start_s = now_s;
-        self.heading_rad = yaw_of(&quaternion_xyzw(imu.orientation_world_xyzw));
+        self.start_yaw_rad = yaw_of(&quaternion_xyzw(imu.orientation_world_xyzw));
+        self.heading = Heading::default();
     }
 
     fn damp_command(&self, c: &mut JointCommandSample) {
@@ -479,10 +519,14 @@ impl Controller {
         let Ok(est) = self.estimator.update(&self.model, &mut self.data, &self.config.estimator, dt, &est_in) else { return false };
         self.kinematics.set_from_estimate(&est, &self.q_joints, &self.qd_joints);
         self.counters.touchdowns += self.schedule.land_and_lift(now_s, dt, walking, &events.touchdowns, &contacts, &est.foot_position_world_m);
+        if !self.heading.started() {
+            self.heading.reset(self.start_yaw_rad, &est.foot_position_world_m);
+        }
+        let heading = self.heading.update(self.schedule.legs(), now_s, dt);
         // CoM, DCM and the DCM plan from now.
         let Ok((com, vcom)) = self.kinematics.center_of_mass(&self.model, &mut self.data) else { return false };
         let omega = self.config.dcm.omega();
-        let (reference, replan_error) = self.dcm_planner.plan(&self.config, &self.schedule, now_s, dt, self.heading_rad, &est.foot_position_world_m);
+        let (reference, replan_error) = self.dcm_planner.plan(&self.config, &self.schedule, now_s, dt, heading.yaw_rad, &est.foot_position_world_m);
         self.counters.plan_errors += u64::from(replan_error.is_some());
         let dcm = DcmState { omega, dcm_world: com + vcom / omega, reference };
         let m = self.momentum(&com, &vcom, &dcm, support_height_m(&contacts, &est.foot_position_world_m));
@@ -490,13 +534,13 @@ impl Controller {
         if self.config.balance.step_adjustment && self.schedule.allows_adjustment() {
             let mut adjusted_any = false;
             for sw in self.schedule.legs_mut().iter_mut().filter_map(|l| l.swing.as_mut()) {
-                adjusted_any |= adjust_step(&self.config.step_adjustment, sw, &dcm, self.heading_rad, now_s, dt);
+                adjusted_any |= adjust_step(&self.config.step_adjustment, sw, &dcm, heading.yaw_rad, now_s, dt);
             }
             self.counters.step_adjustments += u64::from(adjusted_any);
         }
         track_swings(&self.config.swing, self.schedule.legs_mut(), now_s, dt);
         // Whole-body QP, leaky integration and the joint command.
-        self.solve_qp(&qp_feet(self.schedule.legs(), &contacts, &est.foot_position_world_m), m.linear_momentum_rate_world_n);
+        self.solve_qp(&qp_feet(self.schedule.legs(), &contacts, &est.foot_position_world_m), m.linear_momentum_rate_world_n, &heading);
         if self.leaky.step(&self.config.leaky_integration, dt, &self.q_joints, &self.qdd_joints).is_err() {
             self.counters.integration_errors += 1;
         }
@@ -528,19 +572,19 @@ impl Controller {
         momentum_rate(&self.config.momentum, &input)
     }
 
-    /// The whole-body QP at the kinematics' `q`, `v` with the foot tasks `feet` and the desired
-    /// linear momentum rate: its torques become the feed-forward and its joint accelerations
-    /// leaky integration's input. When it fails, the last torques are held and the integration
+    /// The whole-body QP at the kinematics' `q`, `v` with the foot tasks `feet`, the desired
+    /// linear momentum rate and the body level at the `heading` yaw: its torques become the
+    /// feed-forward and its joint accelerations leaky integration's input. When it fails, the last torques are held and the integration
     /// stops.
-    fn solve_qp(&mut self, feet: &[FootInput; LEGS], linear_momentum_rate_world_n: Vector3<f64>) {
+    fn solve_qp(&mut self, feet: &[FootInput; LEGS], linear_momentum_rate_world_n: Vector3<f64>, heading: &HeadingReference) {
         let qp_in = InverseDynamicsQpInput {
             q: self.kinematics.q(),
             v: self.kinematics.v(),
             feet,
             linear_momentum_rate_world_n,
             body_orientation: BodyOrientationTarget {
-                world_R_base: UnitQuaternion::from_euler_angles(0.0, 0.0, self.heading_rad),
-                angular_velocity_world: Vector3::zeros(),
+                world_R_base: UnitQuaternion::from_euler_angles(0.0, 0.0, heading.yaw_rad),
+                angular_velocity_world: Vector3::new(0.0, 0.0, heading.yaw_rate_rad_s),
                 angular_acceleration_world: Vector3::zeros(),
             },
             privileged_joint_positions_rad: &self.stance[..self.n],
@@ -628,5 +672,13 @@ mod tests {
         let overlap = c.set_plan(&plan(0, 0.3), None, 0);
         assert!(matches!(overlap, Err(PlanSetError::Sequence(ContactSequenceError::Overlap { index: 1, leg: 0, .. }))), "{overlap:?}");
         assert_eq!(overlap.map_err(|e| e.to_string()), Err("footstep plan refused: step 1 lifts leg 0 off at 0.3 s, before its previous step lands at 0.4 s".to_string()));
+    }
+
+    #[test]
+    fn a_position_fix_is_refused_when_not_finite_and_taken_before_balance() {
+        let mut c = controller();
+        assert!(matches!(c.place_on_map([f64::NAN, 0.0], 0.0), Err(PlaceOnMapError::OutOfRange { .. })));
+        assert!(matches!(c.place_on_map([0.0, 0.0], 1e9), Err(PlaceOnMapError::OutOfRange { .. })));
+        assert_eq!(c.place_on_map([1.0, 2.0], 0.0), Ok(()));
     }
 }

@@ -59,11 +59,18 @@ pub struct EstimatorConfig {
     /// Least weight a stance foot's velocity gets, in newtons of load, N. Cairn: 1: feet that
     /// bear nothing still count, equally, when none bears anything.
     pub velocity_load_floor_n: f64,
+    /// Where the world frame puts the robot when the estimator first starts: the base's x and
+    /// y, and the mean height of the stance feet (their frames: the lowest point of each foot),
+    /// world, m. Default `[0, 0, 0]`: the base over the origin, the feet on the plane z = 0 (a
+    /// robot with no map). A launch on a known course or map sets the robot's place on it, so
+    /// the plans made on that terrain, the simulator's course and the estimate share one frame.
+    /// The world yaw is the IMU's.
+    pub start_position_world_m: [f64; 3],
 }
 
 impl Default for EstimatorConfig {
     fn default() -> Self {
-        Self { velocity_time_constant_s: 0.02, position_time_constant_s: 0.1, gravity_m_s2: 9.81, anchor_settle_s: 0.05, plan_height_weight: 1.0, velocity_load_floor_n: 1.0 }
+        Self { velocity_time_constant_s: 0.02, position_time_constant_s: 0.1, gravity_m_s2: 9.81, anchor_settle_s: 0.05, plan_height_weight: 1.0, velocity_load_floor_n: 1.0, start_position_world_m: [0.0; 3] }
     }
 }
 
@@ -144,6 +151,9 @@ pub struct Estimator {
     q: Vec<f64>,
     v: Vec<f64>,
     state: Option<EstimatorState>,
+    /// Where a restarted estimate begins: the base x, y and the feet's mean height of the last
+    /// estimate before [`Estimator::reset`] (none before the first estimate: the config's start).
+    resume_world_m: Option<Vector3<f64>>,
     anchors: [Option<Vector3<f64>>; LEGS],
     /// Time each anchor has held, s.
     anchor_age_s: [f64; LEGS],
@@ -152,14 +162,41 @@ pub struct Estimator {
 impl Estimator {
     /// An estimator for `model` with the foot frames `foot_frames` (by quadrant).
     pub fn new(model: &Model, foot_frames: [usize; LEGS]) -> Self {
-        Self { feet: foot_frames, q: vec![0.0; model.nq], v: vec![0.0; model.nv], state: None, anchors: [None; LEGS], anchor_age_s: [0.0; LEGS] }
+        Self { feet: foot_frames, q: vec![0.0; model.nq], v: vec![0.0; model.nv], state: None, resume_world_m: None, anchors: [None; LEGS], anchor_age_s: [0.0; LEGS] }
     }
 
     /// Forgets the estimate and the stance anchors: the next update starts afresh with the
-    /// stance feet on the plane z = 0 under the base (as a new estimator would).
+    /// base where the last estimate had it and the stance feet at the last estimate's mean foot
+    /// height (the robot sat down and stands up where it was); before any estimate, at
+    /// `start_position_world_m`.
     pub fn reset(&mut self) {
+        if let Some(s) = &self.state {
+            let feet_z = s.foot_position_world_m.iter().map(|f| f.z).sum::<f64>() / LEGS as f64;
+            self.resume_world_m = Some(Vector3::new(s.base_position_world_m.x, s.base_position_world_m.y, feet_z));
+        }
         self.state = None;
         self.anchors = [None; LEGS];
+    }
+
+    /// Places the estimate on a map without motion: the base over world `base_xy_m` and the
+    /// stance feet's mean height at `feet_height_m`, moving the base, the feet and their anchors
+    /// together; returns how far the estimate moved. Before any estimate (or after a reset), the
+    /// next estimate starts there instead, and nothing moved yet.
+    pub fn place(&mut self, base_xy_m: [f64; 2], feet_height_m: f64) -> Vector3<f64> {
+        let Some(s) = &mut self.state else {
+            self.resume_world_m = Some(Vector3::new(base_xy_m[0], base_xy_m[1], feet_height_m));
+            return Vector3::zeros();
+        };
+        let feet_z = s.foot_position_world_m.iter().map(|f| f.z).sum::<f64>() / LEGS as f64;
+        let delta = Vector3::new(base_xy_m[0] - s.base_position_world_m.x, base_xy_m[1] - s.base_position_world_m.y, feet_height_m - feet_z);
+        s.base_position_world_m += delta;
+        for f in &mut s.foot_position_world_m {
+            *f += delta;
+        }
+        for a in self.anchors.iter_mut().flatten() {
+            *a += delta;
+        }
+        delta
     }
 
     /// The last estimate.
@@ -208,10 +245,11 @@ impl Estimator {
         let mut s = match self.state {
             Some(s) => s,
             None => {
-                // Start with the stance feet on the ground plane z = 0 under the base.
+                // Start with the base over the start position and the stance feet at its height.
                 let depth = if stance > 0 { (0..LEGS).filter(|&l| i.contact[l]).map(|l| r[l].z).sum::<f64>() / stance as f64 } else { 0.0 };
+                let start = self.resume_world_m.unwrap_or_else(|| Vector3::from(config.start_position_world_m));
                 EstimatorState {
-                    base_position_world_m: Vector3::new(0.0, 0.0, -depth),
+                    base_position_world_m: Vector3::new(start.x, start.y, start.z - depth),
                     base_orientation_world: orientation,
                     base_velocity_world_m_s: Vector3::zeros(),
                     base_angular_velocity_body_rad_s: i.angular_velocity_body_rad_s,
@@ -413,5 +451,54 @@ mod tests {
         let short = &q[..3];
         let i = input(short, short, Vector3::zeros());
         assert!(matches!(e.update(&robot.model, &mut data, &EstimatorConfig::default(), 0.001, &i), Err(EstimatorUpdateError::Model(_))));
+    }
+
+    /// Runs `ticks` standing updates of `e` and returns the last estimate.
+    fn stand(e: &mut Estimator, robot: &Robot, q: &[f64], cfg: &EstimatorConfig, ticks: usize) -> EstimatorState {
+        let qd = vec![0.0; q.len()];
+        let mut data = Data::new(&robot.model);
+        let mut s = None;
+        for _ in 0..ticks {
+            s = Some(e.update(&robot.model, &mut data, cfg, 0.001, &input(q, &qd, Vector3::new(0.0, 0.0, 9.81))).unwrap());
+        }
+        s.unwrap()
+    }
+
+    fn mean_foot_z(s: &EstimatorState) -> f64 {
+        s.foot_position_world_m.iter().map(|f| f.z).sum::<f64>() / LEGS as f64
+    }
+
+    #[test]
+    fn the_estimate_starts_at_the_configured_start_position() {
+        let (robot, q) = llama();
+        let cfg = EstimatorConfig { start_position_world_m: [2.0, -1.0, 0.3], ..EstimatorConfig::default() };
+        let s = stand(&mut Estimator::new(&robot.model, feet(&robot)), &robot, &q, &cfg, 10);
+        assert!((s.base_position_world_m.xy() - nalgebra::Vector2::new(2.0, -1.0)).norm() < 1e-9, "{}", s.base_position_world_m);
+        assert!((mean_foot_z(&s) - 0.3).abs() < 1e-9, "{}", mean_foot_z(&s));
+    }
+
+    #[test]
+    fn a_map_fix_moves_base_feet_and_anchors_together_and_survives_a_reset() {
+        let (robot, q) = llama();
+        let cfg = EstimatorConfig::default();
+        let mut e = Estimator::new(&robot.model, feet(&robot));
+        let before = stand(&mut e, &robot, &q, &cfg, 10);
+        let moved = e.place([1.0, 2.0], 0.5);
+        assert!((moved - (Vector3::new(1.0, 2.0, 0.5) - Vector3::new(before.base_position_world_m.x, before.base_position_world_m.y, mean_foot_z(&before)))).norm() < 1e-12);
+        let after = stand(&mut e, &robot, &q, &cfg, 500);
+        assert!((after.base_position_world_m - (before.base_position_world_m + moved)).norm() < 1e-6, "the anchors moved too: the estimate stays put");
+        e.reset();
+        let restarted = stand(&mut e, &robot, &q, &cfg, 10);
+        assert!((restarted.base_position_world_m.xy() - after.base_position_world_m.xy()).norm() < 1e-6, "a reset resumes where the estimate was");
+        assert!((mean_foot_z(&restarted) - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_fix_before_the_first_estimate_is_where_it_starts() {
+        let (robot, q) = llama();
+        let mut e = Estimator::new(&robot.model, feet(&robot));
+        assert_eq!(e.place([-3.0, 0.5], 0.1), Vector3::zeros());
+        let s = stand(&mut e, &robot, &q, &EstimatorConfig::default(), 10);
+        assert!((s.base_position_world_m.xy() - nalgebra::Vector2::new(-3.0, 0.5)).norm() < 1e-9 && (mean_foot_z(&s) - 0.1).abs() < 1e-9);
     }
 }

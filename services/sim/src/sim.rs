@@ -242,6 +242,13 @@ impl Sim {
         self.bus.stats
     }
 
+    /// The course's surface under world (x, y), from 100 m up: its height, m, and upward unit
+    /// normal, world; `None` over the void. For tests and tools that place footholds on the
+    /// true terrain (a planner sees the terrain only through perception).
+    pub fn terrain_at(&self, x: f64, y: f64) -> Option<(f64, [f64; 3])> {
+        world::terrain_surface(&self.world, x, y, 100.0).map(|(h, n)| (h, [n.x, n.y, n.z]))
+    }
+
     /// The config the simulator runs with.
     pub fn config(&self) -> &SimConfig {
         &self.config

@@ -163,6 +163,14 @@ pub fn terrain_height(world: &PhysicsWorld, x: f64, y: f64, from_z: f64) -> Opti
     world.cast_ray(&ray, 1.0e3, true, terrain_only()).map(|(_, t)| from_z - t)
 }
 
+/// The topmost terrain surface under (x, y): its height and its upward unit normal there, cast
+/// from `from_z` down; `None` over the void.
+pub fn terrain_surface(world: &PhysicsWorld, x: f64, y: f64, from_z: f64) -> Option<(f64, Vector)> {
+    let ray = Ray::new(Vector::new(x, y, from_z), Vector::new(0.0, 0.0, -1.0));
+    let query = world.query_pipeline_with_filter(terrain_only());
+    query.cast_ray_and_get_normal(&ray, 1.0e3, true).map(|(_, hit)| (from_z - hit.time_of_impact, if hit.normal.z < 0.0 { -hit.normal } else { hit.normal }))
+}
+
 /// Applies torque `tau` about a revolute joint whose axis is `axis_child` in the child's frame:
 /// `+tau axis` on the child and `-tau axis` on the parent (none for a fixed parent), which the
 /// multibody projects onto exactly `tau` on the joint's coordinate and nothing else.
