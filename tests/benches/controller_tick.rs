@@ -1,20 +1,18 @@
 //! The whole controller tick (issue 6, acceptance 5) on the states of a real closed-loop run:
 //! stand-up, standing, then trotting at 0.45 m/s, with the simulator and the driver's core in
-//! lockstep (`tests/common/closed_loop.rs`). Criterion times only `Controller::tick` (through
+//! lockstep (`cairn_lockstep::closed_loop`). Criterion times only `Controller::tick` (through
 //! `iter_custom`: each sample advances the loop and sums the ticks' wall time), and the run's
 //! own per-tick record gives the median and p99 of each phase. Run once with each QP solver
 //! (`inverse_dynamics_qp.solver`), on the same trot.
 //!
 //! `cargo bench -p cairn-tests --bench controller_tick`
 
-#[path = "../tests/common/mod.rs"]
-mod common;
 
 use std::time::Duration;
 
 use cairn_controller::inverse_dynamics_qp::QpSolver;
-use common::closed_loop::{controller_config, seed};
-use common::trot::{step_streaming, trotting_loop};
+use cairn_lockstep::closed_loop::{controller_config, seed};
+use cairn_lockstep::trot::{step_streaming, trotting_loop};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn percentiles(ns: &[u64]) -> (f64, f64, f64) {

@@ -1,5 +1,5 @@
 //! QP solve time of both solvers on the same recorded problems (issue 6, acceptance 5): every
-//! tick's whole-body QP over 5 s of the 0.45 m/s trot of `tests/common/trot.rs` (the controller
+//! tick's whole-body QP over 5 s of the 0.45 m/s trot of `cairn_lockstep::trot` (the controller
 //! running the dense solver, so that each copy carries the working set that tick started from),
 //! then, on those copies:
 //! - clarabel set up afresh for every problem (issue 6's reference path), at the controller's
@@ -16,14 +16,12 @@
 //!
 //! `cargo bench -p cairn-tests --bench qp_recorded`
 
-#[path = "../tests/common/mod.rs"]
-mod common;
 
 use std::time::{Duration, Instant};
 
 use cairn_controller::dense_qp::{BoundState, DenseQp, RecordedQp};
 use cairn_controller::inverse_dynamics_qp::{ClarabelSolvers, InverseDynamicsQpConfig, QpSolver};
-use common::closed_loop::{controller_config, seed};
+use cairn_lockstep::closed_loop::{controller_config, seed};
 use criterion::{black_box, Criterion};
 
 const ROUNDS: usize = 5;
@@ -75,7 +73,7 @@ fn main() {
     let mut config = controller_config();
     config.inverse_dynamics_qp.solver = QpSolver::DenseActiveSet;
     let qp_config = config.inverse_dynamics_qp.clone();
-    let trot = common::trot::record_trot(config, seed(), 5.0);
+    let trot = cairn_lockstep::trot::record_trot(config, seed(), 5.0);
     let problems = trot.problems;
     let n_max = problems.iter().map(|p| p.n()).max().unwrap_or(0);
     let m_max = problems.iter().map(|p| p.n_eq()).max().unwrap_or(0);

@@ -7,16 +7,15 @@
 //! to it (`InverseDynamicsQp::dense_fallbacks` counts those ticks); every other tick must
 //! allocate nothing.
 
-mod common;
 
 use cairn_controller::controller::{Controller, ControllerInput, ControllerOutput};
 use cairn_controller::inverse_dynamics_qp::QpSolver;
 use cairn_controller::modes::Mode;
 use cairn_sim::course::Course;
 use cairn_alloc_counter::{allocations_in, CountingAllocator};
-use common::closed_loop::{controller_config, llama, sim_config, ClosedLoop, RecordedInput};
-use common::gait::squares_around;
-use common::trot::{start_trot, step_streaming, trotting_loop};
+use cairn_lockstep::closed_loop::{controller_config, llama, sim_config, ClosedLoop, RecordedInput};
+use cairn_lockstep::gait::squares_around;
+use cairn_lockstep::trot::{start_trot, step_streaming, trotting_loop};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;

@@ -3,7 +3,7 @@
 //! a stated tolerance").
 //!
 //! The controller runs with `solver = "dense_active_set"`; every tick's QP over 4 s from the walk
-//! request (0.5 s of standing, then the 0.45 m/s trot of `common/trot.rs`) is copied. Each copy
+//! request (0.5 s of standing, then the 0.45 m/s trot of `cairn_lockstep::trot`) is copied. Each copy
 //! is solved again with clarabel set up afresh at 1e-9 (iterative refinement on) and with the
 //! dense solver, from the working set the controller started from on that tick (which repeats
 //! the tick's solve) and cold.
@@ -25,12 +25,11 @@
 //! dense optimum has at its bound, 0), P-distance within the excess everywhere; the dense
 //! solver's KKT residuals below 2.6e-9 (N, on rows of size up to 1e3).
 
-mod common;
 
 use cairn_controller::dense_qp::{BoundState, DenseQp, RecordedQp, RecordedQpSolution};
 use cairn_controller::inverse_dynamics_qp::{ClarabelSolvers, QpSolver};
-use common::closed_loop::{controller_config, seed};
-use common::trot::record_trot;
+use cairn_lockstep::closed_loop::{controller_config, seed};
+use cairn_lockstep::trot::record_trot;
 
 /// How a dense solution compares with a clarabel one.
 struct Agreement {

@@ -15,7 +15,7 @@ use std::path::PathBuf;
 
 use cairn_bus_protocol::mit::MitSpecial;
 use cairn_controller::config::ControllerConfig;
-use cairn_controller::controller::{Controller, ControllerInput, ControllerOutput};
+use cairn_controller::controller::{Controller, ControllerInput, ControllerOutput, PlaceOnMapError};
 use cairn_motor_driver::config::DriverSetup;
 use cairn_motor_driver::core::{Driver, DriverInput, DriverOutput};
 use cairn_motor_driver::bus::Frames;
@@ -24,11 +24,12 @@ use cairn_sim::config::SimConfig;
 use cairn_sim::course::Course;
 use cairn_sim::sim::{Sim, SimOutput};
 use cairn_alloc_counter::allocations_in;
+use crate::gait::{GaitPlan, Ground};
 use shared_types::{FootstepPlan, GroundTruth, Imu, JointCommand, JointState, OperatorModeKind, PlanarRegions};
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// LLAMA, as every process loads it.
@@ -179,6 +180,22 @@ impl ClosedLoop {
         }
     }
 
+    /// Places the standing robot on the course's map, as a localiser would: the controller's
+    /// estimate moves so that its base is over the true base and its feet at the mean terrain
+    /// height under the true feet; from then on the course's frame is the controller's.
+    pub fn place_on_course(&mut self) -> Result<(), PlaceOnMapError> {
+        let t = *self.truth();
+        let ground = t.foot_pos_world_m.iter().map(|f| self.sim.terrain_at(f[0], f[1]).map_or(0.0, |(h, _)| h)).sum::<f64>() / 4.0;
+        self.controller.place_on_map([t.world_pose_base.position_m[0], t.world_pose_base.position_m[1]], ground)
+    }
+
+    /// The window of `plan` from now (`plan_id` its id), its footholds on the course's terrain
+    /// when `on_terrain`.
+    pub fn plan_window(&self, plan: &GaitPlan, plan_id: u64, on_terrain: bool) -> FootstepPlan {
+        let ground = |x: f64, y: f64| self.sim.terrain_at(x, y);
+        plan.window(plan_id, self.now_s(), on_terrain.then_some(&ground as Ground))
+    }
+
     /// Hands the controller a plan now, with [`ClosedLoop::regions`].
     pub fn send_plan(&mut self, plan: &FootstepPlan) {
         let now = self.now_ns();
@@ -214,15 +231,16 @@ impl ClosedLoop {
         self.fell |= self.down_now();
     }
 
-    /// The robot is down now (ground truth on flat ground): base below 0.3 m, tilted more
-    /// than 0.6 rad, or a part other than a foot touching the ground.
+    /// The robot is down now (ground truth): base less than 0.3 m over the terrain under it,
+    /// tilted more than 0.6 rad, or a part other than a foot touching the terrain.
     pub fn down_now(&self) -> bool {
         let t = self.truth();
-        let [x, y, _, w] = t.world_pose_base.orientation_xyzw;
+        let [x, y, _] = t.world_pose_base.position_m;
+        let [qx, qy, _, _] = t.world_pose_base.orientation_xyzw;
         // The base z axis's world z component: 1 - 2 (x^2 + y^2) for a unit quaternion.
-        let up_z = 1.0 - 2.0 * (x * x + y * y);
-        let _ = w;
-        t.world_pose_base.position_m[2] < 0.3 || up_z < 0.6f64.cos() || t.body_contact != 0
+        let up_z = 1.0 - 2.0 * (qx * qx + qy * qy);
+        let ground_m = self.sim.terrain_at(x, y).map_or(0.0, |(h, _)| h);
+        t.world_pose_base.position_m[2] - ground_m < 0.3 || up_z < 0.6f64.cos() || t.body_contact != 0
     }
 
     /// Starts watching for a fall (the simulator's own flag latches through stand-up).

@@ -1,6 +1,6 @@
 //! The trot of the benches and of the QP solver test: stand-up, standing, then a 0.45 m/s trot
 //! (cycle 0.8 s, swing 0.35 s, 2 s speed ramp) streamed as plan windows once a second, as in
-//! `controller_closed_loop.rs`; and that trot's whole-body QPs copied tick by tick
+//! the closed-loop tests; and that trot's whole-body QPs copied tick by tick
 //! (`InverseDynamicsQp::last_problem`), so the test and the bench see the same problems.
 
 use cairn_controller::config::ControllerConfig;
@@ -8,8 +8,8 @@ use cairn_controller::dense_qp::RecordedQp;
 use cairn_sim::course::Course;
 use shared_types::OperatorModeKind;
 
-use super::closed_loop::{sim_config, ClosedLoop};
-use super::gait::{Gait, GaitPlan};
+use crate::closed_loop::{sim_config, ClosedLoop};
+use crate::gait::{Gait, GaitPlan};
 
 /// A loop that has stood up (0.5 s lying, 4 s stand-up and standing) and been asked to walk an
 /// endless trot starting 0.5 s later; the first plan window is sent.
@@ -27,21 +27,10 @@ pub fn start_trot(l: &mut ClosedLoop, adapt: impl FnOnce(&mut ClosedLoop, &mut G
     l.run_for(4.0, |_| {});
     let est = *l.controller.estimate().expect("standing");
     l.request(OperatorModeKind::Walk);
-    let mut plan = GaitPlan {
-        gait: Gait::Trot,
-        cycle_s: 0.8,
-        swing_s: 0.35,
-        speed_m_s: 0.45,
-        ramp_s: 2.0,
-        start_s: l.now_s() + 0.5,
-        distance_m: 1e3,
-        duration_s: f64::INFINITY,
-        feet_world: est.foot_position_world_m,
-        step_adjustment: true,
-        region_per_leg: false,
-    };
+    let mut plan = GaitPlan::straight(Gait::Trot, 0.8, 0.35, 0.45, l.now_s() + 0.5, est.foot_position_world_m);
+    plan.distance_m = 1e3;
     adapt(l, &mut plan);
-    l.send_plan(&plan.window(1, l.now_s()));
+    l.send_plan(&l.plan_window(&plan, 1, false));
     plan
 }
 
@@ -50,7 +39,7 @@ pub fn step_streaming(l: &mut ClosedLoop, plan: &GaitPlan, id: &mut u64) {
     l.step();
     if l.sim.time_ns().is_multiple_of(1_000_000_000) {
         *id += 1;
-        let w = plan.window(*id, l.now_s());
+        let w = l.plan_window(plan, *id, false);
         l.send_plan(&w);
     }
 }

@@ -41,6 +41,9 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
     /// The simulator's courses: `cairn sim show COURSE` renders one from above.
     Sim(cmd::sim::SimArgs),
+    /// The controller's trials on terrain (slopes, turns, speed, pushes) over seeds, in the
+    /// lockstep loop; exits 1 when a run does not succeed.
+    Trial(cmd::trial::TrialArgs),
     /// Rigid-body dynamics of a URDF at given states, as JSON.
     Dyn(cmd::dyn_cmd::DynArgs),
     /// Print a URDF's tree, masses, limits and validation findings.
@@ -68,6 +71,7 @@ fn main() -> ExitCode {
         Command::Info(a) => cmd::info::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Sim(a) => cmd::sim::run(a),
+        Command::Trial(a) => cmd::trial::run(a),
         Command::Dyn(a) => cmd::dyn_cmd::run(a),
         Command::CheckUrdf(a) => cmd::check_urdf::run(a),
     };
@@ -108,6 +112,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<AnySubscriberOpenError>()
         || cause.is::<PublishError>()
         || cause.is::<cmd::SupervisorSilentError>()
+        || cause.is::<cmd::trial::TrialsFailedError>()
     {
         Some(ExitClass::Runtime)
     } else {

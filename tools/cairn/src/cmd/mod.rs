@@ -11,6 +11,7 @@ pub mod request;
 pub mod sim;
 pub mod status;
 pub mod topics;
+pub mod trial;
 pub mod up;
 
 use anyhow::Context;

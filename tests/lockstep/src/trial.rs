@@ -1,0 +1,191 @@
+//! The named trials of the controller on terrain (issue 13's acceptance): each a course, a
+//! hand-written plan and, for some, a push, walked in the lockstep loop on a seed. `cairn trial`
+//! runs them over seeds and prints their reports; the closed-loop tests run a few of them.
+//!
+//! A trial succeeds when the robot never went down, no part but a foot touched the terrain,
+//! the base ended within [`END_TOLERANCE_M`] of where the plan's body reference ends and its
+//! turn within [`YAW_TOLERANCE_RAD`] of the plan's.
+
+use cairn_sim::course::{Course, CourseLoadError};
+
+use crate::closed_loop::{controller_config, sim_config, ClosedLoop};
+use crate::gait::{Gait, GaitPlan};
+use crate::walk::{stand_up, walk, WalkReport};
+
+/// Largest distance of the base's end from the plan's for a success, m.
+pub const END_TOLERANCE_M: f64 = 0.5;
+
+/// Largest turn error for a success, rad (10 deg).
+pub const YAW_TOLERANCE_RAD: f64 = 0.1745;
+
+/// A push on the base during a trial.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Push {
+    /// When, s after the plan's start.
+    pub at_s: f64,
+    /// Force, world, N.
+    pub force_world_n: [f64; 3],
+    /// For how long, s.
+    pub duration_s: f64,
+}
+
+/// A named trial.
+#[derive(Debug, Clone, Copy)]
+pub struct Trial {
+    /// Its name (`cairn trial NAME`).
+    pub name: &'static str,
+    /// What it walks.
+    pub about: &'static str,
+    course: fn() -> Result<Course, CourseLoadError>,
+    plan: fn() -> GaitPlan,
+    on_terrain: bool,
+    push: Option<Push>,
+}
+
+/// No trial has the name asked for.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("no trial is named `{0}` (`cairn trial --list` lists them)")]
+pub struct TrialLookupError(pub String);
+
+/// Why a trial could not be run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrialRunError {
+    /// Its course did not load.
+    #[error("trial `{name}`: {source}")]
+    Course {
+        /// The trial.
+        name: &'static str,
+        /// Why.
+        source: Box<CourseLoadError>,
+    },
+}
+
+/// What a trial measured on one seed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialOutcome {
+    /// The seed.
+    pub seed: u64,
+    /// The walk's figures.
+    pub report: WalkReport,
+    /// Whether it succeeded (see the module docs).
+    pub success: bool,
+}
+
+/// A straight-line plan shape (the stance and start are filled in when the walk starts).
+fn straight(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64) -> GaitPlan {
+    GaitPlan::straight(gait, cycle_s, swing_s, speed_m_s, 0.0, [nalgebra::Vector3::zeros(); 4])
+}
+
+fn flat() -> Result<Course, CourseLoadError> {
+    Ok(Course::flat(1.0))
+}
+
+/// A ramp of `angle_deg` rising along +x from x = 1.5 m for `length_m`, then a plateau; the
+/// robot starts at `start_x_m` facing `yaw_rad`.
+fn ramp_course(name: &str, angle_deg: f64, length_m: f64, start_x_m: f64, yaw_rad: f64) -> Result<Course, CourseLoadError> {
+    let top = length_m * angle_deg.to_radians().tan();
+    let text = format!(
+        "name = \"{name}\"\nground = {{ height_m = 0.0, friction = 0.8 }}\nstart = {{ xy_m = [{start_x_m}, 0.0], yaw_rad = {yaw_rad} }}\ngoal = {{ xy_m = [0.0, 0.0] }}\n\
+         [[ramps]]\nbottom_center_m = [1.5, 0.0, 0.0]\nlength_m = {length_m}\nwidth_m = 3.0\nangle_deg = {angle_deg}\n\
+         [[boxes]]\ncenter_m = [{}, 0.0, {}]\nsize_m = [4.0, 3.0, {top}]\n",
+        1.5 + length_m + 2.0,
+        0.5 * top
+    );
+    Course::from_toml_str(&text, name)
+}
+
+fn slope8_up() -> Result<Course, CourseLoadError> {
+    ramp_course("slope8-up", 8.0, 5.0, 0.9, 0.0)
+}
+
+fn slope8_down() -> Result<Course, CourseLoadError> {
+    ramp_course("slope8-down", 8.0, 5.0, 7.1, std::f64::consts::PI)
+}
+
+fn slope15_up() -> Result<Course, CourseLoadError> {
+    ramp_course("slope15-up", 15.0, 4.0, 0.9, 0.0)
+}
+
+const fn lateral(force_n: f64) -> Option<Push> {
+    Some(Push { at_s: 3.0, force_world_n: [0.0, force_n, 0.0], duration_s: 0.1 })
+}
+
+const fn forward(force_n: f64) -> Option<Push> {
+    Some(Push { at_s: 3.0, force_world_n: [force_n, 0.0, 0.0], duration_s: 0.1 })
+}
+
+/// Every trial, by name.
+pub const TRIALS: &[Trial] = &[
+    Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", course: flat, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0), on_terrain: false, push: None },
+    Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", course: slope8_up, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", course: slope8_down, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", course: slope8_up, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope8-down-0.5", about: "trot blind 3 m down an 8 deg slope at 0.5 m/s", course: slope8_down, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope15-amble-up", about: "amble 3 m up a 15 deg slope at 0.15 m/s", course: slope15_up, plan: || with_distance(straight(Gait::Amble, 1.2, 0.3, 0.15), 3.0), on_terrain: true, push: None },
+    Trial { name: "turn-90-in-place", about: "trot in place turning 90 deg left at 0.3 rad/s", course: flat, plan: turn_in_place, on_terrain: false, push: None },
+    Trial { name: "circle-2m-0.3", about: "trot a full 2 m-radius circle to the left at 0.3 m/s", course: flat, plan: circle, on_terrain: false, push: None },
+    Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", course: flat, plan: in_place, on_terrain: false, push: lateral(450.0) },
+    Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", course: flat, plan: pushed_trot, on_terrain: false, push: lateral(450.0) },
+    Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", course: flat, plan: pushed_trot, on_terrain: false, push: forward(600.0) },
+    Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", course: flat, plan: pushed_trot, on_terrain: false, push: forward(-600.0) },
+];
+
+fn with_distance(mut p: GaitPlan, distance_m: f64) -> GaitPlan {
+    p.distance_m = distance_m;
+    p
+}
+
+fn in_place() -> GaitPlan {
+    let mut p = straight(Gait::Trot, 0.8, 0.35, 0.0);
+    p.duration_s = 8.0;
+    p
+}
+
+fn pushed_trot() -> GaitPlan {
+    let mut p = straight(Gait::Trot, 0.8, 0.35, 0.45);
+    p.duration_s = 8.0;
+    p
+}
+
+fn turn_in_place() -> GaitPlan {
+    let mut p = straight(Gait::Trot, 0.8, 0.35, 0.0);
+    p.distance_m = 0.0;
+    p.yaw_rate_rad_s = 0.3;
+    p.turn_rad = std::f64::consts::FRAC_PI_2;
+    p
+}
+
+fn circle() -> GaitPlan {
+    let radius_m = 2.0;
+    let mut p = straight(Gait::Trot, 0.8, 0.35, 0.3);
+    p.curvature_1_m = 1.0 / radius_m;
+    p.distance_m = std::f64::consts::TAU * radius_m;
+    p
+}
+
+/// The trial named `name`.
+pub fn trial(name: &str) -> Result<&'static Trial, TrialLookupError> {
+    TRIALS.iter().find(|t| t.name == name).ok_or_else(|| TrialLookupError(name.to_string()))
+}
+
+impl Trial {
+    /// Runs the trial on `seed` with the shipped controller config.
+    pub fn run(&self, seed: u64) -> Result<TrialOutcome, TrialRunError> {
+        let course = (self.course)().map_err(|source| TrialRunError::Course { name: self.name, source: Box::new(source) })?;
+        let mut l = ClosedLoop::new(&course, sim_config(seed), controller_config());
+        stand_up(&mut l);
+        l.run_for(1.5, |_| {});
+        let mut plan = (self.plan)();
+        // Plans walk the way the robot starts facing.
+        plan.heading_rad = course.start.yaw_rad;
+        let push = self.push;
+        let (_, report) = walk(&mut l, plan, self.on_terrain, |l, t| {
+            if let Some(p) = push.filter(|p| (t - p.at_s).abs() < 0.0005) {
+                // A push the simulator refuses is a trial bug, not a robot failure.
+                l.sim.push_base(p.force_world_n, p.duration_s).expect("the trial's push is valid");
+            }
+        });
+        let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD;
+        Ok(TrialOutcome { seed, report, success })
+    }
+}

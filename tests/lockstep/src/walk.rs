@@ -1,0 +1,203 @@
+//! A walk in the closed loop, measured: stand up, stream a hand-written plan as windows once a
+//! second, and report what ground truth and the controller's status show (distance, turn, DCM
+//! error, touchdown timing, QP failures, contacts of parts other than feet, falls).
+//!
+//! `CAIRN_TRACE_WALK=1` prints the base, DCM error, contacts, touchdown errors and QP status
+//! every 0.1 s of a walk (for finding out why one fails).
+
+use nalgebra::{UnitQuaternion, Vector3};
+use shared_types::OperatorModeKind;
+
+use crate::closed_loop::ClosedLoop;
+use crate::gait::GaitPlan;
+
+/// Stands up from the simulator's start posture, lets the balance settle (3 s) and places the
+/// robot on the course ([`ClosedLoop::place_on_course`]: the course's frame is the controller's).
+pub fn stand_up(l: &mut ClosedLoop) {
+    l.run_for(0.5, |_| {});
+    l.request(OperatorModeKind::StandUp);
+    // Stand-up (2 s) and the hand-over to whole-body balance.
+    l.run_for(2.5, |_| {});
+    assert_eq!(l.out.status.mode, OperatorModeKind::Stand as u8, "stand-up ends in stand");
+    l.place_on_course().expect("a standing robot can be placed");
+}
+
+/// What a walk measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkReport {
+    /// Whether the robot was down at any time of the walk ([`ClosedLoop::down_now`]).
+    pub fell: bool,
+    /// Straight-line distance the base moved, m (ground truth, x-y).
+    pub distance_m: f64,
+    /// Distance from where the plan's body reference ends to where the base ended, m (x-y).
+    pub end_error_m: f64,
+    /// How far the base turned, rad (ground truth yaw, counting whole turns).
+    pub turned_rad: f64,
+    /// The plan's turn minus the base's, rad.
+    pub yaw_error_rad: f64,
+    /// RMS of the horizontal DCM error (estimate minus reference), m.
+    pub dcm_rms_m: f64,
+    /// Its peak, m.
+    pub dcm_peak_m: f64,
+    /// Touchdowns seen.
+    pub touchdowns: usize,
+    /// Their timing error, mean, s (negative: early).
+    pub touchdown_error_mean_s: f64,
+    /// The largest magnitude of it, s.
+    pub touchdown_error_max_s: f64,
+    /// Ticks whose QP failed during the walk.
+    pub qp_failures: u64,
+    /// Ticks with a part other than a foot touching the terrain.
+    pub body_contact_ticks: u64,
+    /// The controller's tick time, median and p99, us (this machine, this build).
+    pub tick_median_us: f64,
+    /// p99 of it.
+    pub tick_p99_us: f64,
+}
+
+impl std::fmt::Display for WalkReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} distance {:.2} m (end off plan {:.3} m), turned {:.1} deg (off plan {:.1} deg), DCM RMS {:.1} mm peak {:.0} mm, {} touchdowns error mean {:.0} ms max {:.0} ms, {} QP failures, {} body-contact ticks, tick median {:.0} us p99 {:.0} us",
+            if self.fell { "FELL" } else { "ok" },
+            self.distance_m,
+            self.end_error_m,
+            self.turned_rad.to_degrees(),
+            self.yaw_error_rad.to_degrees(),
+            self.dcm_rms_m * 1e3,
+            self.dcm_peak_m * 1e3,
+            self.touchdowns,
+            self.touchdown_error_mean_s * 1e3,
+            self.touchdown_error_max_s * 1e3,
+            self.qp_failures,
+            self.body_contact_ticks,
+            self.tick_median_us,
+            self.tick_p99_us
+        )
+    }
+}
+
+fn yaw_of(orientation_xyzw: [f64; 4]) -> f64 {
+    let [x, y, z, w] = orientation_xyzw;
+    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2
+}
+
+/// Wrapped to (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let d = a.rem_euclid(std::f64::consts::TAU);
+    if d > std::f64::consts::PI {
+        d - std::f64::consts::TAU
+    } else {
+        d
+    }
+}
+
+/// Running sums of a walk's measurements.
+#[derive(Default)]
+struct Tally {
+    sq: f64,
+    n: usize,
+    peak: f64,
+    touchdowns: Vec<f64>,
+    last_td: [f64; 4],
+    turned_rad: f64,
+    last_yaw: f64,
+    body_contact_ticks: u64,
+}
+
+impl Tally {
+    fn add(&mut self, l: &ClosedLoop) {
+        let s = &l.out.status;
+        let e = [(s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0]), (s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1])];
+        let e2 = e[0] * e[0] + e[1] * e[1];
+        self.sq += e2;
+        self.n += 1;
+        self.peak = self.peak.max(e2.sqrt());
+        for (last, &now) in self.last_td.iter_mut().zip(&s.touchdown_error_s) {
+            if now != *last {
+                *last = now;
+                self.touchdowns.push(now);
+            }
+        }
+        let yaw = yaw_of(l.truth().world_pose_base.orientation_xyzw);
+        self.turned_rad += wrap(yaw - self.last_yaw);
+        self.last_yaw = yaw;
+        self.body_contact_ticks += u64::from(l.truth().body_contact != 0);
+    }
+}
+
+fn trace(l: &ClosedLoop, t: f64) {
+    let (gt, s) = (l.truth(), &l.out.status);
+    eprintln!(
+        "t {t:.2} base {:.3?} dcm-err {:.3?} contact {:?} est feet z {:.3?} td {:.3?} qp {}",
+        gt.world_pose_base.position_m,
+        [s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0], s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1]],
+        s.contact,
+        l.out.estimate.foot_pos_world_m.map(|f| f[2]),
+        s.touchdown_error_s,
+        s.qp_status
+    );
+}
+
+/// Walks `plan` from a standing loop: the plan's start is set 0.5 s from now and its stance
+/// to the controller's estimate, its windows are streamed once a second (footholds on the
+/// course's terrain when `on_terrain`) until 2 s after the last step lands. `during` runs
+/// after every period with the time since the plan's start (pushes, probes).
+pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during: impl FnMut(&mut ClosedLoop, f64)) -> (GaitPlan, WalkReport) {
+    let est = *l.controller.estimate().expect("standing");
+    l.request(OperatorModeKind::Walk);
+    plan.start_s = l.now_s() + 0.5;
+    plan.feet_world = est.foot_position_world_m;
+    let t0 = plan.start_s;
+    let end_s = plan.steps(None).last().map_or(t0, |s| s.2) + 2.0;
+    let mut id = 1;
+    l.send_plan(&l.plan_window(&plan, id, on_terrain));
+    let start = Vector3::from(l.truth().world_pose_base.position_m);
+    let failures_before = l.controller.counters().qp_failures;
+    l.watch_for_fall();
+    let tracing = std::env::var_os("CAIRN_TRACE_WALK").is_some();
+    let mut tally = Tally { last_yaw: yaw_of(l.truth().world_pose_base.orientation_xyzw), ..Tally::default() };
+    while l.now_s() < end_s {
+        l.step();
+        if l.sim.time_ns().is_multiple_of(1_000_000_000) {
+            id += 1;
+            let w = l.plan_window(&plan, id, on_terrain);
+            if w.len > 0 {
+                l.send_plan(&w);
+            }
+        }
+        if l.now_s() > t0 {
+            tally.add(l);
+        }
+        let t = l.now_s() - t0;
+        if tracing && l.sim.time_ns().is_multiple_of(100_000_000) {
+            trace(l, t);
+        }
+        during(l, t);
+    }
+    let end = Vector3::from(l.truth().world_pose_base.position_m);
+    let (body_end, yaw_end) = plan.body_at(end_s);
+    // The plan's body reference is the stance centre; the base's start offset from it turns
+    // with the plan.
+    let offset_body = nalgebra::Rotation2::new(-plan.heading_rad) * (start.xy() - plan.body_at(t0).0);
+    let (median, p99) = l.tick_percentiles_us();
+    let td = &tally.touchdowns;
+    let report = WalkReport {
+        fell: l.fell(),
+        distance_m: (end - start).xy().norm(),
+        end_error_m: (end.xy() - (body_end + nalgebra::Rotation2::new(yaw_end) * offset_body)).norm(),
+        turned_rad: tally.turned_rad,
+        yaw_error_rad: (yaw_end - plan.heading_rad) - tally.turned_rad,
+        dcm_rms_m: (tally.sq / tally.n.max(1) as f64).sqrt(),
+        dcm_peak_m: tally.peak,
+        touchdowns: td.len(),
+        touchdown_error_mean_s: td.iter().sum::<f64>() / td.len().max(1) as f64,
+        touchdown_error_max_s: td.iter().fold(0.0f64, |a, b| a.max(b.abs())),
+        qp_failures: l.controller.counters().qp_failures - failures_before,
+        body_contact_ticks: tally.body_contact_ticks,
+        tick_median_us: median,
+        tick_p99_us: p99,
+    };
+    (plan, report)
+}
