@@ -3,13 +3,11 @@
 //! skipped with a warning naming its link; a bad size is refused naming the link. The robot
 //! TOML's `[collision]` is validated naming the key.
 
-mod common;
-
 use cairn_robots::collision::{CollisionGeometry, CollisionReadError};
 use cairn_robots::config::{RobotConfig, RobotConfigLoadError};
 use cairn_robots::urdf::{FindingKind, UrdfLoadError};
 use cairn_robots::load_urdf_str;
-use common::*;
+use crate::common::*;
 
 /// A trunk with a bumper on a fixed joint, and a shank on a knee about y; `trunk`, `bumper`
 /// and `shank` are the links' `<collision>` elements.

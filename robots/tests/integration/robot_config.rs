@@ -1,11 +1,9 @@
 //! The robot TOML: LLAMA's loads and agrees with its URDF; mistakes are errors naming the key.
 
-mod common;
-
 use cairn_robots::config::{load_robot, RobotConfig, RobotConfigLoadError, RobotLoadError};
 use cairn_robots::forward_kinematics::{forward_kinematics, update_frame_placements};
 use cairn_robots::Data;
-use common::*;
+use crate::common::*;
 
 fn llama_toml() -> String {
     std::fs::read_to_string(robots_dir().join("llama/llama.toml")).unwrap()

@@ -1,7 +1,5 @@
 //! Acceptance 4 and the IMU: sensors against scenes with known answers.
 
-mod common;
-
 use cairn_sim::config::LidarConfig;
 use cairn_sim::lidar::Lidar;
 use cairn_sim::world::{self};
@@ -10,6 +8,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::prelude::*;
+
+use crate::common;
 
 /// A world with only the given boxes (center, half extents) as terrain.
 fn scene(boxes: &[([f64; 3], [f64; 3])]) -> PhysicsWorld {

@@ -12,8 +12,6 @@
 //! Acceptance 2 (follow, stop, e-stop, re-arm) and 3 (a NaN or oversize command never becomes a
 //! frame) of issue 5, plus start-up, IMU pass-through and the exit from motor mode on SIGTERM.
 
-mod common;
-
 use std::fs::File;
 use std::time::Duration;
 
@@ -23,7 +21,7 @@ use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use cairn_tests::Scope;
 use shared_types::channels::{CAN_RX, CAN_TX, IMU, JOINT_STATE, SIM_IMU};
 use shared_types::{CanFrame, CanFrameBatch, Imu, JointCommand, JointState};
-use common::*;
+use crate::common::*;
 
 /// Simulated motors: a joint moves half the way to its set point per period under stiffness,
 /// and coasts down under damping. Motors in `silent` never answer.

@@ -8,11 +8,9 @@
 //! Installs `pin` with pip when python3 cannot import it. Without network (pip fails) it says
 //! plainly why and returns, unless CAIRN_REQUIRE_PINOCCHIO=1, which makes that a failure (CI).
 
-mod common;
-
 use std::process::Command;
 
-use common::*;
+use crate::common::*;
 
 fn python_has_pinocchio() -> bool {
     Command::new("python3").args(["-c", "import pinocchio"]).output().is_ok_and(|o| o.status.success())

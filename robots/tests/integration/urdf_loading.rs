@@ -1,12 +1,10 @@
 //! URDF loading: malformed files give errors naming the element, defective-but-usable ones load
 //! with warnings naming the link, and fixed joints are merged with their inertias combined.
 
-mod common;
-
 use cairn_robots::urdf::{FindingKind, UrdfLoadError};
 use cairn_robots::InertiaCheckError;
 use cairn_robots::{load_urdf_file, load_urdf_str};
-use common::*;
+use crate::common::*;
 
 fn fixture(name: &str) -> std::path::PathBuf {
     robots_dir().join("fixtures").join(name)

@@ -1,11 +1,9 @@
 //! The `cairn dyn` and `cairn check-urdf` reports, driven as pure functions, and the
 //! dyn_report example run as a program.
 
-mod common;
-
 use cairn_robots::report::{check_urdf_json, check_urdf_report, dyn_report, DynReportError, DynSample, DynStates};
 use cairn_robots::{load_urdf_file, Data};
-use common::*;
+use crate::common::*;
 
 fn states_in_order(model: &cairn_robots::Model, names: &[String], seed: u64) -> (DynStates, Vec<f64>, Vec<f64>, Vec<f64>) {
     let (q, v, a) = random_state(model, seed);

@@ -1,14 +1,12 @@
 //! Leg IK: the closed form and the numeric fallback reproduce forward kinematics, and targets
 //! out of reach or out of the joint limits are errors, not garbage.
 
-mod common;
-
 use cairn_robots::forward_kinematics::{forward_kinematics, update_frame_placements};
 use cairn_robots::ik::{LegIk, LegIkSolveError};
 use cairn_robots::model::{JointKind, JointLimits, Model, ModelBuilder};
 use cairn_robots::spatial::{Inertia, Se3};
 use cairn_robots::Data;
-use common::*;
+use crate::common::*;
 use nalgebra::{Matrix3, Unit, Vector3};
 
 /// Foot position in the base frame (base at the origin) for the leg's joint angles.

@@ -1,8 +1,6 @@
 //! Acceptance (c): the `cairn-sim` process in lockstep, driven over shared memory by a test
 //! publisher of `CAN_TX` batches, answering on `CAN_RX` and publishing `GROUND_TRUTH`.
 
-mod common;
-
 use std::path::Path;
 use std::time::Duration;
 
@@ -12,6 +10,8 @@ use cairn_sim::SimConfig;
 use cairn_tests::{poll, Scope};
 use shared_types::channels::{CAN_RX, CAN_TX, GROUND_TRUTH, SIM_IMU};
 use shared_types::Validate;
+
+use crate::common;
 
 #[test]
 fn the_shipped_sim_toml_equals_the_built_in_defaults() {

@@ -6,8 +6,6 @@
 //! `CAIRN_REQUIRE_VCAN=1` to make a skip a failure (for a machine that must run it). The frame
 //! layer itself is unit-tested through the `Bus` trait in `src/socketcan_bus.rs` everywhere.
 
-mod common;
-
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -17,7 +15,7 @@ use cairn_bus_protocol::actuator::JointReading;
 use cairn_bus_protocol::mit::{decode_command, encode_reply, MitFrame};
 use cairn_motor_driver::socketcan_bus::{from_socketcan, to_socketcan, SocketCanBus};
 use cairn_motor_driver::{Bus, Driver, DriverInput, DriverOutput, Frames, Safety};
-use common::*;
+use crate::common::*;
 use socketcan::{CanSocket, Socket};
 
 /// A vcan interface that is deleted when dropped.

@@ -3,11 +3,11 @@
 //! moments, cameras breaking the triangle inequality, an IMU and 1 g links on every movable
 //! joint, stands under joint PD on the collision shapes its URDF publishes.
 
-mod common;
-
 use cairn_robots::config::load_robot;
 use cairn_sim::world::{self, RobotPhysics};
 use cairn_sim::{Course, Sim, SimOutput};
+
+use crate::common;
 
 #[test]
 fn anymal_c_held_in_its_nominal_stance_by_joint_pd_stands_for_five_seconds() {

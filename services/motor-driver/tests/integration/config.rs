@@ -1,11 +1,9 @@
 //! `driver.toml`: the shipped file spells out the built-in defaults, and every mistake is an
 //! error naming its key.
 
-mod common;
-
 use cairn_bus_protocol::actuator::WireSide;
 use cairn_motor_driver::config::{Backend, DriverConfig};
-use common::*;
+use crate::common::*;
 
 fn scratch(tag: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("cairn-driver-config-{tag}-{}", std::process::id()));

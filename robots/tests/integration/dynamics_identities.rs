@@ -2,10 +2,8 @@
 //! Identities hold to 1e-9 relative (IDENTITY_TOL); the scale is the larger infinity norm of the
 //! two sides, at least 1.
 
-mod common;
-
 use cairn_robots::{aba::aba, crba::crba, rnea::{nonlinear_effects, rnea}, Data, Model};
-use common::*;
+use crate::common::*;
 use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 

@@ -1,12 +1,12 @@
 //! Acceptance 1: the physics core against closed-form answers.
 
-mod common;
-
 use cairn_sim::config::StartConfig;
 use cairn_sim::world::{self, RobotPhysics};
 use cairn_sim::{Course, PushError, Sim, SimBuildError, SimOutput};
 use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::prelude::*;
+
+use crate::common;
 
 #[test]
 fn a_pendulum_driven_by_a_constant_torque_accelerates_at_tau_over_i() {

@@ -2,9 +2,7 @@
 //! frame. Checked against the robot model (a standing robot's motor torques balance gravity and
 //! the reported forces through the foot Jacobians, joint by joint, up to the joints' stiction)
 //! and against Coulomb's law (a foot sliding on a low-friction mat feels `mu Fz` against its
-//! slip). The vertical sum alone (tests/physics.rs) cannot tell a reversed friction force.
-
-mod common;
+//! slip). The vertical sum alone (tests/integration/physics.rs) cannot tell a reversed friction force.
 
 use cairn_robots::config::Robot;
 use cairn_robots::jacobian::{compute_joint_jacobians, frame_jacobian};
@@ -17,6 +15,8 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use rapier3d_f64::math::Vector;
 use rapier3d_f64::utils::OrthonormalBasis;
 use shared_types::GroundTruth;
+
+use crate::common;
 
 const LEGS: [&str; 4] = ["fl", "fr", "hl", "hr"];
 

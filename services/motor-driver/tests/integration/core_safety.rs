@@ -1,11 +1,9 @@
 //! The driver core without shared memory: every safety rule, cycle by cycle, on LLAMA's twelve
 //! motors with the shipped `driver.toml`.
 
-mod common;
-
 use cairn_bus_protocol::actuator::JointReading;
 use cairn_motor_driver::{DampReason, Driver, DriverInput, DriverOutput, Frames, Safety};
-use common::*;
+use crate::common::*;
 use shared_types::joint_status::{CLAMPED, DAMPING, OUT_OF_RANGE, REPLY_MISSING};
 use shared_types::{JointCommand, JointMode, Validate};
 

@@ -2,8 +2,6 @@
 //! conservation of ABA. Finite differences use h = 1e-6 (FD_STEP); their error is about
 //! h^2 + eps / h ~ 1e-10 of the scale, checked at FD_TOL = 1e-6 relative.
 
-mod common;
-
 use cairn_robots::aba::aba;
 use cairn_robots::centroidal::{ccrba, center_of_mass, centroidal_momentum_time_variation, jacobian_center_of_mass};
 use cairn_robots::crba::crba;
@@ -11,7 +9,7 @@ use cairn_robots::forward_kinematics::{forward_kinematics, forward_kinematics_ac
 use cairn_robots::jacobian::{compute_joint_jacobians, frame_classical_acceleration, frame_jacobian, frame_velocity};
 use cairn_robots::model::Model;
 use cairn_robots::{Data, ReferenceFrame};
-use common::*;
+use crate::common::*;
 use nalgebra::{DMatrix, DVector, Rotation3, Vector3};
 use proptest::prelude::*;
 

@@ -11,8 +11,6 @@
 //! Needs the `cairn-sim` binary built (`cargo test --workspace` builds it; alone:
 //! `cargo build -p cairn-sim --bin cairn-sim`).
 
-mod common;
-
 use std::fs::File;
 use std::time::Duration;
 
@@ -22,7 +20,7 @@ use cairn_tests::{poll, Scope};
 use shared_types::channels::{CAN_TX, JOINT_STATE};
 use shared_types::joint_status::REPLY_MISSING;
 use shared_types::{CanFrameBatch, JointCommand, JointState};
-use common::*;
+use crate::common::*;
 
 /// LLAMA's nominal stance (robot TOML), bus order: hip roll 0, hip pitch 0.6, knee -1.2.
 fn nominal(i: usize) -> f64 {

@@ -1,9 +1,9 @@
 //! Acceptance 2 and 3: the simulated bus through the shared MIT codec, and lockstep determinism.
 
-mod common;
-
 use cairn_bus_protocol::mit::{self, MitCommand};
 use cairn_sim::{Course, Sim, SimOutput};
+
+use crate::common;
 
 #[test]
 fn the_motors_answer_each_command_with_a_reply_the_driver_can_decode() {
