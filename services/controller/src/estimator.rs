@@ -49,7 +49,7 @@ pub struct EstimatorConfig {
     pub anchor_settle_s: f64,
     /// Weight of the plan's foothold height in a new anchor's height, 0 to 1 (0: odometry only,
     /// 1: the plan's height). Cairn: 1. Measured in closed loop (tests/tests/
-    /// controller_closed_loop.rs): with 0 the amble at 0.25 m/s fell after 3.2-3.7 m; 0.2, 0.5
+    /// lockstep/controller_closed_loop.rs): with 0 the amble at 0.25 m/s fell after 3.2-3.7 m; 0.2, 0.5
     /// and 1 all walk it (DCM RMS 22, 14 and 13 mm) and all recover the lateral pushes, with
     /// 1 giving the same peak DCM error on every seed. A weight `w` bounds the drift at
     /// `(1 - w) / w` times the per-step error instead of letting it grow; a foothold whose

@@ -15,7 +15,7 @@ use serde::Deserialize;
 pub struct MomentumConfig {
     /// DCM proportional gain `k_p` of eq 10, x and y. The error then evolves as
     /// `e_dot = omega (1 - k_p) e`, so it decays only for `k_p > 1`. Default 2.0, a decay rate of
-    /// `omega` (about 4 1/s). Measured in closed loop (tests/tests/controller_closed_loop.rs,
+    /// `omega` (about 4 1/s). Measured in closed loop (tests/tests/lockstep/controller_closed_loop.rs,
     /// before the estimator anchored foot heights on the plan): with 3.0 the trot at 0.45 m/s
     /// recovered from the 300 N lateral push even without step adjustment, and a 400 N push was
     /// recovered or not depending on the seed, with or without it; with 2.0 every gait and push

@@ -262,7 +262,7 @@ fn empty_csc(cols: usize, nnz: usize) -> CscMatrix<f64> {
 #[cfg(test)]
 mod tests {
     //! The dense solver against clarabel as the reference, on problems built here (the
-    //! whole-body QPs of a trot are compared in tests/tests/qp_solvers_agree.rs of cairn-tests).
+    //! whole-body QPs of a trot are compared in tests/tests/lockstep/qp_solvers_agree.rs of cairn-tests).
 
     use super::*;
     use crate::dense_qp::{BoundState, DenseQp, DenseQpSettings, DenseQpSolveError};

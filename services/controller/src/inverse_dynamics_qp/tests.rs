@@ -393,7 +393,7 @@ fn bad_inputs_are_refused_before_the_solver_runs() {
 
 /// A rig with `solver`, clarabel tight (1e-12, iterative refinement) so that its solutions
 /// are the reference: at 1e-9 its interior point still holds basis magnitudes that the
-/// optimum has at their bound about 1e-2 N off it (tests/tests/qp_solvers_agree.rs). The
+/// optimum has at their bound about 1e-2 N off it (tests/tests/lockstep/qp_solvers_agree.rs). The
 /// dense solver may take 50 iterations: from a cold start with eight basis magnitudes on
 /// their bound (the swing case below) it takes 21, one more than the default allows.
 fn rig_with(solver: QpSolver) -> Rig {

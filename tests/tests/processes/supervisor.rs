@@ -4,7 +4,6 @@
 //! The timing figures each test measures are printed (`cargo test -- --nocapture` shows them).
 //! The bounds asserted are the issue's acceptance bounds (issue 2, item 2).
 
-use std::sync::Mutex;
 use std::time::Duration;
 
 use cairn_runtime::iceoryx2::prelude::*;
@@ -13,9 +12,6 @@ use cairn_tests::{alive, poll, signal, Scope};
 use shared_types::channels::{PULSE_MEDIUM, SUPERVISOR_HEALTH, SUPERVISOR_REPLY, SUPERVISOR_REQUEST};
 use shared_types::{text, ProcessState, SupervisorAction, SupervisorHealth};
 
-/// The timing tests share two cores; run them one at a time so they measure the supervisor,
-/// not each other.
-static SERIAL: Mutex<()> = Mutex::new(());
 
 const THREE_PULSES: &str = r#"
 deployment = "placeholder"
@@ -94,7 +90,7 @@ fn dead_nodes(scope: &Scope) -> usize {
 
 #[test]
 fn a_killed_process_is_noticed_restarted_and_heard_again_without_stale_memory() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut scope = Scope::new("sup-kill");
     let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
     let health = Health::new(&rt);
@@ -135,7 +131,7 @@ fn a_killed_process_is_noticed_restarted_and_heard_again_without_stale_memory() 
 
 #[test]
 fn a_stalled_process_misses_its_deadline_in_health_within_2_ms_and_recovers() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut scope = Scope::new("sup-stall");
     let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
     let health = Health::new(&rt);
@@ -171,7 +167,7 @@ fn a_stalled_process_misses_its_deadline_in_health_within_2_ms_and_recovers() {
 
 #[test]
 fn killing_the_supervisor_leaves_no_child_and_the_next_start_no_stale_memory() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut scope = Scope::new("sup-orphan");
     let sup = start_supervisor(&mut scope, THREE_PULSES);
     let pids: Vec<u32> = {
@@ -203,7 +199,7 @@ fn killing_the_supervisor_leaves_no_child_and_the_next_start_no_stale_memory() {
 
 #[test]
 fn a_hot_swap_starts_the_replacement_waits_for_it_and_stops_the_old_without_a_missed_deadline() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut scope = Scope::new("sup-swap");
     let launch = r#"
 deployment = "placeholder"
@@ -254,7 +250,7 @@ channel = "test/pulse_medium"
 
 #[test]
 fn processes_start_in_order_each_once_the_one_before_it_publishes() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut scope = Scope::new("sup-order");
     let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
     let health = Health::new(&rt);

@@ -265,8 +265,6 @@ fn spawn_controller(scope: &mut Scope, config: &Path, log: &str) -> u32 {
     scope.spawn(c)
 }
 
-/// The tests share two cores and pace the simulation by the wall clock: one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 #[test]
 fn after_kill_9_of_the_controller_the_driver_damps_and_a_new_controller_stands_the_robot_up_again() {
@@ -286,7 +284,7 @@ fn a_re_arm_after_the_stand_up_duration_still_stands_the_robot_up_without_a_fall
 /// kill -9 the standing controller, let the driver damp, start a new controller and re-arm
 /// `rearm_after_s` (simulated) after its first command.
 fn restart(rearm_after_s: f64) {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let started = Instant::now();
     let mut scope = Scope::new("controller-restart");
     let dir = scope.dir.clone();

@@ -2,23 +2,21 @@
 //! rule), and a tick is a function of the controller's inputs alone (a replay of them into a
 //! fresh controller gives the same commands, byte for byte).
 //!
-//! The allocation count is per thread (`cairn_alloc_counter`), of `Controller::tick` only. The
-//! one allocating step a tick may take is clarabel's setup when the dense QP solver falls back
-//! to it (`InverseDynamicsQp::dense_fallbacks` counts those ticks); every other tick must
-//! allocate nothing.
+//! The allocation count is per thread (`cairn_alloc_counter`, the test binary's global
+//! allocator), of `Controller::tick` only, so the tests running beside it do not count. The one
+//! allocating step a tick may take is clarabel's setup when the dense QP solver falls back to it
+//! (`InverseDynamicsQp::dense_fallbacks` counts those ticks); every other tick must allocate
+//! nothing.
 
 
 use cairn_controller::controller::{Controller, ControllerInput, ControllerOutput};
 use cairn_controller::inverse_dynamics_qp::QpSolver;
 use cairn_controller::modes::Mode;
 use cairn_sim::course::Course;
-use cairn_alloc_counter::{allocations_in, CountingAllocator};
+use cairn_alloc_counter::allocations_in;
 use cairn_lockstep::closed_loop::{controller_config, llama, sim_config, ClosedLoop, RecordedInput};
 use cairn_lockstep::gait::squares_around;
 use cairn_lockstep::trot::{start_trot, step_streaming, trotting_loop};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Seconds of trot after the walk request, with a lateral push halfway (step adjustment and
 /// speed-up at work), as in the scratch fingerprint run that seeds 1-3 walk through.
