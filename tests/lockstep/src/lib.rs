@@ -11,6 +11,7 @@
 
 pub mod closed_loop;
 pub mod gait;
+pub mod gait_timing;
 pub mod trial;
 pub mod trot;
 pub mod walk;

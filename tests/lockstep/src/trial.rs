@@ -10,6 +10,7 @@ use cairn_sim::course::{Course, CourseLoadError};
 
 use crate::closed_loop::{controller_config, sim_config, ClosedLoop};
 use crate::gait::{Gait, GaitPlan};
+use crate::gait_timing::{trot_timing, TrotTimingConfig};
 use crate::walk::{stand_up, walk, WalkReport};
 
 /// Largest distance of the base's end from the plan's for a success, m.
@@ -17,6 +18,10 @@ pub const END_TOLERANCE_M: f64 = 0.5;
 
 /// Largest turn error for a success, rad (10 deg).
 pub const YAW_TOLERANCE_RAD: f64 = 0.1745;
+
+/// How fast the fast trots speed up, m/s^2 (the 1.5 m/s trot in 3 s, where the slow trots'
+/// 2 s ramp would ask 0.75 m/s^2).
+pub const FAST_TROT_ACCELERATION_M_S2: f64 = 0.5;
 
 /// A push on the base during a trial.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,6 +122,11 @@ const fn forward(force_n: f64) -> Option<Push> {
 /// Every trial, by name.
 pub const TRIALS: &[Trial] = &[
     Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", course: flat, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-0.8", about: "trot 10 m at 0.8 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(0.8, 10.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.0", about: "trot 10 m at 1.0 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.0, 10.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.2", about: "trot 20 m at 1.2 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.2, 20.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.35", about: "trot 20 m at 1.35 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.35, 20.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.5", about: "trot 20 m at 1.5 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.5, 20.0), on_terrain: false, push: None },
     Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", course: slope8_up, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
     Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", course: slope8_down, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
     Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", course: slope8_up, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
@@ -132,6 +142,16 @@ pub const TRIALS: &[Trial] = &[
 
 fn with_distance(mut p: GaitPlan, distance_m: f64) -> GaitPlan {
     p.distance_m = distance_m;
+    p
+}
+
+/// A straight trot at `speed_m_s` for `distance_m` with the cycle and swing of
+/// [`trot_timing`] for that speed, reaching it at [`FAST_TROT_ACCELERATION_M_S2`] (never in
+/// under the slow trots' 2 s).
+fn fast_trot(speed_m_s: f64, distance_m: f64) -> GaitPlan {
+    let (cycle_s, swing_s) = trot_timing(&TrotTimingConfig::default(), speed_m_s);
+    let mut p = with_distance(straight(Gait::Trot, cycle_s, swing_s, speed_m_s), distance_m);
+    p.ramp_s = (speed_m_s / FAST_TROT_ACCELERATION_M_S2).max(p.ramp_s);
     p
 }
 
