@@ -68,6 +68,12 @@ pub fn support_height_m(contacts: &[bool; LEGS], feet_world: &[Vector3<f64>; LEG
     }
 }
 
+/// Each leg's foothold for the ground plane: where a swinging foot will land (its adjusted
+/// target), where any other foot is (`feet_world`).
+pub fn footholds(legs: &[Leg; LEGS], feet_world: &[Vector3<f64>; LEGS]) -> [Vector3<f64>; LEGS] {
+    std::array::from_fn(|leg| legs[leg].swing.map_or(feet_world[leg], |sw| sw.target_world))
+}
+
 /// The DCM stage's result: where the DCM is and where the plan wants it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DcmState {

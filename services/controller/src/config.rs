@@ -15,6 +15,7 @@ use crate::contact_detection::ContactDetectionConfig;
 use crate::cop::CopConfig;
 use crate::dcm::DcmConfig;
 use crate::estimator::EstimatorConfig;
+use crate::ground_plane::GroundPlaneConfig;
 use crate::inverse_dynamics_qp::InverseDynamicsQpConfig;
 use crate::joint_impedance::JointImpedanceConfig;
 use crate::leaky_integration::LeakyIntegrationConfig;
@@ -98,6 +99,8 @@ pub struct ControllerConfig {
     pub posture: PostureConfig,
     /// Balance references.
     pub balance: BalanceConfig,
+    /// The ground plane under the feet, which the body's orientation and height follow.
+    pub ground_plane: GroundPlaneConfig,
     /// State estimator.
     pub estimator: EstimatorConfig,
     /// Contact detection (section 5.3).
@@ -160,6 +163,7 @@ impl Default for ControllerConfig {
             modes: ModeConfig::default(),
             posture: PostureConfig::default(),
             balance: BalanceConfig::default(),
+            ground_plane: GroundPlaneConfig::default(),
             estimator: EstimatorConfig::default(),
             contact_detection: ContactDetectionConfig::default(),
             swing: SwingConfig::default(),
@@ -233,6 +237,8 @@ impl ValidateConfig for ControllerConfig {
         }
         positive("balance.final_stance_s", self.balance.final_stance_s)?;
         non_negative("balance.max_late_touchdown_s", self.balance.max_late_touchdown_s)?;
+        positive("ground_plane.time_constant_s", self.ground_plane.time_constant_s)?;
+        unit("ground_plane.body_tilt_fraction", self.ground_plane.body_tilt_fraction)?;
         positive("estimator.velocity_time_constant_s", self.estimator.velocity_time_constant_s)?;
         positive("estimator.position_time_constant_s", self.estimator.position_time_constant_s)?;
         positive("estimator.gravity_m_s2", self.estimator.gravity_m_s2)?;

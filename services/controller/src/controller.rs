@@ -31,13 +31,14 @@ use cairn_robots::{Data, DynamicsInputError, Model};
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, PlanarRegions, SampleValidateError, MAX_JOINTS};
 
-use crate::balance::{adjust_step, blend_command, detect_contacts, fill_balance_status, fill_estimate, hand_over_fraction, qp_feet, support_height_m, track_swings, DcmState};
+use crate::balance::{adjust_step, blend_command, detect_contacts, fill_balance_status, fill_estimate, footholds, hand_over_fraction, qp_feet, support_height_m, track_swings, DcmState};
 use crate::config::ControllerConfig;
 use crate::contact::{ContactSequenceError, LEGS};
 use crate::contact_detection::ContactDetector;
 use crate::dcm_planner::DcmPlanner;
 use crate::estimator::{Estimator, EstimatorInput, EstimatorState};
 use crate::gait_schedule::{plan_steps, GaitSchedule};
+use crate::ground_plane::GroundPlane;
 use crate::heading::{Heading, HeadingReference};
 use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpCreateError, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
 use crate::joint_impedance::{joint_impedance_command, JointCommand};
@@ -178,6 +179,7 @@ pub struct Controller {
     leaky: LeakyIntegrator,
     dcm_planner: DcmPlanner,
     schedule: GaitSchedule,
+    ground: GroundPlane,
     balance_start_s: f64,
     /// The body yaw when balance started, until the first estimate starts the yaw reference.
     start_yaw_rad: f64,
@@ -297,6 +299,7 @@ impl Controller {
             qp_out,
             dcm_planner: DcmPlanner::default(),
             schedule: GaitSchedule::default(),
+            ground: GroundPlane::default(),
             balance_start_s: 0.0,
             start_yaw_rad: 0.0,
             heading: Heading::default(),
@@ -458,6 +461,7 @@ impl Controller {
             self.counters.integration_errors += 1;
         }
         self.schedule.reset();
+        self.ground.reset();
         self.balance_start_s = now_s;
         self.start_yaw_rad = yaw_of(&quaternion_xyzw(imu.orientation_world_xyzw));
         self.heading = Heading::default();
@@ -523,13 +527,14 @@ impl Controller {
             self.heading.reset(self.start_yaw_rad, &est.foot_position_world_m);
         }
         let heading = self.heading.update(self.schedule.legs(), now_s, dt);
+        self.ground.update(&self.config.ground_plane, dt, &footholds(self.schedule.legs(), &est.foot_position_world_m));
         // CoM, DCM and the DCM plan from now.
         let Ok((com, vcom)) = self.kinematics.center_of_mass(&self.model, &mut self.data) else { return false };
         let omega = self.config.dcm.omega();
         let (reference, replan_error) = self.dcm_planner.plan(&self.config, &self.schedule, now_s, dt, heading.yaw_rad, &est.foot_position_world_m);
         self.counters.plan_errors += u64::from(replan_error.is_some());
         let dcm = DcmState { omega, dcm_world: com + vcom / omega, reference };
-        let m = self.momentum(&com, &vcom, &dcm, support_height_m(&contacts, &est.foot_position_world_m));
+        let m = self.momentum(&com, &vcom, &dcm, support_height_m(&contacts, &est.foot_position_world_m), self.ground.rise_rate_m_s(&vcom));
         // Step adjustment and speed-up, then the swing references.
         if self.config.balance.step_adjustment && self.schedule.allows_adjustment() {
             let mut adjusted_any = false;
@@ -554,8 +559,9 @@ impl Controller {
     }
 
     /// Momentum-rate control (eqs 9-14) of the CoM at `com_world` moving at `com_velocity_world`
-    /// towards the DCM reference, at the nominal height over the support at `support_height_m`.
-    fn momentum(&self, com_world: &Vector3<f64>, com_velocity_world: &Vector3<f64>, dcm: &DcmState, support_height_m: f64) -> MomentumOutput {
+    /// towards the DCM reference, at the nominal height over the support at `support_height_m`,
+    /// which rises at `support_rate_m_s` under the moving CoM.
+    fn momentum(&self, com_world: &Vector3<f64>, com_velocity_world: &Vector3<f64>, dcm: &DcmState, support_height_m: f64, support_rate_m_s: f64) -> MomentumOutput {
         let input = MomentumInput {
             mass_kg: self.mass_kg,
             omega: dcm.omega,
@@ -566,7 +572,7 @@ impl Controller {
             vrp_reference_world: dcm.reference.vrp_world,
             height_desired_m: self.com_height_m,
             height_m: com_world.z - support_height_m,
-            height_rate_desired_m_s: 0.0,
+            height_rate_desired_m_s: support_rate_m_s,
             height_rate_m_s: com_velocity_world.z,
         };
         momentum_rate(&self.config.momentum, &input)
@@ -583,7 +589,7 @@ impl Controller {
             feet,
             linear_momentum_rate_world_n,
             body_orientation: BodyOrientationTarget {
-                world_R_base: UnitQuaternion::from_euler_angles(0.0, 0.0, heading.yaw_rad),
+                world_R_base: self.ground.body_orientation(&self.config.ground_plane, heading.yaw_rad),
                 angular_velocity_world: Vector3::new(0.0, 0.0, heading.yaw_rate_rad_s),
                 angular_acceleration_world: Vector3::zeros(),
             },

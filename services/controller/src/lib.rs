@@ -23,7 +23,8 @@
 //! [`controller`] wires them into one tick (Figure 10) and [`config`] reads their TOML; the
 //! balance part of the tick runs as stages: [`kinematics`] (the configuration and the virtual
 //! foot forces), [`gait_schedule`] (the active plan and each leg's place in it), [`heading`] (the
-//! body yaw the footholds turn to), [`dcm_planner`]
+//! body yaw the footholds turn to), [`ground_plane`] (the terrain's slope under the feet, which
+//! the body's orientation and height follow), [`dcm_planner`]
 //! (contact sequence, CoP waypoints and DCM plan from the steps ahead) and the functions of
 //! [`balance`] between them. The process in `main.rs` and [`run`] only connects that tick to the
 //! channels and the clock.
@@ -42,6 +43,7 @@ pub mod estimator;
 pub mod foothold_region;
 pub mod friction_cone;
 pub mod gait_schedule;
+pub mod ground_plane;
 pub mod heading;
 pub mod inverse_dynamics_qp;
 pub mod joint_impedance;
