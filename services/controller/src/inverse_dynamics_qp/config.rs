@@ -95,6 +95,17 @@ pub struct InverseDynamicsQpConfig {
     /// Acceleration limit of each joint, rad/s^2. Cairn: 500 (the 160 N m actuator on the 0.05
     /// kg m^2 reflected rotor inertia reaches about 3000; 500 keeps the QP away from that).
     pub joint_acceleration_limit_rad_s2: f64,
+    /// Stiffness of the joint position limits, 1/s^2: a joint's acceleration towards a URDF
+    /// limit is bounded by `kp (limit - q) - kd qd`, so it comes to rest at the limit instead of
+    /// striking it. Cairn: 400 (natural frequency 20 rad/s, critically damped with `kd` 40).
+    /// Measured without it (`cairn trial slope15-amble-up`, `slope8-up-0.5`): the QP, blind to
+    /// the limits, drove every front swing's hip pitch into its 1.22 rad stop at 1-4 rad/s (the
+    /// foothold up the ramp ahead of a body pitched nose-up with it), the hind ones later; over
+    /// the strikes the base's vertical speed grew to 0.2 m/s, and 8 of the 25 slope runs fell;
+    /// with it none does. 100/20 and 1600/80 also pass the up-slope trials. 0 switches it off.
+    pub joint_position_limit_kp: f64,
+    /// Damping of the joint position limits, 1/s. Cairn: 40, critical for `kp` 400.
+    pub joint_position_limit_kd: f64,
     /// Base linear acceleration limit, base frame, m/s^2. Cairn: 50 (5 g).
     pub base_linear_acceleration_limit_m_s2: f64,
     /// Base angular acceleration limit, base frame, rad/s^2. Cairn: 200.
@@ -164,6 +175,8 @@ impl Default for InverseDynamicsQpConfig {
             privileged_kd: 6.0,
             privileged_null_space_damping: 0.02,
             joint_acceleration_limit_rad_s2: 500.0,
+            joint_position_limit_kp: 400.0,
+            joint_position_limit_kd: 40.0,
             base_linear_acceleration_limit_m_s2: 50.0,
             base_angular_acceleration_limit_rad_s2: 200.0,
             formulation: QpFormulation::FullAcceleration,
@@ -181,7 +194,7 @@ impl Default for InverseDynamicsQpConfig {
 /// Checks every value against its range; the first one out of it is the error.
 pub(super) fn validate(c: &InverseDynamicsQpConfig) -> Result<(), InverseDynamicsQpCreateError> {
     let bad = |key: &'static str, message: String| Err(InverseDynamicsQpCreateError::BadConfig { key, message });
-    let non_negative: [(&'static str, f64); 14] = [
+    let non_negative: [(&'static str, f64); 16] = [
         ("linear_momentum_weight", c.linear_momentum_weight.iter().cloned().fold(f64::INFINITY, f64::min)),
         ("body_orientation_weight", c.body_orientation_weight.iter().cloned().fold(f64::INFINITY, f64::min)),
         ("body_orientation_kp", c.body_orientation_kp),
@@ -196,6 +209,8 @@ pub(super) fn validate(c: &InverseDynamicsQpConfig) -> Result<(), InverseDynamic
         ("privileged_weight", c.privileged_weight),
         ("privileged_kp", c.privileged_kp),
         ("privileged_kd", c.privileged_kd),
+        ("joint_position_limit_kp", c.joint_position_limit_kp),
+        ("joint_position_limit_kd", c.joint_position_limit_kd),
     ];
     for (key, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {

@@ -6,7 +6,9 @@
 //!   `Phi_b` the base rows of `sum_c J_c^T beta_c` (the centroidal equality of eq 27 written at
 //!   the base), as equalities in the full formulation; the eliminated one has them built in;
 //! - acceleration limits on all of `qdd` (bounds; the base rows through `T_b` as inequality
-//!   rows when the base is eliminated) and the force limits `rho_min <= rho <= rho_max`.
+//!   rows when the base is eliminated), each joint's tightened near its position limits so it
+//!   comes to rest there (`joint_position_limit_kp`, `_kd`), and the force limits
+//!   `rho_min <= rho <= rho_max`.
 
 use super::config::InverseDynamicsQpConfig;
 use super::contacts::Contacts;
@@ -19,7 +21,17 @@ use super::variables::Variables;
 /// formulation's base limits), and `qp.lower`, `qp.upper` with the variable bounds; records the
 /// size, the equality rows and the general rows. The bounds' own rows are clarabel's alone
 /// (`clarabel.rs` writes them).
-pub(super) fn build(qp: &mut QpMatrices, vars: &mut Variables, cfg: &InverseDynamicsQpConfig, rigid_body: &RigidBodyTerms, contacts: &Contacts) {
+/// The joints' positions, velocities and position limits, by joint.
+pub(super) struct JointState<'a> {
+    /// Positions, rad.
+    pub q: &'a [f64],
+    /// Velocities, rad/s.
+    pub qd: &'a [f64],
+    /// Limits `[lower, upper]`, rad.
+    pub limits_rad: &'a [[f64; 2]],
+}
+
+pub(super) fn build(qp: &mut QpMatrices, vars: &mut Variables, cfg: &InverseDynamicsQpConfig, rigid_body: &RigidBodyTerms, contacts: &Contacts, joints: &JointState) {
     qp.b.clear();
     let mut row = stance_feet_rows(qp, vars, rigid_body, contacts);
     if vars.is_full() {
@@ -29,7 +41,7 @@ pub(super) fn build(qp: &mut QpMatrices, vars: &mut Variables, cfg: &InverseDyna
     if !vars.is_full() {
         row = vars.write_base_limit_rows(&mut qp.a, &mut qp.b, row, cfg.base_linear_acceleration_limit_m_s2, cfg.base_angular_acceleration_limit_rad_s2);
     }
-    bounds(qp, vars, cfg);
+    bounds(qp, vars, cfg, joints);
     qp.n = vars.n;
     qp.n_eq = n_eq;
     qp.m_general = row;
@@ -74,9 +86,22 @@ fn floating_base_rows(qp: &mut QpMatrices, vars: &Variables, rigid_body: &RigidB
     row
 }
 
+/// The acceleration bounds of joint `j`: `+-limit`, tightened towards each position limit to
+/// `kp (limit - q) - kd qd` so the joint comes to rest at it. Never crossed: the two bounds
+/// differ by `kp (upper - lower) >= 0` before both are clamped to `+-limit`.
+pub(super) fn joint_acceleration_bounds(cfg: &InverseDynamicsQpConfig, joints: &JointState, j: usize) -> (f64, f64) {
+    let lim = cfg.joint_acceleration_limit_rad_s2;
+    let (Some(&q), Some(&qd), Some(&[lower, upper])) = (joints.q.get(j), joints.qd.get(j), joints.limits_rad.get(j)) else { return (-lim, lim) };
+    if cfg.joint_position_limit_kp <= 0.0 {
+        return (-lim, lim);
+    }
+    let towards = |limit: f64| cfg.joint_position_limit_kp * (limit - q) - cfg.joint_position_limit_kd * qd;
+    (towards(lower).clamp(-lim, lim), towards(upper).clamp(-lim, lim))
+}
+
 /// Acceleration limits of the coordinates in x and the rho bounds.
-fn bounds(qp: &mut QpMatrices, vars: &Variables, cfg: &InverseDynamicsQpConfig) {
-    let (lim_j, lim_lin, lim_ang) = (cfg.joint_acceleration_limit_rad_s2, cfg.base_linear_acceleration_limit_m_s2, cfg.base_angular_acceleration_limit_rad_s2);
+fn bounds(qp: &mut QpMatrices, vars: &Variables, cfg: &InverseDynamicsQpConfig, joints: &JointState) {
+    let (lim_lin, lim_ang) = (cfg.base_linear_acceleration_limit_m_s2, cfg.base_angular_acceleration_limit_rad_s2);
     let (rho_min, rho_max) = (cfg.rho_min_n, cfg.rho_max_n);
     let full = vars.is_full();
     qp.lower.clear();
@@ -89,7 +114,7 @@ fn bounds(qp: &mut QpMatrices, vars: &Variables, cfg: &InverseDynamicsQpConfig) 
         } else if full && c < 6 {
             (-lim_ang, lim_ang)
         } else {
-            (-lim_j, lim_j)
+            joint_acceleration_bounds(cfg, joints, if full { c - 6 } else { c })
         };
         qp.lower.push(lo);
         qp.upper.push(hi);

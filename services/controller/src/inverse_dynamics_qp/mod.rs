@@ -160,6 +160,9 @@ pub struct InverseDynamicsQp {
     x: Vec<f64>,
     /// `M qdd + h - J^T f`, nv (eq 19).
     generalized: DVector<f64>,
+    /// Each joint's URDF position limits `[lower, upper]`, by joint (velocity index - 6); infinite
+    /// for a joint without limits.
+    joint_limits_rad: Vec<[f64; 2]>,
 }
 
 impl std::fmt::Debug for InverseDynamicsQp {
@@ -173,6 +176,17 @@ impl std::fmt::Debug for InverseDynamicsQp {
             .field("dense_fallbacks", &self.dense_fallbacks)
             .finish_non_exhaustive()
     }
+}
+
+/// Each joint's position limits, by joint (velocity index - 6).
+fn joint_limits_rad(model: &Model) -> Vec<[f64; 2]> {
+    let mut limits = vec![[f64::NEG_INFINITY, f64::INFINITY]; model.nv - 6];
+    for b in model.bodies.iter().filter(|b| b.idx_v >= 6) {
+        if let (Some(l), Some(slot)) = (b.limits, limits.get_mut(b.idx_v - 6)) {
+            *slot = [l.lower, l.upper];
+        }
+    }
+    limits
 }
 
 impl InverseDynamicsQp {
@@ -210,6 +224,7 @@ impl InverseDynamicsQp {
             qdd_prev: DVector::zeros(nv),
             rho_prev: vec![0.0; nf * nb],
             generalized: DVector::zeros(nv),
+            joint_limits_rad: joint_limits_rad(model),
             vars,
             config,
         })

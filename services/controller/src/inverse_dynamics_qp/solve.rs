@@ -29,7 +29,8 @@ impl InverseDynamicsQp {
         // The floating-base rows of eq 19 solved for the base acceleration.
         self.vars.eliminate_base_acceleration(&self.rigid_body, &self.contacts)?;
         self.formulate_cost(model, input)?;
-        constraints::build(&mut self.qp, &mut self.vars, &self.config, &self.rigid_body, &self.contacts);
+        let joints = constraints::JointState { q: &input.q[7..], qd: &input.v[6..], limits_rad: &self.joint_limits_rad };
+        constraints::build(&mut self.qp, &mut self.vars, &self.config, &self.rigid_body, &self.contacts, &joints);
         self.solve_formulated(out)?;
         self.write_solution(input, out);
         Ok(())

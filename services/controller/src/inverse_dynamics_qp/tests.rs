@@ -531,3 +531,23 @@ fn the_config_reads_from_toml_with_documented_defaults_and_refuses_unknown_keys(
         Err(InverseDynamicsQpCreateError::BadConfig { key: "dense_solver_max_iterations", .. })
     ));
 }
+
+#[test]
+fn a_joint_nearing_its_position_limit_may_only_accelerate_as_much_as_lets_it_stop_there() {
+    let cfg = InverseDynamicsQpConfig::default();
+    let limits = [[-0.87, 1.22]];
+    let bounds = |q: f64, qd: f64| constraints::joint_acceleration_bounds(&cfg, &constraints::JointState { q: &[q], qd: &[qd], limits_rad: &limits }, 0);
+    let lim = cfg.joint_acceleration_limit_rad_s2;
+    let wide = [[-3.0, 3.0]];
+    let far = constraints::joint_acceleration_bounds(&cfg, &constraints::JointState { q: &[0.0], qd: &[0.0], limits_rad: &wide }, 0);
+    assert_eq!(far, (-lim, lim), "far from both limits, at rest: the plain limit");
+    let (lower, upper) = bounds(0.2, 0.0);
+    assert!((upper - 400.0 * 1.02).abs() < 1e-9 && (lower + 400.0 * 1.07).abs() < 1e-9, "1.02 and 1.07 rad from the stops, at rest: both stops' bounds ({lower}, {upper})");
+    let (_, upper) = bounds(1.1, 3.0);
+    assert!((upper - (400.0 * 0.12 - 40.0 * 3.0)).abs() < 1e-9, "3 rad/s, 0.12 rad short of the stop: must brake ({upper})");
+    let (lower, upper) = bounds(1.25, 0.0);
+    assert!(upper < 0.0 && lower <= upper, "past the limit: pushed back ({lower}, {upper})");
+    let free = InverseDynamicsQpConfig { joint_position_limit_kp: 0.0, ..cfg.clone() };
+    let off = constraints::joint_acceleration_bounds(&free, &constraints::JointState { q: &[1.25], qd: &[5.0], limits_rad: &limits }, 0);
+    assert_eq!(off, (-lim, lim), "kp 0 switches the position limits off");
+}
