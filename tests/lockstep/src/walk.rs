@@ -140,6 +140,22 @@ fn trace(l: &ClosedLoop, t: f64) {
     );
 }
 
+/// Where the plan leaves the body reference at rest by `end_s`: the mean over the legs of the
+/// reference each leg's last foothold was placed for (half a stance after its touchdown), and
+/// the yaw of the latest. A plan stopped by its distance and turn holds its reference there
+/// anyway; one stopped by its duration would otherwise be judged against a reference that
+/// runs on at the plan's speed after the last step (measured: 0.84 m "off plan" at 0.45 m/s
+/// for a robot standing on its last footholds).
+fn settled_reference(plan: &GaitPlan, end_s: f64) -> (nalgebra::Vector2<f64>, f64) {
+    let half_stance_s = 0.5 * (plan.cycle_s - plan.swing_s);
+    let mut placed_for_s = [end_s; 4];
+    for (leg, _, land, _, _) in plan.steps(None) {
+        placed_for_s[leg] = (land + half_stance_s).min(end_s);
+    }
+    let centre = placed_for_s.iter().map(|&t| plan.body_at(t).0).sum::<nalgebra::Vector2<f64>>() / 4.0;
+    (centre, plan.body_at(placed_for_s.iter().copied().fold(f64::MIN, f64::max)).1)
+}
+
 /// Walks `plan` from a standing loop: the plan's start is set 0.5 s from now and its stance
 /// to the controller's estimate, its windows are streamed once a second (footholds on the
 /// course's terrain when `on_terrain`) until 2 s after the last step lands. `during` runs
@@ -177,7 +193,7 @@ pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during
         during(l, t);
     }
     let end = Vector3::from(l.truth().world_pose_base.position_m);
-    let (body_end, yaw_end) = plan.body_at(end_s);
+    let (body_end, yaw_end) = settled_reference(&plan, end_s);
     // The plan's body reference is the stance centre; the base's start offset from it turns
     // with the plan.
     let offset_body = nalgebra::Rotation2::new(-plan.heading_rad) * (start.xy() - plan.body_at(t0).0);
