@@ -95,17 +95,27 @@ pub struct InverseDynamicsQpConfig {
     /// Acceleration limit of each joint, rad/s^2. Cairn: 500 (the 160 N m actuator on the 0.05
     /// kg m^2 reflected rotor inertia reaches about 3000; 500 keeps the QP away from that).
     pub joint_acceleration_limit_rad_s2: f64,
-    /// Stiffness of the joint position limits, 1/s^2: a joint's acceleration towards a URDF
-    /// limit is bounded by `kp (limit - q) - kd qd`, so it comes to rest at the limit instead of
-    /// striking it. Cairn: 400 (natural frequency 20 rad/s, critically damped with `kd` 40).
-    /// Measured without it (`cairn trial slope15-amble-up`, `slope8-up-0.5`): the QP, blind to
-    /// the limits, drove every front swing's hip pitch into its 1.22 rad stop at 1-4 rad/s (the
-    /// foothold up the ramp ahead of a body pitched nose-up with it), the hind ones later; over
-    /// the strikes the base's vertical speed grew to 0.2 m/s, and 8 of the 25 slope runs fell;
-    /// with it none does. 100/20 and 1600/80 also pass the up-slope trials. 0 switches it off.
-    pub joint_position_limit_kp: f64,
-    /// Damping of the joint position limits, 1/s. Cairn: 40, critical for `kp` 400.
-    pub joint_position_limit_kd: f64,
+    /// Deceleration a joint keeps in reserve to stop at a URDF position limit, rad/s^2: its
+    /// velocity towards the limit, `d` away, is held under the braking speed `sqrt(2 a d)`,
+    /// so it comes to rest there instead of striking it (see `joint_limit_time_constant_s`).
+    /// Cairn: 300 (60 % of `joint_acceleration_limit_rad_s2`). Measured without a limit bound
+    /// (`cairn trial slope15-amble-up`, `slope8-up-0.5`): the QP, blind to the limits, drove
+    /// every front swing's hip pitch into its 1.22 rad stop at 1-4 rad/s (the foothold up the
+    /// ramp ahead of a body pitched nose-up with it), the hind ones later; over the strikes the
+    /// base's vertical speed grew to 0.2 m/s, and 8 of the 25 slope runs fell. A stiffness
+    /// bound, `kp (limit - q) - kd qd` with 400 and 40, stopped that but also braked joints far
+    /// from their limits (at 10 rad/s it bites 1 rad away): the knees of the 1.35 m/s trot,
+    /// straightening at 10 rad/s 0.33 rad from their stop, fell on 4 of 5 seeds. The braking
+    /// speed at 300 lets that knee move at 14 rad/s. 0 switches the bound off.
+    pub joint_limit_braking_rad_s2: f64,
+    /// Time constant in which a joint's velocity is brought back under its braking speed, s.
+    /// Cairn: 0.01 (ten ticks: a tighter bound would ask for the whole acceleration limit at
+    /// each tick a joint crosses its braking curve).
+    pub joint_limit_time_constant_s: f64,
+    /// Distance inside each URDF position limit where the braking bound stops a joint, rad.
+    /// Cairn: 0.03, for the tracking error of the joint impedance between the QP's
+    /// acceleration and the real joint.
+    pub joint_limit_margin_rad: f64,
     /// Base linear acceleration limit, base frame, m/s^2. Cairn: 50 (5 g).
     pub base_linear_acceleration_limit_m_s2: f64,
     /// Base angular acceleration limit, base frame, rad/s^2. Cairn: 200.
@@ -175,8 +185,9 @@ impl Default for InverseDynamicsQpConfig {
             privileged_kd: 6.0,
             privileged_null_space_damping: 0.02,
             joint_acceleration_limit_rad_s2: 500.0,
-            joint_position_limit_kp: 400.0,
-            joint_position_limit_kd: 40.0,
+            joint_limit_braking_rad_s2: 300.0,
+            joint_limit_time_constant_s: 0.01,
+            joint_limit_margin_rad: 0.03,
             base_linear_acceleration_limit_m_s2: 50.0,
             base_angular_acceleration_limit_rad_s2: 200.0,
             formulation: QpFormulation::FullAcceleration,
@@ -209,8 +220,8 @@ pub(super) fn validate(c: &InverseDynamicsQpConfig) -> Result<(), InverseDynamic
         ("privileged_weight", c.privileged_weight),
         ("privileged_kp", c.privileged_kp),
         ("privileged_kd", c.privileged_kd),
-        ("joint_position_limit_kp", c.joint_position_limit_kp),
-        ("joint_position_limit_kd", c.joint_position_limit_kd),
+        ("joint_limit_braking_rad_s2", c.joint_limit_braking_rad_s2),
+        ("joint_limit_margin_rad", c.joint_limit_margin_rad),
     ];
     for (key, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
@@ -218,8 +229,9 @@ pub(super) fn validate(c: &InverseDynamicsQpConfig) -> Result<(), InverseDynamic
         }
     }
     // Strictly positive regularisation keeps P positive definite: every variable has a cost.
-    let positive: [(&'static str, f64); 8] = [
+    let positive: [(&'static str, f64); 9] = [
         ("joint_acceleration_weight", c.joint_acceleration_weight),
+        ("joint_limit_time_constant_s", c.joint_limit_time_constant_s),
         ("rho_weight", c.rho_weight),
         ("privileged_null_space_damping", c.privileged_null_space_damping),
         ("joint_acceleration_limit_rad_s2", c.joint_acceleration_limit_rad_s2),

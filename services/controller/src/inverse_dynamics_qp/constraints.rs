@@ -7,7 +7,7 @@
 //!   the base), as equalities in the full formulation; the eliminated one has them built in;
 //! - acceleration limits on all of `qdd` (bounds; the base rows through `T_b` as inequality
 //!   rows when the base is eliminated), each joint's tightened near its position limits so it
-//!   comes to rest there (`joint_position_limit_kp`, `_kd`), and the force limits
+//!   comes to rest there (`joint_limit_braking_rad_s2`), and the force limits
 //!   `rho_min <= rho <= rho_max`.
 
 use super::config::InverseDynamicsQpConfig;
@@ -86,17 +86,25 @@ fn floating_base_rows(qp: &mut QpMatrices, vars: &Variables, rigid_body: &RigidB
     row
 }
 
-/// The acceleration bounds of joint `j`: `+-limit`, tightened towards each position limit to
-/// `kp (limit - q) - kd qd` so the joint comes to rest at it. Never crossed: the two bounds
-/// differ by `kp (upper - lower) >= 0` before both are clamped to `+-limit`.
+/// The acceleration bounds of joint `j`: `+-limit`, tightened near each position limit (less
+/// `joint_limit_margin_rad`) so the joint's velocity towards it stays under the braking speed
+/// `sqrt(2 a d)` at distance `d`, reached within `joint_limit_time_constant_s`; the joint then
+/// comes to rest at the limit, and a joint far from it is not braked at all. Never crossed:
+/// the upper bound exceeds the lower by the sum of the two braking speeds over the time
+/// constant (>= 0) before both are clamped to `+-limit`.
 pub(super) fn joint_acceleration_bounds(cfg: &InverseDynamicsQpConfig, joints: &JointState, j: usize) -> (f64, f64) {
     let lim = cfg.joint_acceleration_limit_rad_s2;
     let (Some(&q), Some(&qd), Some(&[lower, upper])) = (joints.q.get(j), joints.qd.get(j), joints.limits_rad.get(j)) else { return (-lim, lim) };
-    if cfg.joint_position_limit_kp <= 0.0 {
+    let brake = cfg.joint_limit_braking_rad_s2;
+    if brake <= 0.0 {
         return (-lim, lim);
     }
-    let towards = |limit: f64| cfg.joint_position_limit_kp * (limit - q) - cfg.joint_position_limit_kd * qd;
-    (towards(lower).clamp(-lim, lim), towards(upper).clamp(-lim, lim))
+    // Braking speed at `d` from the limit (none past it); infinite limits never brake.
+    let speed = |d: f64| (2.0 * brake * (d - cfg.joint_limit_margin_rad).max(0.0)).sqrt();
+    let tau = cfg.joint_limit_time_constant_s;
+    let lo = (-speed(q - lower) - qd) / tau;
+    let hi = (speed(upper - q) - qd) / tau;
+    (lo.clamp(-lim, lim), hi.clamp(-lim, lim))
 }
 
 /// Acceleration limits of the coordinates in x and the rho bounds.

@@ -536,18 +536,19 @@ fn the_config_reads_from_toml_with_documented_defaults_and_refuses_unknown_keys(
 fn a_joint_nearing_its_position_limit_may_only_accelerate_as_much_as_lets_it_stop_there() {
     let cfg = InverseDynamicsQpConfig::default();
     let limits = [[-0.87, 1.22]];
-    let bounds = |q: f64, qd: f64| constraints::joint_acceleration_bounds(&cfg, &constraints::JointState { q: &[q], qd: &[qd], limits_rad: &limits }, 0);
+    let bounds_with = |cfg: &InverseDynamicsQpConfig, q: f64, qd: f64| constraints::joint_acceleration_bounds(cfg, &constraints::JointState { q: &[q], qd: &[qd], limits_rad: &limits }, 0);
+    let bounds = |q: f64, qd: f64| bounds_with(&cfg, q, qd);
     let lim = cfg.joint_acceleration_limit_rad_s2;
-    let wide = [[-3.0, 3.0]];
-    let far = constraints::joint_acceleration_bounds(&cfg, &constraints::JointState { q: &[0.0], qd: &[0.0], limits_rad: &wide }, 0);
-    assert_eq!(far, (-lim, lim), "far from both limits, at rest: the plain limit");
-    let (lower, upper) = bounds(0.2, 0.0);
-    assert!((upper - 400.0 * 1.02).abs() < 1e-9 && (lower + 400.0 * 1.07).abs() < 1e-9, "1.02 and 1.07 rad from the stops, at rest: both stops' bounds ({lower}, {upper})");
-    let (_, upper) = bounds(1.1, 3.0);
-    assert!((upper - (400.0 * 0.12 - 40.0 * 3.0)).abs() < 1e-9, "3 rad/s, 0.12 rad short of the stop: must brake ({upper})");
+    assert_eq!(bounds(0.2, 0.0), (-lim, lim), "a joint at rest a radian from both stops: the plain limit");
+    // The fast trot's knee: 10 rad/s towards a stop 0.33 rad away is under the braking speed.
+    let (_, upper) = bounds(1.22 - 0.33, 10.0);
+    assert!(upper > 0.0, "far enough to stop in: not braked ({upper})");
+    let (_, upper) = bounds(1.18, 3.0);
+    let braking_speed = (2.0 * cfg.joint_limit_braking_rad_s2 * (0.04 - cfg.joint_limit_margin_rad)).sqrt();
+    assert!((upper - (braking_speed - 3.0) / cfg.joint_limit_time_constant_s).abs() < 1e-9 && upper < 0.0, "3 rad/s, 4 cm short of the stop: must brake ({upper})");
     let (lower, upper) = bounds(1.25, 0.0);
-    assert!(upper < 0.0 && lower <= upper, "past the limit: pushed back ({lower}, {upper})");
-    let free = InverseDynamicsQpConfig { joint_position_limit_kp: 0.0, ..cfg.clone() };
-    let off = constraints::joint_acceleration_bounds(&free, &constraints::JointState { q: &[1.25], qd: &[5.0], limits_rad: &limits }, 0);
-    assert_eq!(off, (-lim, lim), "kp 0 switches the position limits off");
+    assert!(upper == 0.0 && lower <= upper, "past the limit, at rest: may not move further out ({lower}, {upper})");
+    assert!(bounds(1.25, -1.0).1 > 0.0, "past the limit, on the way back: not held there");
+    let off = InverseDynamicsQpConfig { joint_limit_braking_rad_s2: 0.0, ..cfg.clone() };
+    assert_eq!(bounds_with(&off, 1.25, 5.0), (-lim, lim), "a braking deceleration of 0 switches the position limits off");
 }
