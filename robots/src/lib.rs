@@ -45,6 +45,8 @@
 //!   nominal stance), validated against the URDF with errors naming the key.
 //! - [`collision`]: the URDF's primitive collision shapes, placed on the merged bodies.
 //! - [`ik`]: leg inverse kinematics that reports unreachable targets.
+//! - [`leg_clearance`]: where a leg's thigh and shin are for a foothold and a body pose, and
+//!   how far they stay above the terrain (the rule a footstep planner queries).
 //! - [`report`]: the pure functions behind `cairn dyn` and `cairn check-urdf`.
 
 #![warn(missing_docs)]
@@ -58,6 +60,7 @@ pub mod data;
 pub mod forward_kinematics;
 pub mod ik;
 pub mod inertia_check;
+pub mod leg_clearance;
 pub mod input;
 pub mod model;
 pub mod report;
