@@ -143,6 +143,17 @@ fn sample_pose(p: &Pose) -> SamplePose {
     SamplePose { position_m: p.translation.to_array(), orientation_xyzw: [q.x, q.y, q.z, q.w] }
 }
 
+/// Which parts other than the feet touch the terrain ([`Sim::touching_parts`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TouchingParts {
+    /// A shape of the body.
+    pub body: bool,
+    /// Thighs, bit `k` for foot `k`.
+    pub thighs: u8,
+    /// Shins, bit `k` for foot `k`.
+    pub shins: u8,
+}
+
 impl Sim {
     /// A simulator of `robot` on `course` at the course's start, at rest, motors outside motor
     /// mode. Without a `[start]` posture the robot stands in its nominal stance with its lowest
@@ -247,6 +258,32 @@ impl Sim {
     /// true terrain (a planner sees the terrain only through perception).
     pub fn terrain_at(&self, x: f64, y: f64) -> Option<(f64, [f64; 3])> {
         world::terrain_surface(&self.world, x, y, 100.0).map(|(h, n)| (h, [n.x, n.y, n.z]))
+    }
+
+    /// The robot's parts other than its feet touching the terrain now (ground truth, the same
+    /// test as `GroundTruth::body_contact`, which is any of them): for tests that must tell a
+    /// shin on a step's edge from the body on the ground.
+    pub fn touching_parts(&self) -> TouchingParts {
+        self.parts_within(world::TOUCH_DISTANCE_M)
+    }
+
+    /// The parts other than the feet with a contact point at most `distance_m` from the
+    /// terrain (rapier's speculative points reach out to its prediction distance): for tests
+    /// that check what counts as a touch.
+    pub fn parts_within(&self, distance_m: f64) -> TouchingParts {
+        let mut t = TouchingParts::default();
+        for &(c, part) in &self.robot.parts {
+            if matches!(part, Part::Foot(_)) || !RobotPhysics::terrain_within(&self.world, c, distance_m) {
+                continue;
+            }
+            match part {
+                Part::Body => t.body = true,
+                Part::Thigh(k) => t.thighs |= 1 << k,
+                Part::Shin(k) => t.shins |= 1 << k,
+                Part::Foot(_) => {}
+            }
+        }
+        t
     }
 
     /// The config the simulator runs with.
@@ -367,7 +404,7 @@ impl Sim {
                 other => {
                     if RobotPhysics::touches_terrain(&self.world, c) {
                         body_contact = true;
-                        thigh_or_body |= matches!(other, Part::Body | Part::Thigh);
+                        thigh_or_body |= matches!(other, Part::Body | Part::Thigh(_));
                     }
                 }
             }

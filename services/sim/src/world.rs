@@ -231,15 +231,19 @@ pub fn collider(geometry: &CollisionGeometry, body_X_shape: &Se3) -> ColliderBui
     }
 }
 
+/// Contact points at most this far apart are touches, m: rapier keeps resting contacts within
+/// a fraction of a millimetre (0.08 mm under the standing robot, `physics` config).
+pub const TOUCH_DISTANCE_M: f64 = 1e-3;
+
 /// What a robot collider is, for contact reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Part {
     /// A shape of the body (the base): a box, or the robot's own shapes.
     Body,
-    /// A thigh capsule.
-    Thigh,
-    /// A shin capsule.
-    Shin,
+    /// A thigh capsule, by foot index.
+    Thigh(usize),
+    /// A shin capsule, by foot index.
+    Shin(usize),
     /// A foot sphere, by foot index.
     Foot(usize),
 }
@@ -403,12 +407,21 @@ impl RobotPhysics {
         depth
     }
 
-    /// Whether robot collider `c` touches the terrain now.
+    /// Whether robot collider `c` touches the terrain now: a contact point with the terrain
+    /// at most [`TOUCH_DISTANCE_M`] apart. rapier's active contacts alone are not touches: they
+    /// include speculative points out to its prediction distance (2 cm), so a shin passing 2 cm
+    /// from a step's edge counted as touching it.
     pub fn touches_terrain(world: &PhysicsWorld, c: ColliderHandle) -> bool {
+        Self::terrain_within(world, c, TOUCH_DISTANCE_M)
+    }
+
+    /// Whether robot collider `c` has an active contact point with the terrain at most
+    /// `distance_m` apart (rapier keeps them out to its prediction distance).
+    pub fn terrain_within(world: &PhysicsWorld, c: ColliderHandle, distance_m: f64) -> bool {
         world.narrow_phase.contact_pairs_with(c).any(|pair| {
             let other = if pair.collider1 == c { pair.collider2 } else { pair.collider1 };
             let terrain = world.colliders.get(other).is_some_and(|o| o.collision_groups().memberships.contains(TERRAIN));
-            terrain && pair.has_any_active_contact()
+            terrain && pair.has_any_active_contact() && pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= distance_m))
         })
     }
 }
@@ -572,5 +585,5 @@ fn insert_leg_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &Shapes
     let shin_c = world.colliders.insert_with_parent(robot_collider(shapes, ColliderBuilder::capsule_from_endpoints(Vector::ZERO, shin_end, shapes.shin_radius_m)), bodies[shin], &mut world.bodies);
     let knee = vec3(&model.bodies[shin].parent_X_joint.translation);
     let thigh_c = world.colliders.insert_with_parent(robot_collider(shapes, ColliderBuilder::capsule_from_endpoints(Vector::ZERO, knee, shapes.thigh_radius_m)), bodies[thigh], &mut world.bodies);
-    Ok(((shin, frame.body_X_frame), [(foot_c, Part::Foot(k)), (shin_c, Part::Shin), (thigh_c, Part::Thigh)]))
+    Ok(((shin, frame.body_X_frame), [(foot_c, Part::Foot(k)), (shin_c, Part::Shin(k)), (thigh_c, Part::Thigh(k))]))
 }
