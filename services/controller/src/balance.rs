@@ -41,6 +41,7 @@ pub fn detect_contacts(detector: &mut ContactDetector, config: &ControllerConfig
         virtual_force_z_n: feet.force_world_n[leg].z,
         velocity_world_m_s: feet.velocity_world_m_s[leg],
         planned_swing_s: schedule.planned_swing_s(leg, walking),
+        no_touchdown_before_s: schedule.legs()[leg].swing.map_or(f64::NEG_INFINITY, |sw| edge_descent_s(&config.swing, &sw)),
     });
     let mut events = ContactEvents { touchdowns: [None; LEGS], forced: 0 };
     detector.update(&config.contact_detection, now_s, &observations, &mut events.touchdowns);
@@ -56,6 +57,18 @@ pub fn detect_contacts(detector: &mut ContactDetector, config: &ControllerConfig
         }
     }
     events
+}
+
+/// Before when no touchdown of the swing `sw` is accepted if it crosses an edge
+/// (`swing.edge_touchdown_after_fraction`, on its way down from the second waypoint,
+/// [`crate::swing`]); minus infinity for an ordinary swing.
+pub fn edge_descent_s(config: &SwingConfig, sw: &Swing) -> f64 {
+    if config.crosses_edge(sw.lift_off_surface_z_m, sw.target_world.z) {
+        let lift = sw.planned.step.start_s;
+        lift + config.edge_touchdown_after_fraction * (sw.touchdown_s - lift)
+    } else {
+        f64::NEG_INFINITY
+    }
 }
 
 /// The height of the support: the mean of the feet in `contacts` (of all feet when none is).
@@ -103,7 +116,7 @@ pub fn adjust_step(config: &StepAdjustmentConfig, sw: &mut Swing, dcm: &DcmState
 pub fn track_swings(config: &SwingConfig, legs: &mut [Leg; LEGS], now_s: f64, dt_s: f64) {
     for leg in legs.iter_mut() {
         let Some(sw) = &mut leg.swing else { continue };
-        sw.desired = swing_step(config, &sw.desired, &sw.lift_off_world, &sw.target_world, sw.planned.step.start_s, sw.touchdown_s, now_s, dt_s);
+        sw.desired = swing_step(config, &sw.desired, sw.lift_off_surface_z_m, &sw.target_world, sw.planned.step.start_s, sw.touchdown_s, now_s, dt_s);
         leg.adjusted_foothold = sw.target_world;
     }
 }

@@ -260,6 +260,15 @@ impl ValidateConfig for ControllerConfig {
         non_negative("contact_detection.late_timeout_s", c.late_timeout_s)?;
         non_negative("swing.step_height_m", self.swing.step_height_m)?;
         non_negative("swing.touchdown_speed_m_s", self.swing.touchdown_speed_m_s)?;
+        non_negative("swing.edge_height_change_m", self.swing.edge_height_change_m)?;
+        non_negative("swing.edge_clearance_m", self.swing.edge_clearance_m)?;
+        let sw = &self.swing;
+        if !(sw.edge_lift_fraction > 0.0 && sw.edge_lift_fraction < sw.edge_cross_fraction && sw.edge_cross_fraction < 1.0) {
+            return Err(ConfigValueError::new("swing.edge_lift_fraction", format!("({}) must be above 0 and below swing.edge_cross_fraction ({}), itself below 1", sw.edge_lift_fraction, sw.edge_cross_fraction)));
+        }
+        if !(sw.edge_touchdown_after_fraction >= sw.edge_cross_fraction && sw.edge_touchdown_after_fraction < 1.0) {
+            return Err(ConfigValueError::new("swing.edge_touchdown_after_fraction", format!("({}) must be at least swing.edge_cross_fraction ({}) and below 1", sw.edge_touchdown_after_fraction, sw.edge_cross_fraction)));
+        }
         non_negative("cop.support_margin_m", self.cop.support_margin_m)?;
         non_negative("cop.max_cop_shift_m", self.cop.max_cop_shift_m)?;
         for (k, v) in [("cop.stance_width_cop_shift_factor", self.cop.stance_width_cop_shift_factor), ("cop.step_length_cop_shift_factor", self.cop.step_length_cop_shift_factor)] {

@@ -86,6 +86,10 @@ pub struct FootObservation {
     pub velocity_world_m_s: Vector3<f64>,
     /// The current or next planned swing of this leg: `(lift_off_s, touchdown_s)`.
     pub planned_swing_s: Option<(f64, f64)>,
+    /// No touchdown is accepted before this time, s: a swing over an edge
+    /// ([`crate::swing`]) stops in the air over its target before it descends, and there the
+    /// foot is still and the leg braking, which the two switches take for contact.
+    pub no_touchdown_before_s: f64,
 }
 
 /// A detected touchdown.
@@ -154,7 +158,7 @@ impl ContactDetector {
                 }
                 continue;
             };
-            let past_ignore = now_s >= lift + config.ignore_swing_fraction * (land - lift);
+            let past_ignore = now_s >= lift + config.ignore_swing_fraction * (land - lift) && now_s >= f.no_touchdown_before_s;
             // Both switches (section 5.3), and never in the first part of the swing, where the
             // sensed torques (one bus cycle old) still carry the stance load. A certain force
             // alone is not enough: a swing leg braking at its apex reaches it in the air. Once
@@ -179,11 +183,25 @@ mod tests {
     use super::*;
 
     fn obs(force: f64, vel: Vector3<f64>, swing: Option<(f64, f64)>) -> FootObservation {
-        FootObservation { virtual_force_z_n: force, velocity_world_m_s: vel, planned_swing_s: swing }
+        FootObservation { virtual_force_z_n: force, velocity_world_m_s: vel, planned_swing_s: swing, no_touchdown_before_s: f64::NEG_INFINITY }
     }
 
     fn still(force: f64, swing: Option<(f64, f64)>) -> [FootObservation; LEGS] {
         [obs(force, Vector3::zeros(), swing), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None), obs(180.0, Vector3::zeros(), None)]
+    }
+
+    #[test]
+    fn a_foot_held_over_its_target_before_an_edge_descent_is_not_landed() {
+        let cfg = ContactDetectionConfig::default();
+        let mut d = ContactDetector::default();
+        let mut td = [None; LEGS];
+        let swing = Some((1.0, 1.4));
+        d.update(&cfg, 1.01, &still(0.0, swing), &mut td);
+        // Still and braking past the ignored part of the swing, but before the descent.
+        let mut held = still(80.0, swing);
+        held[0].no_touchdown_before_s = 1.28;
+        assert_eq!(d.update(&cfg, 1.27, &held, &mut td), 0);
+        assert_eq!(d.update(&cfg, 1.29, &held, &mut td), 1);
     }
 
     #[test]

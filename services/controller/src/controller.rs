@@ -579,8 +579,8 @@ impl Controller {
     }
 
     /// The whole-body QP at the kinematics' `q`, `v` with the foot tasks `feet`, the desired
-    /// linear momentum rate and the body level at the `heading` yaw: its torques become the
-    /// feed-forward and its joint accelerations leaky integration's input. When it fails, the last torques are held and the integration
+    /// linear momentum rate and the body at the `heading` yaw, tilted with the ground plane: its
+    /// torques become the feed-forward and its joint accelerations leaky integration's input. When it fails, the last torques are held and the integration
     /// stops.
     fn solve_qp(&mut self, feet: &[FootInput; LEGS], linear_momentum_rate_world_n: Vector3<f64>, heading: &HeadingReference) {
         let qp_in = InverseDynamicsQpInput {

@@ -63,6 +63,11 @@ pub struct Swing {
     pub touchdown_s: f64,
     /// Where the foot lifted off, world, m.
     pub lift_off_world: Vector3<f64>,
+    /// The height of the surface it lifted off, world, m: the plan's height of the foothold it
+    /// stood on, or (standing where no plan put it) the foot's estimated height. In the plan's
+    /// terms, like the target, so the swing compares the two surfaces without the estimator's
+    /// drift between them.
+    pub lift_off_surface_z_m: f64,
     /// Where the foot is flying to (the planned touchdown after step adjustment), world, m.
     pub target_world: Vector3<f64>,
     /// The swing reference of this tick.
@@ -262,6 +267,7 @@ impl GaitSchedule {
                 planned,
                 touchdown_s: planned.step.end_s,
                 lift_off_world: foot,
+                lift_off_surface_z_m: l.stance_planned_height_m.unwrap_or(foot.z),
                 target_world: planned.step.touchdown_world,
                 desired: FootState { position_world_m: foot, velocity_world_m_s: Vector3::zeros(), acceleration_world_m_s2: Vector3::zeros() },
                 adjuster: StepAdjuster::default(),

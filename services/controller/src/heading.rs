@@ -128,6 +128,7 @@ mod tests {
             planned: PlanStep { step: Step { leg: 0, start_s, end_s, touchdown_world: to }, normal: Vector3::z(), region: None },
             touchdown_s: end_s,
             lift_off_world: from,
+            lift_off_surface_z_m: from.z,
             target_world: to,
             desired: at_rest,
             adjuster: StepAdjuster::default(),

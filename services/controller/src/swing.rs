@@ -9,6 +9,16 @@
 //! touchdown time a foot still in the air holds its horizontal position and keeps descending at
 //! touchdown speed. Each tick gives the desired position, velocity and acceleration the
 //! whole-body QP tracks.
+//!
+//! A swing between footholds whose heights differ by `edge_height_change_m` or more crosses a
+//! step's edge somewhere between them, and the apex at mid-swing does not keep the foot off it:
+//! the foot moves forward from lift-off while it is still rising, and descends while it is still
+//! moving, so near a riser it hits the edge. Such a swing goes through two waypoints raised
+//! `edge_clearance_m` over the higher of the two surfaces (the paper's swing over obstacles,
+//! IHMC's obstacle-clearance swing): straight up over the lift-off point by
+//! `edge_lift_fraction` of the swing, across to over the touchdown point by
+//! `edge_cross_fraction`, then down onto it, each leg a Hermite from the current reference so a
+//! moved target or an earlier touchdown (speed-up) is still followed smoothly.
 
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -21,11 +31,35 @@ pub struct SwingConfig {
     pub step_height_m: f64,
     /// Downward speed at touchdown, m/s. Default 0.1.
     pub touchdown_speed_m_s: f64,
+    /// Height difference between lift-off and touchdown from which a swing is one over an
+    /// edge, m. Default 0.03: below the foot's radius (0.025 m) plus a margin an edge is no
+    /// obstacle to the ordinary swing.
+    pub edge_height_change_m: f64,
+    /// Over an edge: height of both waypoints above the higher surface, m. Default 0.06: the
+    /// sole a foot diameter above the edge, with room for the foothold-height error.
+    pub edge_clearance_m: f64,
+    /// Over an edge: fraction of the swing by which the foot has risen to the first waypoint,
+    /// over the lift-off point. Default 0.3.
+    pub edge_lift_fraction: f64,
+    /// Over an edge: fraction of the swing by which the foot is at the second waypoint, over
+    /// the touchdown point. Default 0.7.
+    pub edge_cross_fraction: f64,
+    /// Over an edge: fraction of the swing before which no touchdown is accepted. Default 0.8,
+    /// a third of the way down: at the second waypoint the foot is still and the leg braking,
+    /// and measured in closed loop contact detection's two switches closed there, in the air.
+    pub edge_touchdown_after_fraction: f64,
 }
 
 impl Default for SwingConfig {
     fn default() -> Self {
-        Self { step_height_m: 0.1, touchdown_speed_m_s: 0.1 }
+        Self { step_height_m: 0.1, touchdown_speed_m_s: 0.1, edge_height_change_m: 0.03, edge_clearance_m: 0.06, edge_lift_fraction: 0.3, edge_cross_fraction: 0.7, edge_touchdown_after_fraction: 0.8 }
+    }
+}
+
+impl SwingConfig {
+    /// Whether a swing from `lift_off_z_m` to `target_z_m` crosses an edge.
+    pub fn crosses_edge(&self, lift_off_z_m: f64, target_z_m: f64) -> bool {
+        (lift_off_z_m - target_z_m).abs() >= self.edge_height_change_m
     }
 }
 
@@ -52,13 +86,14 @@ fn hermite(p0: f64, v0: f64, p1: f64, v1: f64, d: f64, t: f64) -> (f64, f64, f64
     (p, v, acc)
 }
 
-/// The desired state `dt_s` after `current` on the swing from `lift_off_world` to `target_world`,
-/// which lands at `touchdown_s` (`now_s` is the time of `current`, `lift_off_s` the swing's start).
+/// The desired state `dt_s` after `current` on the swing from the surface at height
+/// `lift_off_z_m` to `target_world`, which lands at `touchdown_s` (`now_s` is the time of
+/// `current`, `lift_off_s` the swing's start).
 #[allow(clippy::too_many_arguments)]
 pub fn swing_step(
     config: &SwingConfig,
     current: &FootState,
-    lift_off_world: &Vector3<f64>,
+    lift_off_z_m: f64,
     target_world: &Vector3<f64>,
     lift_off_s: f64,
     touchdown_s: f64,
@@ -72,6 +107,9 @@ pub fn swing_step(
         let v = Vector3::new(0.0, 0.0, -config.touchdown_speed_m_s);
         return FootState { position_world_m: current.position_world_m + v * dt_s, velocity_world_m_s: v, acceleration_world_m_s2: Vector3::zeros() };
     }
+    if config.crosses_edge(lift_off_z_m, target_world.z) {
+        return edge_swing_step(config, current, lift_off_z_m, target_world, lift_off_s, touchdown_s, now_s, dt_s);
+    }
     let remaining = (touchdown_s - now_s).max(1e-3);
     let t = dt_s.min(remaining);
     let mut p = Vector3::zeros();
@@ -84,7 +122,7 @@ pub fn swing_step(
         a[k] = ak;
     }
     let apex_s = 0.5 * (lift_off_s + touchdown_s);
-    let apex_z = lift_off_world.z.max(target_world.z) + config.step_height_m;
+    let apex_z = lift_off_z_m.max(target_world.z) + config.step_height_m;
     let (z, vz, az) = if now_s < apex_s {
         hermite(current.position_world_m.z, current.velocity_world_m_s.z, apex_z, 0.0, (apex_s - now_s).max(1e-3), t)
     } else {
@@ -94,6 +132,61 @@ pub fn swing_step(
     v.z = vz;
     a.z = az;
     FootState { position_world_m: p, velocity_world_m_s: v, acceleration_world_m_s2: a }
+}
+
+/// [`swing_step`] over an edge (not late): through the two raised waypoints.
+#[allow(clippy::too_many_arguments)]
+fn edge_swing_step(
+    config: &SwingConfig,
+    current: &FootState,
+    lift_off_z_m: f64,
+    target_world: &Vector3<f64>,
+    lift_off_s: f64,
+    touchdown_s: f64,
+    now_s: f64,
+    dt_s: f64,
+) -> FootState {
+    let duration = touchdown_s - lift_off_s;
+    let up_s = lift_off_s + config.edge_lift_fraction * duration;
+    let over_s = lift_off_s + config.edge_cross_fraction * duration;
+    let clear_z = lift_off_z_m.max(target_world.z) + config.edge_clearance_m;
+    let remaining = (touchdown_s - now_s).max(1e-3);
+    let t = dt_s.min(remaining);
+    let (p, v) = (&current.position_world_m, &current.velocity_world_m_s);
+    let mut out = FootState { position_world_m: Vector3::zeros(), velocity_world_m_s: Vector3::zeros(), acceleration_world_m_s2: Vector3::zeros() };
+    let mut set = |k: usize, (pk, vk, ak): (f64, f64, f64)| {
+        out.position_world_m[k] = pk;
+        out.velocity_world_m_s[k] = vk;
+        out.acceleration_world_m_s2[k] = ak;
+    };
+    for k in 0..2 {
+        set(
+            k,
+            if now_s < up_s {
+                // Rising: no forward motion yet (a foot at rest stays; one still moving stops
+                // where its speed carries it).
+                let d = (up_s - now_s).max(1e-3);
+                hermite(p[k], v[k], p[k] + 0.5 * v[k] * d, 0.0, d, t)
+            } else {
+                // Across by the second waypoint; past it, a moved target is followed until
+                // touchdown.
+                let d = if now_s < over_s { over_s - now_s } else { remaining };
+                hermite(p[k], v[k], target_world[k], 0.0, d.max(1e-3), t)
+            },
+        );
+    }
+    set(
+        2,
+        if now_s < over_s {
+            // Up by the first waypoint, then held there (to the second waypoint's time, so an
+            // earlier touchdown does not make it jump).
+            let d = if now_s < up_s { up_s - now_s } else { over_s - now_s };
+            hermite(p.z, v.z, clear_z, 0.0, d.max(1e-3), t)
+        } else {
+            hermite(p.z, v.z, target_world.z, -config.touchdown_speed_m_s, remaining, t)
+        },
+    );
+    out
 }
 
 #[cfg(test)]
@@ -109,7 +202,7 @@ mod tests {
         let dt = 0.001;
         for k in 0..400 {
             let now = k as f64 * dt;
-            s = swing_step(&cfg, &s, &start, &target_at(now), 0.0, 0.4, now, dt);
+            s = swing_step(&cfg, &s, start.z, &target_at(now), 0.0, 0.4, now, dt);
             apex = apex.max(s.position_world_m.z);
             out.push(s);
         }
@@ -118,12 +211,13 @@ mod tests {
 
     #[test]
     fn the_foot_lands_on_target_at_touchdown_speed_after_clearing_the_step_height() {
-        let target = Vector3::new(0.3, 0.05, 0.08);
+        // 2 cm up: below `edge_height_change_m`, the ordinary swing.
+        let target = Vector3::new(0.3, 0.05, 0.02);
         let (states, apex) = run(|_| target);
         let last = states.last().unwrap();
         assert!((last.position_world_m - target).norm() < 1e-9, "{}", last.position_world_m);
         assert!((last.velocity_world_m_s.z + 0.1).abs() < 1e-9 && last.velocity_world_m_s.xy().norm() < 1e-9);
-        assert!((apex - 0.18).abs() < 1e-3, "apex {apex}");
+        assert!((apex - 0.12).abs() < 1e-3, "apex {apex}");
     }
 
     #[test]
@@ -136,12 +230,55 @@ mod tests {
         let mut s = landed;
         for k in 0..50 {
             let now = 0.4 + k as f64 * 0.001;
-            let next = swing_step(&cfg, &s, &start, &moved, 0.0, 0.4, now, 0.001);
+            let next = swing_step(&cfg, &s, start.z, &moved, 0.0, 0.4, now, 0.001);
             assert!((next.position_world_m.xy() - landed.position_world_m.xy()).norm() < 1e-12, "held horizontally");
             assert!((next.position_world_m.z - (s.position_world_m.z - 1e-4)).abs() < 1e-12, "descends 0.1 m/s");
             assert!(next.acceleration_world_m_s2.norm() == 0.0);
             s = next;
         }
+    }
+
+    /// A swing from `start` to `target` over 0.4 s, ticked at 1 ms.
+    fn fly(start: Vector3<f64>, target: Vector3<f64>) -> Vec<FootState> {
+        let cfg = SwingConfig::default();
+        let mut s = FootState { position_world_m: start, velocity_world_m_s: Vector3::zeros(), acceleration_world_m_s2: Vector3::zeros() };
+        (0..400).map(|k| {
+            s = swing_step(&cfg, &s, start.z, &target, 0.0, 0.4, k as f64 * 0.001, 0.001);
+            s
+        }).collect()
+    }
+
+    #[test]
+    fn over_an_edge_the_foot_rises_before_it_moves_and_is_over_the_target_before_it_descends() {
+        let cfg = SwingConfig::default();
+        // Up 14 cm and down 14 cm, 12 cm forward.
+        for (start, target) in [(Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.12, 0.01, 0.14)), (Vector3::new(0.0, 0.0, 0.14), Vector3::new(0.12, 0.01, 0.0))] {
+            let states = fly(start, target);
+            let clear = 0.14 + cfg.edge_clearance_m;
+            for s in &states {
+                let p = s.position_world_m;
+                // Anywhere between the two footholds (1 mm in from either), the sole is over
+                // the higher surface plus the clearance (1 mm of Hermite overshoot allowed).
+                if p.x > start.x + 1e-3 && p.x < target.x - 1e-3 {
+                    assert!(p.z > clear - 1e-3, "from {start} to {target}: at x {} the foot is at z {}", p.x, p.z);
+                }
+            }
+            let last = states.last().unwrap();
+            assert!((last.position_world_m - target).norm() < 1e-9, "{}", last.position_world_m);
+            assert!((last.velocity_world_m_s.z + cfg.touchdown_speed_m_s).abs() < 1e-9);
+            for w in states.windows(2) {
+                assert!((w[1].position_world_m - w[0].position_world_m).norm() < 0.01, "no jump between ticks");
+            }
+        }
+    }
+
+    #[test]
+    fn a_small_height_change_keeps_the_ordinary_swing() {
+        let cfg = SwingConfig::default();
+        assert!(!cfg.crosses_edge(0.0, 0.02) && cfg.crosses_edge(0.0, 0.08) && cfg.crosses_edge(0.14, 0.0));
+        // The ordinary swing moves forward from the start (the edge swing would not).
+        let states = fly(Vector3::zeros(), Vector3::new(0.12, 0.0, 0.02));
+        assert!(states[100].position_world_m.x > 0.005);
     }
 
     #[test]
