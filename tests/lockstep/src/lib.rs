@@ -3,7 +3,7 @@
 //! [`closed_loop`] steps the simulator, the motor-driver's core and the controller one control
 //! period at a time, deterministically for a seed; [`gait`] makes hand-written footstep plans
 //! (trot, pace, amble along a path, turning, on the course's terrain); [`walk`] walks a plan and
-//! measures it; [`trot`] is the trot the benches and the QP tests record; [`trial`] names the
+//! measures it; [`trot`] is the trot the benches and the QP tests record; [`steps`] is the steps course and its leg-clearance probe; [`trial`] names the
 //! trials of the controller on terrain that `cairn trial` sweeps over seeds.
 //!
 //! The controller sees only what the driver and the IMU give; ground truth is for measuring.
@@ -12,6 +12,7 @@
 pub mod closed_loop;
 pub mod gait;
 pub mod gait_timing;
+pub mod steps;
 pub mod trial;
 pub mod trot;
 pub mod walk;

@@ -11,6 +11,7 @@ use cairn_sim::course::{Course, CourseLoadError};
 use crate::closed_loop::{controller_config, sim_config, ClosedLoop};
 use crate::gait::{Gait, GaitPlan};
 use crate::gait_timing::{trot_timing, TrotTimingConfig};
+use crate::steps::{StepsCourse, StepsProbe, StepsReport};
 use crate::walk::{stand_up, walk, WalkReport};
 
 /// Largest distance of the base's end from the plan's for a success, m.
@@ -41,11 +42,24 @@ pub struct Trial {
     pub name: &'static str,
     /// What it walks.
     pub about: &'static str,
-    course: fn() -> Result<Course, CourseLoadError>,
+    terrain: Terrain,
     plan: fn() -> GaitPlan,
     on_terrain: bool,
     push: Option<Push>,
 }
+
+/// What a trial walks on.
+#[derive(Debug, Clone, Copy)]
+enum Terrain {
+    /// A course.
+    Course(fn() -> Result<Course, CourseLoadError>),
+    /// The steps course ([`crate::steps`]): the plan walks until the hind feet are
+    /// [`STEPS_PAST_M`] past the last riser, and the walk is probed for leg clearance.
+    Steps(StepsCourse),
+}
+
+/// How far past the steps' last riser a steps trial's hind feet end, m.
+pub const STEPS_PAST_M: f64 = 0.35;
 
 /// No trial has the name asked for.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -74,6 +88,8 @@ pub struct TrialOutcome {
     pub report: WalkReport,
     /// Whether it succeeded (see the module docs).
     pub success: bool,
+    /// The steps trials' extra figures.
+    pub steps: Option<StepsReport>,
 }
 
 /// A straight-line plan shape (the stance and start are filled in when the walk starts).
@@ -121,24 +137,40 @@ const fn forward(force_n: f64) -> Option<Push> {
 
 /// Every trial, by name.
 pub const TRIALS: &[Trial] = &[
-    Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", course: flat, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-0.8", about: "trot 10 m at 0.8 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(0.8, 10.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.0", about: "trot 10 m at 1.0 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.0, 10.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.2", about: "trot 20 m at 1.2 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.2, 20.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.35", about: "trot 20 m at 1.35 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.35, 20.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.5", about: "trot 20 m at 1.5 m/s on flat ground, timing for the speed", course: flat, plan: || fast_trot(1.5, 20.0), on_terrain: false, push: None },
-    Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", course: slope8_up, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", course: slope8_down, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", course: slope8_up, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope8-down-0.5", about: "trot blind 3 m down an 8 deg slope at 0.5 m/s", course: slope8_down, plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope15-amble-up", about: "amble 3 m up a 15 deg slope at 0.15 m/s", course: slope15_up, plan: || with_distance(straight(Gait::Amble, 1.2, 0.3, 0.15), 3.0), on_terrain: true, push: None },
-    Trial { name: "turn-90-in-place", about: "trot in place turning 90 deg left at 0.3 rad/s", course: flat, plan: turn_in_place, on_terrain: false, push: None },
-    Trial { name: "circle-2m-0.3", about: "trot a full 2 m-radius circle to the left at 0.3 m/s", course: flat, plan: circle, on_terrain: false, push: None },
-    Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", course: flat, plan: in_place, on_terrain: false, push: lateral(450.0) },
-    Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", course: flat, plan: pushed_trot, on_terrain: false, push: lateral(450.0) },
-    Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", course: flat, plan: pushed_trot, on_terrain: false, push: forward(600.0) },
-    Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", course: flat, plan: pushed_trot, on_terrain: false, push: forward(-600.0) },
+    Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", terrain: Terrain::Course(flat), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-0.8", about: "trot 10 m at 0.8 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(0.8, 10.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.0", about: "trot 10 m at 1.0 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.0, 10.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.2", about: "trot 20 m at 1.2 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.2, 20.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.35", about: "trot 20 m at 1.35 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.35, 20.0), on_terrain: false, push: None },
+    Trial { name: "flat-trot-1.5", about: "trot 20 m at 1.5 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.5, 20.0), on_terrain: false, push: None },
+    Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_up), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_down), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_up), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope8-down-0.5", about: "trot blind 3 m down an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_down), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
+    Trial { name: "slope15-amble-up", about: "amble 3 m up a 15 deg slope at 0.15 m/s", terrain: Terrain::Course(slope15_up), plan: || with_distance(straight(Gait::Amble, 1.2, 0.3, 0.15), 3.0), on_terrain: true, push: None },
+    Trial { name: "steps-trot-0.15-a", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.90 m ahead", terrain: steps(0.90), plan: steps_trot, on_terrain: true, push: None },
+    Trial { name: "steps-trot-0.15-b", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.94 m ahead", terrain: steps(0.94), plan: steps_trot, on_terrain: true, push: None },
+    Trial { name: "steps-trot-0.15-c", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.98 m ahead", terrain: steps(0.98), plan: steps_trot, on_terrain: true, push: None },
+    Trial { name: "turn-90-in-place", about: "trot in place turning 90 deg left at 0.3 rad/s", terrain: Terrain::Course(flat), plan: turn_in_place, on_terrain: false, push: None },
+    Trial { name: "circle-2m-0.3", about: "trot a full 2 m-radius circle to the left at 0.3 m/s", terrain: Terrain::Course(flat), plan: circle, on_terrain: false, push: None },
+    Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), plan: in_place, on_terrain: false, push: lateral(450.0) },
+    Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), plan: pushed_trot, on_terrain: false, push: lateral(450.0) },
+    Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), plan: pushed_trot, on_terrain: false, push: forward(600.0) },
+    Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), plan: pushed_trot, on_terrain: false, push: forward(-600.0) },
 ];
+
+/// The steps course with its first riser `first_riser_x_m` ahead of the start: over a 12 cm
+/// stride, first risers 4 cm apart put the footholds at three places relative to the risers.
+const fn steps(first_riser_x_m: f64) -> Terrain {
+    Terrain::Steps(StepsCourse { first_riser_x_m })
+}
+
+/// The flat trot's timing (0.8 s cycle, 0.35 s swings, 12 cm strides at 0.15 m/s). Measured on
+/// seed 1: a 1.2 s cycle with 0.5 s swings went down sooner on all three courses (5.8-9.7 s
+/// into the walk, on the 8 cm level, against 13.3 s on course a with this one).
+fn steps_trot() -> GaitPlan {
+    straight(Gait::Trot, 0.8, 0.35, 0.15)
+}
 
 fn with_distance(mut p: GaitPlan, distance_m: f64) -> GaitPlan {
     p.distance_m = distance_m;
@@ -191,21 +223,34 @@ pub fn trial(name: &str) -> Result<&'static Trial, TrialLookupError> {
 impl Trial {
     /// Runs the trial on `seed` with the shipped controller config.
     pub fn run(&self, seed: u64) -> Result<TrialOutcome, TrialRunError> {
-        let course = (self.course)().map_err(|source| TrialRunError::Course { name: self.name, source: Box::new(source) })?;
+        let course = match self.terrain {
+            Terrain::Course(make) => make(),
+            Terrain::Steps(s) => s.course(self.name),
+        };
+        let course = course.map_err(|source| TrialRunError::Course { name: self.name, source: Box::new(source) })?;
         let mut l = ClosedLoop::new(&course, sim_config(seed), controller_config());
         stand_up(&mut l);
         l.run_for(1.5, |_| {});
         let mut plan = (self.plan)();
         // Plans walk the way the robot starts facing.
         plan.heading_rad = course.start.yaw_rad;
+        let mut probe = None;
+        if let Terrain::Steps(s) = self.terrain {
+            plan.distance_m = s.distance_m(STEPS_PAST_M);
+            probe = Some(StepsProbe::new(s));
+        }
         let push = self.push;
-        let (_, report) = walk(&mut l, plan, self.on_terrain, |l, t| {
+        let (plan, report) = walk(&mut l, plan, self.on_terrain, |l, t| {
             if let Some(p) = push.filter(|p| (t - p.at_s).abs() < 0.0005) {
                 // A push the simulator refuses is a trial bug, not a robot failure.
                 l.sim.push_base(p.force_world_n, p.duration_s).expect("the trial's push is valid");
             }
+            if let Some(probe) = &mut probe {
+                probe.observe(l, t);
+            }
         });
+        let steps = probe.map(|p| p.finish(plan.steps(None).into_iter().map(|s| s.3.x)));
         let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD;
-        Ok(TrialOutcome { seed, report, success })
+        Ok(TrialOutcome { seed, report, success, steps })
     }
 }

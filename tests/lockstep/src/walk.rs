@@ -2,8 +2,9 @@
 //! second, and report what ground truth and the controller's status show (distance, turn, DCM
 //! error, touchdown timing, QP failures, contacts of parts other than feet, falls).
 //!
-//! `CAIRN_TRACE_WALK=1` prints the base, DCM error, contacts, touchdown errors and QP status
-//! every 0.1 s of a walk (for finding out why one fails).
+//! `CAIRN_TRACE_WALK=1` prints the base, DCM error, contacts, touchdown errors, QP status and
+//! the parts other than feet touching the terrain every 0.1 s of a walk
+//! and whenever those parts change (for finding out why one fails).
 
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::OperatorModeKind;
@@ -49,6 +50,12 @@ pub struct WalkReport {
     pub qp_failures: u64,
     /// Ticks with a part other than a foot touching the terrain.
     pub body_contact_ticks: u64,
+    /// Of them, ticks with the base (the body's shapes) touching it.
+    pub base_contact_ticks: u64,
+    /// Ticks with a thigh touching it.
+    pub thigh_contact_ticks: u64,
+    /// Ticks with a shin touching it.
+    pub shin_contact_ticks: u64,
     /// The controller's tick time, median and p99, us (this machine, this build).
     pub tick_median_us: f64,
     /// p99 of it.
@@ -59,7 +66,7 @@ impl std::fmt::Display for WalkReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} distance {:.2} m (end off plan {:.3} m), turned {:.1} deg (off plan {:.1} deg), DCM RMS {:.1} mm peak {:.0} mm, {} touchdowns error mean {:.0} ms max {:.0} ms, {} QP failures, {} body-contact ticks, tick median {:.0} us p99 {:.0} us",
+            "{} distance {:.2} m (end off plan {:.3} m), turned {:.1} deg (off plan {:.1} deg), DCM RMS {:.1} mm peak {:.0} mm, {} touchdowns error mean {:.0} ms max {:.0} ms, {} QP failures, {} body-contact ticks (base {}, thigh {}, shin {}), tick median {:.0} us p99 {:.0} us",
             if self.fell { "FELL" } else { "ok" },
             self.distance_m,
             self.end_error_m,
@@ -72,6 +79,9 @@ impl std::fmt::Display for WalkReport {
             self.touchdown_error_max_s * 1e3,
             self.qp_failures,
             self.body_contact_ticks,
+            self.base_contact_ticks,
+            self.thigh_contact_ticks,
+            self.shin_contact_ticks,
             self.tick_median_us,
             self.tick_p99_us
         )
@@ -104,6 +114,9 @@ struct Tally {
     turned_rad: f64,
     last_yaw: f64,
     body_contact_ticks: u64,
+    base_contact_ticks: u64,
+    thigh_contact_ticks: u64,
+    shin_contact_ticks: u64,
 }
 
 impl Tally {
@@ -124,19 +137,24 @@ impl Tally {
         self.turned_rad += wrap(yaw - self.last_yaw);
         self.last_yaw = yaw;
         self.body_contact_ticks += u64::from(l.truth().body_contact != 0);
+        let parts = l.sim.touching_parts();
+        self.base_contact_ticks += u64::from(parts.body);
+        self.thigh_contact_ticks += u64::from(parts.thighs != 0);
+        self.shin_contact_ticks += u64::from(parts.shins != 0);
     }
 }
 
 fn trace(l: &ClosedLoop, t: f64) {
     let (gt, s) = (l.truth(), &l.out.status);
     eprintln!(
-        "t {t:.2} base {:.3?} dcm-err {:.3?} contact {:?} est feet z {:.3?} td {:.3?} qp {}",
+        "t {t:.2} base {:.3?} dcm-err {:.3?} contact {:?} est feet z {:.3?} td {:.3?} qp {} touching {:?}",
         gt.world_pose_base.position_m,
         [s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0], s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1]],
         s.contact,
         l.out.estimate.foot_pos_world_m.map(|f| f[2]),
         s.touchdown_error_s,
-        s.qp_status
+        s.qp_status,
+        l.sim.touching_parts()
     );
 }
 
@@ -173,6 +191,7 @@ pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during
     let failures_before = l.controller.counters().qp_failures;
     l.watch_for_fall();
     let tracing = std::env::var_os("CAIRN_TRACE_WALK").is_some();
+    let mut touching = l.sim.touching_parts();
     let mut tally = Tally { last_yaw: yaw_of(l.truth().world_pose_base.orientation_xyzw), ..Tally::default() };
     while l.now_s() < end_s {
         l.step();
@@ -187,9 +206,11 @@ pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during
             tally.add(l);
         }
         let t = l.now_s() - t0;
-        if tracing && l.sim.time_ns().is_multiple_of(100_000_000) {
+        let now_touching = l.sim.touching_parts();
+        if tracing && (l.sim.time_ns().is_multiple_of(100_000_000) || now_touching != touching) {
             trace(l, t);
         }
+        touching = now_touching;
         during(l, t);
     }
     let end = Vector3::from(l.truth().world_pose_base.position_m);
@@ -212,6 +233,9 @@ pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during
         touchdown_error_max_s: td.iter().fold(0.0f64, |a, b| a.max(b.abs())),
         qp_failures: l.controller.counters().qp_failures - failures_before,
         body_contact_ticks: tally.body_contact_ticks,
+        base_contact_ticks: tally.base_contact_ticks,
+        thigh_contact_ticks: tally.thigh_contact_ticks,
+        shin_contact_ticks: tally.shin_contact_ticks,
         tick_median_us: median,
         tick_p99_us: p99,
     };

@@ -64,6 +64,9 @@ pub fn run(args: TrialArgs) -> anyhow::Result<()> {
         for &seed in &seeds {
             let o = t.run(seed)?;
             println!("{} seed {seed}: {} {}", t.name, if o.success { "success" } else { "FAILURE" }, o.report);
+            if let Some(s) = &o.steps {
+                println!("{} seed {seed}: {s}", t.name);
+            }
             outcomes.push(o);
         }
         let ok = outcomes.iter().filter(|o| o.success).count();
