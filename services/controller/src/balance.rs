@@ -63,12 +63,19 @@ pub fn detect_contacts(detector: &mut ContactDetector, config: &ControllerConfig
 /// (`swing.edge_touchdown_after_fraction`, on its way down from the second waypoint,
 /// [`crate::swing`]); minus infinity for an ordinary swing.
 pub fn edge_descent_s(config: &SwingConfig, sw: &Swing) -> f64 {
-    if config.crosses_edge(sw.lift_off_surface_z_m, sw.target_world.z) {
+    if crosses_edge(config, sw) {
         let lift = sw.planned.step.start_s;
         lift + config.edge_touchdown_after_fraction * (sw.touchdown_s - lift)
     } else {
         f64::NEG_INFINITY
     }
+}
+
+/// Whether the swing `sw` crosses an edge: the surface it lifted off against the plane of the
+/// planned touchdown (both in the plan's terms).
+fn crosses_edge(config: &SwingConfig, sw: &Swing) -> bool {
+    let lift_off = Vector3::new(sw.lift_off_world.x, sw.lift_off_world.y, sw.lift_off_surface_z_m);
+    config.crosses_edge(&lift_off, &sw.planned.step.touchdown_world, &sw.planned.normal)
 }
 
 /// The height of the support: the mean of the feet in `contacts` (of all feet when none is).
@@ -116,7 +123,8 @@ pub fn adjust_step(config: &StepAdjustmentConfig, sw: &mut Swing, dcm: &DcmState
 pub fn track_swings(config: &SwingConfig, legs: &mut [Leg; LEGS], now_s: f64, dt_s: f64) {
     for leg in legs.iter_mut() {
         let Some(sw) = &mut leg.swing else { continue };
-        sw.desired = swing_step(config, &sw.desired, sw.lift_off_surface_z_m, &sw.target_world, sw.planned.step.start_s, sw.touchdown_s, now_s, dt_s);
+        let over_edge = crosses_edge(config, sw);
+        sw.desired = swing_step(config, &sw.desired, sw.lift_off_surface_z_m, over_edge, &sw.target_world, sw.planned.step.start_s, sw.touchdown_s, now_s, dt_s);
         leg.adjusted_foothold = sw.target_world;
     }
 }

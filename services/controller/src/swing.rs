@@ -31,9 +31,12 @@ pub struct SwingConfig {
     pub step_height_m: f64,
     /// Downward speed at touchdown, m/s. Default 0.1.
     pub touchdown_speed_m_s: f64,
-    /// Height difference between lift-off and touchdown from which a swing is one over an
-    /// edge, m. Default 0.03: below the foot's radius (0.025 m) plus a margin an edge is no
-    /// obstacle to the ordinary swing.
+    /// Height difference between lift-off and touchdown, beyond what the touchdown surface's
+    /// slope explains, from which a swing is one over an edge, m. Default 0.03: below the
+    /// foot's radius (0.025 m) plus a margin an edge is no obstacle to the ordinary swing. The
+    /// slope is taken out because on a ramp the two footholds differ by the ramp's rise, not by
+    /// an edge: measured with the plain height difference, the 15 deg amble (4.8 cm a stride)
+    /// flew edge swings all the way up and fell on one seed of five.
     pub edge_height_change_m: f64,
     /// Over an edge: height of both waypoints above the higher surface, m. Default 0.06: the
     /// sole a foot diameter above the edge, with room for the foothold-height error.
@@ -57,9 +60,15 @@ impl Default for SwingConfig {
 }
 
 impl SwingConfig {
-    /// Whether a swing from `lift_off_z_m` to `target_z_m` crosses an edge.
-    pub fn crosses_edge(&self, lift_off_z_m: f64, target_z_m: f64) -> bool {
-        (lift_off_z_m - target_z_m).abs() >= self.edge_height_change_m
+    /// Whether a swing from the surface point `lift_off_world` to `touchdown_world`, on a
+    /// surface of unit normal `touchdown_normal_world`, crosses an edge: whether the lift-off
+    /// point is off the touchdown surface's plane by `edge_height_change_m` or more (a normal
+    /// within 84 deg of horizontal is taken as level).
+    pub fn crosses_edge(&self, lift_off_world: &Vector3<f64>, touchdown_world: &Vector3<f64>, touchdown_normal_world: &Vector3<f64>) -> bool {
+        let n = if touchdown_normal_world.z > 0.1 { *touchdown_normal_world } else { Vector3::z() };
+        let d = lift_off_world - touchdown_world;
+        let plane_z = -(n.x * d.x + n.y * d.y) / n.z;
+        (d.z - plane_z).abs() >= self.edge_height_change_m
     }
 }
 
@@ -88,12 +97,14 @@ fn hermite(p0: f64, v0: f64, p1: f64, v1: f64, d: f64, t: f64) -> (f64, f64, f64
 
 /// The desired state `dt_s` after `current` on the swing from the surface at height
 /// `lift_off_z_m` to `target_world`, which lands at `touchdown_s` (`now_s` is the time of
-/// `current`, `lift_off_s` the swing's start).
+/// `current`, `lift_off_s` the swing's start), over an edge when `over_edge`
+/// ([`SwingConfig::crosses_edge`]).
 #[allow(clippy::too_many_arguments)]
 pub fn swing_step(
     config: &SwingConfig,
     current: &FootState,
     lift_off_z_m: f64,
+    over_edge: bool,
     target_world: &Vector3<f64>,
     lift_off_s: f64,
     touchdown_s: f64,
@@ -107,7 +118,7 @@ pub fn swing_step(
         let v = Vector3::new(0.0, 0.0, -config.touchdown_speed_m_s);
         return FootState { position_world_m: current.position_world_m + v * dt_s, velocity_world_m_s: v, acceleration_world_m_s2: Vector3::zeros() };
     }
-    if config.crosses_edge(lift_off_z_m, target_world.z) {
+    if over_edge {
         return edge_swing_step(config, current, lift_off_z_m, target_world, lift_off_s, touchdown_s, now_s, dt_s);
     }
     let remaining = (touchdown_s - now_s).max(1e-3);
@@ -202,7 +213,7 @@ mod tests {
         let dt = 0.001;
         for k in 0..400 {
             let now = k as f64 * dt;
-            s = swing_step(&cfg, &s, start.z, &target_at(now), 0.0, 0.4, now, dt);
+            s = swing_step(&cfg, &s, start.z, cfg.crosses_edge(&start, &target_at(now), &Vector3::z()), &target_at(now), 0.0, 0.4, now, dt);
             apex = apex.max(s.position_world_m.z);
             out.push(s);
         }
@@ -230,7 +241,7 @@ mod tests {
         let mut s = landed;
         for k in 0..50 {
             let now = 0.4 + k as f64 * 0.001;
-            let next = swing_step(&cfg, &s, start.z, &moved, 0.0, 0.4, now, 0.001);
+            let next = swing_step(&cfg, &s, start.z, cfg.crosses_edge(&start, &moved, &Vector3::z()), &moved, 0.0, 0.4, now, 0.001);
             assert!((next.position_world_m.xy() - landed.position_world_m.xy()).norm() < 1e-12, "held horizontally");
             assert!((next.position_world_m.z - (s.position_world_m.z - 1e-4)).abs() < 1e-12, "descends 0.1 m/s");
             assert!(next.acceleration_world_m_s2.norm() == 0.0);
@@ -243,7 +254,7 @@ mod tests {
         let cfg = SwingConfig::default();
         let mut s = FootState { position_world_m: start, velocity_world_m_s: Vector3::zeros(), acceleration_world_m_s2: Vector3::zeros() };
         (0..400).map(|k| {
-            s = swing_step(&cfg, &s, start.z, &target, 0.0, 0.4, k as f64 * 0.001, 0.001);
+            s = swing_step(&cfg, &s, start.z, cfg.crosses_edge(&start, &target, &Vector3::z()), &target, 0.0, 0.4, k as f64 * 0.001, 0.001);
             s
         }).collect()
     }
@@ -275,7 +286,15 @@ mod tests {
     #[test]
     fn a_small_height_change_keeps_the_ordinary_swing() {
         let cfg = SwingConfig::default();
-        assert!(!cfg.crosses_edge(0.0, 0.02) && cfg.crosses_edge(0.0, 0.08) && cfg.crosses_edge(0.14, 0.0));
+        let at = |z: f64| Vector3::new(0.0, 0.0, z);
+        let ahead = |z: f64| Vector3::new(0.2, 0.0, z);
+        assert!(!cfg.crosses_edge(&at(0.0), &ahead(0.02), &Vector3::z()) && cfg.crosses_edge(&at(0.0), &ahead(0.08), &Vector3::z()) && cfg.crosses_edge(&at(0.14), &ahead(0.0), &Vector3::z()));
+        // Up a 15 deg ramp the 0.2 m stride rises 5.4 cm: the ramp's own rise, no edge; onto a
+        // level step of that height it is one.
+        let a = 15f64.to_radians();
+        let ramp_normal = Vector3::new(-a.sin(), 0.0, a.cos());
+        assert!(!cfg.crosses_edge(&at(0.0), &ahead(0.2 * a.tan()), &ramp_normal));
+        assert!(cfg.crosses_edge(&at(0.0), &ahead(0.2 * a.tan()), &Vector3::z()));
         // The ordinary swing moves forward from the start (the edge swing would not).
         let states = fly(Vector3::zeros(), Vector3::new(0.12, 0.0, 0.02));
         assert!(states[100].position_world_m.x > 0.005);
