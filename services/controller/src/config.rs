@@ -219,6 +219,30 @@ fn unit(key: &str, v: f64) -> Result<(), ConfigValueError> {
     }
 }
 
+/// The `[contact_detection]` and `[swing]` sections (when a swing may touch down is in both).
+fn validate_contact_and_swing(c: &ContactDetectionConfig, sw: &SwingConfig) -> Result<(), ConfigValueError> {
+        non_negative("contact_detection.force_threshold_n", c.force_threshold_n)?;
+        if !(c.force_certain_n.is_finite() && c.force_certain_n >= c.force_threshold_n) {
+            return Err(ConfigValueError::new("contact_detection.force_certain_n", "must be at least force_threshold_n"));
+        }
+        unit("contact_detection.release_fraction", c.release_fraction)?;
+        non_negative("contact_detection.max_foot_speed_m_s", c.max_foot_speed_m_s)?;
+        non_negative("contact_detection.max_vertical_speed_m_s", c.max_vertical_speed_m_s)?;
+        unit("contact_detection.ignore_swing_fraction", c.ignore_swing_fraction)?;
+        non_negative("contact_detection.late_timeout_s", c.late_timeout_s)?;
+        non_negative("swing.step_height_m", sw.step_height_m)?;
+        non_negative("swing.touchdown_speed_m_s", sw.touchdown_speed_m_s)?;
+        non_negative("swing.edge_height_change_m", sw.edge_height_change_m)?;
+        non_negative("swing.edge_clearance_m", sw.edge_clearance_m)?;
+        if !(sw.edge_lift_fraction > 0.0 && sw.edge_lift_fraction < sw.edge_cross_fraction && sw.edge_cross_fraction < 1.0) {
+            return Err(ConfigValueError::new("swing.edge_lift_fraction", format!("({}) must be above 0 and below swing.edge_cross_fraction ({}), itself below 1", sw.edge_lift_fraction, sw.edge_cross_fraction)));
+        }
+        if !(sw.edge_touchdown_after_fraction >= sw.edge_cross_fraction && sw.edge_touchdown_after_fraction < 1.0) {
+            return Err(ConfigValueError::new("swing.edge_touchdown_after_fraction", format!("({}) must be at least swing.edge_cross_fraction ({}) and below 1", sw.edge_touchdown_after_fraction, sw.edge_cross_fraction)));
+        }
+    Ok(())
+}
+
 impl ValidateConfig for ControllerConfig {
     fn validate(&self) -> Result<(), ConfigValueError> {
         if !(self.control_rate_hz.is_finite() && self.control_rate_hz >= 10.0 && self.control_rate_hz <= 10_000.0) {
@@ -248,27 +272,7 @@ impl ValidateConfig for ControllerConfig {
         if !self.estimator.start_position_world_m.iter().all(|v| v.is_finite() && v.abs() <= shared_types::MAX_WORLD_COORD_M) {
             return Err(ConfigValueError::new("estimator.start_position_world_m", format!("must be finite and within +-{} m", shared_types::MAX_WORLD_COORD_M)));
         }
-        let c = &self.contact_detection;
-        non_negative("contact_detection.force_threshold_n", c.force_threshold_n)?;
-        if !(c.force_certain_n.is_finite() && c.force_certain_n >= c.force_threshold_n) {
-            return Err(ConfigValueError::new("contact_detection.force_certain_n", "must be at least force_threshold_n"));
-        }
-        unit("contact_detection.release_fraction", c.release_fraction)?;
-        non_negative("contact_detection.max_foot_speed_m_s", c.max_foot_speed_m_s)?;
-        non_negative("contact_detection.max_vertical_speed_m_s", c.max_vertical_speed_m_s)?;
-        unit("contact_detection.ignore_swing_fraction", c.ignore_swing_fraction)?;
-        non_negative("contact_detection.late_timeout_s", c.late_timeout_s)?;
-        non_negative("swing.step_height_m", self.swing.step_height_m)?;
-        non_negative("swing.touchdown_speed_m_s", self.swing.touchdown_speed_m_s)?;
-        non_negative("swing.edge_height_change_m", self.swing.edge_height_change_m)?;
-        non_negative("swing.edge_clearance_m", self.swing.edge_clearance_m)?;
-        let sw = &self.swing;
-        if !(sw.edge_lift_fraction > 0.0 && sw.edge_lift_fraction < sw.edge_cross_fraction && sw.edge_cross_fraction < 1.0) {
-            return Err(ConfigValueError::new("swing.edge_lift_fraction", format!("({}) must be above 0 and below swing.edge_cross_fraction ({}), itself below 1", sw.edge_lift_fraction, sw.edge_cross_fraction)));
-        }
-        if !(sw.edge_touchdown_after_fraction >= sw.edge_cross_fraction && sw.edge_touchdown_after_fraction < 1.0) {
-            return Err(ConfigValueError::new("swing.edge_touchdown_after_fraction", format!("({}) must be at least swing.edge_cross_fraction ({}) and below 1", sw.edge_touchdown_after_fraction, sw.edge_cross_fraction)));
-        }
+        validate_contact_and_swing(&self.contact_detection, &self.swing)?;
         non_negative("cop.support_margin_m", self.cop.support_margin_m)?;
         non_negative("cop.max_cop_shift_m", self.cop.max_cop_shift_m)?;
         for (k, v) in [("cop.stance_width_cop_shift_factor", self.cop.stance_width_cop_shift_factor), ("cop.step_length_cop_shift_factor", self.cop.step_length_cop_shift_factor)] {
