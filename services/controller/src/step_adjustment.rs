@@ -38,21 +38,21 @@ pub struct StepAdjustmentConfig {
     /// walked itself off sideways; 0.04 m stopped that. With the default gain 2 it is not
     /// needed.
     pub dead_band_m: f64,
-    /// Largest distance a step is moved from its plan, m. Cairn: 0.15, a quarter of LLAMA's leg
+    /// Largest distance a step is moved from its plan, m. Cairn: 0.2, a third of LLAMA's leg
     /// length. Measured in closed loop, unbounded adjustments after a large push put feet out of
-    /// the legs' reach, and the robot fell where it recovered without them. At 0.2 a 450 N x
-    /// 0.1 s lateral push at 0.45 m/s still fell on seed 1 of 1-5 (and came within 0.42-0.64 m
-    /// of DCM error on seeds 4 and 5): the widened stance, with the body rolling 0.12 rad,
-    /// drove a stance knee to its 0 rad stop and the other stance hip roll to 0.57 of its
-    /// 0.61 rad; both stance feet unloaded while still taken as in contact, leg odometry's base
-    /// velocity went 0.65 m/s wrong and the DCM feedback chased that. 0.15 and 0.14 recovered
-    /// seeds 1-5 (peak DCM error 128-355 mm); 0.12 and 0.17 each fell on one.
+    /// the legs' reach, and the robot fell where it recovered without them. Before the QP knew
+    /// the joints' position limits, 0.2 fell on seed 1 of 1-5 under a 450 N x 0.1 s lateral push
+    /// at 0.45 m/s (the widened stance drove a stance knee to its stop, both stance feet
+    /// unloaded while taken as in contact, and leg odometry's velocity went 0.65 m/s wrong), and
+    /// only 0.14-0.15 held every seed. With the braking bound of
+    /// `inverse_dynamics_qp.joint_limit_braking_rad_s2`, 0.2 and 0.17 hold seeds 1-10 (peak DCM
+    /// error 126-508 mm) and 0.15 falls on seed 1: the larger reach is kept.
     pub max_adjustment_m: f64,
 }
 
 impl Default for StepAdjustmentConfig {
     fn default() -> Self {
-        Self { gain: 1.0, rate_limit_m_s: 5.0, constrain_to_region: true, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.15 }
+        Self { gain: 1.0, rate_limit_m_s: 5.0, constrain_to_region: true, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
     }
 }
 
