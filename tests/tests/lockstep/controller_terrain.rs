@@ -18,3 +18,24 @@ fn a_plan_turning_ninety_degrees_in_place_turns_the_body_with_it() {
     assert!((o.report.turned_rad.to_degrees() - 90.0).abs() < 5.0, "turned {:.1} deg", o.report.turned_rad.to_degrees());
     assert!(o.report.distance_m < 0.15, "in place: the base moved {:.3} m", o.report.distance_m);
 }
+
+#[test]
+fn trots_blind_up_the_eight_degree_slope_at_half_a_metre_a_second() {
+    // The ground plane tilts the body and the joint-limit bound keeps the swing hips off their
+    // stops: without either the robot fell on this ramp.
+    let o = run("slope8-up-0.5");
+    assert!(o.success, "{}", o.report);
+    assert_eq!(o.report.qp_failures, 0, "{}", o.report);
+}
+
+#[test]
+fn ambles_up_the_fifteen_degree_slope() {
+    let o = run("slope15-amble-up");
+    assert!(o.success, "{}", o.report);
+}
+
+#[test]
+fn a_450_n_lateral_push_at_0_45_m_s_is_recovered() {
+    let o = run("push-lateral-0.45-450");
+    assert!(o.success, "{}", o.report);
+}
