@@ -1,0 +1,6 @@
+//! # cairn-planner: the footstep planners of the paper's section 4
+//!
+//! Pure library code: [`xgait`] (the gait cycle's timing, eqs 1-2, and the stance rectangle).
+#![warn(missing_docs)]
+
+pub mod xgait;
