@@ -48,6 +48,8 @@
 //! - [`leg_clearance`]: where a leg's thigh and shin are for a foothold and a body pose, and
 //!   how far they stay above the terrain (the rule a footstep planner queries).
 //! - [`report`]: the pure functions behind `cairn dyn` and `cairn check-urdf`.
+//! - [`nominal`]: the nominal stance as a configuration and as foot positions.
+//! - [`ground_fit`]: the least-squares ground plane through footholds.
 
 #![warn(missing_docs)]
 
@@ -58,11 +60,13 @@ pub mod config;
 pub mod crba;
 pub mod data;
 pub mod forward_kinematics;
+pub mod ground_fit;
 pub mod ik;
 pub mod inertia_check;
 pub mod leg_clearance;
 pub mod input;
 pub mod model;
+pub mod nominal;
 pub mod report;
 pub mod rnea;
 pub mod spatial;

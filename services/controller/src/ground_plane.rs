@@ -10,7 +10,7 @@
 //! instead of the front legs folding and the hind legs straightening. The slope also gives the
 //! rate at which the ground under a moving CoM rises, the body-height rate to track.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use serde::Deserialize;
 
 use crate::contact::LEGS;
@@ -37,24 +37,9 @@ impl Default for GroundPlaneConfig {
 }
 
 /// The slope `(dz/dx, dz/dy)` of the least-squares plane through `points`, world; `None` when
-/// they do not span a plane (collinear, or fewer than three).
+/// they do not span a plane.
 pub fn fit_slope(points: &[Vector3<f64>; LEGS]) -> Option<Vector2<f64>> {
-    // Centred coordinates: the height drops out of the normal equations.
-    let mean = points.iter().sum::<Vector3<f64>>() / LEGS as f64;
-    let mut a = Matrix3::zeros();
-    let mut b = Vector3::zeros();
-    for p in points {
-        let d = p - mean;
-        let row = Vector3::new(d.x, d.y, 1.0);
-        a += row * row.transpose();
-        b += row * d.z;
-    }
-    // The plane's horizontal extent must be at least a few centimetres both ways.
-    if a.determinant().abs() < 1e-6 {
-        return None;
-    }
-    let s = a.try_inverse()? * b;
-    Some(Vector2::new(s.x, s.y))
+    cairn_robots::ground_fit::fit_plane(points).map(|(_, slope)| slope)
 }
 
 /// The filtered ground slope.

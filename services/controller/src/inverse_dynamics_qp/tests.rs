@@ -20,17 +20,8 @@ fn llama() -> Robot {
     load_robot(&path, None).expect("the LLAMA model loads")
 }
 
-/// The nominal stance of robots/llama/llama.toml: base at `base_height_m`, level, joints at
-/// `joint_positions_rad`.
 fn nominal_q(robot: &Robot) -> Vec<f64> {
-    let model = &robot.model;
-    let mut q = model.neutral();
-    q[2] = robot.config.nominal_stance.base_height_m;
-    for (name, &value) in &robot.config.nominal_stance.joint_positions_rad {
-        let body = model.body_of_joint(name).expect("stance joint in the model");
-        q[model.bodies[body].idx_q] = value;
-    }
-    q
+    cairn_robots::nominal::nominal_q(robot)
 }
 
 struct Rig {

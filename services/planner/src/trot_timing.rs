@@ -1,15 +1,10 @@
 //! Trot timing as a function of the commanded speed: the cycle and swing durations a plan
 //! writer gives its steps so that the trot holds its speed.
 //!
-//! **Why it lives here and not in the controller.** The controller executes any timing a
-//! footstep plan carries and never chooses one; timing is a planning decision, made by whoever
-//! writes the steps. Today that is the hand-written plans of [`crate::gait`] and the trials of
-//! [`crate::trial`]; with issue 14 it is the planner crate (`services/planner`), to which this
-//! module moves together with [`crate::gait::GaitPlan`] (the issue asks that no second gait
-//! implementation remain). Kept in the controller crate, the planner would depend on the
-//! controller for a planning rule, and the controller would carry a setting it never reads.
-//! [`TrotTimingConfig`] deserialises with defaults and validates with the key named, ready to
-//! be a section of the planner's TOML.
+//! **Why it lives in the planner.** The controller executes any timing a footstep plan carries
+//! and never chooses one; timing is a planning decision, made by whoever writes the steps (the
+//! streaming planner, [`crate::stream`], when its config has a `[trot_timing]` section).
+//! [`TrotTimingConfig`] deserialises with defaults and validates with the key named.
 //!
 //! **The rule.** [`trot_timing`] keeps the stride (the distance the body travels in one cycle,
 //! `v T`) at most `max_stride_m` by shortening the cycle, down to `min_cycle_s`, and makes the
@@ -17,7 +12,7 @@
 //! min_cycle_s, max_cycle_s)`, `t_sw = swing_fraction T`. Below `max_stride_m / max_cycle_s`
 //! the slow trot's cycle is kept.
 //!
-//! **What the defaults rest on** (lockstep harness, flat ground, hand-written trots; `cairn
+//! **What the defaults rest on** (lockstep harness, flat ground, straight trots; `cairn
 //! trial flat-trot-0.8 flat-trot-1.0 flat-trot-1.2 flat-trot-1.35 flat-trot-1.5`): these
 //! defaults hold 0.8, 1.0, 1.2 and 1.35 m/s on seeds 1-5 and fall at 1.5 m/s on every seed.
 //! The stance length is bounded by the legs' reach and the swing duration by the knee
