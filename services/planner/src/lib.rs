@@ -1,6 +1,12 @@
 //! # cairn-planner: the footstep planners of the paper's section 4
 //!
-//! Pure library code: [`xgait`] (the gait cycle's timing, eqs 1-2, and the stance rectangle).
+//! Pure library code:
+//! - [`xgait`]: the gait cycle's timing (eqs 1-2) and the stance rectangle;
+//! - [`regions`]: the planar regions as the planners query them (vertical projection,
+//!   `doProjection`, with an inward shift from the edges; the terrain height field);
+//! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
 #![warn(missing_docs)]
 
+pub mod regions;
+pub mod terrain;
 pub mod xgait;
