@@ -11,13 +11,15 @@
 //!   [`robot_shapes`]: which collision shapes it gets (the robot's own, else `[shapes]`).
 //! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers.
 //! - [`imu`], [`lidar`]: sensors.
-//! - [`course`], [`render`]: course files, their seeded variants, top-view pictures.
+//! - [`course`], [`render`]: course files, their seeded variants, top-view pictures;
+//!   [`course_regions`]: a course's walkable surfaces as planar regions (terrain truth).
 //! - [`config`]: `sim.toml`; [`run`]: the process shell (channels and clocks).
 #![warn(missing_docs)]
 
 pub mod actuator;
 pub mod config;
 pub mod course;
+pub mod course_regions;
 pub mod imu;
 pub mod lidar;
 pub mod motor;
@@ -29,4 +31,5 @@ pub mod world;
 
 pub use config::SimConfig;
 pub use course::Course;
+pub use course_regions::{course_planar_regions, CourseRegionsError};
 pub use sim::{PushError, Sim, SimBuildError, SimOutput};
