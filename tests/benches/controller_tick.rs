@@ -28,14 +28,13 @@ fn controller_tick(c: &mut Criterion) {
     for (solver, name) in [(QpSolver::DenseActiveSet, "dense_active_set"), (QpSolver::Clarabel, "clarabel")] {
         let mut config = controller_config();
         config.inverse_dynamics_qp.solver = solver;
-        let (mut l, plan) = trotting_loop(config, seed());
+        let (mut l, mut streamer) = trotting_loop(config, seed());
         let stand = percentiles(&l.tick_ns[3000..]);
         eprintln!("{name}: running loop, standing: tick median {:.0} us, p99 {:.0} us, max {:.0} us ({} ticks)", stand.0, stand.1, stand.2, l.tick_ns.len() - 3000);
         l.tick_ns.clear();
-        let mut id = 1;
         // The running loop's own record over 10 s of trotting.
         for _ in 0..10_000 {
-            step_streaming(&mut l, &plan, &mut id);
+            step_streaming(&mut l, &mut streamer);
         }
         let trot = percentiles(&l.tick_ns);
         eprintln!(
@@ -51,7 +50,7 @@ fn controller_tick(c: &mut Criterion) {
             b.iter_custom(|iters| {
                 let before = l.tick_ns.len();
                 for _ in 0..iters {
-                    step_streaming(&mut l, &plan, &mut id);
+                    step_streaming(&mut l, &mut streamer);
                 }
                 Duration::from_nanos(l.tick_ns[before..].iter().sum())
             })

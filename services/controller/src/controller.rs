@@ -393,6 +393,12 @@ impl Controller {
         Ok(())
     }
 
+    /// Hands over a new planar-regions sample: the active plan's steps are resolved on it
+    /// again (the regions they name, as now perceived, bound their adjustment).
+    pub fn set_regions(&mut self, regions: &PlanarRegions) {
+        self.schedule.resolve_regions(regions);
+    }
+
     /// Runs one tick.
     pub fn tick(&mut self, input: &ControllerInput, out: &mut ControllerOutput) {
         self.counters.ticks += 1;

@@ -33,6 +33,8 @@ pub struct PlanStep {
     /// The world-x-y polygon of the planar region the step was planned on, when the plan names
     /// one and it was among the regions given with the plan.
     pub region: Option<ConvexPolygon>,
+    /// The planar region the plan names for it, or `NO_REGION`.
+    pub region_id: u32,
 }
 
 /// The steps of `plan` (validated) in absolute time, and how many there are: a surface normal
@@ -41,17 +43,29 @@ pub struct PlanStep {
 pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>) -> ([PlanStep; MAX_STEPS], usize) {
     let start_s = plan.start_ns as f64 * 1e-9;
     let n = (plan.len as usize).min(MAX_STEPS);
-    let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None }; MAX_STEPS];
+    let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None, region_id: NO_REGION }; MAX_STEPS];
     for (k, s) in plan.steps[..n].iter().enumerate() {
         let normal = Vector3::from(s.surface_normal_world);
         let touchdown_world = Vector3::from(s.touchdown_world_m);
         steps[k] = PlanStep {
             step: Step { leg: usize::from(s.quadrant), start_s: start_s + s.start_time_s, end_s: start_s + s.end_time_s, touchdown_world },
             normal: if normal.norm() > 0.5 { normal.normalize() } else { Vector3::z() },
-            region: regions.filter(|_| s.region_id != NO_REGION).and_then(|r| region_polygon_world(r, s.region_id, &touchdown_world)),
+            region: regions.and_then(|r| step_region(r, s.region_id, &touchdown_world)),
+            region_id: s.region_id,
         };
     }
+    // Steps that lift off together are taken in leg order, whatever order the plan lists them
+    // in: the contact sequence and the DCM plan then do not depend on it (measured in the
+    // lockstep trot in place: the same steps listed hind leg first, as X-Gait orders them,
+    // doubled the DCM error's RMS, 14 to 31 mm).
+    steps[..n].sort_by(|a, b| a.step.start_s.total_cmp(&b.step.start_s).then(a.step.leg.cmp(&b.step.leg)));
     (steps, n)
+}
+
+/// The polygon of region `region_id` under `touchdown_world`, `None` for [`NO_REGION`] or a
+/// region `regions` does not have.
+fn step_region(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>) -> Option<ConvexPolygon> {
+    (region_id != NO_REGION).then(|| region_polygon_world(regions, region_id, touchdown_world)).flatten()
 }
 
 /// A leg's swing in progress.
@@ -184,13 +198,29 @@ impl GaitSchedule {
         for (leg_index, leg) in self.legs.iter_mut().enumerate() {
             if let Some(sw) = &mut leg.swing {
                 if let Some(p) = self.plan.iter().find(|p| p.step.leg == leg_index && p.step.start_s <= now_s && p.step.end_s > now_s) {
+                    // The same step sent again (a planner re-sends the steps in progress with
+                    // every window) keeps its swing's sped-up touchdown; a changed one takes over.
+                    if p.step != sw.planned.step {
+                        sw.touchdown_s = p.step.end_s;
+                    }
                     sw.planned = *p;
-                    sw.touchdown_s = p.step.end_s;
                 }
             }
         }
         if walking {
             self.start(now_s);
+        }
+    }
+
+    /// Resolves every planned step's region again in `regions` (a new map while a plan runs:
+    /// adjusted steps then stay on the regions as now perceived; a region the new map lacks
+    /// leaves the step free).
+    pub fn resolve_regions(&mut self, regions: &PlanarRegions) {
+        for p in &mut self.plan {
+            p.region = step_region(regions, p.region_id, &p.step.touchdown_world);
+        }
+        for sw in self.legs.iter_mut().filter_map(|l| l.swing.as_mut()) {
+            sw.planned.region = step_region(regions, sw.planned.region_id, &sw.planned.step.touchdown_world);
         }
     }
 
@@ -314,7 +344,7 @@ mod tests {
     const DT: f64 = 0.001;
 
     fn step(leg: usize, start_s: f64, end_s: f64) -> PlanStep {
-        PlanStep { step: Step { leg, start_s, end_s, touchdown_world: Vector3::new(0.1 * leg as f64, 0.0, 0.02) }, normal: Vector3::z(), region: None }
+        PlanStep { step: Step { leg, start_s, end_s, touchdown_world: Vector3::new(0.1 * leg as f64, 0.0, 0.02) }, normal: Vector3::z(), region: None, region_id: NO_REGION }
     }
 
     /// A trot: legs 0 and 3 at 0.2-0.5 s, legs 1 and 2 at 0.6-0.9 s, legs 0 and 3 again at

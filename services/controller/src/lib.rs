@@ -18,7 +18,8 @@
 //! setup, when a tick falls back to it or is configured to use it, is the one allocating step of
 //! a tick (see [`inverse_dynamics_qp`]).
 //!
-//! [`modes`] holds the mode state machine and its smooth posture transitions.
+//! [`modes`] holds the mode state machine and its smooth posture transitions; [`plan_source`]
+//! says whose footstep plans are executed (the active planner's).
 //!
 //! [`controller`] wires them into one tick (Figure 10) and [`config`] reads their TOML; the
 //! balance part of the tick runs as stages: [`kinematics`] (the configuration and the virtual
@@ -50,6 +51,7 @@ pub mod joint_impedance;
 pub mod kinematics;
 pub mod leaky_integration;
 pub mod modes;
+pub mod plan_source;
 pub mod momentum;
 pub mod polygon;
 pub mod privileged_configuration;

@@ -6,9 +6,11 @@
 //! plan, ticks, and publishes the joint command, the status and the estimate. The plans' clock
 //! is the joint-state sample's stamp (`CLOCK_MONOTONIC`, as `FootstepPlan::start_ns`), or with
 //! `clock = "ticks"` one period per sample from the first stamp (lockstep simulation). A refused
-//! plan is logged and counted, never executed. The newest planar regions are kept (copied once
-//! into a buffer allocated at start) and handed over with each plan, so that adjusted steps stay
-//! on the regions they were planned on. Without an IMU sample no command is published:
+//! plan is logged and counted, never executed; so is a plan of a planner the supervisor's health
+//! lists as inactive ([`crate::plan_source`]: during a hot-swap only the active planner moves
+//! the robot). The newest planar regions are kept (copied once into a buffer allocated at
+//! start), handed over with each plan and, when a new sample arrives, given to the running
+//! plan, so that adjusted steps stay on the regions they were planned on as now perceived. Without an IMU sample no command is published:
 //! the driver's command timeout then damps, as it must with a controller that cannot see.
 
 use std::path::Path;
@@ -20,12 +22,13 @@ use cairn_runtime::config::ConfigLoadError;
 use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
 use cairn_runtime::stats::{TickStats, TickSummary};
 use cairn_runtime::{Publisher, PublisherOpenError, Received, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake};
-use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, IMU, JOINT_COMMAND, JOINT_STATE, OPERATOR_MODE, PLANAR_REGIONS};
-use shared_types::{ControllerStatus, EstimatorState, FootstepPlan, Imu, JointCommand, JointState, OperatorMode, OperatorModeKind, PlanarRegions};
+use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, IMU, JOINT_COMMAND, JOINT_STATE, OPERATOR_MODE, PLANAR_REGIONS, SUPERVISOR_HEALTH};
+use shared_types::{ControllerStatus, EstimatorState, FootstepPlan, Imu, JointCommand, JointState, OperatorMode, OperatorModeKind, PlanarRegions, SupervisorHealth};
 use tracing::{info, warn};
 
 use crate::config::{ClockSource, ControllerConfig, StartMode};
 use crate::controller::{Controller, ControllerCreateError, ControllerInput, ControllerOutput};
+use crate::plan_source::plan_allowed;
 
 /// Why the controller process stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -123,6 +126,7 @@ struct Channels {
     modes: Subscriber<OperatorMode>,
     plans: Subscriber<FootstepPlan>,
     region_samples: Subscriber<PlanarRegions>,
+    health: Subscriber<SupervisorHealth>,
     command_pub: Publisher<JointCommand>,
     status_pub: Publisher<ControllerStatus>,
     estimate_pub: Publisher<EstimatorState>,
@@ -136,6 +140,7 @@ impl Channels {
             modes: runtime.subscriber_with(&OPERATOR_MODE, OPERATOR_MODE.spec.buffer, Wake::Poll)?,
             plans: runtime.subscriber_with(&FOOTSTEP_PLAN, FOOTSTEP_PLAN.spec.buffer, Wake::Poll)?,
             region_samples: runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?,
+            health: runtime.subscriber_with(&SUPERVISOR_HEALTH, SUPERVISOR_HEALTH.spec.buffer, Wake::Poll)?,
             command_pub: runtime.publisher(&JOINT_COMMAND)?,
             status_pub: runtime.publisher(&CONTROLLER_STATUS)?,
             estimate_pub: runtime.publisher(&ESTIMATOR_STATE)?,
@@ -148,6 +153,10 @@ struct LoopState {
     // About 0.8 MB: allocated here, never in the loop.
     regions: Box<PlanarRegions>,
     have_regions: bool,
+    /// The newest supervisor health: which planner is active.
+    health: Box<SupervisorHealth>,
+    have_health: bool,
+    plans_ignored: u64,
     period_ns: u64,
     stats: TickStats,
     out: ControllerOutput,
@@ -168,6 +177,9 @@ impl LoopState {
         Self {
             regions: bytemuck::zeroed_box(),
             have_regions: false,
+            health: bytemuck::zeroed_box(),
+            have_health: false,
+            plans_ignored: 0,
             period_ns,
             stats: TickStats::new(period_ns, 4096),
             out: ControllerOutput::default(),
@@ -234,9 +246,19 @@ impl LoopState {
             // A byte copy: no 0.8 MB temporary on the stack.
             bytemuck::bytes_of_mut(&mut *self.regions).copy_from_slice(bytemuck::bytes_of(&*r));
             self.have_regions = true;
+            controller.set_regions(&self.regions);
+        }
+        if let Some(h) = channels.health.latest() {
+            bytemuck::bytes_of_mut(&mut *self.health).copy_from_slice(bytemuck::bytes_of(&*h));
+            self.have_health = true;
         }
         if let Some(plan) = channels.plans.latest() {
-            if let Err(e) = controller.set_plan(&plan, self.have_regions.then_some(&*self.regions), now_ns) {
+            if !plan_allowed(self.have_health.then_some(&*self.health), plan.header.writer_id) {
+                self.plans_ignored += 1;
+                if self.plans_ignored.is_power_of_two() {
+                    info!("ignored a plan of planner pid {} (not the active one; {} so far)", cairn_runtime::writer_pid(plan.header.writer_id), self.plans_ignored);
+                }
+            } else if let Err(e) = controller.set_plan(&plan, self.have_regions.then_some(&*self.regions), now_ns) {
                 self.plans_refused += 1;
                 warn!("{e}");
             }

@@ -7,9 +7,15 @@
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
+//!
+//! The process in `main.rs` and [`run`] only connect a planner to the channels and the clock;
+//! [`config`] reads its TOML.
 #![warn(missing_docs)]
 
+pub mod config;
+
 pub mod regions;
+pub mod run;
 pub mod stream;
 pub mod terrain;
 pub mod trot_timing;

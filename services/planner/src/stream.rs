@@ -15,7 +15,8 @@
 //!   [`StreamConfig`]), and projects it onto the terrain: a [`StepSurface`] (planar regions)
 //!   where it has one, else the least-squares plane through each leg's most recent foothold in
 //!   contact (blind walking, the paper's slope experiment);
-//! - returns the window the controller gets: the next `preview_steps` steps not yet started.
+//! - returns the window the controller gets: the steps in progress, unchanged, and the next
+//!   `preview_steps` steps.
 //!
 //! With a zero command the legs square up under the stopped body and the stream ends (the
 //! robot stands), unless `step_in_place` keeps it stepping; the next command starts again from
@@ -25,6 +26,7 @@ use nalgebra::{Rotation2, Vector2, Vector3};
 use serde::Deserialize;
 use shared_types::{Footstep, FootstepPlan, NO_REGION};
 
+use crate::regions::RegionMap;
 use crate::trot_timing::{trot_timing, TrotTimingConfig};
 use crate::xgait::{XGaitRectangle, XGaitTiming, LEGS};
 
@@ -56,6 +58,12 @@ pub struct StreamConfig {
     pub square_up_tolerance_m: f64,
     /// Time step of the body reference's integration, s. Default 0.01.
     pub integration_step_s: f64,
+    /// On planar regions, how far inside a region's edge a step must land, m. Default 0.02
+    /// (IHMC's paw planner projects 0.02 m inside the edge).
+    pub region_margin_m: f64,
+    /// How far a step may be moved to get inside a region by the margin, m. Default 0.03
+    /// (IHMC's wiggle); a step that cannot is put on the ground plane.
+    pub region_max_shift_m: f64,
 }
 
 impl Default for StreamConfig {
@@ -69,6 +77,8 @@ impl Default for StreamConfig {
             step_in_place: false,
             square_up_tolerance_m: 0.02,
             integration_step_s: 0.01,
+            region_margin_m: 0.02,
+            region_max_shift_m: 0.03,
         }
     }
 }
@@ -85,6 +95,9 @@ pub enum StreamConfigError {
         /// The largest window.
         max: usize,
     },
+    /// A distance is negative or not a number.
+    #[error("stream.{0} must be zero or a positive number")]
+    Negative(&'static str),
     /// The keyframe fraction is not in [0, 1].
     #[error("stream.keyframe_stance_fraction must lie in [0, 1]")]
     KeyframeFraction,
@@ -103,6 +116,11 @@ impl StreamConfig {
             ("square_up_tolerance_m", self.square_up_tolerance_m),
             ("integration_step_s", self.integration_step_s),
         ];
+        for (key, v) in [("region_margin_m", self.region_margin_m), ("region_max_shift_m", self.region_max_shift_m)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(StreamConfigError::Negative(key));
+            }
+        }
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(StreamConfigError::NotPositive(key));
@@ -173,6 +191,32 @@ impl StepSurface for Blind {
     }
 }
 
+/// Planar regions as a step surface: a step lands `min_inside_m` inside the highest region
+/// under it, moved by at most `max_shift_m` to get there (the A* planner's `doProjection`).
+#[derive(Debug, Clone, Copy)]
+pub struct OnRegions<'a> {
+    /// The regions.
+    pub map: &'a RegionMap,
+    /// Margin from a region's edge, m.
+    pub min_inside_m: f64,
+    /// Largest move, m.
+    pub max_shift_m: f64,
+}
+
+impl<'a> OnRegions<'a> {
+    /// `map` with the margins of `config`.
+    pub fn new(map: &'a RegionMap, config: &StreamConfig) -> Self {
+        Self { map, min_inside_m: config.region_margin_m, max_shift_m: config.region_max_shift_m }
+    }
+}
+
+impl StepSurface for OnRegions<'_> {
+    fn project(&self, xy_world_m: Vector2<f64>) -> Option<SurfacePoint> {
+        let p = self.map.project_inside(xy_world_m, self.min_inside_m, self.max_shift_m)?;
+        Some(SurfacePoint { point_world_m: p.point_world_m, normal_world: p.normal_world, region_id: p.region_id })
+    }
+}
+
 /// A timed step of the stream.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StreamStep {
@@ -240,6 +284,17 @@ impl StreamPlanner {
         }
     }
 
+    /// The settings.
+    pub fn config(&self) -> &StreamConfig {
+        &self.config
+    }
+
+    /// Turns stepping in place under a zero command on or off (an operator letting go of the
+    /// stick: the next zero-command update squares up and stands).
+    pub fn set_step_in_place(&mut self, on: bool) {
+        self.config.step_in_place = on;
+    }
+
     /// The body reference at the last update, if streaming.
     pub fn body(&self) -> Option<&BodyReference> {
         self.body.as_ref()
@@ -257,7 +312,7 @@ impl StreamPlanner {
     }
 
     /// Replans at `now_s` for `command`, the robot standing as `stance`, steps projected onto
-    /// `surface` where it has terrain; returns the window of steps not yet started.
+    /// `surface` where it has terrain; returns the window ([`Self::window`]).
     pub fn update(&mut self, now_s: f64, command: StreamCommand, stance: &Stance, surface: &dyn StepSurface) -> Vec<StreamStep> {
         self.observe(stance);
         // A stream that squared up ends once its last planned step has landed.
@@ -269,10 +324,12 @@ impl StreamPlanner {
                 self.command = command;
                 return Vec::new();
             }
-            self.body = Some(stance_body(now_s, &stance.feet_world_m));
+            // The body reference starts moving with the first step: a body that ran ahead of
+            // feet still standing would put every foothold a start delay's travel further on.
+            self.first_lift_off_s = now_s + self.config.start_delay_s;
+            self.body = Some(stance_body(self.first_lift_off_s, &stance.feet_world_m));
             self.settled_world_m = stance.feet_world_m;
             self.steps.clear();
-            self.first_lift_off_s = now_s + self.config.start_delay_s;
         } else if let Some(b) = self.body {
             self.body = Some(advance(&self.config, &b, &self.command, now_s));
         }
@@ -367,21 +424,44 @@ impl StreamPlanner {
         SurfacePoint { point_world_m: Vector3::new(xy.x, xy.y, z), normal_world: Vector3::new(-slope.x, -slope.y, 1.0).normalize(), region_id: NO_REGION }
     }
 
-    /// The next `preview_steps` steps lifting off at or after `now_s`.
+    /// The steps in progress at `now_s` and the next `preview_steps` after them. Steps in
+    /// progress are sent again, unchanged: a leg whose lift-off falls on the update's instant
+    /// may not have lifted yet in the controller, which then still finds its step (without
+    /// them, updates that coincide with lift-offs silently dropped every step).
     pub fn window(&self, now_s: f64) -> Vec<StreamStep> {
-        self.steps.iter().filter(|s| s.lift_off_s >= now_s).take(self.config.preview_steps).copied().collect()
+        let in_progress = self.steps.iter().filter(|s| s.lift_off_s < now_s && s.touchdown_s > now_s);
+        let ahead = self.steps.iter().filter(|s| s.lift_off_s >= now_s).take(self.config.preview_steps);
+        in_progress.chain(ahead).copied().collect()
     }
 }
 
-/// The body reference of a robot standing on `feet`: over their centre, facing from the hind
-/// pair's midpoint to the front pair's, at rest.
-fn stance_body(now_s: f64, feet: &[Vector3<f64>; LEGS]) -> BodyReference {
-    let centre = feet.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / LEGS as f64;
-    let d = (feet[0] + feet[1] - feet[2] - feet[3]).xy();
-    BodyReference { time_s: now_s, xy_world_m: centre, yaw_rad: d.y.atan2(d.x), velocity_body_m_s: Vector2::zeros(), yaw_rate_rad_s: 0.0 }
+/// Whether a new window must be sent to the controller, given the window it was last sent:
+/// when a step not yet started differs from the sent one (a new command, a new map) or the sent
+/// window has fewer than half of `preview_steps` steps left to start. Sending only changes
+/// keeps the plan channel (and its recording) to a few samples a second.
+pub fn needs_resend(sent: &[StreamStep], window: &[StreamStep], now_s: f64, preview_steps: usize) -> bool {
+    let ahead = |w: &[StreamStep]| w.iter().filter(|s| s.lift_off_s >= now_s).count();
+    if ahead(sent) * 2 < preview_steps.min(ahead(window)) {
+        return true;
+    }
+    let same = |a: &StreamStep, b: &StreamStep| {
+        a.quadrant == b.quadrant && (a.lift_off_s - b.lift_off_s).abs() < 1e-6 && (a.touchdown_s - b.touchdown_s).abs() < 1e-6 && (a.touchdown_world_m - b.touchdown_world_m).norm() < 1e-3 && a.region_id == b.region_id
+    };
+    // Every step of the new window that the sent one also covers must be unchanged.
+    let horizon_s = sent.last().map_or(f64::NEG_INFINITY, |s| s.lift_off_s);
+    window.iter().filter(|w| w.lift_off_s >= now_s && w.lift_off_s <= horizon_s).any(|w| !sent.iter().any(|s| same(s, w)))
 }
 
-/// `from` moved to `to_s` under `command`: the velocity approaches the command within the
+/// The body reference of a robot standing on `feet`, at rest until `time_s`: over their
+/// centre, facing from the hind pair's midpoint to the front pair's.
+fn stance_body(time_s: f64, feet: &[Vector3<f64>; LEGS]) -> BodyReference {
+    let centre = feet.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / LEGS as f64;
+    let d = (feet[0] + feet[1] - feet[2] - feet[3]).xy();
+    BodyReference { time_s, xy_world_m: centre, yaw_rad: d.y.atan2(d.x), velocity_body_m_s: Vector2::zeros(), yaw_rate_rad_s: 0.0 }
+}
+
+/// `from` moved to `to_s` under `command` (unchanged for a `to_s` before it): the velocity
+/// approaches the command within the
 /// acceleration limits, the pose integrates it (midpoint rule, steps of `integration_step_s`).
 fn advance(config: &StreamConfig, from: &BodyReference, command: &StreamCommand, to_s: f64) -> BodyReference {
     let mut b = *from;

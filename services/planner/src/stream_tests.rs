@@ -32,7 +32,8 @@ fn walk(p: &mut StreamPlanner, command: StreamCommand, until_s: f64, every_s: f6
     let mut window: Vec<StreamStep> = Vec::new();
     let mut t = 0.0;
     while t <= until_s + 1e-9 {
-        started.extend(window.iter().filter(|w| w.lift_off_s < t));
+        let new: Vec<_> = window.iter().filter(|w| w.lift_off_s < t && !started.contains(w)).copied().collect();
+        started.extend(new);
         for st in &started {
             if st.touchdown_s <= t {
                 s.feet_world_m[st.quadrant] = st.touchdown_world_m;
@@ -48,7 +49,7 @@ fn walk(p: &mut StreamPlanner, command: StreamCommand, until_s: f64, every_s: f6
 fn a_forward_command_trots_in_x_gait_order_with_the_rectangles_geometry() {
     let mut p = planner(StreamConfig::default());
     let w = p.update(0.0, forward(0.45), &stance(Vector2::zeros(), 0.0, 0.0), &Blind);
-    assert_eq!(w.len(), 16);
+    assert_eq!(w.len(), 16, "nothing in progress yet: the preview alone");
     assert!((w[0].lift_off_s - 0.5).abs() < 1e-12, "the start delay");
     // Trot: HL with FR, then HR with FL, half a cycle later.
     let order: Vec<usize> = w.iter().take(4).map(|s| s.quadrant).collect();
@@ -107,7 +108,9 @@ fn a_changed_command_changes_only_the_steps_not_yet_started() {
         assert!((a.touchdown_world_m - b.touchdown_world_m).norm() < 1e-9, "{a:?} {b:?}");
     }
     let turned = p.update(2.1, StreamCommand { linear_body_m_s: Vector2::new(0.2, 0.1), yaw_rate_rad_s: 0.3 }, &s, &Blind);
-    assert!(turned.iter().all(|t| t.lift_off_s >= 2.1), "the window holds only steps not started");
+    for t in turned.iter().filter(|t| t.lift_off_s < 2.1) {
+        assert!(t.touchdown_s > 2.1 && second.contains(t), "a step in progress is sent again unchanged: {t:?}");
+    }
     let started_before: Vec<_> = second.iter().filter(|s| s.lift_off_s < 2.1 && s.touchdown_s >= 2.1).collect();
     assert!(!started_before.is_empty());
     for s in &started_before {
@@ -123,8 +126,8 @@ fn a_yaw_rate_turns_the_body_and_the_stance() {
     let turn = StreamCommand { linear_body_m_s: Vector2::zeros(), yaw_rate_rad_s: 0.3 };
     let started = walk(&mut p, turn, 10.0, 0.1, 0.0);
     let body = p.body().expect("streaming");
-    // 2 s ramp (0.3 rad) then 8 s at 0.3 rad/s.
-    assert!((body.yaw_rad - (0.3 + 0.3 * 8.0)).abs() < 0.01, "yaw {}", body.yaw_rad);
+    // From the first lift-off at 0.5 s: a 2 s ramp (0.3 rad), then 7.5 s at 0.3 rad/s.
+    assert!((body.yaw_rad - (0.3 + 0.3 * 7.5)).abs() < 0.01, "yaw {}", body.yaw_rad);
     assert!(body.xy_world_m.norm() < 1e-9, "turning in place");
     let last_fl = started.iter().rev().find(|s| s.quadrant == 0).unwrap();
     let yaw_of_fl = last_fl.touchdown_world_m.y.atan2(last_fl.touchdown_world_m.x);
@@ -144,7 +147,8 @@ fn a_zero_command_squares_up_and_ends_the_stream() {
     let mut window = p.update(t, StreamCommand::default(), &feet, &Blind);
     while !window.is_empty() && t < 20.0 {
         t += 0.1;
-        started.extend(window.iter().filter(|w| w.lift_off_s < t));
+        let new: Vec<_> = window.iter().filter(|w| w.lift_off_s < t && !started.contains(w)).copied().collect();
+        started.extend(new);
         for s in started.iter().filter(|s| s.touchdown_s <= t) {
             feet.feet_world_m[s.quadrant] = s.touchdown_world_m;
         }
@@ -220,3 +224,23 @@ fn a_bad_key_is_named() {
     assert_eq!(StreamConfig::default().validate(), Ok(()));
 }
 
+
+
+#[test]
+fn a_window_is_resent_only_when_a_step_changes_or_the_preview_runs_low() {
+    let mut p = planner(StreamConfig::default());
+    let s = stance(Vector2::zeros(), 0.0, 0.0);
+    let sent = p.update(0.0, forward(0.45), &s, &Blind);
+    assert!(needs_resend(&[], &sent, 0.0, 16), "nothing sent yet");
+    let same = p.update(0.1, forward(0.45), &s, &Blind);
+    assert!(!needs_resend(&sent, &same, 0.1, 16), "the same steps");
+    let turned = p.update(0.2, StreamCommand { linear_body_m_s: Vector2::new(0.45, 0.0), yaw_rate_rad_s: 0.3 }, &s, &Blind);
+    assert!(needs_resend(&sent, &turned, 0.2, 16), "a new command moves steps");
+    let mut q = planner(StreamConfig::default());
+    let first = q.update(0.0, forward(0.45), &s, &Blind);
+    assert_eq!(q.body().unwrap().time_s, 0.5, "the body waits for the first step");
+    let later = q.update(2.5, forward(0.45), &s, &Blind);
+    assert!(needs_resend(&first, &later, 2.5, 16), "six of sixteen left to start");
+    let sooner = q.update(2.6, forward(0.45), &s, &Blind);
+    assert!(!needs_resend(&later, &sooner, 2.6, 16));
+}

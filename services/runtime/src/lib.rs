@@ -174,11 +174,19 @@ impl Runtime {
 }
 
 /// A writer id from a pid and a start time: distinct for every process instance (so readers see
-/// a restart as a new writer), never 0.
+/// a restart as a new writer), never 0. The pid is its upper 32 bits ([`writer_pid`]), so a
+/// reader can tell which process of the supervisor's table wrote a sample (the controller
+/// executes only the active planner's plans); the lower 32 bits hash the start time.
 pub fn writer_id_for(pid: u32, start_ns: u64) -> u64 {
     // splitmix64 finaliser: cheap and well mixed.
-    let mut z = (u64::from(pid) << 40) ^ start_ns ^ 0x9E37_79B9_7F4A_7C15;
+    let mut z = start_ns ^ 0x9E37_79B9_7F4A_7C15;
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    (z ^ (z >> 31)).max(1)
+    let low = ((z ^ (z >> 31)) & 0xFFFF_FFFF).max(1);
+    (u64::from(pid) << 32) | low
+}
+
+/// The pid of the process instance that has writer id `writer_id` ([`writer_id_for`]).
+pub fn writer_pid(writer_id: u64) -> u32 {
+    (writer_id >> 32) as u32
 }

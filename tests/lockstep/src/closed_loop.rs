@@ -24,7 +24,6 @@ use cairn_sim::config::SimConfig;
 use cairn_sim::course::Course;
 use cairn_sim::sim::{Sim, SimOutput};
 use cairn_alloc_counter::allocations_in;
-use crate::gait::{GaitPlan, Ground};
 use shared_types::{FootstepPlan, GroundTruth, Imu, JointCommand, JointState, OperatorModeKind, PlanarRegions};
 
 /// The workspace root.
@@ -105,6 +104,8 @@ pub struct ClosedLoop {
     driver_out: DriverOutput,
     /// The controller.
     pub controller: Controller,
+    /// The robot the loop simulates and controls.
+    pub robot: Robot,
     /// The controller's last output.
     pub out: ControllerOutput,
     command: Option<JointCommand>,
@@ -147,7 +148,7 @@ impl ClosedLoop {
         for f in &sim_out.replies {
             replies.push(*f);
         }
-        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false, tick_ns: Vec::new(), regions: None, tick_allocations: 0, recording: None }
+        Self { sim, sim_out, driver, driver_out: DriverOutput::default(), controller, robot, out: ControllerOutput::default(), command: None, replies, period_ns, steps: 0, fell: false, tick_ns: Vec::new(), regions: None, tick_allocations: 0, recording: None }
     }
 
     /// Simulated time, ns (the controller's and the plans' clock).
@@ -187,13 +188,6 @@ impl ClosedLoop {
         let t = *self.truth();
         let ground = t.foot_pos_world_m.iter().map(|f| self.sim.terrain_at(f[0], f[1]).map_or(0.0, |(h, _)| h)).sum::<f64>() / 4.0;
         self.controller.place_on_map([t.world_pose_base.position_m[0], t.world_pose_base.position_m[1]], ground)
-    }
-
-    /// The window of `plan` from now (`plan_id` its id), its footholds on the course's terrain
-    /// when `on_terrain`.
-    pub fn plan_window(&self, plan: &GaitPlan, plan_id: u64, on_terrain: bool) -> FootstepPlan {
-        let ground = |x: f64, y: f64| self.sim.terrain_at(x, y);
-        plan.window(plan_id, self.now_s(), on_terrain.then_some(&ground as Ground))
     }
 
     /// Hands the controller a plan now, with [`ClosedLoop::regions`].

@@ -1,17 +1,17 @@
 //! # cairn-lockstep: the closed loop in one process, for tests, benches and trials
 //!
 //! [`closed_loop`] steps the simulator, the motor-driver's core and the controller one control
-//! period at a time, deterministically for a seed; [`gait`] makes hand-written footstep plans
-//! (trot, pace, amble along a path, turning, on the course's terrain); [`walk`] walks a plan and
-//! measures it; [`trot`] is the trot the benches and the QP tests record; [`steps`] is the steps course and its leg-clearance probe; [`trial`] names the
-//! trials of the controller on terrain that `cairn trial` sweeps over seeds.
+//! period at a time, deterministically for a seed; [`drive`] walks it with the planner's
+//! streaming X-Gait (a velocity command held for a distance, a turn or a time); [`walk`] walks
+//! a drive and measures it; [`trot`] is the trot the benches and the QP tests record; [`steps`]
+//! is the steps course and its leg-clearance probe; [`trial`] names the trials of the
+//! controller on terrain that `cairn trial` sweeps over seeds.
 //!
 //! The controller sees only what the driver and the IMU give; ground truth is for measuring.
 #![warn(missing_docs)]
 
 pub mod closed_loop;
-pub mod gait;
-pub mod gait_timing;
+pub mod drive;
 pub mod steps;
 pub mod trial;
 pub mod trot;

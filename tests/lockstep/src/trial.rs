@@ -1,5 +1,6 @@
 //! The named trials of the controller on terrain (issue 13's acceptance): each a course, a
-//! hand-written plan and, for some, a push, walked in the lockstep loop on a seed. `cairn trial`
+//! [`Drive`] streamed through the planner and, for some, a push, walked in the lockstep loop on
+//! a seed. `cairn trial`
 //! runs them over seeds and prints their reports; the closed-loop tests run a few of them.
 //!
 //! A trial succeeds when the robot never went down, no part but a foot touched the terrain,
@@ -9,8 +10,8 @@
 use cairn_sim::course::{Course, CourseLoadError};
 
 use crate::closed_loop::{controller_config, sim_config, ClosedLoop};
-use crate::gait::{Gait, GaitPlan};
-use crate::gait_timing::{trot_timing, TrotTimingConfig};
+use crate::drive::{Drive, Footholds};
+use shared_types::Gait;
 use crate::steps::{StepsCourse, StepsProbe, StepsReport};
 use crate::walk::{stand_up, walk, WalkReport};
 
@@ -43,8 +44,7 @@ pub struct Trial {
     /// What it walks.
     pub about: &'static str,
     terrain: Terrain,
-    plan: fn() -> GaitPlan,
-    on_terrain: bool,
+    drive: fn() -> Drive,
     push: Option<Push>,
 }
 
@@ -77,6 +77,14 @@ pub enum TrialRunError {
         /// Why.
         source: Box<CourseLoadError>,
     },
+    /// Its course's terrain does not fit a planar-regions sample.
+    #[error("trial `{name}`: {source}")]
+    Regions {
+        /// The trial.
+        name: &'static str,
+        /// Why.
+        source: cairn_sim::course_regions::CourseRegionsError,
+    },
 }
 
 /// What a trial measured on one seed.
@@ -92,9 +100,8 @@ pub struct TrialOutcome {
     pub steps: Option<StepsReport>,
 }
 
-/// A straight-line plan shape (the stance and start are filled in when the walk starts).
-fn straight(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64) -> GaitPlan {
-    GaitPlan::straight(gait, cycle_s, swing_s, speed_m_s, 0.0, [nalgebra::Vector3::zeros(); 4])
+fn straight(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64) -> Drive {
+    Drive::straight(gait, cycle_s, swing_s, speed_m_s)
 }
 
 fn flat() -> Result<Course, CourseLoadError> {
@@ -137,26 +144,26 @@ const fn forward(force_n: f64) -> Option<Push> {
 
 /// Every trial, by name.
 pub const TRIALS: &[Trial] = &[
-    Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", terrain: Terrain::Course(flat), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-0.8", about: "trot 10 m at 0.8 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(0.8, 10.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.0", about: "trot 10 m at 1.0 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.0, 10.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.2", about: "trot 20 m at 1.2 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.2, 20.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.35", about: "trot 20 m at 1.35 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.35, 20.0), on_terrain: false, push: None },
-    Trial { name: "flat-trot-1.5", about: "trot 20 m at 1.5 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), plan: || fast_trot(1.5, 20.0), on_terrain: false, push: None },
-    Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_up), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_down), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_up), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope8-down-0.5", about: "trot blind 3 m down an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_down), plan: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), on_terrain: true, push: None },
-    Trial { name: "slope15-amble-up", about: "amble 3 m up a 15 deg slope at 0.15 m/s", terrain: Terrain::Course(slope15_up), plan: || with_distance(straight(Gait::Amble, 1.2, 0.3, 0.15), 3.0), on_terrain: true, push: None },
-    Trial { name: "steps-trot-0.15-a", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.90 m ahead", terrain: steps(0.90), plan: steps_trot, on_terrain: true, push: None },
-    Trial { name: "steps-trot-0.15-b", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.94 m ahead", terrain: steps(0.94), plan: steps_trot, on_terrain: true, push: None },
-    Trial { name: "steps-trot-0.15-c", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.98 m ahead", terrain: steps(0.98), plan: steps_trot, on_terrain: true, push: None },
-    Trial { name: "turn-90-in-place", about: "trot in place turning 90 deg left at 0.3 rad/s", terrain: Terrain::Course(flat), plan: turn_in_place, on_terrain: false, push: None },
-    Trial { name: "circle-2m-0.3", about: "trot a full 2 m-radius circle to the left at 0.3 m/s", terrain: Terrain::Course(flat), plan: circle, on_terrain: false, push: None },
-    Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), plan: in_place, on_terrain: false, push: lateral(450.0) },
-    Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), plan: pushed_trot, on_terrain: false, push: lateral(450.0) },
-    Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), plan: pushed_trot, on_terrain: false, push: forward(600.0) },
-    Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), plan: pushed_trot, on_terrain: false, push: forward(-600.0) },
+    Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", terrain: Terrain::Course(flat), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0), push: None },
+    Trial { name: "flat-trot-0.8", about: "trot 10 m at 0.8 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(0.8, 10.0), push: None },
+    Trial { name: "flat-trot-1.0", about: "trot 10 m at 1.0 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.0, 10.0), push: None },
+    Trial { name: "flat-trot-1.2", about: "trot 20 m at 1.2 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.2, 20.0), push: None },
+    Trial { name: "flat-trot-1.35", about: "trot 20 m at 1.35 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.35, 20.0), push: None },
+    Trial { name: "flat-trot-1.5", about: "trot 20 m at 1.5 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.5, 20.0), push: None },
+    Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_up), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), push: None },
+    Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_down), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), push: None },
+    Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_up), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), push: None },
+    Trial { name: "slope8-down-0.5", about: "trot blind 3 m down an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_down), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), push: None },
+    Trial { name: "slope15-amble-up", about: "amble 3 m up a 15 deg slope at 0.15 m/s", terrain: Terrain::Course(slope15_up), drive: || with_distance(straight(Gait::Amble, 1.2, 0.3, 0.15), 3.0), push: None },
+    Trial { name: "steps-trot-0.15-a", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.90 m ahead", terrain: steps(0.90), drive: steps_trot, push: None },
+    Trial { name: "steps-trot-0.15-b", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.94 m ahead", terrain: steps(0.94), drive: steps_trot, push: None },
+    Trial { name: "steps-trot-0.15-c", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.98 m ahead", terrain: steps(0.98), drive: steps_trot, push: None },
+    Trial { name: "turn-90-in-place", about: "trot in place turning 90 deg left at 0.3 rad/s", terrain: Terrain::Course(flat), drive: turn_in_place, push: None },
+    Trial { name: "circle-2m-0.3", about: "trot a full 2 m-radius circle to the left at 0.3 m/s", terrain: Terrain::Course(flat), drive: circle, push: None },
+    Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), drive: in_place, push: lateral(450.0) },
+    Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), drive: pushed_trot, push: lateral(450.0) },
+    Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), drive: pushed_trot, push: forward(600.0) },
+    Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), drive: pushed_trot, push: forward(-600.0) },
 ];
 
 /// The steps course with its first riser `first_riser_x_m` ahead of the start: over a 12 cm
@@ -168,49 +175,49 @@ const fn steps(first_riser_x_m: f64) -> Terrain {
 /// The flat trot's timing (0.8 s cycle, 0.35 s swings, 12 cm strides at 0.15 m/s). Measured on
 /// seed 1: a 1.2 s cycle with 0.5 s swings went down sooner on all three courses (5.8-9.7 s
 /// into the walk, on the 8 cm level, against 13.3 s on course a with this one).
-fn steps_trot() -> GaitPlan {
-    straight(Gait::Trot, 0.8, 0.35, 0.15)
+fn steps_trot() -> Drive {
+    Drive { footholds: Footholds::Regions, ..straight(Gait::Trot, 0.8, 0.35, 0.15) }
 }
 
-fn with_distance(mut p: GaitPlan, distance_m: f64) -> GaitPlan {
+fn with_distance(mut p: Drive, distance_m: f64) -> Drive {
     p.distance_m = distance_m;
     p
 }
 
-/// A straight trot at `speed_m_s` for `distance_m` with the cycle and swing of
-/// [`trot_timing`] for that speed, reaching it at [`FAST_TROT_ACCELERATION_M_S2`] (never in
-/// under the slow trots' 2 s).
-fn fast_trot(speed_m_s: f64, distance_m: f64) -> GaitPlan {
-    let (cycle_s, swing_s) = trot_timing(&TrotTimingConfig::default(), speed_m_s);
-    let mut p = with_distance(straight(Gait::Trot, cycle_s, swing_s, speed_m_s), distance_m);
-    p.ramp_s = (speed_m_s / FAST_TROT_ACCELERATION_M_S2).max(p.ramp_s);
+/// A straight trot at `speed_m_s` for `distance_m`, its cycle and swing following the speed
+/// (the planner's trot timing), reaching it at [`FAST_TROT_ACCELERATION_M_S2`] (never in under
+/// the slow trots' 2 s).
+fn fast_trot(speed_m_s: f64, distance_m: f64) -> Drive {
+    let mut p = with_distance(straight(Gait::Trot, 0.8, 0.35, speed_m_s), distance_m);
+    p.trot_timing = true;
+    p.acceleration_m_s2 = FAST_TROT_ACCELERATION_M_S2.min(speed_m_s / 2.0);
     p
 }
 
-fn in_place() -> GaitPlan {
+fn in_place() -> Drive {
     let mut p = straight(Gait::Trot, 0.8, 0.35, 0.0);
+    p.step_in_place = true;
     p.duration_s = 8.0;
     p
 }
 
-fn pushed_trot() -> GaitPlan {
+fn pushed_trot() -> Drive {
     let mut p = straight(Gait::Trot, 0.8, 0.35, 0.45);
     p.duration_s = 8.0;
     p
 }
 
-fn turn_in_place() -> GaitPlan {
+fn turn_in_place() -> Drive {
     let mut p = straight(Gait::Trot, 0.8, 0.35, 0.0);
-    p.distance_m = 0.0;
     p.yaw_rate_rad_s = 0.3;
     p.turn_rad = std::f64::consts::FRAC_PI_2;
     p
 }
 
-fn circle() -> GaitPlan {
+fn circle() -> Drive {
     let radius_m = 2.0;
     let mut p = straight(Gait::Trot, 0.8, 0.35, 0.3);
-    p.curvature_1_m = 1.0 / radius_m;
+    p.yaw_rate_rad_s = 0.3 / radius_m;
     p.distance_m = std::f64::consts::TAU * radius_m;
     p
 }
@@ -231,16 +238,18 @@ impl Trial {
         let mut l = ClosedLoop::new(&course, sim_config(seed), controller_config());
         stand_up(&mut l);
         l.run_for(1.5, |_| {});
-        let mut plan = (self.plan)();
-        // Plans walk the way the robot starts facing.
-        plan.heading_rad = course.start.yaw_rad;
+        let mut drive = (self.drive)();
         let mut probe = None;
         if let Terrain::Steps(s) = self.terrain {
-            plan.distance_m = s.distance_m(STEPS_PAST_M);
+            drive.distance_m = s.distance_m(STEPS_PAST_M);
             probe = Some(StepsProbe::new(s));
         }
+        if drive.footholds == Footholds::Regions {
+            let regions = cairn_sim::course_regions::course_planar_regions(&course).map_err(|source| TrialRunError::Regions { name: self.name, source })?;
+            l.regions = Some(regions);
+        }
         let push = self.push;
-        let (plan, report) = walk(&mut l, plan, self.on_terrain, |l, t| {
+        let (streamer, report) = walk(&mut l, drive, |l, t| {
             if let Some(p) = push.filter(|p| (t - p.at_s).abs() < 0.0005) {
                 // A push the simulator refuses is a trial bug, not a robot failure.
                 l.sim.push_base(p.force_world_n, p.duration_s).expect("the trial's push is valid");
@@ -249,7 +258,7 @@ impl Trial {
                 probe.observe(l, t);
             }
         });
-        let steps = probe.map(|p| p.finish(plan.steps(None).into_iter().map(|s| s.3.x)));
+        let steps = probe.map(|p| p.finish(streamer.started.iter().map(|s| s.touchdown_world_m.x)));
         let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD;
         Ok(TrialOutcome { seed, report, success, steps })
     }

@@ -1,47 +1,42 @@
 //! The trot of the benches and of the QP solver test: stand-up, standing, then a 0.45 m/s trot
-//! (cycle 0.8 s, swing 0.35 s, 2 s speed ramp) streamed as plan windows once a second, as in
-//! the closed-loop tests; and that trot's whole-body QPs copied tick by tick
-//! (`InverseDynamicsQp::last_problem`), so the test and the bench see the same problems.
+//! (cycle 0.8 s, swing 0.35 s) streamed through the planner ([`crate::drive`]); and that
+//! trot's whole-body QPs copied tick by tick (`InverseDynamicsQp::last_problem`), so the test
+//! and the bench see the same problems.
 
 use cairn_controller::config::ControllerConfig;
 use cairn_controller::dense_qp::RecordedQp;
 use cairn_sim::course::Course;
-use shared_types::OperatorModeKind;
+use shared_types::{Gait, OperatorModeKind};
 
 use crate::closed_loop::{sim_config, ClosedLoop};
-use crate::gait::{Gait, GaitPlan};
+use crate::drive::{Drive, Streamer};
 
 /// A loop that has stood up (0.5 s lying, 4 s stand-up and standing) and been asked to walk an
-/// endless trot starting 0.5 s later; the first plan window is sent.
-pub fn trotting_loop(config: ControllerConfig, seed: u64) -> (ClosedLoop, GaitPlan) {
+/// endless trot; the first plan window is sent.
+pub fn trotting_loop(config: ControllerConfig, seed: u64) -> (ClosedLoop, Streamer) {
     let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(seed), config);
-    let plan = start_trot(&mut l, |_, _| {});
-    (l, plan)
+    let streamer = start_trot(&mut l, |_, _| {});
+    (l, streamer)
 }
 
 /// [`trotting_loop`]'s lying, stand-up, standing and walk request on a loop not yet stepped;
-/// `adapt` may change the plan (and the loop's regions) before its first window is sent.
-pub fn start_trot(l: &mut ClosedLoop, adapt: impl FnOnce(&mut ClosedLoop, &mut GaitPlan)) -> GaitPlan {
+/// `adapt` may change the drive (and the loop's regions) before its first window is sent.
+pub fn start_trot(l: &mut ClosedLoop, adapt: impl FnOnce(&mut ClosedLoop, &mut Drive)) -> Streamer {
     l.run_for(0.5, |_| {});
     l.request(OperatorModeKind::StandUp);
     l.run_for(4.0, |_| {});
-    let est = *l.controller.estimate().expect("standing");
     l.request(OperatorModeKind::Walk);
-    let mut plan = GaitPlan::straight(Gait::Trot, 0.8, 0.35, 0.45, l.now_s() + 0.5, est.foot_position_world_m);
-    plan.distance_m = 1e3;
-    adapt(l, &mut plan);
-    l.send_plan(&l.plan_window(&plan, 1, false));
-    plan
+    let mut drive = Drive::straight(Gait::Trot, 0.8, 0.35, 0.45);
+    adapt(l, &mut drive);
+    let mut streamer = Streamer::new(l, drive);
+    streamer.step(l);
+    streamer
 }
 
-/// One period, and the next plan window on every whole second (`id` counts the windows).
-pub fn step_streaming(l: &mut ClosedLoop, plan: &GaitPlan, id: &mut u64) {
+/// One period, and the streamer's update when one is due.
+pub fn step_streaming(l: &mut ClosedLoop, streamer: &mut Streamer) {
     l.step();
-    if l.sim.time_ns().is_multiple_of(1_000_000_000) {
-        *id += 1;
-        let w = l.plan_window(plan, *id, false);
-        l.send_plan(&w);
-    }
+    streamer.step(l);
 }
 
 /// What a recorded trot gives.
@@ -56,14 +51,13 @@ pub struct RecordedTrot {
 
 /// Every tick's QP over the first `seconds` after the walk request of [`trotting_loop`].
 pub fn record_trot(config: ControllerConfig, seed: u64, seconds: f64) -> RecordedTrot {
-    let (mut l, plan) = trotting_loop(config, seed);
+    let (mut l, mut streamer) = trotting_loop(config, seed);
     l.watch_for_fall();
     let fallbacks_before = l.controller.qp().dense_fallbacks();
     let ticks = (seconds / l.controller.config().period_s()).round() as usize;
     let mut problems = Vec::with_capacity(ticks);
-    let mut id = 1;
     for _ in 0..ticks {
-        step_streaming(&mut l, &plan, &mut id);
+        step_streaming(&mut l, &mut streamer);
         problems.push(l.controller.qp().last_problem().expect("the full-acceleration QP was formulated"));
     }
     RecordedTrot { problems, dense_fallbacks: l.controller.qp().dense_fallbacks() - fallbacks_before, fell: l.fell() }

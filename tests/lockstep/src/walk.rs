@@ -1,5 +1,5 @@
-//! A walk in the closed loop, measured: stand up, stream a hand-written plan as windows once a
-//! second, and report what ground truth and the controller's status show (distance, turn, DCM
+//! A walk in the closed loop, measured: stand up, stream a [`Drive`] through the planner
+//! ([`crate::drive`]), and report what ground truth and the controller's status show (distance, turn, DCM
 //! error, touchdown timing, QP failures, contacts of parts other than feet, falls).
 //!
 //! `CAIRN_TRACE_WALK=1` prints the base, DCM error, contacts, touchdown errors, QP status and
@@ -10,7 +10,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::OperatorModeKind;
 
 use crate::closed_loop::ClosedLoop;
-use crate::gait::GaitPlan;
+use crate::drive::{Drive, Streamer};
 
 /// Stands up from the simulator's start posture, lets the balance settle (3 s) and places the
 /// robot on the course ([`ClosedLoop::place_on_course`]: the course's frame is the controller's).
@@ -30,7 +30,8 @@ pub struct WalkReport {
     pub fell: bool,
     /// Straight-line distance the base moved, m (ground truth, x-y).
     pub distance_m: f64,
-    /// Distance from where the plan's body reference ends to where the base ended, m (x-y).
+    /// Distance from where the planner's body reference stopped to where the base ended, m
+    /// (x-y; the base's offset from the reference at the start kept).
     pub end_error_m: f64,
     /// How far the base turned, rad (ground truth yaw, counting whole turns).
     pub turned_rad: f64,
@@ -158,49 +159,30 @@ fn trace(l: &ClosedLoop, t: f64) {
     );
 }
 
-/// Where the plan leaves the body reference at rest by `end_s`: the mean over the legs of the
-/// reference each leg's last foothold was placed for (half a stance after its touchdown), and
-/// the yaw of the latest. A plan stopped by its distance and turn holds its reference there
-/// anyway; one stopped by its duration would otherwise be judged against a reference that
-/// runs on at the plan's speed after the last step (measured: 0.84 m "off plan" at 0.45 m/s
-/// for a robot standing on its last footholds).
-fn settled_reference(plan: &GaitPlan, end_s: f64) -> (nalgebra::Vector2<f64>, f64) {
-    let half_stance_s = 0.5 * (plan.cycle_s - plan.swing_s);
-    let mut placed_for_s = [end_s; 4];
-    for (leg, _, land, _, _) in plan.steps(None) {
-        placed_for_s[leg] = (land + half_stance_s).min(end_s);
-    }
-    let centre = placed_for_s.iter().map(|&t| plan.body_at(t).0).sum::<nalgebra::Vector2<f64>>() / 4.0;
-    (centre, plan.body_at(placed_for_s.iter().copied().fold(f64::MIN, f64::max)).1)
-}
+/// Longest walk, s after its start: a drive that never stops ends here.
+pub const MAX_WALK_S: f64 = 600.0;
 
-/// Walks `plan` from a standing loop: the plan's start is set 0.5 s from now and its stance
-/// to the controller's estimate, its windows are streamed once a second (footholds on the
-/// course's terrain when `on_terrain`) until 2 s after the last step lands. `during` runs
-/// after every period with the time since the plan's start (pushes, probes).
-pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during: impl FnMut(&mut ClosedLoop, f64)) -> (GaitPlan, WalkReport) {
-    let est = *l.controller.estimate().expect("standing");
+/// Walks `drive` from a standing loop: streams it through the planner until the stream has
+/// ended (the robot stopped and squared up) and 2 s more. `during` runs after every period
+/// with the time since the first lift-off (pushes, probes).
+pub fn walk(l: &mut ClosedLoop, drive: Drive, mut during: impl FnMut(&mut ClosedLoop, f64)) -> (Streamer, WalkReport) {
     l.request(OperatorModeKind::Walk);
-    plan.start_s = l.now_s() + 0.5;
-    plan.feet_world = est.foot_position_world_m;
-    let t0 = plan.start_s;
-    let end_s = plan.steps(None).last().map_or(t0, |s| s.2) + 2.0;
-    let mut id = 1;
-    l.send_plan(&l.plan_window(&plan, id, on_terrain));
+    let mut streamer = Streamer::new(l, drive);
+    streamer.step(l);
+    let t0 = streamer.start_s();
+    let (body_start, yaw_start) = streamer.body_end().expect("the stream starts from the stance");
     let start = Vector3::from(l.truth().world_pose_base.position_m);
     let failures_before = l.controller.counters().qp_failures;
     l.watch_for_fall();
     let tracing = std::env::var_os("CAIRN_TRACE_WALK").is_some();
     let mut touching = l.sim.touching_parts();
     let mut tally = Tally { last_yaw: yaw_of(l.truth().world_pose_base.orientation_xyzw), ..Tally::default() };
+    let mut end_s = t0 + MAX_WALK_S;
     while l.now_s() < end_s {
         l.step();
-        if l.sim.time_ns().is_multiple_of(1_000_000_000) {
-            id += 1;
-            let w = l.plan_window(&plan, id, on_terrain);
-            if w.len > 0 {
-                l.send_plan(&w);
-            }
+        streamer.step(l);
+        if streamer.done() {
+            end_s = end_s.min(l.now_s() + 2.0);
         }
         if l.now_s() > t0 {
             tally.add(l);
@@ -214,10 +196,10 @@ pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during
         during(l, t);
     }
     let end = Vector3::from(l.truth().world_pose_base.position_m);
-    let (body_end, yaw_end) = settled_reference(&plan, end_s);
+    let (body_end, yaw_end) = streamer.body_end().unwrap_or((body_start, yaw_start));
     // The plan's body reference is the stance centre; the base's start offset from it turns
     // with the plan.
-    let offset_body = nalgebra::Rotation2::new(-plan.heading_rad) * (start.xy() - plan.body_at(t0).0);
+    let offset_body = nalgebra::Rotation2::new(-yaw_start) * (start.xy() - body_start);
     let (median, p99) = l.tick_percentiles_us();
     let td = &tally.touchdowns;
     let report = WalkReport {
@@ -225,7 +207,7 @@ pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during
         distance_m: (end - start).xy().norm(),
         end_error_m: (end.xy() - (body_end + nalgebra::Rotation2::new(yaw_end) * offset_body)).norm(),
         turned_rad: tally.turned_rad,
-        yaw_error_rad: (yaw_end - plan.heading_rad) - tally.turned_rad,
+        yaw_error_rad: (yaw_end - yaw_start) - tally.turned_rad,
         dcm_rms_m: (tally.sq / tally.n.max(1) as f64).sqrt(),
         dcm_peak_m: tally.peak,
         touchdowns: td.len(),
@@ -239,5 +221,5 @@ pub fn walk(l: &mut ClosedLoop, mut plan: GaitPlan, on_terrain: bool, mut during
         tick_median_us: median,
         tick_p99_us: p99,
     };
-    (plan, report)
+    (streamer, report)
 }

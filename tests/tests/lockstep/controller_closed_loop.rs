@@ -1,12 +1,13 @@
-//! Issue 6's closed-loop acceptance: stand-up from lying and standing, walking hand-written
-//! plans (trot, amble), and push recovery with and without step adjustment. The simulator, the
+//! Issue 6's closed-loop acceptance: stand-up from lying and standing, walking the planner's
+//! streamed steps (trot, amble), and push recovery with and without step adjustment. The simulator, the
 //! motor-driver's core and the controller run in lockstep in this process
 //! (`cairn_lockstep`); the controller sees only joint states and the IMU, the
 //! assertions use ground truth. Each test prints its figures (`-- --nocapture`).
 
 
 use cairn_lockstep::closed_loop::*;
-use cairn_lockstep::gait::{squares_around, Gait, GaitPlan};
+use cairn_lockstep::drive::{squares_around_stance, Drive, Footholds};
+use shared_types::Gait;
 use cairn_lockstep::walk::{stand_up, WalkReport};
 use cairn_sim::config::StartConfig;
 use cairn_sim::course::Course;
@@ -51,16 +52,16 @@ fn stands_up_from_lying_then_stands_thirty_seconds_without_drift_or_slip() {
     assert!(slip < 0.005, "foot slip {slip} m");
 }
 
-/// Stands up, walks a straight `gait` plan (cycle, swing, speed; stopping after `distance_m`
-/// or `duration_s`) streamed as plan windows once a second, and stands 2 s after the last step.
+/// Stands up, streams a straight `gait` drive (cycle, swing, speed; stopping after
+/// `distance_m` or `duration_s`) through the planner, and stands 2 s after the last step.
 /// `during` runs after every period (pushes).
 #[allow(clippy::too_many_arguments)]
 fn walk(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64, distance_m: f64, duration_s: f64, adjust: bool, during: impl FnMut(&mut ClosedLoop, f64)) -> (ClosedLoop, WalkReport) {
     walk_with(controller_config(), seed(), gait, cycle_s, swing_s, speed_m_s, distance_m, duration_s, adjust, |_, _| {}, during)
 }
 
-/// [`walk`] with a given controller config; `setup` may change the plan and the loop before
-/// the first plan is sent.
+/// [`walk`] with a given controller config; `setup` may change the drive and the loop before
+/// the first plan is sent. A zero speed steps in place until the duration.
 #[allow(clippy::too_many_arguments)]
 fn walk_with(
     config: cairn_controller::config::ControllerConfig,
@@ -72,19 +73,19 @@ fn walk_with(
     distance_m: f64,
     duration_s: f64,
     adjust: bool,
-    setup: impl FnOnce(&mut ClosedLoop, &mut GaitPlan),
+    setup: impl FnOnce(&mut ClosedLoop, &mut Drive),
     during: impl FnMut(&mut ClosedLoop, f64),
 ) -> (ClosedLoop, WalkReport) {
     let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(seed), config);
     stand_up(&mut l);
     l.run_for(1.5, |_| {});
-    let est = *l.controller.estimate().expect("standing");
-    let mut plan = GaitPlan::straight(gait, cycle_s, swing_s, speed_m_s, 0.0, est.foot_position_world_m);
-    plan.distance_m = distance_m;
-    plan.duration_s = duration_s;
-    plan.step_adjustment = adjust;
-    setup(&mut l, &mut plan);
-    let (_, report) = cairn_lockstep::walk::walk(&mut l, plan, false, during);
+    let mut drive = Drive::straight(gait, cycle_s, swing_s, speed_m_s);
+    drive.distance_m = distance_m;
+    drive.duration_s = duration_s;
+    drive.step_adjustment = adjust;
+    drive.step_in_place = speed_m_s == 0.0;
+    setup(&mut l, &mut drive);
+    let (_, report) = cairn_lockstep::walk::walk(&mut l, drive, during);
     eprintln!("{gait:?} {speed_m_s} m/s (adjust {adjust}): {report}; {:?}", l.controller.counters());
     (l, report)
 }
@@ -117,7 +118,7 @@ fn pushed_trot_with(
     speed_m_s: f64,
     adjust: bool,
     force_n: f64,
-    setup: impl FnOnce(&mut ClosedLoop, &mut GaitPlan),
+    setup: impl FnOnce(&mut ClosedLoop, &mut Drive),
     mut check: impl FnMut(&ClosedLoop),
 ) -> (ClosedLoop, WalkReport, f64) {
     let mut peak_error = 0.0f64;
@@ -194,8 +195,9 @@ fn largest_adjustment_in_place(regions: bool) -> f64 {
         PUSH_N,
         |l, plan| {
             if regions {
-                plan.region_per_leg = true;
-                l.regions = Some(squares_around(&plan.feet_world, 0.025));
+                plan.footholds = Footholds::Regions;
+                let feet = l.controller.estimate().expect("standing").foot_position_world_m;
+                l.regions = Some(squares_around_stance(l, &feet, 0.025));
             }
         },
         |l| {

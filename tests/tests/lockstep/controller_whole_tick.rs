@@ -15,7 +15,7 @@ use cairn_controller::modes::Mode;
 use cairn_sim::course::Course;
 use cairn_alloc_counter::allocations_in;
 use cairn_lockstep::closed_loop::{controller_config, llama, sim_config, ClosedLoop, RecordedInput};
-use cairn_lockstep::gait::squares_around;
+use cairn_lockstep::drive::{squares_around_stance, Footholds};
 use cairn_lockstep::trot::{start_trot, step_streaming, trotting_loop};
 
 /// Seconds of trot after the walk request, with a lateral push halfway (step adjustment and
@@ -30,14 +30,13 @@ fn a_whole_tick_while_trotting_allocates_nothing_but_a_qp_fallback_to_clarabel()
     assert_eq!(allocations_in(|| drop(std::hint::black_box(Vec::<u8>::with_capacity(8)))), 1, "the counting allocator is installed");
     let config = controller_config();
     assert_eq!(config.inverse_dynamics_qp.solver, QpSolver::DenseActiveSet, "the shipped solver is the dense one (clarabel allocates every tick)");
-    let (mut l, plan) = trotting_loop(config, 1);
+    let (mut l, mut streamer) = trotting_loop(config, 1);
     l.watch_for_fall();
     let ticks = (TROT_S / l.controller.config().period_s()).round() as usize;
-    let mut id = 1;
     let (mut checked, mut fallbacks, mut allocating) = (0usize, 0usize, Vec::new());
     for k in 0..ticks {
         let before = l.controller.qp().dense_fallbacks();
-        step_streaming(&mut l, &plan, &mut id);
+        step_streaming(&mut l, &mut streamer);
         if k == ticks / 2 {
             l.sim.push_base(PUSH_N, PUSH_S).expect("push");
         }
@@ -85,17 +84,17 @@ fn replay(recording: &[RecordedInput]) -> (Vec<usize>, usize) {
 fn a_recorded_run_replayed_into_a_fresh_controller_gives_the_recorded_commands_bytewise() {
     let mut l = ClosedLoop::new(&Course::flat(1.0), sim_config(2), controller_config());
     l.record_inputs();
-    let plan = start_trot(&mut l, |l, plan| {
-        plan.region_per_leg = true;
+    let mut streamer = start_trot(&mut l, |l, drive| {
+        drive.footholds = Footholds::Regions;
         // Each leg's steps on a region 10 m wide around it: the plans carry regions, and the
         // adjustment stays as free as without them.
-        l.regions = Some(squares_around(&plan.feet_world, 5.0));
+        let feet = l.controller.estimate().expect("standing").foot_position_world_m;
+        l.regions = Some(squares_around_stance(l, &feet, 5.0));
     });
     l.watch_for_fall();
     let ticks = (TROT_S / l.controller.config().period_s()).round() as usize;
-    let mut id = 1;
     for k in 0..ticks {
-        step_streaming(&mut l, &plan, &mut id);
+        step_streaming(&mut l, &mut streamer);
         if k == ticks / 2 {
             l.sim.push_base(PUSH_N, PUSH_S).expect("push");
         }

@@ -1,0 +1,177 @@
+//! The planner process's shell: opens the channels and runs a planner at `update_rate_hz`.
+//!
+//! `xgait` (the streaming planner): each update reads the newest estimator state (the feet,
+//! the contacts, and the plans' clock: its stamp), the newest velocity command (taken as zero
+//! once older than `command_timeout_s`, so a dead operator link stops the robot) and the newest
+//! planar regions (steps go on them where they exist, else on the ground plane), replans, and
+//! publishes the window when it changed ([`crate::stream::needs_resend`]). Times in the plan
+//! count from the estimator state's stamp, `CLOCK_MONOTONIC`: the controller must run with
+//! `clock = "stamp"` to execute them on time.
+
+use std::path::Path;
+use std::time::Duration;
+
+use cairn_robots::config::{load_robot, RobotLoadError};
+use cairn_runtime::config::ConfigLoadError;
+use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
+use cairn_runtime::{Publisher, PublisherOpenError, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake};
+use nalgebra::{Vector2, Vector3};
+use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, PLANAR_REGIONS, VELOCITY_COMMAND};
+use shared_types::{EstimatorState, FootstepPlan, Gait, PlanarRegions, VelocityCommand};
+use tracing::{info, warn};
+
+use crate::config::PlannerConfig;
+use crate::regions::RegionMap;
+use crate::stream::{needs_resend, plan_sample, Blind, OnRegions, Stance, StreamCommand, StreamPlanner, StreamStep};
+use crate::xgait::{XGaitRectangle, XGaitTiming, LEGS};
+
+/// Why the planner process stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum PlannerRunError {
+    /// The config file is unreadable or invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigLoadError),
+    /// The robot config or URDF is invalid.
+    #[error(transparent)]
+    Robot(#[from] RobotLoadError),
+    /// The deployment could not be joined.
+    #[error(transparent)]
+    Runtime(#[from] RuntimeInitError),
+    /// The plan channel could not be opened for writing.
+    #[error(transparent)]
+    Publisher(#[from] PublisherOpenError),
+    /// An input channel could not be opened for reading.
+    #[error(transparent)]
+    Subscriber(#[from] SubscriberOpenError),
+    /// Signal handlers could not be installed.
+    #[error("cannot install signal handlers: {0}")]
+    Signals(std::io::Error),
+}
+
+impl ClassifyExit for PlannerRunError {
+    fn exit_class(&self) -> ExitClass {
+        match self {
+            Self::Config(_) | Self::Robot(_) => ExitClass::Config,
+            Self::Runtime(e) => e.exit_class(),
+            Self::Publisher(_) | Self::Subscriber(_) | Self::Signals(_) => ExitClass::Runtime,
+        }
+    }
+}
+
+/// What a run did, for the log.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StreamRunSummary {
+    /// Updates run.
+    pub updates: u64,
+    /// Plans published.
+    pub plans: u64,
+    /// Plans that could not be published.
+    pub publish_errors: u64,
+}
+
+/// Loads `config_path`, joins the deployment of `CAIRN_DEPLOYMENT` and streams steps until
+/// SIGTERM.
+pub fn run_xgait_process(config_path: &Path) -> Result<StreamRunSummary, PlannerRunError> {
+    let config = PlannerConfig::load(config_path)?;
+    let robot = load_robot(&config.robot_config, None)?;
+    let feet = cairn_robots::nominal::nominal_feet_base_m(&robot);
+    let nominal: [Vector2<f64>; LEGS] = std::array::from_fn(|q| feet.get(q).map_or(Vector2::zeros(), |f| f.xy()));
+    let rectangle = XGaitRectangle::of(&config.xgait, &nominal);
+    let shutdown = Shutdown::install().map_err(PlannerRunError::Signals)?;
+    let runtime = Runtime::from_env("planner-xgait")?;
+    let planner = StreamPlanner::new(config.stream, XGaitTiming::of(&config.xgait), config.trot_timing, rectangle);
+    info!("xgait planner ready: rectangle {:.3} x {:.3} m, {} Hz", rectangle.length_m, rectangle.width_m, config.update_rate_hz);
+    run_xgait(&runtime, &config, planner, &shutdown)
+}
+
+/// The channels the streaming planner reads and writes.
+struct StreamChannels {
+    estimates: Subscriber<EstimatorState>,
+    commands: Subscriber<VelocityCommand>,
+    region_samples: Subscriber<PlanarRegions>,
+    plans: Publisher<FootstepPlan>,
+}
+
+/// Runs `planner` on the channels of `runtime` until `shutdown`.
+pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamPlanner, shutdown: &Shutdown) -> Result<StreamRunSummary, PlannerRunError> {
+    let mut ch = StreamChannels {
+        estimates: runtime.subscriber_with(&ESTIMATOR_STATE, ESTIMATOR_STATE.spec.buffer, Wake::Poll)?,
+        commands: runtime.subscriber_with(&VELOCITY_COMMAND, VELOCITY_COMMAND.spec.buffer, Wake::Poll)?,
+        region_samples: runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?,
+        plans: runtime.publisher(&FOOTSTEP_PLAN)?,
+    };
+    let mut systemd = Systemd::from_env();
+    systemd.ready();
+    let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
+    let mut state = StreamLoop { command: None, map: RegionMap::empty(), sent: Vec::new(), plan_id: 0, gait: gait_of(config.xgait.phase_rad), summary: StreamRunSummary::default() };
+    while !shutdown.requested() {
+        std::thread::sleep(period);
+        let Some(est) = ch.estimates.latest() else { continue };
+        let est = *est;
+        state.update(config, &mut planner, &mut ch, &est);
+        systemd.keep_alive(est.header.stamp_ns);
+    }
+    systemd.stopping();
+    info!("xgait planner stopped: {:?}", state.summary);
+    Ok(state.summary)
+}
+
+/// The preset a phase is closest to, for the plan's `gait` code.
+fn gait_of(phase_rad: f64) -> Gait {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let d = |p: f64| (phase_rad - p).abs();
+    if d(PI) <= d(FRAC_PI_2) && d(PI) <= d(0.0) {
+        Gait::Trot
+    } else if d(FRAC_PI_2) <= d(0.0) {
+        Gait::Amble
+    } else {
+        Gait::Pace
+    }
+}
+
+/// What the streaming loop carries between updates.
+struct StreamLoop {
+    command: Option<VelocityCommand>,
+    map: RegionMap,
+    sent: Vec<StreamStep>,
+    plan_id: u64,
+    gait: Gait,
+    summary: StreamRunSummary,
+}
+
+impl StreamLoop {
+    fn update(&mut self, config: &PlannerConfig, planner: &mut StreamPlanner, ch: &mut StreamChannels, est: &EstimatorState) {
+        let now_ns = est.header.stamp_ns;
+        let now_s = now_ns as f64 * 1e-9;
+        if let Some(c) = ch.commands.latest() {
+            self.command = Some(*c);
+        }
+        if let Some(r) = ch.region_samples.latest() {
+            self.map = RegionMap::new(&r);
+        }
+        let command = self.command.filter(|c| now_ns.saturating_sub(c.header.stamp_ns) as f64 * 1e-9 <= config.command_timeout_s).map_or(StreamCommand::default(), |c| StreamCommand {
+            linear_body_m_s: Vector2::from(c.linear_body_m_s),
+            yaw_rate_rad_s: c.yaw_rate_rad_s,
+        });
+        let stance = Stance { feet_world_m: est.foot_pos_world_m.map(Vector3::from), contacts: est.contact.map(|c| c != 0) };
+        let window = if self.map.is_empty() { planner.update(now_s, command, &stance, &Blind) } else { planner.update(now_s, command, &stance, &OnRegions::new(&self.map, planner.config())) };
+        self.summary.updates += 1;
+        if window.is_empty() || !needs_resend(&self.sent, &window, now_s, planner.config().preview_steps) {
+            return;
+        }
+        self.plan_id += 1;
+        let plan = plan_sample(&window, self.plan_id, now_ns, self.gait as u8, config.step_adjustment);
+        match ch.plans.publish(|p| *p = plan) {
+            Ok(_) => {
+                self.summary.plans += 1;
+                self.sent = window;
+            }
+            Err(e) => {
+                self.summary.publish_errors += 1;
+                if self.summary.publish_errors.is_power_of_two() {
+                    warn!("plan publish failed ({} so far): {e}", self.summary.publish_errors);
+                }
+            }
+        }
+    }
+}
