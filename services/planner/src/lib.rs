@@ -4,9 +4,11 @@
 //! - [`xgait`]: the gait cycle's timing (eqs 1-2) and the stance rectangle;
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
+//! - [`astar`]: the A* footstep planner of section 4.2 (Algorithm 1) over the regions;
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
 #![warn(missing_docs)]
 
+pub mod astar;
 pub mod regions;
 pub mod terrain;
 pub mod xgait;
