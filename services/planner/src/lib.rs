@@ -5,10 +5,12 @@
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
 //! - [`astar`]: the A* footstep planner of section 4.2 (Algorithm 1) over the regions;
+//! - [`ihmc_regions`]: a loader for IHMC's recorded planar-region scenes;
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
 #![warn(missing_docs)]
 
 pub mod astar;
+pub mod ihmc_regions;
 pub mod regions;
 pub mod terrain;
 pub mod xgait;
