@@ -174,8 +174,10 @@ fn read_region(file: &Path, h: &HeaderLine, region: &mut PlanarRegion) -> Result
     Ok(dropped)
 }
 
+type Point = Vector3<f64>;
+
 /// Start and goal from `VizGraphsInputs.txt` in `dir`, when present.
-fn read_inputs(dir: &Path) -> Result<(Option<Vector3<f64>>, Option<Vector3<f64>>), IhmcLoadError> {
+fn read_inputs(dir: &Path) -> Result<(Option<Point>, Option<Point>), IhmcLoadError> {
     let file = dir.join("VizGraphsInputs.txt");
     let Ok(text) = std::fs::read_to_string(&file) else {
         return Ok((None, None));

@@ -8,7 +8,9 @@
 //! linearly with the height change), the yaw change, the width (offset from the X-Gait vertex
 //! around the parent stance's centre), the clearance from the other feet, the new stance's
 //! deviation from the X-Gait rectangle, the cliff rule (no terrain higher than the cliff
-//! height within the cliff distance of the foothold), the body box against the terrain, and
+//! height within the cliff distance of the foothold), the riser rule (the same for the foot
+//! itself: no terrain a few centimetres above the sole within the foot's radius and a
+//! margin; the leg rule has no foot), the body box against the terrain, and
 //! last the thigh and shin capsules of every leg of the new stance against the terrain height
 //! field (the controller's rule, [`LegClearance`]); a leg whose terrain neighbourhood is no
 //! higher than its foot skips the sampled test (its capsules are above the sole).
@@ -50,6 +52,8 @@ pub enum StepCheck {
     XGaitDeviation,
     /// The foothold is at the bottom of a cliff.
     Cliff,
+    /// The foot itself would touch a riser next to the foothold.
+    Riser,
     /// The body box would touch the terrain.
     BodyCollision,
     /// A thigh or shin would touch the terrain.
@@ -60,7 +64,7 @@ pub enum StepCheck {
 
 impl StepCheck {
     /// Every check, in [`Self::index`] order.
-    pub const ALL: [StepCheck; 15] = [
+    pub const ALL: [StepCheck; 16] = [
         StepCheck::Projection,
         StepCheck::EdgeMargin,
         StepCheck::Incline,
@@ -73,6 +77,7 @@ impl StepCheck {
         StepCheck::FootClearance,
         StepCheck::XGaitDeviation,
         StepCheck::Cliff,
+        StepCheck::Riser,
         StepCheck::BodyCollision,
         StepCheck::LegCollision,
         StepCheck::LegReach,
@@ -146,6 +151,10 @@ pub fn safe_step(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, p
     let r = Vector2::repeat(config.cliff_distance_m);
     if map.max_height_in_box(f.xy() - r, f.xy() + r).is_some_and(|h| h > f.z + config.cliff_height_m) {
         return Err(StepCheck::Cliff);
+    }
+    let r = Vector2::repeat(config.riser_distance_m);
+    if map.max_height_in_box(f.xy() - r, f.xy() + r).is_some_and(|h| h > f.z + config.riser_height_m) {
+        return Err(StepCheck::Riser);
     }
     body_clear(config, map, model, &feet, yaw_rad)?;
     legs_clear(config, map, model, &feet, yaw_rad)?;

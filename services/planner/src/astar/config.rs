@@ -66,6 +66,14 @@ pub struct AstarConfig {
     pub cliff_height_m: f64,
     /// How far a foot keeps from the bottom of a cliff, m. Default 0.1 (IHMC).
     pub cliff_distance_m: f64,
+    /// Terrain higher than this above the sole next to a foothold is a riser the foot must
+    /// keep [`Self::riser_distance_m`] from, m. Default 0.03 (not in IHMC's planner: the leg
+    /// rule models the thigh and shin, not the foot, a 0.025 m sphere whose centre is 0.025 m
+    /// above the sole).
+    pub riser_height_m: f64,
+    /// See [`Self::riser_height_m`], m. Default 0.04 (the foot's radius plus 0.015 m of
+    /// tracking error).
+    pub riser_distance_m: f64,
     /// Body box length and width, m. Default 1.2 x 0.3 (LLAMA's trunk: its inertia is that
     /// of a 43.6 kg box 1.2 x 0.3 x 0.22 m).
     pub body_length_m: f64,
@@ -130,6 +138,8 @@ impl Default for AstarConfig {
             max_xgait_deviation_m: 0.3,
             cliff_height_m: 0.15,
             cliff_distance_m: 0.1,
+            riser_height_m: 0.03,
+            riser_distance_m: 0.04,
             body_length_m: 1.2,
             body_width_m: 0.3,
             body_ground_clearance_m: 0.35,
@@ -193,6 +203,8 @@ impl AstarConfig {
             ("max_xgait_deviation_m", self.max_xgait_deviation_m),
             ("cliff_height_m", self.cliff_height_m),
             ("cliff_distance_m", self.cliff_distance_m),
+            ("riser_height_m", self.riser_height_m),
+            ("riser_distance_m", self.riser_distance_m),
             ("body_ground_clearance_m", self.body_ground_clearance_m),
             ("distance_weight", self.distance_weight),
             ("yaw_weight", self.yaw_weight),

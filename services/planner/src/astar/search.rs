@@ -9,7 +9,8 @@
 //! step ahead of its vertex), plus `yaw_weight` x the yaw error, all times
 //! `heuristic_inflation`. **Arrival**: the node's stance centre within the distance tolerance
 //! and its yaw within the yaw tolerance; the plan then squares the feet up to the rectangle at
-//! the goal pose (each such step kept only where it passes `safeStep`). **Time limit**: the
+//! the goal pose (each such step kept only where it passes `safeStep`). The search ends as
+//! soon as a generated node has arrived. **Time limit**: the
 //! route to the node with the smallest heuristic, flagged partial.
 
 use std::cmp::Ordering;
@@ -103,6 +104,8 @@ struct Search<'a> {
     open: BinaryHeap<Entry>,
     order: u64,
     stats: SearchStats,
+    /// A generated node that arrived at the goal.
+    arrived: Option<usize>,
 }
 
 impl AstarPlanner {
@@ -145,9 +148,9 @@ impl AstarPlanner {
         }
         let config = self.config.clone();
         let previous = (0..LEGS).find(|&p| self.timing.next_step(p).0 == request.first_quadrant).unwrap_or(request.first_quadrant);
-        let mut search = Search { config: &config, map, request, nodes: Vec::new(), index: HashMap::new(), open: BinaryHeap::new(), order: 0, stats: SearchStats::default() };
+        let mut search = Search { config: &config, map, request, nodes: Vec::new(), index: HashMap::new(), open: BinaryHeap::new(), order: 0, stats: SearchStats::default(), arrived: None };
         let yaw_cell = (request.body_yaw_rad / self.config.yaw_cell_rad()).round() as i64;
-        search.add(NodeKey { cell: self.cell_of(start_feet[previous].xy()), yaw_cell, quadrant: previous as u8 }, Node { feet: start_feet, yaw_rad: request.body_yaw_rad, yaw_cell, moved: previous, step: None, parent: None, g: 0.0, h: 0.0, closed: false });
+        let _ = search.add(NodeKey { cell: self.cell_of(start_feet[previous].xy()), yaw_cell, quadrant: previous as u8 }, Node { feet: start_feet, yaw_rad: request.body_yaw_rad, yaw_cell, moved: previous, step: None, parent: None, g: 0.0, h: 0.0, closed: false });
         let limit = std::time::Duration::from_secs_f64(self.config.time_limit_s);
         while let Some(entry) = search.open.pop() {
             if search.stats.expanded.is_multiple_of(16) && started.elapsed() > limit {
@@ -166,6 +169,14 @@ impl AstarPlanner {
             search.nodes[entry.node].closed = true;
             search.stats.expanded += 1;
             self.expand(&mut search, entry.node);
+            // A child that arrived ends the search at once (weighted A* gains little from
+            // waiting for it to reach the top of the queue).
+            if let Some(at) = search.arrived {
+                let mut steps = search.route(at);
+                self.square_up(map, request, &search.nodes[at], &mut steps);
+                search.stats.elapsed = started.elapsed();
+                return Ok(AstarPlan { steps, partial: false, start_feet_world_m: start_feet, stats: search.stats });
+            }
         }
         search.stats.elapsed = started.elapsed();
         Err(AstarPlanError::GoalUnreachable { most_rejected: search.stats.most_rejected(), stats: Box::new(search.stats) })
@@ -250,7 +261,11 @@ impl AstarPlanner {
                             let g = p.g + edge_cost(config, &measure);
                             let h = heuristic(config, search.request, &feet, yaw);
                             let child = Node { feet, yaw_rad: yaw, yaw_cell, moved: q, step: Some(foothold), parent: Some(parent), g, h, closed: false };
-                            search.add(key, child);
+                            let arrived = self.arrived(&child, search.request);
+                            if let Some(at) = search.add(key, child).filter(|_| arrived) {
+                                search.arrived = Some(at);
+                                return;
+                            }
                         }
                     }
                 }
@@ -259,8 +274,9 @@ impl AstarPlanner {
     }
 
     /// Appends the steps that put each foot on its vertex of the rectangle at the goal pose,
-    /// in step order from the last one, for at most two rounds; a step failing `safeStep`
-    /// goes part of the way (3/4, 1/2, 1/4) or is left out.
+    /// in step order from the last one, for at most two rounds; a step failing `safeStep` or
+    /// taking the centre out of the goal tolerance goes part of the way (3/4, 1/2, 1/4) or is
+    /// left out.
     fn square_up(&mut self, map: &RegionMap, request: &AstarRequest, last: &Node, steps: &mut Vec<PlannedStep>) {
         let mut feet = last.feet;
         let mut yaw = last.yaw_rad;
@@ -276,7 +292,11 @@ impl AstarPlanner {
                 let Some(p) = map.project_inside(xy, self.config.projection_inside_m, self.config.max_wiggle_m) else {
                     continue;
                 };
-                if safe_step(&self.config, map, &mut self.model, &feet, yaw, q, &p, request.goal_yaw_rad).is_ok() {
+                let mut moved = feet;
+                moved[q] = p.point_world_m;
+                // Squaring up must not take the stance away from the goal it reached.
+                let away = (centre_xy(&moved) - request.goal_xy_world_m).norm() > self.config.goal_distance_tolerance_m.max((centre_xy(&feet) - request.goal_xy_world_m).norm());
+                if !away && safe_step(&self.config, map, &mut self.model, &feet, yaw, q, &p, request.goal_yaw_rad).is_ok() {
                     feet[q] = p.point_world_m;
                     yaw = request.goal_yaw_rad;
                     steps.push(PlannedStep { quadrant: q, touchdown_world_m: p.point_world_m, surface_normal_world: p.normal_world, region_id: p.region_id, body_yaw_rad: yaw });
@@ -289,13 +309,14 @@ impl AstarPlanner {
 
 impl Search<'_> {
     /// Adds `node` under `key`, or improves the open node there; counts it as generated.
-    fn add(&mut self, key: NodeKey, mut node: Node) {
+    /// Its index, or None when a node as good was there.
+    fn add(&mut self, key: NodeKey, mut node: Node) -> Option<usize> {
         if node.parent.is_none() {
             node.h = heuristic(self.config, self.request, &node.feet, node.yaw_rad);
         }
         let f = node.g + node.h;
         let at = match self.index.get(&key) {
-            Some(&i) if self.nodes[i].closed || self.nodes[i].g <= node.g => return,
+            Some(&i) if self.nodes[i].closed || self.nodes[i].g <= node.g => return None,
             Some(&i) => {
                 self.nodes[i] = node;
                 i
@@ -311,6 +332,7 @@ impl Search<'_> {
         }
         self.order += 1;
         self.open.push(Entry { f, order: self.order, node: at });
+        Some(at)
     }
 
     /// The steps from the start to node `at`.

@@ -81,7 +81,7 @@ fn flat_ground_reaches_a_goal_turned_ninety_degrees() {
     let (plan, feet) = plan_checked(&mut p, &map, &request).expect("a plan");
     assert!(!plan.partial);
     let last = plan.steps.last().expect("steps");
-    assert!(wrap_angle(last.body_yaw_rad - goal_yaw).abs() < 1e-9, "{}", last.body_yaw_rad);
+    assert!(wrap_angle(last.body_yaw_rad - goal_yaw).abs() <= p.config().goal_yaw_tolerance() + 1e-9, "{}", last.body_yaw_rad);
     assert!((centre_xy(&feet) - Vector2::new(0.5, 0.5)).norm() < 0.08, "centre {:?} feet {:?} steps {:?}", centre_xy(&feet).as_slice(), feet.map(|f| [f.x, f.y]), plan.steps[plan.steps.len().saturating_sub(6)..].iter().map(|s| (s.quadrant, s.touchdown_world_m.x, s.touchdown_world_m.y, s.body_yaw_rad)).collect::<Vec<_>>());
     eprintln!("turn: {} steps, {:?}", plan.steps.len(), plan.stats);
 }
