@@ -334,24 +334,37 @@ impl RegionMap {
     }
 
     /// The highest polygon containing `xy`: (polygon index, height), the deeper inside of two
-    /// polygons at the same height.
-    fn highest(&self, xy: Vector2<f64>) -> Option<(usize, f64)> {
-        let mut best: Option<(usize, f64, f64)> = None;
+    /// polygons at the same height when `tie_break` (the height field does not need it).
+    fn highest(&self, xy: Vector2<f64>, tie_break: bool) -> Option<(usize, f64)> {
+        let mut best: Option<(usize, f64)> = None;
+        let mut tied = false;
         for &i in self.grid.at(xy) {
             let p = &self.polygons[i as usize];
             if !p.contains(xy) {
                 continue;
             }
             let h = self.planes[p.plane].height_at(xy);
-            let better = match best {
-                None => true,
-                Some((_, bh, bd)) => h > bh + 1e-9 || (h > bh - 1e-9 && p.distance_to_edge(xy) > bd),
-            };
-            if better {
-                best = Some((i as usize, h, p.distance_to_edge(xy)));
+            match best {
+                Some((_, bh)) if h < bh - 1e-9 => {}
+                Some((_, bh)) if h <= bh + 1e-9 => tied = true,
+                _ => {
+                    tied = false;
+                    best = Some((i as usize, h));
+                }
             }
         }
-        best.map(|(i, h, _)| (i, h))
+        if !(tie_break && tied) {
+            return best;
+        }
+        let (_, top) = best?;
+        self.grid
+            .at(xy)
+            .iter()
+            .map(|&i| i as usize)
+            .filter(|&i| self.polygons[i].contains(xy) && (self.planes[self.polygons[i].plane].height_at(xy) - top).abs() <= 1e-9)
+            .map(|i| (i, self.polygons[i].distance_to_edge(xy)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| (i, top))
     }
 
     fn projection(&self, polygon: usize, xy: Vector2<f64>) -> Projection {
@@ -366,7 +379,7 @@ impl RegionMap {
         if !(xy_world.x.is_finite() && xy_world.y.is_finite()) {
             return None;
         }
-        self.highest(xy_world).map(|(i, _)| self.projection(i, xy_world))
+        self.highest(xy_world, true).map(|(i, _)| self.projection(i, xy_world))
     }
 
     /// As [`Self::project`], but a point less than `min_inside_m` inside its polygon's edge, or
@@ -415,7 +428,7 @@ impl RegionMap {
         if !(xy.x.is_finite() && xy.y.is_finite()) {
             return None;
         }
-        self.highest(xy).map(|(_, h)| h)
+        self.highest(xy, false).map(|(_, h)| h)
     }
 
     /// An upper bound on the terrain height over the x-y box `min`..`max` (None: no region

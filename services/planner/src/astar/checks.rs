@@ -183,6 +183,9 @@ fn body_clear(config: &AstarConfig, map: &RegionMap, model: &StepModel, feet: &F
 /// and knee within about 0.3 m of the foot in x-y).
 const LEG_NEIGHBOURHOOD_M: f64 = 0.5;
 
+/// Length of the capsule pieces the terrain is tested against separately, m.
+const CAPSULE_PIECE_M: f64 = 0.06;
+
 /// Every leg's thigh and shin against the terrain (module docs).
 fn legs_clear(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, feet: &Feet, yaw_rad: f64) -> Result<(), StepCheck> {
     let (base, orientation) = model.body_pose(feet, yaw_rad);
@@ -198,12 +201,16 @@ fn legs_clear(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, feet
             Ok(c) => c,
             Err(LegCapsulesError::Unreachable(_) | LegCapsulesError::UnknownLeg(_) | LegCapsulesError::Configuration(_)) => return Err(StepCheck::LegReach),
         };
+        // A capsule is the union of the capsules along pieces of its axis: only the pieces
+        // the terrain may reach are sampled.
         for c in [capsules.thigh, capsules.shin] {
-            if !capsule_may_touch(map, &c, config.min_leg_clearance_m) {
-                continue;
-            }
-            if terrain_gap_m(&c, &terrain, config.leg_clearance_resolution_m) < config.min_leg_clearance_m {
-                return Err(StepCheck::LegCollision);
+            let pieces = ((c.b_world_m - c.a_world_m).norm() / CAPSULE_PIECE_M).ceil().max(1.0) as usize;
+            for k in 0..pieces {
+                let at = |t: f64| c.a_world_m + (c.b_world_m - c.a_world_m) * t;
+                let piece = Capsule { a_world_m: at(k as f64 / pieces as f64), b_world_m: at((k + 1) as f64 / pieces as f64), radius_m: c.radius_m };
+                if capsule_may_touch(map, &piece, config.min_leg_clearance_m) && terrain_gap_m(&piece, &terrain, config.leg_clearance_resolution_m) < config.min_leg_clearance_m {
+                    return Err(StepCheck::LegCollision);
+                }
             }
         }
     }

@@ -8,7 +8,7 @@ use super::stance::centre_xy;
 use super::tests::{plan_checked, planner, square_feet};
 use super::*;
 use crate::regions::RegionMap;
-use crate::terrain::{box_top, gym_steps, stepping_stones, stepping_stones_course, TerrainBuilder};
+use crate::terrain::{box_top, gym_steps, rock_field, stepping_stones, stepping_stones_course, TerrainBuilder};
 use crate::xgait::LEGS;
 
 #[test]
@@ -188,6 +188,36 @@ fn the_ihmc_stairs_goal_where_the_stance_does_not_fit_ends_within_the_time_limit
         }
         Err(e) => eprintln!("IHMC stairs, scene goal: {e}"),
     }
+}
+
+#[test]
+fn the_rock_field_curb_and_slope_are_crossed_to_the_goal_3_3_m_ahead() {
+    let mut p = planner(AstarConfig::default());
+    let map = RegionMap::new(&rock_field().build());
+    let start = square_feet(&p, Vector2::zeros(), 0.0, 0.0);
+    let (plan, feet) = plan_checked(&mut p, &map, &AstarRequest::new(start, 0.0, Vector2::new(3.3, 0.0), 0.0)).expect("a plan");
+    assert!(!plan.partial, "{:?}", plan.stats);
+    assert!(feet[0].z > 0.15 && feet[2].z > 0.149, "front feet on the slope, hind on the curb or slope: {feet:?}");
+    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan, 0.0);
+    eprintln!("rock field: {} steps, smallest leg gap {gap:.3} m at step {at}, {:?}", plan.steps.len(), plan.stats);
+    assert!(gap > 0.0);
+}
+
+#[test]
+fn stepping_down_a_14_cm_pallet_keeps_the_shins_off_the_edge() {
+    // The far side of the gym course: from the pallet top (0.14 m) down to the floor, where a
+    // foot just past the drop has its shin over the edge (the leg rule's own tests).
+    let mut p = planner(AstarConfig::default());
+    let t = TerrainBuilder::new().with(box_top(1, [0.0, 0.0, 0.07], [2.0, 1.6, 0.14], [0.0; 3])).with(box_top(2, [2.5, 0.0, -0.05], [3.0, 2.0, 0.1], [0.0; 3]));
+    let map = RegionMap::new(&t.build());
+    let start = square_feet(&p, Vector2::zeros(), 0.0, 0.14);
+    let (plan, feet) = plan_checked(&mut p, &map, &AstarRequest::new(start, 0.0, Vector2::new(2.2, 0.0), 0.0)).expect("a plan");
+    assert!(!plan.partial);
+    assert!(feet.iter().all(|f| f.z.abs() < 1e-6), "all down: {feet:?}");
+    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan, 0.0);
+    let nearest = plan.steps.iter().filter(|s| s.touchdown_world_m.z.abs() < 1e-6).map(|s| s.touchdown_world_m.x - 1.0).fold(f64::INFINITY, f64::min);
+    eprintln!("step down 14 cm: {} steps, smallest leg gap {gap:.3} m at step {at}, nearest floor foothold {nearest:.3} m past the edge, {:?}", plan.steps.len(), plan.stats);
+    assert!(gap > 0.0);
 }
 
 /// A random terrain: floor strips across the path with gaps of up to 0.25 m, and blocks
