@@ -22,9 +22,12 @@ pub struct AstarConfig {
     pub candidate_y_offsets_m: Vec<f64>,
     /// Candidate body yaw offsets, rad (rounded to yaw cells). Default one cell either way.
     pub candidate_yaw_offsets_rad: Vec<f64>,
-    /// Longest step from the foot's last foothold, m. Default 0.5 (IHMC).
+    /// Longest step from the foot's last foothold, m. Default 0.5 (IHMC; kept: LLAMA's 1.04 m
+    /// stance and 0.72 m legs are close to IHMC's robot's 1.1 m stance, and 0.5 m already
+    /// spans the stepping-stone course's gaps of up to 0.23 m between 0.19 m blocks).
     pub max_step_reach_m: f64,
-    /// Step length limits along the new body x, m. Default -0.45 and 0.45 (IHMC).
+    /// Step length limits along the new body x, m. Default -0.45 and 0.45 (IHMC; kept for the
+    /// same reason).
     pub min_step_length_m: f64,
     /// See [`Self::min_step_length_m`].
     pub max_step_length_m: f64,

@@ -153,7 +153,9 @@ impl AstarPlanner {
         let _ = search.add(NodeKey { cell: self.cell_of(start_feet[previous].xy()), yaw_cell, quadrant: previous as u8 }, Node { feet: start_feet, yaw_rad: request.body_yaw_rad, yaw_cell, moved: previous, step: None, parent: None, g: 0.0, h: 0.0, closed: false });
         let limit = std::time::Duration::from_secs_f64(self.config.time_limit_s);
         while let Some(entry) = search.open.pop() {
-            if search.stats.expanded.is_multiple_of(16) && started.elapsed() > limit {
+            // The clock is read every 16 expansions, the first after 16: a search always
+            // expands that many.
+            if search.stats.expanded > 0 && search.stats.expanded.is_multiple_of(16) && started.elapsed() > limit {
                 return self.finish_partial(search, start_feet, started);
             }
             let node = &search.nodes[entry.node];

@@ -102,17 +102,16 @@ fn the_start_must_stand_on_a_region_and_the_request_be_finite() {
 
 #[test]
 fn a_tiny_time_limit_returns_a_partial_plan_nearer_the_goal() {
-    let mut p = planner(AstarConfig { time_limit_s: 0.01, heuristic_inflation: 1.0, ..Default::default() });
-    let map = flat();
+    // 1 us: the search stops at its first clock reading, after 16 expansions, far short of a
+    // goal 6 m away.
+    let mut p = planner(AstarConfig { time_limit_s: 1e-6, ..Default::default() });
+    let map = RegionMap::new(&TerrainBuilder::new().with(box_top(1, [3.0, 0.0, -0.05], [8.0, 2.0, 0.1], [0.0; 3])).build());
     let start = square_feet(&p, Vector2::zeros(), 0.0, 0.0);
-    let request = AstarRequest::new(start, 0.0, Vector2::new(3.5, 0.0), 0.0);
-    match plan_checked(&mut p, &map, &request) {
-        Ok((plan, feet)) => {
-            assert!(plan.partial);
-            assert!(centre_xy(&feet).x > 0.0, "progress toward the goal");
-        }
-        Err(e) => assert!(matches!(e, AstarPlanError::TimeLimitNoProgress { .. }), "{e}"),
-    }
+    let request = AstarRequest::new(start, 0.0, Vector2::new(6.0, 0.0), 0.0);
+    let (plan, feet) = plan_checked(&mut p, &map, &request).expect("a partial plan");
+    assert!(plan.partial);
+    assert_eq!(plan.stats.expanded, 16);
+    assert!(centre_xy(&feet).x > 0.1, "progress toward the goal: {}", centre_xy(&feet).x);
 }
 
 #[test]

@@ -45,17 +45,20 @@ fn gaps_wider_than_the_reach_are_refused_at_once_with_the_reason() {
 
 #[test]
 fn a_goal_behind_a_wall_of_failed_checks_names_the_check() {
-    // A platform and a goal platform 0.45 m beyond it but 0.5 m lower: within reach in x-y, so
-    // the flood fill passes, but every step down fails the height change.
+    // A small platform and the goal's floor 0.1 m beyond it but 0.5 m lower: within reach in
+    // x-y, so the flood fill passes, but every step down fails the height change (0.2 m here),
+    // and the platform's few nodes are soon all expanded.
     let mut p = planner(AstarConfig { max_step_height_change_m: 0.2, yaw_cells: 8, candidate_yaw_offsets_rad: vec![0.0], ..Default::default() });
-    let t = TerrainBuilder::new().with(box_top(1, [0.0, 0.0, 0.25], [1.3, 0.8, 0.5], [0.0; 3])).with(box_top(2, [2.1, 0.0, -0.05], [2.0, 1.0, 0.1], [0.0; 3]));
+    let t = TerrainBuilder::new().with(box_top(1, [0.0, 0.0, 0.25], [1.3, 0.8, 0.5], [0.0; 3])).with(box_top(2, [1.75, 0.0, -0.05], [2.0, 1.0, 0.1], [0.0; 3]));
     let map = RegionMap::new(&t.build());
     let start = square_feet(&p, Vector2::zeros(), 0.0, 0.5);
-    let r = p.plan(&map, &AstarRequest::new(start, 0.0, Vector2::new(2.1, 0.0), 0.0));
+    let r = p.plan(&map, &AstarRequest::new(start, 0.0, Vector2::new(1.75, 0.0), 0.0));
     match r {
         Err(AstarPlanError::GoalUnreachable { most_rejected: Some((check, n)), stats }) => {
             assert!(n > 0 && stats.expanded > 0);
-            assert!(matches!(check, StepCheck::HeightChange | StepCheck::StepLength | StepCheck::XGaitDeviation | StepCheck::Projection), "{check:?}");
+            assert_eq!(check, StepCheck::HeightChange, "{stats:?}");
+            assert!(stats.rejected_by_check[StepCheck::HeightChange.index()] > 0, "{stats:?}");
+            eprintln!("goal below a 0.5 m drop: {check:?} rejected {n}, {stats:?}");
         }
         other => panic!("expected GoalUnreachable, got {other:?}"),
     }
@@ -63,15 +66,13 @@ fn a_goal_behind_a_wall_of_failed_checks_names_the_check() {
 
 /// Every leg's smallest capsule gap to the terrain over every stance of `plan`, sampled
 /// every 2 mm (the controller tests' resolution).
-fn smallest_leg_gap(p: &mut AstarPlanner, map: &RegionMap, plan: &AstarPlan, yaw0: f64) -> (f64, usize) {
+fn smallest_leg_gap(p: &mut AstarPlanner, map: &RegionMap, plan: &AstarPlan) -> (f64, usize) {
     let terrain = |x: f64, y: f64| map.height_at(Vector2::new(x, y)).unwrap_or(f64::NEG_INFINITY);
     let mut feet = plan.start_feet_world_m;
-    let mut yaw = yaw0;
     let mut worst = (f64::INFINITY, 0);
     for (i, s) in plan.steps.iter().enumerate() {
         feet[s.quadrant] = s.touchdown_world_m;
-        yaw = s.body_yaw_rad;
-        let (base, orientation) = p.model_ref().body_pose(&feet, yaw);
+        let (base, orientation) = p.model_ref().body_pose(&feet, s.body_yaw_rad);
         for (k, foot) in feet.iter().enumerate() {
             let gap = p.model_mut().legs.foothold_gap_m(k, foot, &base, &orientation, &terrain, 0.002).expect("reachable");
             if gap < worst.0 {
@@ -79,7 +80,6 @@ fn smallest_leg_gap(p: &mut AstarPlanner, map: &RegionMap, plan: &AstarPlan, yaw
             }
         }
     }
-    let _ = yaw;
     worst
 }
 
@@ -94,7 +94,7 @@ fn steps_up_of_14_and_28_cm_keep_every_shin_and_thigh_clear_of_the_risers() {
     let (plan, feet) = plan_checked(&mut p, &map, &request).expect("a plan");
     assert!(!plan.partial);
     assert!(feet[..2].iter().all(|f| (f.z - 0.28).abs() < 1e-6) && feet[2..].iter().all(|f| (f.z - 0.14).abs() < 1e-6), "{feet:?}");
-    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan, 0.0);
+    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan);
     assert!(gap > 0.0, "leg gap {gap} at step {at}");
     // No foothold on the low side hugs a riser.
     for s in &plan.steps {
@@ -157,7 +157,7 @@ fn the_ihmc_simple_stairs_are_climbed_where_the_robot_fits() {
     assert!(!plan.partial, "{:?}", plan.stats);
     assert!((centre_xy(&feet) - request.goal_xy_world_m).norm() <= p.config().goal_distance_tolerance_m + 1e-9, "{feet:?}");
     assert!(feet[0].z > 0.45 && feet[1].z > 0.45, "front feet on the top: {feet:?}");
-    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan, 0.0);
+    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan);
     eprintln!("IHMC stairs: {} steps, smallest leg gap {gap:.3} m at step {at}, {:?}", plan.steps.len(), plan.stats);
     assert!(gap > 0.0, "legs clear of the treads' edges: {gap} at step {at}");
 }
@@ -198,7 +198,7 @@ fn the_rock_field_curb_and_slope_are_crossed_to_the_goal_3_3_m_ahead() {
     let (plan, feet) = plan_checked(&mut p, &map, &AstarRequest::new(start, 0.0, Vector2::new(3.3, 0.0), 0.0)).expect("a plan");
     assert!(!plan.partial, "{:?}", plan.stats);
     assert!(feet[0].z > 0.15 && feet[2].z > 0.149, "front feet on the slope, hind on the curb or slope: {feet:?}");
-    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan, 0.0);
+    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan);
     eprintln!("rock field: {} steps, smallest leg gap {gap:.3} m at step {at}, {:?}", plan.steps.len(), plan.stats);
     assert!(gap > 0.0);
 }
@@ -214,7 +214,7 @@ fn stepping_down_a_14_cm_pallet_keeps_the_shins_off_the_edge() {
     let (plan, feet) = plan_checked(&mut p, &map, &AstarRequest::new(start, 0.0, Vector2::new(2.2, 0.0), 0.0)).expect("a plan");
     assert!(!plan.partial);
     assert!(feet.iter().all(|f| f.z.abs() < 1e-6), "all down: {feet:?}");
-    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan, 0.0);
+    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan);
     let nearest = plan.steps.iter().filter(|s| s.touchdown_world_m.z.abs() < 1e-6).map(|s| s.touchdown_world_m.x - 1.0).fold(f64::INFINITY, f64::min);
     eprintln!("step down 14 cm: {} steps, smallest leg gap {gap:.3} m at step {at}, nearest floor foothold {nearest:.3} m past the edge, {:?}", plan.steps.len(), plan.stats);
     assert!(gap > 0.0);
