@@ -2,6 +2,8 @@
 //!
 //! Pure library code:
 //! - [`xgait`]: the gait cycle's timing (eqs 1-2) and the stance rectangle;
+//! - [`trot_timing`]: a trot's cycle and swing for its speed;
+//! - [`stream`]: the streaming X-Gait planner, timed steps from a velocity command;
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
 //! - [`astar`]: the A* footstep planner of section 4.2 (Algorithm 1) over the regions;
@@ -12,5 +14,7 @@
 pub mod astar;
 pub mod ihmc_regions;
 pub mod regions;
+pub mod stream;
 pub mod terrain;
+pub mod trot_timing;
 pub mod xgait;

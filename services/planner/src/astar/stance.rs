@@ -11,10 +11,8 @@
 use nalgebra::{Rotation2, UnitQuaternion, Vector2, Vector3};
 
 use cairn_robots::config::Robot;
-use cairn_robots::data::Data;
-use cairn_robots::forward_kinematics::{forward_kinematics, update_frame_placements};
 use cairn_robots::leg_clearance::{LegClearance, LegClearanceBuildError, LegShapes};
-use cairn_robots::DynamicsInputError;
+use cairn_robots::nominal::nominal_feet_base_m;
 
 use crate::xgait::{is_front, is_left, XGaitConfig, XGaitRectangle, LEGS};
 
@@ -44,10 +42,7 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// Why a [`StepModel`] could not be built for a robot.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StepModelBuildError {
-    /// The nominal stance could not be evaluated.
-    #[error("nominal stance: {0}")]
-    Stance(#[from] DynamicsInputError),
-    /// The robot has not four feet.
+    /// The robot has not four feet (or its nominal stance could not be evaluated).
     #[error("the robot has {0} feet, the planner needs 4")]
     Feet(usize),
     /// The leg-clearance rule could not be built.
@@ -68,23 +63,11 @@ pub struct StepModel {
 }
 
 impl StepModel {
-    /// The model of `robot`: its nominal feet (forward kinematics at the nominal stance) give
-    /// the rectangle where `xgait` leaves it open, and the base offset.
+    /// The model of `robot`: its nominal feet ([`nominal_feet_base_m`]) give the rectangle
+    /// where `xgait` leaves it open, and the base offset.
     pub fn of(robot: &Robot, xgait: &XGaitConfig) -> Result<Self, StepModelBuildError> {
-        let model = &robot.model;
-        if robot.foot_frames.len() != LEGS {
-            return Err(StepModelBuildError::Feet(robot.foot_frames.len()));
-        }
-        let mut q = model.neutral();
-        for (joint, &v) in &robot.config.nominal_stance.joint_positions_rad {
-            if let Some(b) = model.body_of_joint(joint) {
-                q[model.bodies[b].idx_q] = v;
-            }
-        }
-        let mut data = Data::new(model);
-        forward_kinematics(model, &mut data, &q)?;
-        update_frame_placements(model, &mut data);
-        let feet: [Vector3<f64>; LEGS] = std::array::from_fn(|k| data.world_X_frame[robot.foot_frames[k]].translation);
+        let nominal = nominal_feet_base_m(robot);
+        let feet: [Vector3<f64>; LEGS] = nominal.as_slice().try_into().map_err(|_| StepModelBuildError::Feet(nominal.len()))?;
         let rectangle = XGaitRectangle::of(xgait, &feet.map(|f| f.xy()));
         let centre = feet.iter().sum::<Vector3<f64>>() / LEGS as f64;
         let legs = LegClearance::new(robot, LegShapes::default())?;
