@@ -150,3 +150,25 @@ fn the_plan_is_timed_in_step_order_with_the_xgait_delays() {
     assert_eq!(w.taken, shared_types::MAX_STEPS);
     assert!(w.next_lift_off_s > w.plan.steps[63].start_time_s);
 }
+
+#[test]
+fn check_plan_finds_a_tampered_step() {
+    let mut p = planner(AstarConfig::default());
+    let map = flat();
+    let start = square_feet(&p, Vector2::zeros(), 0.0, 0.0);
+    let plan = p.plan(&map, &AstarRequest::new(start, 0.0, Vector2::new(2.0, 0.0), 0.0)).expect("a plan");
+    let config = p.config().clone();
+    let start = plan.start_feet_world_m;
+    let mut long = plan.steps.clone();
+    long[3].touchdown_world_m.x += 0.6;
+    assert!(matches!(check_plan(&config, &map, p.model_mut(), &start, 0.0, &long), Err(StepViolation::Check { index: 3, .. })));
+    let mut high = plan.steps.clone();
+    high[2].touchdown_world_m.z += 0.05;
+    assert_eq!(check_plan(&config, &map, p.model_mut(), &start, 0.0, &high), Err(StepViolation::NotOnRegion { index: 2 }));
+    let mut off = plan.steps.clone();
+    off[1].touchdown_world_m.y = 9.0;
+    assert_eq!(check_plan(&config, &map, p.model_mut(), &start, 0.0, &off), Err(StepViolation::NotOnRegion { index: 1 }));
+    let mut crossed = plan.steps.clone();
+    crossed[0].touchdown_world_m = start[crate::xgait::opposite_side(crossed[0].quadrant)] + Vector3::new(0.02, 0.0, 0.0);
+    assert!(matches!(check_plan(&config, &map, p.model_mut(), &start, 0.0, &crossed), Err(StepViolation::Check { index: 0, .. })));
+}

@@ -263,10 +263,21 @@ fn every_plan_over_random_terrain_meets_every_check() {
                     let config = p.config().clone();
                     let r = check_plan(&config, &map, p.model_mut(), &plan.start_feet_world_m, 0.0, &plan.steps);
                     prop_assert!(r.is_ok(), "{r:?}");
+                    // Independently of check_plan: margins, reach, height change, foot spacing.
+                    let mut feet = plan.start_feet_world_m;
                     for s in &plan.steps {
                         let inside = map.project(s.touchdown_world_m.xy()).map(|q| q.distance_inside_m);
                         prop_assert!(inside.is_some_and(|d| d >= config.min_inside_m - 1e-9), "{inside:?}");
                         prop_assert!(s.quadrant < LEGS);
+                        let from = feet[s.quadrant];
+                        prop_assert!((s.touchdown_world_m.xy() - from.xy()).norm() <= config.max_step_reach_m + 1e-9);
+                        prop_assert!((s.touchdown_world_m.z - from.z).abs() <= config.max_step_height_change_m + 1e-9);
+                        feet[s.quadrant] = s.touchdown_world_m;
+                        for a in 0..LEGS {
+                            for b in a + 1..LEGS {
+                                prop_assert!((feet[a].xy() - feet[b].xy()).norm() >= config.min_foot_clearance_m - 1e-9);
+                            }
+                        }
                     }
                 }
                 Err(_) => count(2),
