@@ -12,6 +12,14 @@ pub struct AstarConfig {
     pub lattice_m: f64,
     /// Body yaw lattice cells per turn. Default 36 (IHMC: 10 deg cells).
     pub yaw_cells: u32,
+    /// Whether a node is the whole stance (the four feet's cells, the yaw cell and the
+    /// quadrant: IHMC's paw node) rather than the paper's step (the stepping foot's cell, the
+    /// yaw cell and the quadrant, the other feet from the route that reached it first).
+    /// Default true: on IHMC's stairs the paper's node, keeping one stance per step, found no
+    /// stance within the goal tolerance in 5 s, the whole-stance node found one in 2378
+    /// expansions; the price is that an unreachable goal (within the reach flood fill) ends at
+    /// the time limit with a partial plan instead of an exhausted graph.
+    pub full_stance_nodes: bool,
     /// Candidate offsets along body x from the X-Gait vertex, m. Default -0.18 to 0.36 every
     /// 0.06 (IHMC expands its whole step-length range; LLAMA's search keeps the lattice
     /// spacing but only the forward-biased part a 1.04 m stance uses, which is 10 of 16
@@ -121,6 +129,7 @@ impl Default for AstarConfig {
         Self {
             lattice_m: 0.06,
             yaw_cells: 36,
+            full_stance_nodes: true,
             candidate_x_offsets_m: steps(-0.18, 0.36, 0.06),
             candidate_y_offsets_m: steps(-0.12, 0.12, 0.06),
             candidate_yaw_offsets_rad: vec![-std::f64::consts::TAU / 36.0, 0.0, std::f64::consts::TAU / 36.0],

@@ -2,9 +2,11 @@
 //! quadruped ("paw") planner.
 //!
 //! A graph node is one footstep on a 6 cm x-y lattice and a body yaw on a 36-cell yaw
-//! lattice, with the quadrant that took it (the paper's node, hashed and compared by those
-//! three, so the graph keeps the best route to each); its full stance, the other three feet,
-//! comes from the route that reached it. The next quadrant follows the X-Gait step order of
+//! lattice, with the quadrant that took it; its full stance, the other three feet, comes from
+//! the route that reached it. Nodes are hashed and compared by the whole stance (the four
+//! feet's cells, the yaw cell and the quadrant, as IHMC's paw planner does) or, with
+//! `full_stance_nodes = false`, by the step alone (the paper's node: one stance per step), so
+//! the graph keeps the best route to each. The next quadrant follows the X-Gait step order of
 //! the phase ([`crate::xgait::XGaitTiming::next_step`]). `expand` places candidates at
 //! configured x-y offsets around the X-Gait rectangle's vertex (the rectangle centred on the
 //! stance, turned by each candidate yaw offset), `doProjection` is

@@ -27,12 +27,14 @@ use super::{AstarPlan, AstarPlanError, AstarRequest, PlannedStep, SearchStats};
 use crate::regions::{Projection, RegionMap};
 use crate::xgait::{is_left, XGaitConfig, XGaitConfigError, XGaitTiming, LEGS};
 
-/// The paper's node identity: the step's lattice cell, the yaw cell and the quadrant.
+/// The paper's node identity: the step's lattice cell, the yaw cell and the quadrant; with
+/// `full_stance_nodes`, also the other three feet's cells (IHMC's paw node).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 struct NodeKey {
     cell: (i64, i64),
     yaw_cell: i64,
     quadrant: u8,
+    others: [(i64, i64); 3],
 }
 
 #[derive(Debug, Clone)]
@@ -150,7 +152,8 @@ impl AstarPlanner {
         let previous = (0..LEGS).find(|&p| self.timing.next_step(p).0 == request.first_quadrant).unwrap_or(request.first_quadrant);
         let mut search = Search { config: &config, map, request, nodes: Vec::new(), index: HashMap::new(), open: BinaryHeap::new(), order: 0, stats: SearchStats::default(), arrived: None };
         let yaw_cell = (request.body_yaw_rad / self.config.yaw_cell_rad()).round() as i64;
-        let _ = search.add(NodeKey { cell: self.cell_of(start_feet[previous].xy()), yaw_cell, quadrant: previous as u8 }, Node { feet: start_feet, yaw_rad: request.body_yaw_rad, yaw_cell, moved: previous, step: None, parent: None, g: 0.0, h: 0.0, closed: false });
+        let others = self.other_cells(&start_feet, previous);
+        let _ = search.add(NodeKey { cell: self.cell_of(start_feet[previous].xy()), yaw_cell, quadrant: previous as u8, others }, Node { feet: start_feet, yaw_rad: request.body_yaw_rad, yaw_cell, moved: previous, step: None, parent: None, g: 0.0, h: 0.0, closed: false });
         let limit = std::time::Duration::from_secs_f64(self.config.time_limit_s);
         while let Some(entry) = search.open.pop() {
             // The clock is read every 16 expansions, the first after 16: a search always
@@ -207,6 +210,17 @@ impl AstarPlanner {
         Ok(feet)
     }
 
+    /// The cells of the feet other than `q` when nodes are whole stances, else zeros.
+    fn other_cells(&self, feet: &Feet, q: usize) -> [(i64, i64); 3] {
+        let mut out = [(0, 0); 3];
+        if self.config.full_stance_nodes {
+            for (slot, k) in (0..LEGS).filter(|&k| k != q).enumerate() {
+                out[slot] = self.cell_of(feet[k].xy());
+            }
+        }
+        out
+    }
+
     fn cell_of(&self, xy: Vector2<f64>) -> (i64, i64) {
         let c = xy / self.config.lattice_m;
         (c.x.round() as i64, c.y.round() as i64)
@@ -237,6 +251,7 @@ impl AstarPlanner {
         yaw_offsets.sort_unstable();
         yaw_offsets.dedup();
         let mut tried = HashSet::new();
+        let others = self.other_cells(&p.feet, q);
         for dyaw in yaw_offsets {
             let yaw_cell = p.yaw_cell + dyaw;
             let yaw = wrap_angle(yaw_cell as f64 * config.yaw_cell_rad());
@@ -246,7 +261,7 @@ impl AstarPlanner {
             for &dx in &config.candidate_x_offsets_m {
                 for &dy in &config.candidate_y_offsets_m {
                     let cell = self.cell_of(nominal + rot * Vector2::new(dx, dy * side));
-                    let key = NodeKey { cell, yaw_cell: key_yaw, quadrant: q as u8 };
+                    let key = NodeKey { cell, yaw_cell: key_yaw, quadrant: q as u8, others };
                     if !tried.insert(key) || search.index.get(&key).is_some_and(|&i| search.nodes[i].closed) {
                         continue;
                     }

@@ -48,7 +48,8 @@ fn a_goal_behind_a_wall_of_failed_checks_names_the_check() {
     // A small platform and the goal's floor 0.1 m beyond it but 0.5 m lower: within reach in
     // x-y, so the flood fill passes, but every step down fails the height change (0.2 m here),
     // and the platform's few nodes are soon all expanded.
-    let mut p = planner(AstarConfig { max_step_height_change_m: 0.2, yaw_cells: 8, candidate_yaw_offsets_rad: vec![0.0], ..Default::default() });
+    let config = AstarConfig { max_step_height_change_m: 0.2, yaw_cells: 8, candidate_yaw_offsets_rad: vec![0.0], full_stance_nodes: false, ..Default::default() };
+    let mut p = planner(config.clone());
     let t = TerrainBuilder::new().with(box_top(1, [0.0, 0.0, 0.25], [1.3, 0.8, 0.5], [0.0; 3])).with(box_top(2, [1.75, 0.0, -0.05], [2.0, 1.0, 0.1], [0.0; 3]));
     let map = RegionMap::new(&t.build());
     let start = square_feet(&p, Vector2::zeros(), 0.0, 0.5);
@@ -62,6 +63,11 @@ fn a_goal_behind_a_wall_of_failed_checks_names_the_check() {
         }
         other => panic!("expected GoalUnreachable, got {other:?}"),
     }
+    // Whole-stance nodes are too many to exhaust: the time limit ends the search with the
+    // route nearest the goal, flagged partial.
+    let mut p = planner(AstarConfig { full_stance_nodes: true, time_limit_s: 0.3, ..config });
+    let (plan, feet) = plan_checked(&mut p, &map, &AstarRequest::new(start, 0.0, Vector2::new(1.75, 0.0), 0.0)).expect("a partial plan");
+    assert!(plan.partial && centre_xy(&feet).x > 0.05, "{:?}", plan.stats);
 }
 
 /// Every leg's smallest capsule gap to the terrain over every stance of `plan`, sampled
@@ -163,31 +169,28 @@ fn the_ihmc_simple_stairs_are_climbed_where_the_robot_fits() {
 }
 
 #[test]
-fn the_ihmc_stairs_goal_where_the_stance_does_not_fit_ends_within_the_time_limit() {
+fn the_ihmc_stairs_scene_goal_is_reached_within_its_tolerance() {
     use crate::ihmc_regions::load_ihmc_dir;
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ihmc/20171215_220208_SimpleStairs");
     let scene = load_ihmc_dir(&dir).expect("loads");
     let map = RegionMap::new(&scene.regions);
-    let mut p = planner(AstarConfig { time_limit_s: 2.0, ..Default::default() });
+    let mut p = planner(AstarConfig::default());
     let mut start = square_feet(&p, Vector2::new(0.35, 0.121), 0.0, 0.0);
     for f in start.iter_mut() {
         f.z = map.height_at(f.xy()).expect("on a tread");
     }
     // The scene's goal (1.98, 0.04) is on the 0.4 m deep top tread: LLAMA's front vertices
-    // (2.5) are past the top (2.2), and a stance within the 0.15 m tolerance needs front and
-    // hind feet 0.54-0.66 m apart, near the deviation limit.
+    // (2.5) are past the top (2.2), so a stance within the 0.15 m tolerance has its front
+    // feet at the top's far edge and its hind feet on the fourth tread, 0.54-0.72 m behind
+    // (the paper's step nodes, which keep one stance per step, found none in 5 s).
     let goal = scene.goal_world_m.expect("goal");
-    let t0 = std::time::Instant::now();
-    let r = p.plan(&map, &AstarRequest::new(start, 0.0, goal.xy(), 0.0));
-    assert!(t0.elapsed().as_secs_f64() < 2.5);
-    match r {
-        Ok(plan) => {
-            let config = p.config().clone();
-            check_plan(&config, &map, p.model_mut(), &plan.start_feet_world_m, 0.0, &plan.steps).expect("checked");
-            eprintln!("IHMC stairs, scene goal: partial {} after {} steps, {:?}", plan.partial, plan.steps.len(), plan.stats);
-        }
-        Err(e) => eprintln!("IHMC stairs, scene goal: {e}"),
-    }
+    let (plan, feet) = plan_checked(&mut p, &map, &AstarRequest::new(start, 0.0, goal.xy(), 0.0)).expect("a plan");
+    assert!(!plan.partial, "{:?}", plan.stats);
+    assert!((centre_xy(&feet) - goal.xy()).norm() <= p.config().goal_distance_tolerance_m + 1e-9, "{feet:?}");
+    assert!(feet[..2].iter().all(|f| (f.z - 0.5).abs() < 1e-6) && feet[2..].iter().all(|f| (f.z - 0.4).abs() < 1e-6), "{feet:?}");
+    let (gap, at) = smallest_leg_gap(&mut p, &map, &plan);
+    eprintln!("IHMC stairs, scene goal: {} steps, smallest leg gap {gap:.3} m at step {at}, {:?}", plan.steps.len(), plan.stats);
+    assert!(gap > 0.0);
 }
 
 #[test]
