@@ -38,7 +38,7 @@ use nalgebra::{Vector2, Vector3};
 
 pub use checks::{check_plan, safe_step, StepCheck, StepViolation};
 pub use config::{AstarConfig, AstarConfigError};
-pub use search::AstarPlanner;
+pub use search::{AstarPlanner, AstarPlannerBuildError};
 pub use stance::{Feet, StepModel, StepModelBuildError};
 pub use timing::{footstep_window, StepWindow};
 
