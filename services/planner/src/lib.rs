@@ -6,14 +6,17 @@
 //! - [`stream`]: the streaming X-Gait planner, timed steps from a velocity command;
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
+//! - [`astar`]: the A* footstep planner of section 4.2 (Algorithm 1) over the regions;
+//! - [`ihmc_regions`]: a loader for IHMC's recorded planar-region scenes;
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
 //!
 //! The process in `main.rs` and [`run`] only connect a planner to the channels and the clock;
 //! [`config`] reads its TOML.
 #![warn(missing_docs)]
 
+pub mod astar;
 pub mod config;
-
+pub mod ihmc_regions;
 pub mod regions;
 pub mod run;
 pub mod stream;
