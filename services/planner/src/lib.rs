@@ -7,6 +7,7 @@
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
 //! - [`astar`]: the A* footstep planner of section 4.2 (Algorithm 1) over the regions;
+//! - [`follow`]: an A* plan timed, windowed and replanned while the robot walks it;
 //! - [`ihmc_regions`]: a loader for IHMC's recorded planar-region scenes;
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
 //!
@@ -16,6 +17,7 @@
 
 pub mod astar;
 pub mod config;
+pub mod follow;
 pub mod ihmc_regions;
 pub mod regions;
 pub mod run;

@@ -153,7 +153,9 @@ impl StreamLoop {
             linear_body_m_s: Vector2::from(c.linear_body_m_s),
             yaw_rate_rad_s: c.yaw_rate_rad_s,
         });
-        let stance = Stance { feet_world_m: est.foot_pos_world_m.map(Vector3::from), contacts: est.contact.map(|c| c != 0) };
+        let [x, y, z, w] = est.world_pose_base.orientation_xyzw;
+        let base_yaw_rad = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2;
+        let stance = Stance { feet_world_m: est.foot_pos_world_m.map(Vector3::from), contacts: est.contact.map(|c| c != 0), base_yaw_rad };
         let window = if self.map.is_empty() { planner.update(now_s, command, &stance, &Blind) } else { planner.update(now_s, command, &stance, &OnRegions::new(&self.map, planner.config())) };
         self.summary.updates += 1;
         if window.is_empty() || !needs_resend(&self.sent, &window, now_s, planner.config().preview_steps) {

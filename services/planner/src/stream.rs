@@ -241,6 +241,10 @@ pub struct Stance {
     pub feet_world_m: [Vector3<f64>; LEGS],
     /// Which feet are in contact.
     pub contacts: [bool; LEGS],
+    /// The base's estimated yaw, world, rad: the heading a stream starts in. A stance's own
+    /// yaw (hind pair to front pair) is a few centimetres of foot placement off it, 1.8 deg
+    /// after the closed loop's stand-up, and a stream started along it crabs.
+    pub base_yaw_rad: f64,
 }
 
 /// The streaming planner (module docs).
@@ -327,7 +331,7 @@ impl StreamPlanner {
             // The body reference starts moving with the first step: a body that ran ahead of
             // feet still standing would put every foothold a start delay's travel further on.
             self.first_lift_off_s = now_s + self.config.start_delay_s;
-            self.body = Some(stance_body(self.first_lift_off_s, &stance.feet_world_m));
+            self.body = Some(stance_body(self.first_lift_off_s, &stance.feet_world_m, stance.base_yaw_rad));
             self.settled_world_m = stance.feet_world_m;
             self.steps.clear();
         } else if let Some(b) = self.body {
@@ -452,12 +456,11 @@ pub fn needs_resend(sent: &[StreamStep], window: &[StreamStep], now_s: f64, prev
     window.iter().filter(|w| w.lift_off_s >= now_s && w.lift_off_s <= horizon_s).any(|w| !sent.iter().any(|s| same(s, w)))
 }
 
-/// The body reference of a robot standing on `feet`, at rest until `time_s`: over their
-/// centre, facing from the hind pair's midpoint to the front pair's.
-fn stance_body(time_s: f64, feet: &[Vector3<f64>; LEGS]) -> BodyReference {
+/// The body reference of a robot standing on `feet` facing `yaw_rad`, at rest until `time_s`:
+/// over the feet's centre.
+fn stance_body(time_s: f64, feet: &[Vector3<f64>; LEGS], yaw_rad: f64) -> BodyReference {
     let centre = feet.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / LEGS as f64;
-    let d = (feet[0] + feet[1] - feet[2] - feet[3]).xy();
-    BodyReference { time_s, xy_world_m: centre, yaw_rad: d.y.atan2(d.x), velocity_body_m_s: Vector2::zeros(), yaw_rate_rad_s: 0.0 }
+    BodyReference { time_s, xy_world_m: centre, yaw_rad, velocity_body_m_s: Vector2::zeros(), yaw_rate_rad_s: 0.0 }
 }
 
 /// `from` moved to `to_s` under `command` (unchanged for a `to_s` before it): the velocity

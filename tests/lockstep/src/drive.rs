@@ -12,6 +12,7 @@ use nalgebra::{Vector2, Vector3};
 use shared_types::{Gait, NO_REGION};
 
 use crate::closed_loop::ClosedLoop;
+use crate::walk::StepSource;
 
 /// How often the streamer replans, s (the planner process replans on every estimator sample
 /// it reads at this rate).
@@ -117,6 +118,7 @@ pub struct Streamer {
     travelled_m: f64,
     turned_rad: f64,
     last_body: Option<(Vector2<f64>, f64)>,
+    first_body: Option<(Vector2<f64>, f64)>,
     stopping: bool,
     /// Every step that has started, in lift-off order.
     pub started: Vec<StreamStep>,
@@ -132,23 +134,9 @@ impl Streamer {
         let config = StreamConfig { max_linear_acceleration_m_s2: drive.acceleration_m_s2, max_yaw_acceleration_rad_s2: drive.yaw_acceleration_rad_s2, step_in_place: drive.step_in_place, ..StreamConfig::default() };
         let trot = drive.trot_timing.then(TrotTimingConfig::default);
         let planner = StreamPlanner::new(config, xgait, trot, rectangle(l));
-        Self { planner, drive, plan_id: 0, start_s: f64::NAN, next_update_s: l.now_s(), travelled_m: 0.0, turned_rad: 0.0, last_body: None, stopping: false, started: Vec::new(), window: Vec::new(), sent: Vec::new() }
+        Self { planner, drive, plan_id: 0, start_s: f64::NAN, next_update_s: l.now_s(), travelled_m: 0.0, turned_rad: 0.0, last_body: None, first_body: None, stopping: false, started: Vec::new(), window: Vec::new(), sent: Vec::new() }
     }
 
-    /// When the first step lifts off, s (NaN before the first update).
-    pub fn start_s(&self) -> f64 {
-        self.start_s
-    }
-
-    /// Whether the stream has ended (stopped, squared up, every step landed).
-    pub fn done(&self) -> bool {
-        self.stopping && self.planner.body().is_none()
-    }
-
-    /// The body reference where the stream stopped (or is now): x-y and yaw, world.
-    pub fn body_end(&self) -> Option<(Vector2<f64>, f64)> {
-        self.last_body
-    }
 
     /// How far the body reference has turned, rad.
     pub fn turned_rad(&self) -> f64 {
@@ -182,9 +170,29 @@ impl Streamer {
         }
     }
 
-    /// Replans when an update is due and sends the controller the new window; call every
-    /// period.
-    pub fn step(&mut self, l: &mut ClosedLoop) {
+}
+
+impl StepSource for Streamer {
+    fn start_s(&self) -> f64 {
+        self.start_s
+    }
+
+    /// The stream has ended: stopped, squared up, every step landed.
+    fn done(&self, _now_s: f64) -> bool {
+        self.stopping && self.planner.body().is_none()
+    }
+
+    fn body_start(&self) -> Option<(Vector2<f64>, f64)> {
+        self.first_body
+    }
+
+    /// Where the stream stopped (or is now).
+    fn body_end(&self) -> Option<(Vector2<f64>, f64)> {
+        self.last_body
+    }
+
+    /// Replans when an update is due and sends the controller the new window.
+    fn step(&mut self, l: &mut ClosedLoop) {
         let now_s = l.now_s();
         if now_s + 1e-9 < self.next_update_s {
             return;
@@ -195,7 +203,7 @@ impl Streamer {
         }
         let Some(est) = l.controller.estimate() else { return };
         let contacts = l.out.status.contact.map(|c| c != 0);
-        let stance = Stance { feet_world_m: est.foot_position_world_m, contacts };
+        let stance = Stance { feet_world_m: est.foot_position_world_m, contacts, base_yaw_rad: est.base_orientation_world.euler_angles().2 };
         let command = self.command(now_s);
         let sent_before = self.started.last().map_or(f64::NEG_INFINITY, |s| s.lift_off_s);
         self.started.extend(self.window.iter().filter(|s| s.lift_off_s < now_s && s.lift_off_s > sent_before));
@@ -214,6 +222,7 @@ impl Streamer {
                 self.turned_rad += b.yaw_rad - yaw;
             }
             self.last_body = Some((b.xy_world_m, b.yaw_rad));
+            self.first_body.get_or_insert((b.xy_world_m, b.yaw_rad));
         }
         if !self.window.is_empty() && needs_resend(&self.sent, &self.window, now_s, self.planner.config().preview_steps) {
             self.sent.clone_from(&self.window);

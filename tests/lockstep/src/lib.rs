@@ -2,7 +2,8 @@
 //!
 //! [`closed_loop`] steps the simulator, the motor-driver's core and the controller one control
 //! period at a time, deterministically for a seed; [`drive`] walks it with the planner's
-//! streaming X-Gait (a velocity command held for a distance, a turn or a time); [`walk`] walks
+//! streaming X-Gait (a velocity command held for a distance, a turn or a time); [`goal`] walks it
+//! to a goal with the A* planner over planar regions; [`walk`] walks
 //! a drive and measures it; [`trot`] is the trot the benches and the QP tests record; [`steps`]
 //! is the steps course and its leg-clearance probe; [`trial`] names the trials of the
 //! controller on terrain that `cairn trial` sweeps over seeds.
@@ -12,6 +13,7 @@
 
 pub mod closed_loop;
 pub mod drive;
+pub mod goal;
 pub mod steps;
 pub mod trial;
 pub mod trot;

@@ -13,7 +13,10 @@ use crate::closed_loop::{controller_config, sim_config, ClosedLoop};
 use crate::drive::{Drive, Footholds};
 use shared_types::Gait;
 use crate::steps::{StepsCourse, StepsProbe, StepsReport};
-use crate::walk::{stand_up, walk, WalkReport};
+use crate::goal::{GoalGait, GoalWalker};
+use crate::walk::{stand_up, walk, walk_with, WalkReport};
+use cairn_planner::astar::AstarConfig;
+use cairn_planner::follow::Goal;
 
 /// Largest distance of the base's end from the plan's for a success, m.
 pub const END_TOLERANCE_M: f64 = 0.5;
@@ -44,8 +47,18 @@ pub struct Trial {
     /// What it walks.
     pub about: &'static str,
     terrain: Terrain,
-    drive: fn() -> Drive,
+    walk: Walk,
     push: Option<Push>,
+}
+
+/// How a trial walks.
+#[derive(Debug, Clone, Copy)]
+enum Walk {
+    /// A velocity command streamed through the X-Gait planner.
+    Stream(fn() -> Drive),
+    /// To the course's goal with the A* planner over the course's planar regions (terrain
+    /// truth), in this gait.
+    Goal(GoalGait),
 }
 
 /// What a trial walks on.
@@ -85,6 +98,14 @@ pub enum TrialRunError {
         /// Why.
         source: cairn_sim::course_regions::CourseRegionsError,
     },
+    /// The A* planner could not be built for the robot.
+    #[error("trial `{name}`: {source}")]
+    Planner {
+        /// The trial.
+        name: &'static str,
+        /// Why.
+        source: crate::goal::GoalWalkerBuildError,
+    },
 }
 
 /// What a trial measured on one seed.
@@ -102,6 +123,22 @@ pub struct TrialOutcome {
 
 fn straight(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64) -> Drive {
     Drive::straight(gait, cycle_s, swing_s, speed_m_s)
+}
+
+fn named_flat_trot() -> Result<Course, CourseLoadError> {
+    Course::find("flat-trot")
+}
+
+fn named_slope_trot() -> Result<Course, CourseLoadError> {
+    Course::find("slope-trot")
+}
+
+fn named_stepping_stones() -> Result<Course, CourseLoadError> {
+    Course::find("stepping-stones")
+}
+
+fn named_gym_platform() -> Result<Course, CourseLoadError> {
+    Course::find("gym-platform")
 }
 
 fn flat() -> Result<Course, CourseLoadError> {
@@ -144,26 +181,30 @@ const fn forward(force_n: f64) -> Option<Push> {
 
 /// Every trial, by name.
 pub const TRIALS: &[Trial] = &[
-    Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", terrain: Terrain::Course(flat), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0), push: None },
-    Trial { name: "flat-trot-0.8", about: "trot 10 m at 0.8 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(0.8, 10.0), push: None },
-    Trial { name: "flat-trot-1.0", about: "trot 10 m at 1.0 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.0, 10.0), push: None },
-    Trial { name: "flat-trot-1.2", about: "trot 20 m at 1.2 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.2, 20.0), push: None },
-    Trial { name: "flat-trot-1.35", about: "trot 20 m at 1.35 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.35, 20.0), push: None },
-    Trial { name: "flat-trot-1.5", about: "trot 20 m at 1.5 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), drive: || fast_trot(1.5, 20.0), push: None },
-    Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_up), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), push: None },
-    Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_down), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0), push: None },
-    Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_up), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), push: None },
-    Trial { name: "slope8-down-0.5", about: "trot blind 3 m down an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_down), drive: || with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0), push: None },
-    Trial { name: "slope15-amble-up", about: "amble 3 m up a 15 deg slope at 0.15 m/s", terrain: Terrain::Course(slope15_up), drive: || with_distance(straight(Gait::Amble, 1.2, 0.3, 0.15), 3.0), push: None },
-    Trial { name: "steps-trot-0.15-a", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.90 m ahead", terrain: steps(0.90), drive: steps_trot, push: None },
-    Trial { name: "steps-trot-0.15-b", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.94 m ahead", terrain: steps(0.94), drive: steps_trot, push: None },
-    Trial { name: "steps-trot-0.15-c", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.98 m ahead", terrain: steps(0.98), drive: steps_trot, push: None },
-    Trial { name: "turn-90-in-place", about: "trot in place turning 90 deg left at 0.3 rad/s", terrain: Terrain::Course(flat), drive: turn_in_place, push: None },
-    Trial { name: "circle-2m-0.3", about: "trot a full 2 m-radius circle to the left at 0.3 m/s", terrain: Terrain::Course(flat), drive: circle, push: None },
-    Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), drive: in_place, push: lateral(450.0) },
-    Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), drive: pushed_trot, push: lateral(450.0) },
-    Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), drive: pushed_trot, push: forward(600.0) },
-    Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), drive: pushed_trot, push: forward(-600.0) },
+    Trial { name: "flat-trot-0.45", about: "trot 10 m at 0.45 m/s on flat ground", terrain: Terrain::Course(flat), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0)), push: None },
+    Trial { name: "flat-trot-0.8", about: "trot 10 m at 0.8 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), walk: Walk::Stream(|| fast_trot(0.8, 10.0)), push: None },
+    Trial { name: "flat-trot-1.0", about: "trot 10 m at 1.0 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), walk: Walk::Stream(|| fast_trot(1.0, 10.0)), push: None },
+    Trial { name: "flat-trot-1.2", about: "trot 20 m at 1.2 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), walk: Walk::Stream(|| fast_trot(1.2, 20.0)), push: None },
+    Trial { name: "flat-trot-1.35", about: "trot 20 m at 1.35 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), walk: Walk::Stream(|| fast_trot(1.35, 20.0)), push: None },
+    Trial { name: "flat-trot-1.5", about: "trot 20 m at 1.5 m/s on flat ground, timing for the speed", terrain: Terrain::Course(flat), walk: Walk::Stream(|| fast_trot(1.5, 20.0)), push: None },
+    Trial { name: "slope8-up-0.25", about: "trot blind 3 m up an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_up), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0)), push: None },
+    Trial { name: "slope8-down-0.25", about: "trot blind 3 m down an 8 deg slope at 0.25 m/s", terrain: Terrain::Course(slope8_down), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.25), 3.0)), push: None },
+    Trial { name: "slope8-up-0.5", about: "trot blind 3 m up an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_up), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0)), push: None },
+    Trial { name: "slope8-down-0.5", about: "trot blind 3 m down an 8 deg slope at 0.5 m/s", terrain: Terrain::Course(slope8_down), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 3.0)), push: None },
+    Trial { name: "slope15-amble-up", about: "amble 3 m up a 15 deg slope at 0.15 m/s", terrain: Terrain::Course(slope15_up), walk: Walk::Stream(|| with_distance(straight(Gait::Amble, 1.2, 0.3, 0.15), 3.0)), push: None },
+    Trial { name: "steps-trot-0.15-a", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.90 m ahead", terrain: steps(0.90), walk: Walk::Stream(steps_trot), push: None },
+    Trial { name: "steps-trot-0.15-b", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.94 m ahead", terrain: steps(0.94), walk: Walk::Stream(steps_trot), push: None },
+    Trial { name: "steps-trot-0.15-c", about: "trot 0.15 m/s up 8 and 14 cm steps and down both, first riser 0.98 m ahead", terrain: steps(0.98), walk: Walk::Stream(steps_trot), push: None },
+    Trial { name: "turn-90-in-place", about: "trot in place turning 90 deg left at 0.3 rad/s", terrain: Terrain::Course(flat), walk: Walk::Stream(turn_in_place), push: None },
+    Trial { name: "circle-2m-0.3", about: "trot a full 2 m-radius circle to the left at 0.3 m/s", terrain: Terrain::Course(flat), walk: Walk::Stream(circle), push: None },
+    Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(in_place), push: lateral(450.0) },
+    Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: lateral(450.0) },
+    Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(600.0) },
+    Trial { name: "course-flat-trot", about: "the flat-trot course: stream a 0.45 m/s trot to its goal 10 m ahead, blind", terrain: Terrain::Course(named_flat_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0)), push: None },
+    Trial { name: "course-slope-trot", about: "the slope-trot course: stream a 0.25 m/s trot blind up the 8 deg incline to its goal 7 m ahead (t_sw 0.33 s, t_ds 0.1 s)", terrain: Terrain::Course(named_slope_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.86, 0.33, 0.25), 7.0)), push: None },
+    Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, no step adjustment", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.5, double_support_s: 0.1, step_adjustment: false }), push: None },
+    Trial { name: "course-gym-platform", about: "the gym-platform course: amble onto the 28 cm platform with A* plans", terrain: Terrain::Course(named_gym_platform), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.4, double_support_s: 0.1, step_adjustment: true }), push: None },
+    Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(-600.0) },
 ];
 
 /// The steps course with its first riser `first_riser_x_m` ahead of the start: over a 12 cm
@@ -190,6 +231,7 @@ fn with_distance(mut p: Drive, distance_m: f64) -> Drive {
 fn fast_trot(speed_m_s: f64, distance_m: f64) -> Drive {
     let mut p = with_distance(straight(Gait::Trot, 0.8, 0.35, speed_m_s), distance_m);
     p.trot_timing = true;
+    if std::env::var_os("CAIRN_TMP_TRUE").is_some() { p.footholds = Footholds::TrueTerrain; }
     p.acceleration_m_s2 = FAST_TROT_ACCELERATION_M_S2.min(speed_m_s / 2.0);
     p
 }
@@ -238,18 +280,26 @@ impl Trial {
         let mut l = ClosedLoop::new(&course, sim_config(seed), controller_config());
         stand_up(&mut l);
         l.run_for(1.5, |_| {});
-        let mut drive = (self.drive)();
+        let (report, steps) = match self.walk {
+            Walk::Stream(make) => self.stream(&mut l, &course, make())?,
+            Walk::Goal(gait) => (self.to_goal(&mut l, &course, gait)?, None),
+        };
+        let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD;
+        Ok(TrialOutcome { seed, report, success, steps })
+    }
+
+    /// Streams `drive` on `course` (regions from its terrain truth for steps on regions).
+    fn stream(&self, l: &mut ClosedLoop, course: &Course, mut drive: Drive) -> Result<(WalkReport, Option<StepsReport>), TrialRunError> {
         let mut probe = None;
         if let Terrain::Steps(s) = self.terrain {
             drive.distance_m = s.distance_m(STEPS_PAST_M);
             probe = Some(StepsProbe::new(s));
         }
         if drive.footholds == Footholds::Regions {
-            let regions = cairn_sim::course_regions::course_planar_regions(&course).map_err(|source| TrialRunError::Regions { name: self.name, source })?;
-            l.regions = Some(regions);
+            l.regions = Some(self.regions(course)?);
         }
         let push = self.push;
-        let (streamer, report) = walk(&mut l, drive, |l, t| {
+        let (streamer, report) = walk(l, drive, |l, t| {
             if let Some(p) = push.filter(|p| (t - p.at_s).abs() < 0.0005) {
                 // A push the simulator refuses is a trial bug, not a robot failure.
                 l.sim.push_base(p.force_world_n, p.duration_s).expect("the trial's push is valid");
@@ -258,8 +308,22 @@ impl Trial {
                 probe.observe(l, t);
             }
         });
-        let steps = probe.map(|p| p.finish(streamer.started.iter().map(|s| s.touchdown_world_m.x)));
-        let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD;
-        Ok(TrialOutcome { seed, report, success, steps })
+        Ok((report, probe.map(|p| p.finish(streamer.started.iter().map(|s| s.touchdown_world_m.x)))))
+    }
+
+    /// Walks to the course's goal with A* plans over its terrain truth.
+    fn to_goal(&self, l: &mut ClosedLoop, course: &Course, gait: GoalGait) -> Result<WalkReport, TrialRunError> {
+        l.regions = Some(self.regions(course)?);
+        let goal = Goal { xy_world_m: nalgebra::Vector2::from(course.goal.xy_m), yaw_rad: course.goal.yaw_rad };
+        let mut walker = GoalWalker::new(l, gait, AstarConfig::default(), goal).map_err(|source| TrialRunError::Planner { name: self.name, source })?;
+        let report = walk_with(l, &mut walker, |_, _| {});
+        if let Some(e) = &walker.error {
+            eprintln!("{}: the last A* search found no plan: {e}", self.name);
+        }
+        Ok(report)
+    }
+
+    fn regions(&self, course: &Course) -> Result<Box<shared_types::PlanarRegions>, TrialRunError> {
+        cairn_sim::course_regions::course_planar_regions(course).map_err(|source| TrialRunError::Regions { name: self.name, source })
     }
 }

@@ -162,15 +162,36 @@ fn trace(l: &ClosedLoop, t: f64) {
 /// Longest walk, s after its start: a drive that never stops ends here.
 pub const MAX_WALK_S: f64 = 600.0;
 
+/// What feeds a walk its footstep plans: the streaming planner ([`Streamer`]) or the A*
+/// planner ([`crate::goal::GoalWalker`]).
+pub trait StepSource {
+    /// Replans when due and sends the controller what changed; called every period.
+    fn step(&mut self, l: &mut ClosedLoop);
+    /// When the first step lifts off, s (NaN before the first `step`).
+    fn start_s(&self) -> f64;
+    /// Whether every step has been walked by `now_s`.
+    fn done(&self, now_s: f64) -> bool;
+    /// The body reference at the start: x-y and yaw, world.
+    fn body_start(&self) -> Option<(nalgebra::Vector2<f64>, f64)>;
+    /// Where the plan leaves the body reference: x-y and yaw, world.
+    fn body_end(&self) -> Option<(nalgebra::Vector2<f64>, f64)>;
+}
+
 /// Walks `drive` from a standing loop: streams it through the planner until the stream has
 /// ended (the robot stopped and squared up) and 2 s more. `during` runs after every period
 /// with the time since the first lift-off (pushes, probes).
-pub fn walk(l: &mut ClosedLoop, drive: Drive, mut during: impl FnMut(&mut ClosedLoop, f64)) -> (Streamer, WalkReport) {
-    l.request(OperatorModeKind::Walk);
+pub fn walk(l: &mut ClosedLoop, drive: Drive, during: impl FnMut(&mut ClosedLoop, f64)) -> (Streamer, WalkReport) {
     let mut streamer = Streamer::new(l, drive);
-    streamer.step(l);
-    let t0 = streamer.start_s();
-    let (body_start, yaw_start) = streamer.body_end().expect("the stream starts from the stance");
+    let report = walk_with(l, &mut streamer, during);
+    (streamer, report)
+}
+
+/// Walks the plans of `source` from a standing loop until it is done and 2 s more.
+pub fn walk_with(l: &mut ClosedLoop, source: &mut impl StepSource, mut during: impl FnMut(&mut ClosedLoop, f64)) -> WalkReport {
+    l.request(OperatorModeKind::Walk);
+    source.step(l);
+    let t0 = source.start_s();
+    let (body_start, yaw_start) = source.body_start().expect("the walk starts from the stance");
     let start = Vector3::from(l.truth().world_pose_base.position_m);
     let failures_before = l.controller.counters().qp_failures;
     l.watch_for_fall();
@@ -180,8 +201,8 @@ pub fn walk(l: &mut ClosedLoop, drive: Drive, mut during: impl FnMut(&mut Closed
     let mut end_s = t0 + MAX_WALK_S;
     while l.now_s() < end_s {
         l.step();
-        streamer.step(l);
-        if streamer.done() {
+        source.step(l);
+        if source.done(l.now_s()) {
             end_s = end_s.min(l.now_s() + 2.0);
         }
         if l.now_s() > t0 {
@@ -196,7 +217,7 @@ pub fn walk(l: &mut ClosedLoop, drive: Drive, mut during: impl FnMut(&mut Closed
         during(l, t);
     }
     let end = Vector3::from(l.truth().world_pose_base.position_m);
-    let (body_end, yaw_end) = streamer.body_end().unwrap_or((body_start, yaw_start));
+    let (body_end, yaw_end) = source.body_end().unwrap_or((body_start, yaw_start));
     // The plan's body reference is the stance centre; the base's start offset from it turns
     // with the plan.
     let offset_body = nalgebra::Rotation2::new(-yaw_start) * (start.xy() - body_start);
@@ -221,5 +242,5 @@ pub fn walk(l: &mut ClosedLoop, drive: Drive, mut during: impl FnMut(&mut Closed
         tick_median_us: median,
         tick_p99_us: p99,
     };
-    (streamer, report)
+    report
 }

@@ -1,0 +1,239 @@
+//! Walking an A* plan: the planned steps timed with X-Gait, handed to the controller as windows
+//! while the robot walks, and replanned from the steps in progress when the map changes or the
+//! robot drifts from the plan (the paper's future work, section 7).
+//!
+//! Owns the goal and the timed steps. [`AstarFollower::plan_to`] plans from the estimated
+//! stance, the first step `start_delay_s` from now. [`AstarFollower::replan`] keeps every
+//! step that has started, plans on from the stance those steps leave (their touchdowns, the
+//! other feet where they stand) with the quadrant that is next in X-Gait order, and times the
+//! new steps on from the last started one: the controller gets a plan that continues the
+//! current one. [`AstarFollower::drifted`] says when a foot in contact stands further than
+//! `replan_drift_m` from where the plan put it. The windows ([`AstarFollower::window`]) have
+//! the [`StreamStep`] form of the streaming planner, so both share
+//! [`crate::stream::plan_sample`] and [`crate::stream::needs_resend`].
+
+use nalgebra::{Vector2, Vector3};
+use serde::Deserialize;
+
+use crate::astar::{AstarPlan, AstarPlanError, AstarPlanner, AstarRequest, PlannedStep};
+use crate::astar::timing::delay_between;
+use crate::regions::RegionMap;
+use crate::stream::StreamStep;
+use crate::xgait::LEGS;
+
+/// How an A* plan is walked (`[follow]`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FollowConfig {
+    /// Delay from a goal to the first lift-off, s. Default 0.5 (as the streaming planner's).
+    pub start_delay_s: f64,
+    /// Replan when a foot in contact is this far from its planned foothold, m. Default 0.1:
+    /// more than step adjustment moves a foot on a walk without pushes (5-6 cm measured), less
+    /// than a stone's half width.
+    pub replan_drift_m: f64,
+    /// Steps ahead in each window (the sample holds 64). Default 64.
+    pub window_steps: usize,
+}
+
+impl Default for FollowConfig {
+    fn default() -> Self {
+        Self { start_delay_s: 0.5, replan_drift_m: 0.1, window_steps: shared_types::MAX_STEPS }
+    }
+}
+
+impl FollowConfig {
+    /// Checks every key (the error names it).
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.start_delay_s.is_finite() && self.start_delay_s > 0.0) {
+            return Err("follow.start_delay_s must be a positive number".into());
+        }
+        if !(self.replan_drift_m.is_finite() && self.replan_drift_m > 0.0) {
+            return Err("follow.replan_drift_m must be a positive number".into());
+        }
+        if !(1..=shared_types::MAX_STEPS).contains(&self.window_steps) {
+            return Err(format!("follow.window_steps must lie in 1..={}", shared_types::MAX_STEPS));
+        }
+        Ok(())
+    }
+}
+
+/// The goal of a walk: the stance centre's x-y and the body yaw, world.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// Stance centre, world x-y, m.
+    pub xy_world_m: Vector2<f64>,
+    /// Body yaw, world, rad.
+    pub yaw_rad: f64,
+}
+
+/// An A* plan being walked (module docs).
+#[derive(Debug)]
+pub struct AstarFollower {
+    config: FollowConfig,
+    planner: AstarPlanner,
+    goal: Option<Goal>,
+    steps: Vec<StreamStep>,
+    /// Body yaw after each step, parallel to `steps`.
+    yaws: Vec<f64>,
+}
+
+impl AstarFollower {
+    /// A follower planning with `planner`.
+    pub fn new(config: FollowConfig, planner: AstarPlanner) -> Self {
+        Self { config, planner, goal: None, steps: Vec::new(), yaws: Vec::new() }
+    }
+
+    /// The timed steps of the plan (started ones included).
+    pub fn steps(&self) -> &[StreamStep] {
+        &self.steps
+    }
+
+    /// The goal, if one was given.
+    pub fn goal(&self) -> Option<Goal> {
+        self.goal
+    }
+
+    /// Plans to `goal` from `feet_world_m` (body yaw `body_yaw_rad`) on `map`, the first step
+    /// lifting off `start_delay_s` after `now_s`; replaces any plan.
+    pub fn plan_to(&mut self, now_s: f64, goal: Goal, map: &RegionMap, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<AstarPlan, AstarPlanError> {
+        self.goal = Some(goal);
+        let first = self.planner.timing().step_order()[0];
+        let plan = self.search(map, feet_world_m, body_yaw_rad, first)?;
+        self.steps.clear();
+        self.yaws.clear();
+        self.append(&plan.steps, now_s + self.config.start_delay_s, first);
+        Ok(plan)
+    }
+
+    /// Replans on `map` from the steps started by `now_s` (module docs); the feet not in a
+    /// started step stand at `feet_world_m`. Without a goal, or with every step landed and
+    /// the goal reached, nothing is planned.
+    pub fn replan(&mut self, now_s: f64, map: &RegionMap, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<Option<AstarPlan>, AstarPlanError> {
+        let Some(_) = self.goal else { return Ok(None) };
+        let kept = self.steps.iter().take_while(|s| s.lift_off_s < now_s).count();
+        self.steps.truncate(kept);
+        self.yaws.truncate(kept);
+        let mut feet = *feet_world_m;
+        for s in &self.steps {
+            feet[s.quadrant] = s.touchdown_world_m;
+        }
+        let yaw = self.yaws.last().copied().unwrap_or(body_yaw_rad);
+        let timing = self.planner.timing();
+        let (first, lift) = match self.steps.last() {
+            Some(s) => {
+                let (next, delay) = timing.next_step(s.quadrant);
+                (next, (s.lift_off_s + delay).max(now_s))
+            }
+            None => (timing.step_order()[0], now_s + self.config.start_delay_s),
+        };
+        let plan = self.search(map, &feet, yaw, first)?;
+        self.append(&plan.steps, lift, first);
+        Ok(Some(plan))
+    }
+
+    fn search(&mut self, map: &RegionMap, feet: &[Vector3<f64>; LEGS], yaw: f64, first: usize) -> Result<AstarPlan, AstarPlanError> {
+        let goal = self.goal.ok_or(AstarPlanError::BadRequest("goal"))?;
+        let mut request = AstarRequest::new(*feet, yaw, goal.xy_world_m, goal.yaw_rad);
+        request.first_quadrant = first;
+        self.planner.plan(map, &request)
+    }
+
+    /// Times `steps` from `first_lift_s` in X-Gait order and appends them.
+    fn append(&mut self, steps: &[PlannedStep], first_lift_s: f64, first: usize) {
+        let timing = *self.planner.timing();
+        let mut lift = first_lift_s;
+        let mut previous = None;
+        for s in steps {
+            if let Some(p) = previous {
+                lift += delay_between(&timing, p, s.quadrant);
+            } else if s.quadrant != first {
+                lift += delay_between(&timing, first, s.quadrant);
+            }
+            previous = Some(s.quadrant);
+            self.steps.push(StreamStep { quadrant: s.quadrant, lift_off_s: lift, touchdown_s: lift + timing.swing_s, touchdown_world_m: s.touchdown_world_m, normal_world: s.surface_normal_world, region_id: s.region_id });
+            self.yaws.push(s.body_yaw_rad);
+        }
+    }
+
+    /// Whether a foot in contact (`contacts`) stands further than `replan_drift_m` from the
+    /// foothold the plan last put it on, at `now_s`.
+    pub fn drifted(&self, now_s: f64, feet_world_m: &[Vector3<f64>; LEGS], contacts: [bool; LEGS]) -> bool {
+        (0..LEGS).any(|q| {
+            let landed = self.steps.iter().rev().find(|s| s.quadrant == q && s.touchdown_s <= now_s);
+            let next_lift = self.steps.iter().find(|s| s.quadrant == q && s.touchdown_s > now_s).map_or(f64::INFINITY, |s| s.lift_off_s);
+            contacts[q] && next_lift > now_s && landed.is_some_and(|s| (s.touchdown_world_m - feet_world_m[q]).xy().norm() > self.config.replan_drift_m)
+        })
+    }
+
+    /// Whether every step has landed by `now_s`.
+    pub fn finished(&self, now_s: f64) -> bool {
+        self.steps.last().is_none_or(|s| s.touchdown_s <= now_s)
+    }
+
+    /// The steps in progress at `now_s` and the next `window_steps` (as the streaming planner's
+    /// window).
+    pub fn window(&self, now_s: f64) -> Vec<StreamStep> {
+        let in_progress = self.steps.iter().filter(|s| s.lift_off_s < now_s && s.touchdown_s > now_s);
+        let ahead = self.steps.iter().filter(|s| s.lift_off_s >= now_s).take(self.config.window_steps);
+        in_progress.chain(ahead).copied().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::astar::{AstarConfig, StepModel};
+    use crate::terrain::TerrainBuilder;
+    use crate::xgait::XGaitConfig;
+
+    fn follower() -> AstarFollower {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/llama/llama.toml");
+        let robot = cairn_robots::config::load_robot(&path, None).expect("llama loads");
+        let xgait = XGaitConfig { phase_rad: std::f64::consts::FRAC_PI_2, swing_s: 0.4, double_support_s: 0.1, ..Default::default() };
+        let model = StepModel::of(&robot, &xgait).expect("model");
+        AstarFollower::new(FollowConfig::default(), AstarPlanner::new(AstarConfig::default(), &xgait, model).expect("planner"))
+    }
+
+    fn floor() -> RegionMap {
+        RegionMap::new(&TerrainBuilder::new().with(crate::terrain::box_top(0, [0.0, 0.0, -0.05], [20.0, 20.0, 0.1], [0.0; 3])).build())
+    }
+
+    fn stance() -> [Vector3<f64>; LEGS] {
+        [Vector3::new(0.52, 0.275, 0.0), Vector3::new(0.52, -0.275, 0.0), Vector3::new(-0.52, 0.275, 0.0), Vector3::new(-0.52, -0.275, 0.0)]
+    }
+
+    #[test]
+    fn a_plan_is_timed_in_x_gait_order_and_a_replan_continues_it() {
+        let mut f = follower();
+        let map = floor();
+        let plan = f.plan_to(10.0, Goal { xy_world_m: Vector2::new(2.0, 0.0), yaw_rad: 0.0 }, &map, &stance(), 0.0).expect("a plan on flat ground");
+        assert!(!plan.partial && f.steps().len() == plan.steps.len());
+        let s = f.steps();
+        assert!((s[0].lift_off_s - 10.5).abs() < 1e-12);
+        // Amble: a quarter cycle (0.25 s) between lift-offs.
+        assert!(s.windows(2).all(|w| (w[1].lift_off_s - w[0].lift_off_s - 0.25).abs() < 1e-9), "{:?}", s.iter().map(|s| s.lift_off_s).collect::<Vec<_>>());
+        let before: Vec<_> = s.iter().filter(|s| s.lift_off_s < 11.3).copied().collect();
+        f.replan(11.3, &map, &stance(), 0.0).expect("replans");
+        let after = f.steps();
+        assert_eq!(&after[..before.len()], &before[..], "started steps are kept as they were");
+        let next = after[before.len()];
+        assert!((next.lift_off_s - before.last().unwrap().lift_off_s - 0.25).abs() < 1e-9, "the new steps continue the clock");
+        assert_eq!(next.quadrant, f.planner.timing().next_step(before.last().unwrap().quadrant).0);
+        assert!((after.last().unwrap().touchdown_world_m.x - plan.steps.last().unwrap().touchdown_world_m.x).abs() < 0.1, "still to the goal");
+        assert!(f.window(11.3).iter().all(|w| w.touchdown_s > 11.3));
+    }
+
+    #[test]
+    fn a_foot_off_its_foothold_is_drift() {
+        let mut f = follower();
+        f.plan_to(0.0, Goal { xy_world_m: Vector2::new(1.0, 0.0), yaw_rad: 0.0 }, &floor(), &stance(), 0.0).expect("plan");
+        let first = f.steps()[0];
+        let t = first.touchdown_s + 0.01;
+        let mut feet = stance();
+        feet[first.quadrant] = first.touchdown_world_m;
+        assert!(!f.drifted(t, &feet, [true; LEGS]));
+        feet[first.quadrant].x += 0.15;
+        assert!(f.drifted(t, &feet, [true; LEGS]));
+        assert!(!f.drifted(t, &feet, { let mut c = [true; LEGS]; c[first.quadrant] = false; c }), "a foot in the air is not drift");
+    }
+}
