@@ -36,7 +36,7 @@ pub fn is_front(q: usize) -> bool {
 
 /// Whether quadrant `q` (by index) is a left leg.
 pub fn is_left(q: usize) -> bool {
-    q % 2 == 0
+    q.is_multiple_of(2)
 }
 
 /// The leg on the other side of the same end.
