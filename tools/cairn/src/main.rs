@@ -113,6 +113,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<PublishError>()
         || cause.is::<cmd::SupervisorSilentError>()
         || cause.is::<cmd::trial::TrialsFailedError>()
+        || cause.is::<cmd::echo::NoRegionsSampleError>()
     {
         Some(ExitClass::Runtime)
     } else {

@@ -124,3 +124,47 @@ fn check_urdf_loads_a_published_description_and_prints_each_merged_body() {
     assert!(!o.status.success());
     assert!(stdout(&o).contains("error: joint `j` moves link `arm`, which with everything it carries has no inertia"), "{}", stdout(&o));
 }
+
+#[test]
+fn echo_saves_one_planar_regions_sample_in_the_planners_json_format() {
+    let scope = Scope::new("cli-save");
+    let course = cairn_sim::Course::find("stepping-stones").unwrap();
+    let regions = cairn_sim::course_planar_regions(&course).unwrap();
+    let rt = cairn_runtime::Runtime::new(scope.deployment.clone(), "test-regions").unwrap();
+    let mut publisher = rt.publisher(&shared_types::channels::PLANAR_REGIONS).unwrap();
+    let out = scope.dir.join("regions.json");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cairn"))
+        .args(["--deployment", scope.deployment.name(), "echo", "perception/planar_regions", "--save"])
+        .arg(&out)
+        .args(["--timeout-s", "20"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = loop {
+        publisher
+            .publish(|s| {
+                s.len = regions.len;
+                s.regions.copy_from_slice(&regions.regions);
+            })
+            .unwrap();
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "{status:?}");
+    let loaded = cairn_planner::regions_file::load_json(&out).unwrap();
+    assert_eq!(loaded.len, 19);
+    for k in 0..19 {
+        assert_eq!(bytemuck::bytes_of(&loaded.regions[k]), bytemuck::bytes_of(&regions.regions[k]), "region {k}");
+    }
+    let o = cairn(&scope, &["echo", "controller/status", "--save", "x.json"]);
+    assert_eq!(o.status.code(), Some(2), "a bad argument");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--save writes planar regions") && err.contains("controller/status"), "{err}");
+    // A deployment with no map published: no sample is a failure of the run.
+    let empty = Scope::new("cli-save-none");
+    let o = cairn(&empty, &["echo", "perception/planar_regions", "--save", "y.json", "--timeout-s", "0.3"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no sample on perception/planar_regions within 0.3 s"), "{}", String::from_utf8_lossy(&o.stderr));
+}
