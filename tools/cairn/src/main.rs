@@ -44,6 +44,9 @@ enum Command {
     /// The controller's trials on terrain (slopes, turns, speed, pushes) over seeds, in the
     /// lockstep loop; exits 1 when a run does not succeed.
     Trial(cmd::trial::TrialArgs),
+    /// Plan footsteps offline with A* on a course's terrain or a saved regions file; prints
+    /// the steps with their timing and the search's statistics; exits 1 with no plan.
+    Plan(cmd::plan::PlanArgs),
     /// Rigid-body dynamics of a URDF at given states, as JSON.
     Dyn(cmd::dyn_cmd::DynArgs),
     /// Print a URDF's tree, masses, limits and validation findings.
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => cmd::bench::run(a),
         Command::Sim(a) => cmd::sim::run(a),
         Command::Trial(a) => cmd::trial::run(a),
+        Command::Plan(a) => cmd::plan::run(a),
         Command::Dyn(a) => cmd::dyn_cmd::run(a),
         Command::CheckUrdf(a) => cmd::check_urdf::run(a),
     };
@@ -114,6 +118,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<cmd::SupervisorSilentError>()
         || cause.is::<cmd::trial::TrialsFailedError>()
         || cause.is::<cmd::echo::NoRegionsSampleError>()
+        || cause.is::<cmd::plan::NoPlanError>()
     {
         Some(ExitClass::Runtime)
     } else {

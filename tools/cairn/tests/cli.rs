@@ -168,3 +168,27 @@ fn echo_saves_one_planar_regions_sample_in_the_planners_json_format() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no sample on perception/planar_regions within 0.3 s"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn plan_refuses_bad_input_with_exit_2_naming_it() {
+    let scope = Scope::new("cli-plan-bad");
+    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_cairn")).arg("plan").args(args).output().unwrap();
+    let stderr = |o: &Output| String::from_utf8_lossy(&o.stderr).into_owned();
+    let o = run(&["--course", "no-such-course"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no-such-course"), "{}", stderr(&o));
+    let bad = scope.write("bad.json", "{\n  \"frame\": \"world\"\n  \"regions\": []\n}\n");
+    let o = run(&["--regions", bad.to_str().unwrap(), "--start", "0,0,0", "--goal", "1,0,0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("bad.json:3:"), "file, line: {}", stderr(&o));
+    let empty = scope.write("empty.json", "{\"frame\": \"world\", \"regions\": []}");
+    let o = run(&["--regions", empty.to_str().unwrap(), "--goal", "1,0,0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--regions needs --start"), "{}", stderr(&o));
+    let o = run(&["--regions", empty.to_str().unwrap(), "--start", "0,0,0", "--goal", "1,0,0"]);
+    assert_eq!(o.status.code(), Some(2), "a start over no region is bad input");
+    assert!(stderr(&o).contains("over no planar region"), "{}", stderr(&o));
+    let o = run(&["--course", "stepping-stones", "--start", "1,2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("X,Y,YAW"), "{}", stderr(&o));
+}

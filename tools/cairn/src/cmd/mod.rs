@@ -6,8 +6,7 @@ pub mod dyn_cmd;
 pub mod echo;
 pub mod hz;
 pub mod info;
-// Used by `cairn plan` (next commit).
-#[allow(dead_code)]
+pub mod plan;
 pub mod plan_draw;
 pub mod record;
 pub mod request;

@@ -111,12 +111,14 @@ const OUTLINE: [u8; 3] = [60, 60, 64];
 
 impl PlanImage {
     /// The pixel holding world (x, y), when inside the image.
+    #[cfg(test)]
     pub fn pixel_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
         let (px, py) = self.to_pixel(x, y);
         (px >= 0.0 && py >= 0.0 && (px as usize) < self.width && (py as usize) < self.height).then_some((px as usize, py as usize))
     }
 
     /// The colour of pixel (px, py).
+    #[cfg(test)]
     pub fn rgb_at(&self, px: usize, py: usize) -> [u8; 3] {
         let i = 3 * (py * self.width + px);
         [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
