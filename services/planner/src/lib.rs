@@ -7,11 +7,20 @@
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
 //! - [`regions_file`]: planar regions saved to and loaded from JSON, for planning offline;
+//! - [`astar`]: the A* footstep planner of section 4.2 (Algorithm 1) over the regions;
+//! - [`ihmc_regions`]: a loader for IHMC's recorded planar-region scenes;
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
+//!
+//! The process in `main.rs` and [`run`] only connect a planner to the channels and the clock;
+//! [`config`] reads its TOML.
 #![warn(missing_docs)]
 
+pub mod astar;
+pub mod config;
+pub mod ihmc_regions;
 pub mod regions;
 pub mod regions_file;
+pub mod run;
 pub mod stream;
 pub mod terrain;
 pub mod trot_timing;
