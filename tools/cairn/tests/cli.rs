@@ -192,3 +192,65 @@ fn plan_refuses_bad_input_with_exit_2_naming_it() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("X,Y,YAW"), "{}", stderr(&o));
 }
+
+/// `cairn plan`'s JSON report.
+fn plan_json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}\n{}", stdout(o), String::from_utf8_lossy(&o.stderr)))
+}
+
+#[test]
+fn plan_crosses_the_stepping_stones_and_draws_it() {
+    let scope = Scope::new("cli-plan");
+    let png = scope.dir.join("stones.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_cairn")).args(["plan", "--course", "stepping-stones", "--json", "--png"]).arg(&png).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = plan_json(&o);
+    assert_eq!(v["partial"], false);
+    let steps = v["steps"].as_array().unwrap();
+    assert!(steps.len() >= 32, "at least two steps a leg over 8 pairs of stones: {}", steps.len());
+    let course = cairn_sim::Course::find("stepping-stones").unwrap();
+    let stones = 2..=course.boxes.len() as u64 - 1;
+    for s in steps {
+        let x = s["touchdown_world_m"][0].as_f64().unwrap();
+        let region = s["region_id"].as_u64().unwrap();
+        assert_ne!(region, 0, "never on the ground between the stones: {s}");
+        if (0.85..4.1).contains(&x) {
+            assert!(stones.contains(&region), "between the platforms only on stones: {s}");
+        }
+        assert!(s["touchdown_s"].as_f64() > s["lift_off_s"].as_f64());
+    }
+    // The final stance (each leg's last touchdown) is centred on the goal's: the goal base
+    // pose plus the nominal feet's centroid offset (0.045 m ahead on LLAMA), within the
+    // planner's 0.15 m tolerance.
+    let last = |q: u64| steps.iter().rev().find(|s| s["quadrant"].as_u64() == Some(q)).map(|s| [0, 1].map(|k| s["touchdown_world_m"][k].as_f64().unwrap()));
+    let feet: Vec<[f64; 2]> = (0..4).map(|q| last(q).expect("every leg steps")).collect();
+    let centre = [0, 1].map(|k| feet.iter().map(|f| f[k]).sum::<f64>() / 4.0);
+    let robot = cairn_robots::config::load_robot(&cairn_sim::config::default_robot_config(), None).unwrap();
+    let offset = cairn_robots::nominal::nominal_feet_base_m(&robot).iter().map(|f| f.x).sum::<f64>() / 4.0;
+    assert!((centre[0] - course.goal.xy_m[0] - offset).hypot(centre[1] - course.goal.xy_m[1]) < 0.15, "{centre:?}");
+    assert!(v["stats"]["expanded"].as_u64() > Some(0));
+    let png_bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&png_bytes[1..4], b"PNG");
+}
+
+#[test]
+fn plan_over_a_gap_beyond_reach_exits_1_with_the_reason() {
+    let scope = Scope::new("cli-plan-gap");
+    // The stepping-stones platforms without the stones or the ground: 3.3 m apart.
+    let course = cairn_sim::Course::find("stepping-stones").unwrap();
+    let all = cairn_sim::course_planar_regions(&course).unwrap();
+    let mut two: Box<shared_types::PlanarRegions> = bytemuck::zeroed_box();
+    two.regions[0] = all.regions[1];
+    two.regions[1] = all.regions[all.len as usize - 1];
+    two.len = 2;
+    let file = scope.dir.join("gap.json");
+    cairn_planner::regions_file::save_json(&two, &file).unwrap();
+    let png = scope.dir.join("gap.png");
+    let started = std::time::Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_cairn")).args(["plan", "--regions"]).arg(&file).args(["--start", "0,0,0", "--goal", "4.93,0,0", "--png"]).arg(&png).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no plan:") && err.contains("within reach"), "{err}");
+    assert!(started.elapsed() < Duration::from_secs(10), "well within the time limit");
+    assert!(png.exists(), "the picture is drawn without a plan too");
+}

@@ -4,13 +4,15 @@
 //!
 //! Owns the command: loading the regions (a course's terrain truth,
 //! `cairn_sim::course_planar_regions`, or a saved map, `cairn_planner::regions_file`), the
-//! start stance, the report and the picture ([`super::plan_draw`]). The planner is called in
-//! one function, [`run_astar`].
+//! start stance, the report and the picture ([`super::plan_draw`]). The planner
+//! (`cairn_planner::astar`, its default `[astar]` settings but the time limit) is called in one
+//! function, `run_astar`.
 //!
 //! **Start stance.** The robot stands in its nominal stance at the start pose: each foot at
 //! its X-Gait rectangle vertex (`cairn_planner::xgait::XGaitRectangle` of the robot's nominal
 //! feet) around the nominal feet's centre (LLAMA: 0.045 m ahead of the base), turned by the
-//! start yaw, and projected down onto the highest region under it.
+//! start yaw, and projected down onto the highest region under it. Start and goal are base
+//! poses; the planner's goal is the goal pose's stance centre the same way.
 //!
 //! **Defaults.** With `--course`, start and goal are the course's and the gait, swing and
 //! double support its hints (else trot and the X-Gait defaults); `--seed N` plans on the
@@ -22,6 +24,8 @@
 
 use std::path::PathBuf;
 
+use cairn_planner::astar::timing::delay_between;
+use cairn_planner::astar::{AstarConfig, AstarPlanError, AstarPlanner, AstarRequest, SearchStats, StepCheck, StepModel};
 use cairn_planner::regions::RegionMap;
 use cairn_planner::xgait::{preset_phase_rad, XGaitConfig, XGaitRectangle, XGaitTiming, LEGS};
 use cairn_robots::config::Robot;
@@ -59,6 +63,9 @@ pub struct PlanArgs {
     /// Draw the regions and the plan to this PNG (also when no plan is found).
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
+    /// The A* search's time limit, s (default the planner's, `astar.time_limit_s`).
+    #[arg(long)]
+    pub time_limit_s: Option<f64>,
     /// The robot's config (its nominal stance gives the X-Gait rectangle).
     #[arg(long, value_name = "ROBOT.toml", default_value_os_t = cairn_sim::config::default_robot_config())]
     pub robot: PathBuf,
@@ -184,7 +191,15 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     let map = RegionMap::new(&input.regions);
     let start_feet = start_stance(&map, &input.xgait, &feet_body, input.start)?;
     let timing = XGaitTiming::of(&input.xgait);
-    let result = run_astar(&map, &robot, &input.xgait, &start_feet, input.start[2], input.goal).map(|p| timed(p, &timing));
+    let mut astar = AstarConfig::default();
+    if let Some(t) = args.time_limit_s {
+        astar.time_limit_s = t;
+    }
+    astar.validate().map_err(|e| anyhow::anyhow!("--time-limit-s: {e}"))?;
+    // The planner's goal is a stance centre: the goal base pose's, as the start's.
+    let goal_centre = stance_centre(&feet_body, input.goal);
+    let goal = [goal_centre.x, goal_centre.y, input.goal[2]];
+    let result = run_astar(&map, &robot, &input.xgait, &astar, &start_feet, input.start[2], goal).map(|p| timed(p, &timing));
     if let Some(png) = &args.png {
         let steps: Vec<(u8, [f64; 3])> = result.as_ref().map(|o| o.steps.iter().map(|s| (s.quadrant as u8, s.touchdown_world_m)).collect()).unwrap_or_default();
         super::plan_draw::draw_plan_png(&input.regions, &steps, input.start, input.goal, png)?;
@@ -244,13 +259,19 @@ pub fn load_input(args: &PlanArgs) -> anyhow::Result<PlanInput> {
     Ok(PlanInput { source, regions, start, goal, gait, xgait })
 }
 
+/// The centre of the nominal stance of a base at `pose` (x, y, yaw), world x-y: the nominal
+/// feet's centroid (body x-y relative to the base, `feet_body`) turned by the yaw.
+pub fn stance_centre(feet_body: &[Vector2<f64>; LEGS], pose: [f64; 3]) -> Vector2<f64> {
+    let centre_body = feet_body.iter().sum::<Vector2<f64>>() / LEGS as f64;
+    Vector2::new(pose[0], pose[1]) + Rotation2::new(pose[2]) * centre_body
+}
+
 /// The nominal stance at `start` (module docs), each foot projected onto the highest region
 /// under it. `feet_body` are the robot's nominal feet, body x-y relative to the base.
 pub fn start_stance(map: &RegionMap, xgait: &XGaitConfig, feet_body: &[Vector2<f64>; LEGS], start: [f64; 3]) -> Result<[Vector3<f64>; LEGS], PlanInputError> {
     let rectangle = XGaitRectangle::of(xgait, feet_body);
-    let centre_body = feet_body.iter().sum::<Vector2<f64>>() / LEGS as f64;
     let turn = Rotation2::new(start[2]);
-    let centre = Vector2::new(start[0], start[1]) + turn * centre_body;
+    let centre = stance_centre(feet_body, start);
     let mut feet = [Vector3::zeros(); LEGS];
     for (q, foot) in feet.iter_mut().enumerate() {
         let xy = centre + turn * rectangle.vertex_body(q);
@@ -296,7 +317,8 @@ pub fn timed(planned: PlannerSteps, timing: &XGaitTiming) -> PlanOutcome {
 }
 
 /// Each step's lift-off and touchdown time, s from the first lift-off: X-Gait delays between
-/// consecutive quadrants in step order (eqs 1-2), touchdown a swing after lift-off.
+/// consecutive quadrants in step order (eqs 1-2, the planner's `delay_between`, as its
+/// `footstep_window` times them), touchdown a swing after lift-off.
 pub fn step_times(quadrants: &[usize], timing: &XGaitTiming) -> Vec<(f64, f64)> {
     let mut t = 0.0;
     let mut out = Vec::with_capacity(quadrants.len());
@@ -309,28 +331,34 @@ pub fn step_times(quadrants: &[usize], timing: &XGaitTiming) -> Vec<(f64, f64)> 
     out
 }
 
-/// From quadrant `from`'s lift-off to the next lift-off of `to` along the step order (a full
-/// cycle when `to` is `from`), s.
-fn delay_between(timing: &XGaitTiming, from: usize, to: usize) -> f64 {
-    let (mut q, mut total) = (from, 0.0);
-    for _ in 0..LEGS {
-        let (next, d) = timing.next_step(q);
-        total += d;
-        q = next;
-        if q == to {
-            break;
+/// The A* planner's call: from the start stance to the goal stance centre and yaw on `map`,
+/// with `config`.
+/// A planner that cannot be built (the robot's model) or refuses the request is a failure of
+/// the run with its reason, as is "no plan".
+fn run_astar(map: &RegionMap, robot: &Robot, xgait: &XGaitConfig, config: &AstarConfig, start_feet: &[Vector3<f64>; LEGS], start_yaw_rad: f64, goal: [f64; 3]) -> Result<PlannerSteps, NoPlanError> {
+    let cannot_run = |reason: String| NoPlanError { reason, stats: None };
+    let model = StepModel::of(robot, xgait).map_err(|e| cannot_run(format!("the robot's step model: {e}")))?;
+    let mut planner = AstarPlanner::new(config.clone(), xgait, model).map_err(|e| cannot_run(e.to_string()))?;
+    let request = AstarRequest::new(*start_feet, start_yaw_rad, Vector2::new(goal[0], goal[1]), goal[2]);
+    match planner.plan(map, &request) {
+        Ok(plan) => Ok(PlannerSteps {
+            steps: plan.steps.iter().map(|s| UntimedStep { quadrant: s.quadrant, touchdown_world_m: s.touchdown_world_m.into(), region_id: s.region_id }).collect(),
+            partial: plan.partial,
+            stats: stats_of(&plan.stats),
+        }),
+        Err(e) => {
+            let stats = match &e {
+                AstarPlanError::GoalUnreachable { stats, .. } | AstarPlanError::TimeLimitNoProgress { stats, .. } => Some(stats_of(stats)),
+                _ => None,
+            };
+            Err(NoPlanError { reason: e.to_string(), stats })
         }
     }
-    total
 }
 
-/// The A* planner's call: from the start stance to the goal pose on `map`.
-///
-/// Not wired yet: `cairn_planner::astar` is not on main (see the report of branch `terrain`).
-/// Everything around this function (input, start stance, timing, report, picture) is.
-fn run_astar(map: &RegionMap, robot: &Robot, xgait: &XGaitConfig, start_feet: &[Vector3<f64>; LEGS], start_yaw_rad: f64, goal: [f64; 3]) -> Result<PlannerSteps, NoPlanError> {
-    let _ = (map, robot, xgait, start_feet, start_yaw_rad, goal);
-    Err(NoPlanError { reason: "the A* planner (cairn_planner::astar) is not in this build yet".into(), stats: None })
+fn stats_of(s: &SearchStats) -> PlanStats {
+    let rejected = StepCheck::ALL.iter().zip(s.rejected_by_check).filter(|(_, n)| *n > 0).map(|(c, n)| (format!("{c:?}"), n)).collect();
+    PlanStats { expanded: s.expanded, generated: s.generated, rejected, elapsed_s: s.elapsed.as_secs_f64() }
 }
 
 #[cfg(test)]

@@ -11,8 +11,9 @@
 //!   red, FR blue, HL green, HR yellow), each numbered with its index in the plan;
 //! - the start and goal poses as rings with a heading tick (start white, goal magenta).
 //!
-//! The view covers the regions, steps, start and goal plus a margin, at
-//! [`PlanDrawConfig::pixels_per_m`], scaled down when a side would exceed
+//! The view covers the steps, start and goal with [`PlanDrawConfig::context_m`] of terrain
+//! around them (regions beyond are cut off: a course's ground reaches metres past its
+//! elements), at [`PlanDrawConfig::pixels_per_m`], scaled down when a side would exceed
 //! [`PlanDrawConfig::max_side_px`].
 
 use std::io::BufWriter;
@@ -27,17 +28,19 @@ use shared_types::{PlanarRegion, PlanarRegions};
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlanDrawConfig {
-    /// Resolution, pixels per metre. Default 100 (1 cm a pixel: a 20 cm gap is 20 pixels).
+    /// Resolution, pixels per metre. Default 150 (a 20 cm gap is 30 pixels, a 0.39 m stone
+    /// wide enough for two numbered dots).
     pub pixels_per_m: f64,
     /// Largest image side, pixels; a larger view is drawn at a lower resolution. Default 3000.
     pub max_side_px: u32,
-    /// Border around what is drawn, m. Default 0.2.
-    pub margin_m: f64,
+    /// Terrain shown around the steps, start and goal, m. Default 0.8: a stance's half width
+    /// (0.275 m on LLAMA) and a step's reach (0.5 m) around every foothold.
+    pub context_m: f64,
 }
 
 impl Default for PlanDrawConfig {
     fn default() -> Self {
-        Self { pixels_per_m: 100.0, max_side_px: 3000, margin_m: 0.2 }
+        Self { pixels_per_m: 150.0, max_side_px: 3000, context_m: 0.8 }
     }
 }
 
@@ -77,8 +80,8 @@ impl PlanDrawConfig {
         if self.max_side_px < 16 {
             return Err(PlanDrawError::Config("max_side_px"));
         }
-        if !(self.margin_m.is_finite() && self.margin_m >= 0.0) {
-            return Err(PlanDrawError::Config("margin_m"));
+        if !(self.context_m.is_finite() && self.context_m >= 0.0) {
+            return Err(PlanDrawError::Config("context_m"));
         }
         Ok(())
     }
@@ -170,7 +173,7 @@ pub fn render_plan(regions: &PlanarRegions, steps: &[(u8, [f64; 3])], start: [f6
         }
     }
     let planes: Vec<RegionPlane> = regions.regions[..(regions.len as usize).min(regions.regions.len())].iter().filter_map(RegionPlane::of).collect();
-    let mut image = blank_image(&planes, steps, start, goal, config);
+    let mut image = blank_image(steps, start, goal, config);
     let (lo, hi) = planes.iter().flat_map(|p| p.polygons.iter().flatten().map(|v| v.z)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
     for plane in &planes {
         fill_region(&mut image, plane, lo, hi);
@@ -217,22 +220,21 @@ impl RegionPlane {
     }
 }
 
-/// The image covering everything drawn, filled with the background.
-fn blank_image(planes: &[RegionPlane], steps: &[(u8, [f64; 3])], start: [f64; 3], goal: [f64; 3], config: &PlanDrawConfig) -> PlanImage {
+/// The image of the view (module docs), filled with the background.
+fn blank_image(steps: &[(u8, [f64; 3])], start: [f64; 3], goal: [f64; 3], config: &PlanDrawConfig) -> PlanImage {
     let mut lo = Vector2::new(start[0].min(goal[0]), start[1].min(goal[1]));
     let mut hi = Vector2::new(start[0].max(goal[0]), start[1].max(goal[1]));
-    let points = planes.iter().flat_map(|p| p.polygons.iter().flatten().chain(&p.hull).map(|v| v.xy())).chain(steps.iter().map(|(_, p)| Vector2::new(p[0], p[1])));
-    for p in points {
-        lo = lo.inf(&p);
-        hi = hi.sup(&p);
+    for (_, p) in steps {
+        lo = lo.inf(&Vector2::new(p[0], p[1]));
+        hi = hi.sup(&Vector2::new(p[0], p[1]));
     }
-    let span = hi - lo + Vector2::repeat(2.0 * config.margin_m);
+    let span = hi - lo + Vector2::repeat(2.0 * config.context_m);
     let longest = span.x.max(span.y).max(1e-3);
     let pixels_per_m = config.pixels_per_m.min(f64::from(config.max_side_px - 1) / longest);
     let width = ((span.x * pixels_per_m).ceil() as usize).clamp(1, config.max_side_px as usize);
     let height = ((span.y * pixels_per_m).ceil() as usize).clamp(1, config.max_side_px as usize);
     let rgb = BACKGROUND.iter().copied().cycle().take(3 * width * height).collect();
-    PlanImage { width, height, rgb, top_left_world_m: [lo.x - config.margin_m, hi.y + config.margin_m], pixels_per_m, height_world_m: vec![f32::NAN; width * height] }
+    PlanImage { width, height, rgb, top_left_world_m: [lo.x - config.context_m, hi.y + config.context_m], pixels_per_m, height_world_m: vec![f32::NAN; width * height] }
 }
 
 /// The world x-y of pixel (px, py)'s centre.

@@ -1,5 +1,4 @@
 use super::*;
-use cairn_sim::course_regions::CourseRegionsConfig;
 use cairn_sim::{course_planar_regions, Course};
 
 fn stones() -> (Course, Box<PlanarRegions>) {
@@ -26,11 +25,11 @@ fn the_stepping_stones_picture_covers_the_ground_and_tells_stones_from_gaps() {
     let (c, regions) = stones();
     let config = PlanDrawConfig::default();
     let image = render_plan(&regions, &[], pose(&c.start), pose(&c.goal), &config).unwrap();
-    // The ground region spans the course's extent plus its margin; the picture adds its own.
-    let [x0, y0, x1, y1] = c.extent_xy();
-    let m = CourseRegionsConfig::default().ground_margin_m + config.margin_m;
+    // No steps: the view spans start to goal (4.93 m along x) with the context around.
+    let m = config.context_m;
     let expect = |span: f64| (span * config.pixels_per_m).ceil() as usize;
-    assert!(image.width.abs_diff(expect(x1 - x0 + 2.0 * m)) <= 1 && image.height.abs_diff(expect(y1 - y0 + 2.0 * m)) <= 1, "{} x {}", image.width, image.height);
+    let (dx, dy) = (c.goal.xy_m[0] - c.start.xy_m[0], c.goal.xy_m[1] - c.start.xy_m[1]);
+    assert!(image.width.abs_diff(expect(dx.abs() + 2.0 * m)) <= 1 && image.height.abs_diff(expect(dy.abs() + 2.0 * m)) <= 1, "{} x {}", image.width, image.height);
     assert_eq!(image.rgb.len(), 3 * image.width * image.height);
     // The first and second stones on the right (boxes 1 and 3) and the gap between them.
     let (a, b) = (&c.boxes[1], &c.boxes[3]);
@@ -76,6 +75,9 @@ fn the_higher_of_overlapping_regions_is_drawn_and_a_huge_view_is_scaled_down() {
     let small = PlanDrawConfig { max_side_px: 500, ..Default::default() };
     let image = render_plan(&regions, &[], pose(&c.start), pose(&c.goal), &small).unwrap();
     assert!(image.width <= 500 && image.height <= 500 && image.width > 400, "{} x {}", image.width, image.height);
+    // A step far out widens the view to hold it.
+    let far = render_plan(&regions, &[(0, [0.0, 2.5, 0.0])], pose(&c.start), pose(&c.goal), &PlanDrawConfig::default()).unwrap();
+    assert!(far.pixel_of(0.0, 2.5).is_some() && far.pixel_of(0.0, 2.5 + 0.9).is_none(), "{} x {}", far.width, far.height);
 }
 
 #[test]
