@@ -6,6 +6,7 @@
 //! - [`stream`]: the streaming X-Gait planner, timed steps from a velocity command;
 //! - [`regions`]: the planar regions as the planners query them (vertical projection,
 //!   `doProjection`, with an inward shift from the edges; the terrain height field);
+//! - [`regions_file`]: planar regions saved to and loaded from JSON, for planning offline;
 //! - [`astar`]: the A* footstep planner of section 4.2 (Algorithm 1) over the regions;
 //! - [`follow`]: an A* plan timed, windowed and replanned while the robot walks it;
 //! - [`ihmc_regions`]: a loader for IHMC's recorded planar-region scenes;
@@ -20,6 +21,7 @@ pub mod config;
 pub mod follow;
 pub mod ihmc_regions;
 pub mod regions;
+pub mod regions_file;
 pub mod run;
 pub mod stream;
 pub mod terrain;

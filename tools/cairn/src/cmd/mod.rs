@@ -6,6 +6,8 @@ pub mod dyn_cmd;
 pub mod echo;
 pub mod hz;
 pub mod info;
+pub mod plan;
+pub mod plan_draw;
 pub mod record;
 pub mod request;
 pub mod sim;
