@@ -1,6 +1,7 @@
 //! Times the A* footstep planner on synthetic stepping stones (the simulator's course) and on
 //! the rock field (tilted concrete pieces 13-18 cm, a 15 cm curb, an 8 deg slope; goal 3.3 m
-//! ahead), printing each search's expansions first.
+//! ahead), printing each search's expansions first; and one update of the streaming planner
+//! (a 0.45 m/s trot, 16 steps previewed) blind and on the stepping stones' regions.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Rotation2, Vector2, Vector3};
@@ -37,9 +38,45 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// One streaming update 3 s into a trot (the window replanned from the last started step).
+fn stream_update(c: &mut Criterion) {
+    use cairn_planner::stream::{Blind, OnRegions, Stance, StreamCommand, StreamConfig, StreamPlanner};
+    use cairn_planner::xgait::{XGaitRectangle, XGaitTiming};
+    let config = StreamConfig::default();
+    let rectangle = XGaitRectangle { length_m: 1.04, width_m: 0.55 };
+    let feet: Feet = std::array::from_fn(|q| {
+        let v = rectangle.vertex_body(q);
+        Vector3::new(v.x, v.y, 0.19)
+    });
+    let stance = Stance { feet_world_m: feet, contacts: [true; 4], base_yaw_rad: 0.0 };
+    let command = StreamCommand { linear_body_m_s: Vector2::new(0.45, 0.0), yaw_rate_rad_s: 0.0 };
+    let map = RegionMap::new(&stepping_stones_course().build());
+    let fresh = || {
+        let mut p = StreamPlanner::new(config, XGaitTiming::of(&XGaitConfig::default()), None, rectangle);
+        p.update(0.0, command, &stance, &Blind);
+        p
+    };
+    let mut blind = fresh();
+    let mut t = 3.0;
+    c.bench_function("stream_update_blind", |b| {
+        b.iter(|| {
+            t += 1e-6;
+            blind.update(t, command, &stance, &Blind)
+        })
+    });
+    let mut on_regions = fresh();
+    let surface = OnRegions::new(&map, &config);
+    c.bench_function("stream_update_on_regions", |b| {
+        b.iter(|| {
+            t += 1e-6;
+            on_regions.update(t, command, &stance, &surface)
+        })
+    });
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = bench
+    targets = bench, stream_update
 }
 criterion_main!(benches);

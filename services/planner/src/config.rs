@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use cairn_runtime::config::{ConfigLoadError, ConfigValueError, ValidateConfig};
 use serde::Deserialize;
 
+use crate::astar::AstarConfig;
+use crate::follow::FollowConfig;
 use crate::stream::StreamConfig;
 use crate::trot_timing::TrotTimingConfig;
 use crate::xgait::XGaitConfig;
@@ -37,6 +39,12 @@ pub struct PlannerConfig {
     /// A trot's cycle and swing following its speed; absent, the `[xgait]` timing is kept.
     #[serde(default)]
     pub trot_timing: Option<TrotTimingConfig>,
+    /// The A* planner.
+    #[serde(default)]
+    pub astar: AstarConfig,
+    /// How an A* plan is walked and replanned.
+    #[serde(default)]
+    pub follow: FollowConfig,
 }
 
 fn default_update_rate_hz() -> f64 {
@@ -65,6 +73,8 @@ impl ValidateConfig for PlannerConfig {
         if let Some(t) = &self.trot_timing {
             t.validate().map_err(|e| ConfigValueError::new(key(&e), e.to_string()))?;
         }
+        self.astar.validate().map_err(|e| ConfigValueError::new(key(&e), e.to_string()))?;
+        self.follow.validate().map_err(|e| ConfigValueError::new(key(&e), e))?;
         Ok(())
     }
 }

@@ -4,8 +4,8 @@
 //!
 //! Owns the goal and the timed steps. [`AstarFollower::plan_to`] plans from the estimated
 //! stance, the first step `start_delay_s` from now. [`AstarFollower::replan`] keeps every
-//! step that has started, plans on from the stance those steps leave (their touchdowns, the
-//! other feet where they stand) with the quadrant that is next in X-Gait order, and times the
+//! step that has started, plans on from the stance those steps leave (the touchdowns of the
+//! steps in the air, the other feet where they stand) with the quadrant that is next in X-Gait order, and times the
 //! new steps on from the last started one: the controller gets a plan that continues the
 //! current one. [`AstarFollower::drifted`] says when a foot in contact stands further than
 //! `replan_drift_m` from where the plan put it. The windows ([`AstarFollower::window`]) have
@@ -75,12 +75,14 @@ pub struct AstarFollower {
     steps: Vec<StreamStep>,
     /// Body yaw after each step, parallel to `steps`.
     yaws: Vec<f64>,
+    /// When the plan was last made: drift counts on feet that landed since.
+    planned_s: f64,
 }
 
 impl AstarFollower {
     /// A follower planning with `planner`.
     pub fn new(config: FollowConfig, planner: AstarPlanner) -> Self {
-        Self { config, planner, goal: None, steps: Vec::new(), yaws: Vec::new() }
+        Self { config, planner, goal: None, steps: Vec::new(), yaws: Vec::new(), planned_s: f64::NEG_INFINITY }
     }
 
     /// The timed steps of the plan (started ones included).
@@ -102,31 +104,36 @@ impl AstarFollower {
         self.steps.clear();
         self.yaws.clear();
         self.append(&plan.steps, now_s + self.config.start_delay_s, first);
+        self.planned_s = now_s;
         Ok(plan)
     }
 
-    /// Replans on `map` from the steps started by `now_s` (module docs); the feet not in a
-    /// started step stand at `feet_world_m`. Without a goal, or with every step landed and
-    /// the goal reached, nothing is planned.
+    /// Replans on `map` from the steps started by `now_s` (module docs); the feet not in the
+    /// air stand at `feet_world_m`. Without a goal nothing is planned; when the search finds no
+    /// plan the current one is kept and the error returned.
     pub fn replan(&mut self, now_s: f64, map: &RegionMap, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<Option<AstarPlan>, AstarPlanError> {
         let Some(_) = self.goal else { return Ok(None) };
         let kept = self.steps.iter().take_while(|s| s.lift_off_s < now_s).count();
-        self.steps.truncate(kept);
-        self.yaws.truncate(kept);
+        // Feet that have landed stand where they are (a drifted foot is the reason to replan);
+        // feet in the air will land where their step says.
         let mut feet = *feet_world_m;
-        for s in &self.steps {
+        for s in self.steps[..kept].iter().filter(|s| s.touchdown_s > now_s) {
             feet[s.quadrant] = s.touchdown_world_m;
         }
-        let yaw = self.yaws.last().copied().unwrap_or(body_yaw_rad);
+        let yaw = self.yaws[..kept].last().copied().unwrap_or(body_yaw_rad);
         let timing = self.planner.timing();
-        let (first, lift) = match self.steps.last() {
+        let (first, lift) = match self.steps[..kept].last() {
             Some(s) => {
                 let (next, delay) = timing.next_step(s.quadrant);
                 (next, (s.lift_off_s + delay).max(now_s))
             }
             None => (timing.step_order()[0], now_s + self.config.start_delay_s),
         };
+        self.planned_s = now_s;
+        // A failed search leaves the plan being walked as it was.
         let plan = self.search(map, &feet, yaw, first)?;
+        self.steps.truncate(kept);
+        self.yaws.truncate(kept);
         self.append(&plan.steps, lift, first);
         Ok(Some(plan))
     }
@@ -155,11 +162,11 @@ impl AstarFollower {
         }
     }
 
-    /// Whether a foot in contact (`contacts`) stands further than `replan_drift_m` from the
-    /// foothold the plan last put it on, at `now_s`.
+    /// Whether a foot in contact (`contacts`) that landed since the plan was made stands
+    /// further than `replan_drift_m` from the foothold the plan put it on, at `now_s`.
     pub fn drifted(&self, now_s: f64, feet_world_m: &[Vector3<f64>; LEGS], contacts: [bool; LEGS]) -> bool {
         (0..LEGS).any(|q| {
-            let landed = self.steps.iter().rev().find(|s| s.quadrant == q && s.touchdown_s <= now_s);
+            let landed = self.steps.iter().rev().find(|s| s.quadrant == q && s.touchdown_s <= now_s && s.touchdown_s > self.planned_s);
             let next_lift = self.steps.iter().find(|s| s.quadrant == q && s.touchdown_s > now_s).map_or(f64::INFINITY, |s| s.lift_off_s);
             contacts[q] && next_lift > now_s && landed.is_some_and(|s| (s.touchdown_world_m - feet_world_m[q]).xy().norm() > self.config.replan_drift_m)
         })

@@ -12,7 +12,8 @@
 //! - [`ihmc_regions`]: a loader for IHMC's recorded planar-region scenes;
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
 //!
-//! The process in `main.rs` and [`run`] only connect a planner to the channels and the clock;
+//! The process in `main.rs`, [`run`] (streaming) and [`run_astar`] only connect a planner to
+//! the channels and the clock;
 //! [`config`] reads its TOML.
 #![warn(missing_docs)]
 
@@ -23,6 +24,7 @@ pub mod ihmc_regions;
 pub mod regions;
 pub mod regions_file;
 pub mod run;
+pub mod run_astar;
 pub mod stream;
 pub mod terrain;
 pub mod trot_timing;

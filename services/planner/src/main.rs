@@ -12,6 +12,8 @@ use clap::{Parser, ValueEnum};
 enum Kind {
     /// Streams X-Gait steps from the operator's velocity command (paper section 4.1).
     Xgait,
+    /// Plans A* footsteps over planar regions to the operator's goal (paper section 4.2).
+    Astar,
 }
 
 /// Cairn's footstep planner.
@@ -31,5 +33,6 @@ fn main() -> ExitCode {
     cairn_runtime::process::init_logging();
     match args.planner {
         Kind::Xgait => cairn_runtime::process::exit_with(cairn_planner::run::run_xgait_process(&args.config)),
+        Kind::Astar => cairn_runtime::process::exit_with(cairn_planner::run_astar::run_astar_process(&args.config)),
     }
 }

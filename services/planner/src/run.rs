@@ -46,12 +46,15 @@ pub enum PlannerRunError {
     /// Signal handlers could not be installed.
     #[error("cannot install signal handlers: {0}")]
     Signals(std::io::Error),
+    /// The A* planner refused the robot or its config.
+    #[error("the A* planner cannot be built: {0}")]
+    Astar(String),
 }
 
 impl ClassifyExit for PlannerRunError {
     fn exit_class(&self) -> ExitClass {
         match self {
-            Self::Config(_) | Self::Robot(_) => ExitClass::Config,
+            Self::Config(_) | Self::Robot(_) | Self::Astar(_) => ExitClass::Config,
             Self::Runtime(e) => e.exit_class(),
             Self::Publisher(_) | Self::Subscriber(_) | Self::Signals(_) => ExitClass::Runtime,
         }
@@ -103,7 +106,7 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
-    let mut state = StreamLoop { command: None, map: RegionMap::empty(), sent: Vec::new(), plan_id: 0, gait: gait_of(config.xgait.phase_rad), summary: StreamRunSummary::default() };
+    let mut state = StreamLoop { command: None, map: RegionMap::empty(), sent: Vec::new(), plan_id: 0, gait: crate::run_astar::gait_of(&config.xgait), summary: StreamRunSummary::default() };
     while !shutdown.requested() {
         std::thread::sleep(period);
         let Some(est) = ch.estimates.latest() else { continue };
@@ -116,17 +119,10 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
     Ok(state.summary)
 }
 
-/// The preset a phase is closest to, for the plan's `gait` code.
-fn gait_of(phase_rad: f64) -> Gait {
-    use std::f64::consts::{FRAC_PI_2, PI};
-    let d = |p: f64| (phase_rad - p).abs();
-    if d(PI) <= d(FRAC_PI_2) && d(PI) <= d(0.0) {
-        Gait::Trot
-    } else if d(FRAC_PI_2) <= d(0.0) {
-        Gait::Amble
-    } else {
-        Gait::Pace
-    }
+/// The base's yaw in an estimator state (its quaternion is stored x, y, z, w).
+pub fn base_yaw_rad(est: &EstimatorState) -> f64 {
+    let [x, y, z, w] = est.world_pose_base.orientation_xyzw;
+    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2
 }
 
 /// What the streaming loop carries between updates.
@@ -153,9 +149,7 @@ impl StreamLoop {
             linear_body_m_s: Vector2::from(c.linear_body_m_s),
             yaw_rate_rad_s: c.yaw_rate_rad_s,
         });
-        let [x, y, z, w] = est.world_pose_base.orientation_xyzw;
-        let base_yaw_rad = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2;
-        let stance = Stance { feet_world_m: est.foot_pos_world_m.map(Vector3::from), contacts: est.contact.map(|c| c != 0), base_yaw_rad };
+        let stance = Stance { feet_world_m: est.foot_pos_world_m.map(Vector3::from), contacts: est.contact.map(|c| c != 0), base_yaw_rad: base_yaw_rad(est) };
         let window = if self.map.is_empty() { planner.update(now_s, command, &stance, &Blind) } else { planner.update(now_s, command, &stance, &OnRegions::new(&self.map, planner.config())) };
         self.summary.updates += 1;
         if window.is_empty() || !needs_resend(&self.sent, &window, now_s, planner.config().preview_steps) {

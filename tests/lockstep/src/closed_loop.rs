@@ -181,6 +181,33 @@ impl ClosedLoop {
         }
     }
 
+    /// `truth` (planar regions in the simulator's frame) as a perfect perception would give
+    /// them: in the controller's world frame, which drifts from the simulator's as the
+    /// estimate does. Each region moves by the planar transform (yaw and translation) that
+    /// takes the true base pose to the estimated one; roll and pitch come from the IMU and are
+    /// not corrected. `None` before there is an estimate.
+    pub fn perceived_regions(&self, truth: &PlanarRegions) -> Option<Box<PlanarRegions>> {
+        use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+        let est = self.controller.estimate()?;
+        let t = self.truth().world_pose_base;
+        let yaw_of = |q: &UnitQuaternion<f64>| q.euler_angles().2;
+        let [x, y, z, w] = t.orientation_xyzw;
+        let true_yaw = yaw_of(&UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)));
+        let est_yaw = yaw_of(&est.base_orientation_world);
+        let planar = |p: Vector3<f64>, yaw: f64| Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
+        let est_from_true = planar(est.base_position_world_m, est_yaw) * planar(Vector3::from(t.position_m), true_yaw).inverse();
+        let mut out = boxed_regions(truth);
+        let n = (out.len as usize).min(out.regions.len());
+        for r in &mut out.regions[..n] {
+            let [qx, qy, qz, qw] = r.world_pose_region.orientation_xyzw;
+            let pose = Isometry3::from_parts(Translation3::from(Vector3::from(r.world_pose_region.position_m)), UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz)));
+            let moved = est_from_true * pose;
+            let q = moved.rotation.quaternion().coords;
+            r.world_pose_region = shared_types::Pose { position_m: moved.translation.vector.into(), orientation_xyzw: [q.x, q.y, q.z, q.w] };
+        }
+        Some(out)
+    }
+
     /// Places the standing robot on the course's map, as a localiser would: the controller's
     /// estimate moves so that its base is over the true base and its feet at the mean terrain
     /// height under the true feet; from then on the course's frame is the controller's.

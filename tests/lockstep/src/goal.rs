@@ -59,7 +59,18 @@ pub struct GoalWalker {
     pub partial: bool,
     /// Why the last search found no plan, if it did not.
     pub error: Option<AstarPlanError>,
+    /// The terrain truth a perfect perception re-expresses in the controller's frame every
+    /// [`PERCEPTION_PERIOD_S`] ([`ClosedLoop::perceived_regions`]); `None`: the loop's regions
+    /// are used as they are.
+    pub perceive: Option<Box<shared_types::PlanarRegions>>,
+    next_perception_s: f64,
+    /// A scripted change of the terrain truth: from this time (s after the first lift-off)
+    /// the perception sees these regions instead (a block coming into view).
+    pub reveal: Option<(f64, Box<shared_types::PlanarRegions>)>,
 }
+
+/// How often the emulated perception publishes regions, s (the planar-regions channel's 1 Hz).
+pub const PERCEPTION_PERIOD_S: f64 = 1.0;
 
 /// A cheap fingerprint of the regions a loop holds (their bytes, FNV-1a).
 fn fingerprint(l: &ClosedLoop) -> u64 {
@@ -75,7 +86,7 @@ impl GoalWalker {
         let model = StepModel::of(&l.robot, &xgait)?;
         let planner = AstarPlanner::new(astar, &xgait, model)?;
         let follower = AstarFollower::new(FollowConfig::default(), planner);
-        Ok(Self { follower, gait, goal, plan_id: 0, sent: Vec::new(), next_update_s: l.now_s(), start_s: f64::NAN, start_body: None, regions_fingerprint: 0, plans: 0, last_expanded: 0, partial: false, error: None })
+        Ok(Self { follower, gait, goal, plan_id: 0, sent: Vec::new(), next_update_s: l.now_s(), start_s: f64::NAN, start_body: None, regions_fingerprint: 0, plans: 0, last_expanded: 0, partial: false, error: None, perceive: None, next_perception_s: l.now_s(), reveal: None })
     }
 
     /// The timed steps planned so far.
@@ -108,6 +119,20 @@ impl StepSource for GoalWalker {
             return;
         }
         self.next_update_s += UPDATE_PERIOD_S;
+        if self.reveal.as_ref().is_some_and(|(t, _)| now_s >= self.start_s + t) {
+            if let Some((_, truth)) = self.reveal.take() {
+                self.perceive = Some(truth);
+                self.next_perception_s = now_s;
+            }
+        }
+        if let Some(truth) = &self.perceive {
+            if now_s + 1e-9 >= self.next_perception_s {
+                self.next_perception_s += PERCEPTION_PERIOD_S;
+                if let Some(r) = l.perceived_regions(truth) {
+                    l.regions = Some(r);
+                }
+            }
+        }
         let fp = fingerprint(l);
         if self.start_s.is_nan() {
             let Some(est) = l.controller.estimate() else { return };

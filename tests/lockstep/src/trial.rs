@@ -200,8 +200,8 @@ pub const TRIALS: &[Trial] = &[
     Trial { name: "push-lateral-in-place-450", about: "trot in place, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(in_place), push: lateral(450.0) },
     Trial { name: "push-lateral-0.45-450", about: "trot at 0.45 m/s, pushed sideways 450 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: lateral(450.0) },
     Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(600.0) },
-    Trial { name: "course-flat-trot", about: "the flat-trot course: stream a 0.45 m/s trot to its goal 10 m ahead, blind", terrain: Terrain::Course(named_flat_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.45), 10.0)), push: None },
-    Trial { name: "course-slope-trot", about: "the slope-trot course: stream a 0.25 m/s trot blind up the 8 deg incline to its goal 7 m ahead (t_sw 0.33 s, t_ds 0.1 s)", terrain: Terrain::Course(named_slope_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.86, 0.33, 0.25), 7.0)), push: None },
+    Trial { name: "course-flat-trot", about: "the flat-trot course: stream a 0.5 m/s trot to its goal 10 m ahead, blind (0.45 m/s on average with the speed-up and the stop)", terrain: Terrain::Course(named_flat_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 10.0)), push: None },
+    Trial { name: "course-slope-trot", about: "the slope-trot course: stream a 0.28 m/s trot blind up the 8 deg incline to its goal 7 m ahead (t_sw 0.33 s, t_ds 0.1 s)", terrain: Terrain::Course(named_slope_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.86, 0.33, 0.28), 7.0)), push: None },
     Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, no step adjustment", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.5, double_support_s: 0.1, step_adjustment: false }), push: None },
     Trial { name: "course-gym-platform", about: "the gym-platform course: amble onto the 28 cm platform with A* plans", terrain: Terrain::Course(named_gym_platform), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.4, double_support_s: 0.1, step_adjustment: true }), push: None },
     Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(-600.0) },
@@ -313,9 +313,13 @@ impl Trial {
 
     /// Walks to the course's goal with A* plans over its terrain truth.
     fn to_goal(&self, l: &mut ClosedLoop, course: &Course, gait: GoalGait) -> Result<WalkReport, TrialRunError> {
-        l.regions = Some(self.regions(course)?);
+        let truth = self.regions(course)?;
+        l.regions = Some(crate::closed_loop::boxed_regions(&truth));
         let goal = Goal { xy_world_m: nalgebra::Vector2::from(course.goal.xy_m), yaw_rad: course.goal.yaw_rad };
         let mut walker = GoalWalker::new(l, gait, AstarConfig::default(), goal).map_err(|source| TrialRunError::Planner { name: self.name, source })?;
+        // The estimate drifts from the simulator's frame as the robot walks: the regions are
+        // what a perception would see, in the estimator's frame, once a second.
+        walker.perceive = Some(truth);
         let report = walk_with(l, &mut walker, |_, _| {});
         if let Some(e) = &walker.error {
             eprintln!("{}: the last A* search found no plan: {e}", self.name);

@@ -30,6 +30,8 @@ pub struct WalkReport {
     pub fell: bool,
     /// Straight-line distance the base moved, m (ground truth, x-y).
     pub distance_m: f64,
+    /// From the first lift-off to the last touchdown, s.
+    pub walk_time_s: f64,
     /// Distance from where the planner's body reference stopped to where the base ended, m
     /// (x-y; the base's offset from the reference at the start kept).
     pub end_error_m: f64,
@@ -67,9 +69,11 @@ impl std::fmt::Display for WalkReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} distance {:.2} m (end off plan {:.3} m), turned {:.1} deg (off plan {:.1} deg), DCM RMS {:.1} mm peak {:.0} mm, {} touchdowns error mean {:.0} ms max {:.0} ms, {} QP failures, {} body-contact ticks (base {}, thigh {}, shin {}), tick median {:.0} us p99 {:.0} us",
+            "{} distance {:.2} m in {:.1} s ({:.3} m/s; end off plan {:.3} m), turned {:.1} deg (off plan {:.1} deg), DCM RMS {:.1} mm peak {:.0} mm, {} touchdowns error mean {:.0} ms max {:.0} ms, {} QP failures, {} body-contact ticks (base {}, thigh {}, shin {}), tick median {:.0} us p99 {:.0} us",
             if self.fell { "FELL" } else { "ok" },
             self.distance_m,
+            self.walk_time_s,
+            self.distance_m / self.walk_time_s.max(1e-9),
             self.end_error_m,
             self.turned_rad.to_degrees(),
             self.yaw_error_rad.to_degrees(),
@@ -199,10 +203,12 @@ pub fn walk_with(l: &mut ClosedLoop, source: &mut impl StepSource, mut during: i
     let mut touching = l.sim.touching_parts();
     let mut tally = Tally { last_yaw: yaw_of(l.truth().world_pose_base.orientation_xyzw), ..Tally::default() };
     let mut end_s = t0 + MAX_WALK_S;
+    let mut done_s = None;
     while l.now_s() < end_s {
         l.step();
         source.step(l);
-        if source.done(l.now_s()) {
+        if source.done(l.now_s()) && done_s.is_none() {
+            done_s = Some(l.now_s());
             end_s = end_s.min(l.now_s() + 2.0);
         }
         if l.now_s() > t0 {
@@ -226,6 +232,7 @@ pub fn walk_with(l: &mut ClosedLoop, source: &mut impl StepSource, mut during: i
     let report = WalkReport {
         fell: l.fell(),
         distance_m: (end - start).xy().norm(),
+        walk_time_s: done_s.unwrap_or(end_s) - t0,
         end_error_m: (end.xy() - (body_end + nalgebra::Rotation2::new(yaw_end) * offset_body)).norm(),
         turned_rad: tally.turned_rad,
         yaw_error_rad: (yaw_end - yaw_start) - tally.turned_rad,

@@ -1,4 +1,4 @@
-//! The in-process tests of the controller in the lockstep loop (`cairn_lockstep`: the
+//! The in-process tests of the controller and the planners in the lockstep loop (`cairn_lockstep`: the
 //! simulator, the motor-driver's core and the controller in one thread) and the README's
 //! channel table, one module per topic in one test binary (each test binary links its own copy
 //! of the dependencies). Run one topic with
@@ -7,6 +7,7 @@
 mod controller_closed_loop;
 mod controller_terrain;
 mod controller_whole_tick;
+mod planner_closed_loop;
 mod qp_solvers_agree;
 mod readme;
 

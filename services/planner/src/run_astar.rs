@@ -1,0 +1,136 @@
+//! The A* planner process's loop: plans to each new goal (`operator/goal`) from the estimated
+//! stance over the newest planar regions, hands the controller the plan's windows as the robot
+//! walks, and replans from the steps in progress when a new regions sample arrives or a foot
+//! drifts from its foothold ([`crate::follow`]). A goal that has no plan is logged with the
+//! reason; the robot then finishes the steps already started and stands. Plan times count from
+//! the estimator state's stamp, as the streaming planner's.
+
+use std::path::Path;
+use std::time::Duration;
+
+use cairn_robots::config::load_robot;
+use cairn_runtime::process::{Shutdown, Systemd};
+use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
+use nalgebra::{Vector2, Vector3};
+use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE, PLANAR_REGIONS};
+use shared_types::{EstimatorState, FootstepPlan, Gait, GoalPose, PlanarRegions};
+use tracing::{info, warn};
+
+use crate::astar::{AstarPlanner, StepModel};
+use crate::config::PlannerConfig;
+use crate::follow::{AstarFollower, Goal};
+use crate::regions::RegionMap;
+use crate::run::{base_yaw_rad, PlannerRunError};
+use crate::stream::{needs_resend, plan_sample, StreamStep};
+use crate::xgait::{preset_phase_rad, XGaitConfig};
+
+/// What an A* run did, for the log.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AstarRunSummary {
+    /// Goals received.
+    pub goals: u64,
+    /// Plans made (first plans and replans).
+    pub plans: u64,
+    /// Searches that found no plan.
+    pub failures: u64,
+    /// Windows published.
+    pub windows: u64,
+}
+
+/// Loads `config_path`, joins the deployment and plans to goals until SIGTERM.
+pub fn run_astar_process(config_path: &Path) -> Result<AstarRunSummary, PlannerRunError> {
+    let config = PlannerConfig::load(config_path)?;
+    let robot = load_robot(&config.robot_config, None)?;
+    let model = StepModel::of(&robot, &config.xgait).map_err(|e| PlannerRunError::Astar(e.to_string()))?;
+    let planner = AstarPlanner::new(config.astar.clone(), &config.xgait, model).map_err(|e| PlannerRunError::Astar(e.to_string()))?;
+    let shutdown = Shutdown::install().map_err(PlannerRunError::Signals)?;
+    let runtime = Runtime::from_env("planner-astar")?;
+    let follower = AstarFollower::new(config.follow, planner);
+    info!("astar planner ready: lattice {} m, time limit {} s", config.astar.lattice_m, config.astar.time_limit_s);
+    run_astar(&runtime, &config, follower, &robot, &shutdown)
+}
+
+struct Channels {
+    estimates: Subscriber<EstimatorState>,
+    goals: Subscriber<GoalPose>,
+    region_samples: Subscriber<PlanarRegions>,
+    plans: Publisher<FootstepPlan>,
+}
+
+/// Runs `follower` on the channels of `runtime` until `shutdown`.
+pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarFollower, robot: &cairn_robots::config::Robot, shutdown: &Shutdown) -> Result<AstarRunSummary, PlannerRunError> {
+    let mut ch = Channels {
+        estimates: runtime.subscriber_with(&ESTIMATOR_STATE, ESTIMATOR_STATE.spec.buffer, Wake::Poll)?,
+        goals: runtime.subscriber_with(&GOAL_POSE, GOAL_POSE.spec.buffer, Wake::Poll)?,
+        region_samples: runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?,
+        plans: runtime.publisher(&FOOTSTEP_PLAN)?,
+    };
+    let base_to_centre = stance_centre_offset(robot);
+    let mut systemd = Systemd::from_env();
+    systemd.ready();
+    let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
+    let (mut map, mut sent, mut plan_id, mut gait) = (RegionMap::empty(), Vec::<StreamStep>::new(), 0u64, gait_of(&config.xgait));
+    let mut summary = AstarRunSummary::default();
+    while !shutdown.requested() {
+        std::thread::sleep(period);
+        let Some(est) = ch.estimates.latest() else { continue };
+        let est = *est;
+        let now_s = est.header.stamp_ns as f64 * 1e-9;
+        let feet = est.foot_pos_world_m.map(Vector3::from);
+        let yaw = base_yaw_rad(&est);
+        let new_map = ch.region_samples.latest().map(|r| RegionMap::new(&r));
+        let map_changed = new_map.is_some();
+        if let Some(m) = new_map {
+            map = m;
+        }
+        let result = if let Some(g) = ch.goals.latest() {
+            summary.goals += 1;
+            gait = shared_types::Gait::from_code(g.gait).unwrap_or(gait);
+            let centre = Vector2::new(g.position_world_m[0], g.position_world_m[1]) + nalgebra::Rotation2::new(g.yaw_world_rad) * base_to_centre;
+            Some(follower.plan_to(now_s, Goal { xy_world_m: centre, yaw_rad: g.yaw_world_rad }, &map, &feet, yaw).map(Some))
+        } else if !follower.finished(now_s) && (map_changed || follower.drifted(now_s, &feet, est.contact.map(|c| c != 0))) {
+            Some(follower.replan(now_s, &map, &feet, yaw))
+        } else {
+            None
+        };
+        match result {
+            Some(Ok(Some(plan))) => {
+                summary.plans += 1;
+                info!("planned {} steps ({} expanded, {:?}{})", plan.steps.len(), plan.stats.expanded, plan.stats.elapsed, if plan.partial { ", partial: the time limit ended it" } else { "" });
+            }
+            Some(Err(e)) => {
+                summary.failures += 1;
+                warn!("no plan: {e}");
+            }
+            _ => {}
+        }
+        let window = follower.window(now_s);
+        if !window.is_empty() && needs_resend(&sent, &window, now_s, config.follow.window_steps) {
+            plan_id += 1;
+            let plan = plan_sample(&window, plan_id, est.header.stamp_ns, gait as u8, config.step_adjustment);
+            match ch.plans.publish(|p| *p = plan) {
+                Ok(_) => {
+                    summary.windows += 1;
+                    sent = window;
+                }
+                Err(e) => warn!("plan publish failed: {e}"),
+            }
+        }
+        systemd.keep_alive(est.header.stamp_ns);
+    }
+    systemd.stopping();
+    info!("astar planner stopped: {summary:?}");
+    Ok(summary)
+}
+
+/// The stance centre relative to the base at the nominal stance, body x-y: a goal names the
+/// base's pose, the planner the stance's.
+fn stance_centre_offset(robot: &cairn_robots::config::Robot) -> Vector2<f64> {
+    let feet = cairn_robots::nominal::nominal_feet_base_m(robot);
+    feet.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / feet.len().max(1) as f64
+}
+
+/// The preset a config's phase is nearest (the plan's `gait` code).
+pub fn gait_of(xgait: &XGaitConfig) -> Gait {
+    [Gait::Trot, Gait::Amble, Gait::Pace].into_iter().min_by(|a, b| (preset_phase_rad(*a) - xgait.phase_rad).abs().total_cmp(&(preset_phase_rad(*b) - xgait.phase_rad).abs())).unwrap_or(Gait::Trot)
+}
