@@ -48,7 +48,7 @@ fn stream_update(c: &mut Criterion) {
         let v = rectangle.vertex_body(q);
         Vector3::new(v.x, v.y, 0.19)
     });
-    let stance = Stance { feet_world_m: feet, contacts: [true; 4], base_yaw_rad: 0.0 };
+    let stance = Stance { feet_world_m: feet, contacts: [true; 4], heading_rad: 0.0 };
     let command = StreamCommand { linear_body_m_s: Vector2::new(0.45, 0.0), yaw_rate_rad_s: 0.0 };
     let map = RegionMap::new(&stepping_stones_course().build());
     let fresh = || {

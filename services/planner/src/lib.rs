@@ -13,7 +13,7 @@
 //! - [`terrain`]: synthetic planar regions (box and ramp tops) for tests and benchmarks.
 //!
 //! The process in `main.rs`, [`run`] (streaming) and [`run_astar`] only connect a planner to
-//! the channels and the clock;
+//! the channels and the clock ([`process`]: what the two share);
 //! [`config`] reads its TOML.
 #![warn(missing_docs)]
 
@@ -21,6 +21,7 @@ pub mod astar;
 pub mod config;
 pub mod follow;
 pub mod ihmc_regions;
+pub mod process;
 pub mod regions;
 pub mod regions_file;
 pub mod run;

@@ -11,55 +11,19 @@
 use std::path::Path;
 use std::time::Duration;
 
-use cairn_robots::config::{load_robot, RobotLoadError};
-use cairn_runtime::config::ConfigLoadError;
-use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
-use cairn_runtime::{Publisher, PublisherOpenError, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake};
+use cairn_robots::config::load_robot;
+use cairn_runtime::process::{Shutdown, Systemd};
+use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use nalgebra::{Vector2, Vector3};
 use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, PLANAR_REGIONS, VELOCITY_COMMAND};
 use shared_types::{EstimatorState, FootstepPlan, Gait, PlanarRegions, VelocityCommand};
 use tracing::{info, warn};
 
 use crate::config::PlannerConfig;
+use crate::process::{gait_of, PlannerRunError};
 use crate::regions::RegionMap;
-use crate::stream::{needs_resend, plan_sample, Blind, OnRegions, Stance, StreamCommand, StreamPlanner, StreamStep};
+use crate::stream::{needs_resend, plan_sample, stance_yaw_rad, Blind, OnRegions, Stance, StreamCommand, StreamPlanner, StreamStep};
 use crate::xgait::{XGaitRectangle, XGaitTiming, LEGS};
-
-/// Why the planner process stopped with an error.
-#[derive(Debug, thiserror::Error)]
-pub enum PlannerRunError {
-    /// The config file is unreadable or invalid.
-    #[error(transparent)]
-    Config(#[from] ConfigLoadError),
-    /// The robot config or URDF is invalid.
-    #[error(transparent)]
-    Robot(#[from] RobotLoadError),
-    /// The deployment could not be joined.
-    #[error(transparent)]
-    Runtime(#[from] RuntimeInitError),
-    /// The plan channel could not be opened for writing.
-    #[error(transparent)]
-    Publisher(#[from] PublisherOpenError),
-    /// An input channel could not be opened for reading.
-    #[error(transparent)]
-    Subscriber(#[from] SubscriberOpenError),
-    /// Signal handlers could not be installed.
-    #[error("cannot install signal handlers: {0}")]
-    Signals(std::io::Error),
-    /// The A* planner refused the robot or its config.
-    #[error("the A* planner cannot be built: {0}")]
-    Astar(String),
-}
-
-impl ClassifyExit for PlannerRunError {
-    fn exit_class(&self) -> ExitClass {
-        match self {
-            Self::Config(_) | Self::Robot(_) | Self::Astar(_) => ExitClass::Config,
-            Self::Runtime(e) => e.exit_class(),
-            Self::Publisher(_) | Self::Subscriber(_) | Self::Signals(_) => ExitClass::Runtime,
-        }
-    }
-}
 
 /// What a run did, for the log.
 #[derive(Debug, Clone, Copy, Default)]
@@ -106,7 +70,7 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
-    let mut state = StreamLoop { command: None, map: RegionMap::empty(), sent: Vec::new(), plan_id: 0, gait: crate::run_astar::gait_of(&config.xgait), summary: StreamRunSummary::default() };
+    let mut state = StreamLoop { command: None, map: RegionMap::empty(), sent: Vec::new(), plan_id: 0, gait: gait_of(&config.xgait), summary: StreamRunSummary::default() };
     while !shutdown.requested() {
         std::thread::sleep(period);
         let Some(est) = ch.estimates.latest() else { continue };
@@ -117,12 +81,6 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
     systemd.stopping();
     info!("xgait planner stopped: {:?}", state.summary);
     Ok(state.summary)
-}
-
-/// The base's yaw in an estimator state (its quaternion is stored x, y, z, w).
-pub fn base_yaw_rad(est: &EstimatorState) -> f64 {
-    let [x, y, z, w] = est.world_pose_base.orientation_xyzw;
-    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2
 }
 
 /// What the streaming loop carries between updates.
@@ -149,7 +107,8 @@ impl StreamLoop {
             linear_body_m_s: Vector2::from(c.linear_body_m_s),
             yaw_rate_rad_s: c.yaw_rate_rad_s,
         });
-        let stance = Stance { feet_world_m: est.foot_pos_world_m.map(Vector3::from), contacts: est.contact.map(|c| c != 0), base_yaw_rad: base_yaw_rad(est) };
+        let feet = est.foot_pos_world_m.map(Vector3::from);
+        let stance = Stance { feet_world_m: feet, contacts: est.contact.map(|c| c != 0), heading_rad: stance_yaw_rad(&feet) };
         let window = if self.map.is_empty() { planner.update(now_s, command, &stance, &Blind) } else { planner.update(now_s, command, &stance, &OnRegions::new(&self.map, planner.config())) };
         self.summary.updates += 1;
         if window.is_empty() || !needs_resend(&self.sent, &window, now_s, planner.config().preview_steps) {

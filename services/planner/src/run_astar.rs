@@ -13,16 +13,15 @@ use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use nalgebra::{Vector2, Vector3};
 use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE, PLANAR_REGIONS};
-use shared_types::{EstimatorState, FootstepPlan, Gait, GoalPose, PlanarRegions};
+use shared_types::{EstimatorState, FootstepPlan, GoalPose, PlanarRegions};
 use tracing::{info, warn};
 
 use crate::astar::{AstarPlanner, StepModel};
 use crate::config::PlannerConfig;
 use crate::follow::{AstarFollower, Goal};
 use crate::regions::RegionMap;
-use crate::run::{base_yaw_rad, PlannerRunError};
+use crate::process::{base_yaw_rad, gait_of, PlannerRunError};
 use crate::stream::{needs_resend, plan_sample, StreamStep};
-use crate::xgait::{preset_phase_rad, XGaitConfig};
 
 /// What an A* run did, for the log.
 #[derive(Debug, Clone, Copy, Default)]
@@ -130,7 +129,3 @@ fn stance_centre_offset(robot: &cairn_robots::config::Robot) -> Vector2<f64> {
     feet.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / feet.len().max(1) as f64
 }
 
-/// The preset a config's phase is nearest (the plan's `gait` code).
-pub fn gait_of(xgait: &XGaitConfig) -> Gait {
-    [Gait::Trot, Gait::Amble, Gait::Pace].into_iter().min_by(|a, b| (preset_phase_rad(*a) - xgait.phase_rad).abs().total_cmp(&(preset_phase_rad(*b) - xgait.phase_rad).abs())).unwrap_or(Gait::Trot)
-}

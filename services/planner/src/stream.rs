@@ -241,10 +241,18 @@ pub struct Stance {
     pub feet_world_m: [Vector3<f64>; LEGS],
     /// Which feet are in contact.
     pub contacts: [bool; LEGS],
-    /// The base's estimated yaw, world, rad: the heading a stream starts in. A stance's own
-    /// yaw (hind pair to front pair) is a few centimetres of foot placement off it, 1.8 deg
-    /// after the closed loop's stand-up, and a stream started along it crabs.
-    pub base_yaw_rad: f64,
+    /// The heading a stream starts in, world, rad: the stance's own yaw ([`stance_yaw_rad`]).
+    /// The controller turns the body by how far the footholds' stance turns, so a stream
+    /// started along the stance keeps the body's yaw; started along the base's yaw instead
+    /// (1.8 deg off the stance after the lockstep stand-up) the first steps turned the body by
+    /// the difference, and the 450 N lateral push at 0.45 m/s fell on seed 1.
+    pub heading_rad: f64,
+}
+
+/// The yaw of a stance (by quadrant): from the hind pair's midpoint to the front pair's.
+pub fn stance_yaw_rad(feet_world_m: &[Vector3<f64>; LEGS]) -> f64 {
+    let d = (feet_world_m[0] + feet_world_m[1] - feet_world_m[2] - feet_world_m[3]).xy();
+    d.y.atan2(d.x)
 }
 
 /// The streaming planner (module docs).
@@ -331,7 +339,7 @@ impl StreamPlanner {
             // The body reference starts moving with the first step: a body that ran ahead of
             // feet still standing would put every foothold a start delay's travel further on.
             self.first_lift_off_s = now_s + self.config.start_delay_s;
-            self.body = Some(stance_body(self.first_lift_off_s, &stance.feet_world_m, stance.base_yaw_rad));
+            self.body = Some(stance_body(self.first_lift_off_s, &stance.feet_world_m, stance.heading_rad));
             self.settled_world_m = stance.feet_world_m;
             self.steps.clear();
         } else if let Some(b) = self.body {

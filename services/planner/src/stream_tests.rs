@@ -17,7 +17,7 @@ fn stance(centre: Vector2<f64>, yaw: f64, slope: f64) -> Stance {
         let xy = centre + Rotation2::new(yaw) * r.vertex_body(q);
         Vector3::new(xy.x, xy.y, slope * xy.x)
     });
-    Stance { feet_world_m: feet, contacts: [true; LEGS], base_yaw_rad: yaw }
+    Stance { feet_world_m: feet, contacts: [true; LEGS], heading_rad: yaw }
 }
 
 fn forward(v: f64) -> StreamCommand {

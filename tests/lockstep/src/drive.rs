@@ -5,14 +5,14 @@
 //! with the velocity channel. No gait is written here: the steps are the planner's.
 
 use cairn_planner::regions::RegionMap;
-use cairn_planner::stream::{needs_resend, OnRegions, Stance, StepSurface, StreamCommand, StreamConfig, StreamPlanner, StreamStep, SurfacePoint};
+use cairn_planner::stream::{needs_resend, stance_yaw_rad, OnRegions, Stance, StepSurface, StreamCommand, StreamConfig, StreamPlanner, StreamStep, SurfacePoint};
 use cairn_planner::trot_timing::TrotTimingConfig;
 use cairn_planner::xgait::{preset_phase_rad, XGaitConfig, XGaitRectangle, XGaitTiming, LEGS};
 use nalgebra::{Vector2, Vector3};
 use shared_types::{Gait, NO_REGION};
 
 use crate::closed_loop::ClosedLoop;
-use crate::walk::StepSource;
+use crate::source::StepSource;
 
 /// How often the streamer replans, s (the planner process replans on every estimator sample
 /// it reads at this rate).
@@ -203,7 +203,7 @@ impl StepSource for Streamer {
         }
         let Some(est) = l.controller.estimate() else { return };
         let contacts = l.out.status.contact.map(|c| c != 0);
-        let stance = Stance { feet_world_m: est.foot_position_world_m, contacts, base_yaw_rad: est.base_orientation_world.euler_angles().2 };
+        let stance = Stance { feet_world_m: est.foot_position_world_m, contacts, heading_rad: stance_yaw_rad(&est.foot_position_world_m) };
         let command = self.command(now_s);
         let sent_before = self.started.last().map_or(f64::NEG_INFINITY, |s| s.lift_off_s);
         self.started.extend(self.window.iter().filter(|s| s.lift_off_s < now_s && s.lift_off_s > sent_before));
@@ -233,16 +233,18 @@ impl StepSource for Streamer {
     }
 }
 
-/// Planar regions for steps on [`Footholds::Regions`] around a stance: region `q` a flat
-/// square of half-width `half_m` centred on quadrant `q`'s X-Gait vertex of the body standing
-/// on `feet_world` (where the planner puts that leg's steps in place).
-pub fn squares_around_stance(l: &ClosedLoop, feet_world: &[Vector3<f64>; LEGS], half_m: f64) -> Box<shared_types::PlanarRegions> {
-    let centre = feet_world.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / LEGS as f64;
-    let d = (feet_world[0] + feet_world[1] - feet_world[2] - feet_world[3]).xy();
-    let r = nalgebra::Rotation2::new(d.y.atan2(d.x));
-    let rect = rectangle(l);
+/// Planar regions for steps on [`Footholds::Regions`] around the loop's standing robot: region
+/// `q` a flat square of half-width `half_m` centred on quadrant `q`'s X-Gait vertex of the body
+/// reference a stream would start from (the stance's centre and yaw), where
+/// the planner puts that leg's steps in place. Empty before there is an estimate.
+pub fn squares_around_stance(l: &ClosedLoop, half_m: f64) -> Box<shared_types::PlanarRegions> {
     let mut regions: Box<shared_types::PlanarRegions> = bytemuck::zeroed_box();
-    for (q, foot) in feet_world.iter().enumerate() {
+    let Some(est) = l.controller.estimate() else { return regions };
+    let feet = est.foot_position_world_m;
+    let centre = feet.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / LEGS as f64;
+    let r = nalgebra::Rotation2::new(stance_yaw_rad(&feet));
+    let rect = rectangle(l);
+    for (q, foot) in feet.iter().enumerate() {
         let at = centre + r * rect.vertex_body(q);
         let region = &mut regions.regions[q];
         region.id = q as u32;

@@ -14,7 +14,7 @@ use shared_types::Gait;
 
 use crate::closed_loop::ClosedLoop;
 use crate::drive::UPDATE_PERIOD_S;
-use crate::walk::StepSource;
+use crate::source::StepSource;
 
 /// Why a goal walker could not be built.
 #[derive(Debug, thiserror::Error)]

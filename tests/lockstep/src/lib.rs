@@ -14,6 +14,7 @@
 pub mod closed_loop;
 pub mod drive;
 pub mod goal;
+pub mod source;
 pub mod steps;
 pub mod trial;
 pub mod trot;

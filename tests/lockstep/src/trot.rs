@@ -10,7 +10,7 @@ use shared_types::{Gait, OperatorModeKind};
 
 use crate::closed_loop::{sim_config, ClosedLoop};
 use crate::drive::{Drive, Streamer};
-use crate::walk::StepSource;
+use crate::source::StepSource;
 
 /// A loop that has stood up (0.5 s lying, 4 s stand-up and standing) and been asked to walk an
 /// endless trot; the first plan window is sent.

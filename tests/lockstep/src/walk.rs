@@ -11,6 +11,7 @@ use shared_types::OperatorModeKind;
 
 use crate::closed_loop::ClosedLoop;
 use crate::drive::{Drive, Streamer};
+use crate::source::StepSource;
 
 /// Stands up from the simulator's start posture, lets the balance settle (3 s) and places the
 /// robot on the course ([`ClosedLoop::place_on_course`]: the course's frame is the controller's).
@@ -165,21 +166,6 @@ fn trace(l: &ClosedLoop, t: f64) {
 
 /// Longest walk, s after its start: a drive that never stops ends here.
 pub const MAX_WALK_S: f64 = 600.0;
-
-/// What feeds a walk its footstep plans: the streaming planner ([`Streamer`]) or the A*
-/// planner ([`crate::goal::GoalWalker`]).
-pub trait StepSource {
-    /// Replans when due and sends the controller what changed; called every period.
-    fn step(&mut self, l: &mut ClosedLoop);
-    /// When the first step lifts off, s (NaN before the first `step`).
-    fn start_s(&self) -> f64;
-    /// Whether every step has been walked by `now_s`.
-    fn done(&self, now_s: f64) -> bool;
-    /// The body reference at the start: x-y and yaw, world.
-    fn body_start(&self) -> Option<(nalgebra::Vector2<f64>, f64)>;
-    /// Where the plan leaves the body reference: x-y and yaw, world.
-    fn body_end(&self) -> Option<(nalgebra::Vector2<f64>, f64)>;
-}
 
 /// Walks `drive` from a standing loop: streams it through the planner until the stream has
 /// ended (the robot stopped and squared up) and 2 s more. `during` runs after every period

@@ -196,8 +196,7 @@ fn largest_adjustment_in_place(regions: bool) -> f64 {
         |l, plan| {
             if regions {
                 plan.footholds = Footholds::Regions;
-                let feet = l.controller.estimate().expect("standing").foot_position_world_m;
-                l.regions = Some(squares_around_stance(l, &feet, 0.025));
+                l.regions = Some(squares_around_stance(l, 0.025));
             }
         },
         |l| {

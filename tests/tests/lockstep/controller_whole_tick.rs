@@ -88,8 +88,7 @@ fn a_recorded_run_replayed_into_a_fresh_controller_gives_the_recorded_commands_b
         drive.footholds = Footholds::Regions;
         // Each leg's steps on a region 10 m wide around it: the plans carry regions, and the
         // adjustment stays as free as without them.
-        let feet = l.controller.estimate().expect("standing").foot_position_world_m;
-        l.regions = Some(squares_around_stance(l, &feet, 5.0));
+        l.regions = Some(squares_around_stance(l, 5.0));
     });
     l.watch_for_fall();
     let ticks = (TROT_S / l.controller.config().period_s()).round() as usize;
@@ -104,7 +103,8 @@ fn a_recorded_run_replayed_into_a_fresh_controller_gives_the_recorded_commands_b
     let plans = recording.iter().filter(|r| matches!(r, RecordedInput::Plan { regions: Some(_), .. })).count();
     let (differ, replayed) = replay(&recording);
     eprintln!("replay: {replayed} ticks and {plans} plans with regions replayed, {} commands differ", differ.len());
-    assert!(replayed > 10_000 && plans >= 6, "the whole run is replayed: {replayed} ticks, {plans} plans");
+    // The planner sends a window only when it changed: a few plans over 10 s of trot.
+    assert!(replayed > 10_000 && plans >= 3, "the whole run is replayed: {replayed} ticks, {plans} plans");
     assert!(differ.is_empty(), "ticks whose command differs: {:?}", &differ[..differ.len().min(10)]);
     // The comparison has teeth: one joint position a microradian off while trotting changes
     // the command of that tick.
