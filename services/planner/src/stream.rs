@@ -377,7 +377,11 @@ impl StreamPlanner {
     /// Schedules and places the steps after the last started one until the window is full.
     fn generate(&mut self, now_s: f64, surface: &dyn StepSurface) {
         let Some(body_now) = self.body else { return };
-        let timing = self.timing_for(&self.command);
+        // A trot slowing down keeps the timing of the speed it still has: the slow trot's long
+        // cycle at speed would stretch the strides (measured: every trot stopped from 1.2 m/s
+        // fell in its last steps).
+        let speed = StreamCommand { linear_body_m_s: Vector2::new(self.command.linear_body_m_s.norm().max(body_now.velocity_body_m_s.norm()), 0.0), yaw_rate_rad_s: 0.0 };
+        let timing = self.timing_for(&speed);
         let mut feet = self.settled_world_m;
         for s in &self.steps {
             feet[s.quadrant] = s.touchdown_world_m;

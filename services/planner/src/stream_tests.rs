@@ -244,3 +244,17 @@ fn a_window_is_resent_only_when_a_step_changes_or_the_preview_runs_low() {
     let sooner = q.update(2.6, forward(0.45), &s, &Blind);
     assert!(!needs_resend(&later, &sooner, 2.6, 16));
 }
+
+#[test]
+fn a_fast_trot_keeps_its_short_cycle_while_it_slows_down() {
+    let timing = XGaitTiming { phase_rad: PI, swing_s: 0.35, double_support_s: 0.05 };
+    let config = StreamConfig { max_linear_acceleration_m_s2: 0.5, ..Default::default() };
+    let mut p = StreamPlanner::new(config, timing, Some(TrotTimingConfig::default()), XGaitRectangle { length_m: LENGTH, width_m: WIDTH });
+    let s = stance(Vector2::zeros(), 0.0, 0.0);
+    for k in 0..=60 {
+        p.update(k as f64 * 0.1, forward(1.2), &s, &Blind);
+    }
+    let stop = p.update(6.1, StreamCommand::default(), &s, &Blind);
+    let gaps: Vec<f64> = stop.windows(2).map(|w| w[1].lift_off_s - w[0].lift_off_s).filter(|g| *g > 1e-9).collect();
+    assert!((gaps[0] - 0.25).abs() < 1e-9, "half of the 0.5 s cycle of 1.2 m/s while still fast: {gaps:?}");
+}

@@ -282,7 +282,7 @@ impl Trial {
         l.run_for(1.5, |_| {});
         let (report, steps) = match self.walk {
             Walk::Stream(make) => self.stream(&mut l, &course, make())?,
-            Walk::Goal(gait) => (self.to_goal(&mut l, &course, gait)?, None),
+            Walk::Goal(gait) => (self.walk_to_goal(&mut l, &course, gait)?, None),
         };
         let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD;
         Ok(TrialOutcome { seed, report, success, steps })
@@ -312,7 +312,7 @@ impl Trial {
     }
 
     /// Walks to the course's goal with A* plans over its terrain truth.
-    fn to_goal(&self, l: &mut ClosedLoop, course: &Course, gait: GoalGait) -> Result<WalkReport, TrialRunError> {
+    fn walk_to_goal(&self, l: &mut ClosedLoop, course: &Course, gait: GoalGait) -> Result<WalkReport, TrialRunError> {
         let truth = self.regions(course)?;
         l.regions = Some(crate::closed_loop::boxed_regions(&truth));
         let goal = Goal { xy_world_m: nalgebra::Vector2::from(course.goal.xy_m), yaw_rad: course.goal.yaw_rad };
