@@ -367,6 +367,42 @@ mod tests {
         Some(Touchdown { leg, time_s, error_s: 0.0, assumed: false })
     }
 
+    /// One square region `id` of half-width `half_m` centred on (x, y) at height 0.
+    fn square(id: u32, x: f64, y: f64, half_m: f32) -> Box<PlanarRegions> {
+        let mut r: Box<PlanarRegions> = bytemuck::zeroed_box();
+        r.regions[0].id = id;
+        r.regions[0].world_pose_region = shared_types::Pose { position_m: [x, y, 0.0], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        r.regions[0].polygon_count = 1;
+        r.regions[0].polygons[0].len = 4;
+        r.regions[0].polygons[0].vertices_region_m[..4].copy_from_slice(&[[-half_m, -half_m], [half_m, -half_m], [half_m, half_m], [-half_m, half_m]]);
+        r.len = 1;
+        r
+    }
+
+    #[test]
+    fn steps_lifting_off_together_are_read_in_leg_order_whatever_the_plan_lists() {
+        let mut plan: FootstepPlan = bytemuck::Zeroable::zeroed();
+        for (k, (leg, start)) in [(2u8, 0.2), (1, 0.2), (3, 0.6), (0, 0.6)].into_iter().enumerate() {
+            plan.steps[k] = shared_types::Footstep { quadrant: leg, _pad: [0; 3], region_id: NO_REGION, start_time_s: start, end_time_s: start + 0.3, touchdown_world_m: [0.0; 3], surface_normal_world: [0.0, 0.0, 1.0] };
+        }
+        plan.len = 4;
+        let (steps, n) = plan_steps(&plan, None);
+        assert_eq!(steps[..n].iter().map(|p| p.step.leg).collect::<Vec<_>>(), [1, 2, 0, 3]);
+    }
+
+    #[test]
+    fn a_new_map_resolves_the_regions_of_the_running_plan() {
+        let mut planned = trot();
+        planned[4].region_id = 7;
+        planned[4].step.touchdown_world = Vector3::new(1.0, 0.0, 0.0);
+        let mut s = walking(&planned, 0.0);
+        assert!(s.plan[4].region.is_none(), "no map yet");
+        s.resolve_regions(&square(7, 1.0, 0.0, 0.1));
+        assert!(s.plan[4].region.is_some(), "the region the step names, now on the map");
+        s.resolve_regions(&square(8, 1.0, 0.0, 0.1));
+        assert!(s.plan[4].region.is_none(), "a map without it leaves the step free");
+    }
+
     #[test]
     fn walking_picks_each_legs_first_step_and_standing_none() {
         let s = walking(&trot(), 0.0);
