@@ -1,10 +1,11 @@
 //! The process-level tests of Cairn: real `cairn-*` binaries over real shared memory (the
 //! shell every process shares, the supervisor's restarts, deadlines and hot-swaps, the
-//! controller's restart under the motor-driver), one module per topic in one test binary (each
+//! controller's restart under the motor-driver, the planner processes), one module per topic in one test binary (each
 //! test binary links its own copy of the dependencies). Run one topic with
 //! `cargo test -p cairn-tests --test processes supervisor::`.
 
 mod controller_restart;
+mod planner_process;
 mod process_shell;
 mod supervisor;
 

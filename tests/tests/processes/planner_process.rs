@@ -1,0 +1,114 @@
+//! The planner processes over real shared memory: `cairn-planner --planner xgait` streams a
+//! window of X-Gait steps for a velocity command, `--planner astar` a plan to a goal over the
+//! planar regions it reads; each plan names its writer (the planner's pid, which the
+//! controller checks against the supervisor's active planner).
+
+use std::time::Duration;
+
+use cairn_runtime::Runtime;
+use cairn_tests::{poll, Scope};
+use nalgebra::Vector3;
+use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE, PLANAR_REGIONS, VELOCITY_COMMAND};
+use shared_types::{EstimatorState, FootstepPlan, Gait, GoalPose, PlanarRegions, NO_REGION};
+
+/// LLAMA's nominal stance around the origin (feet 1.04 m by 0.55 m), on flat ground.
+fn standing() -> EstimatorState {
+    let mut e: EstimatorState = bytemuck::Zeroable::zeroed();
+    e.world_pose_base.orientation_xyzw = [0.0, 0.0, 0.0, 1.0];
+    e.world_pose_base.position_m = [-0.045, 0.0, 0.594];
+    e.foot_pos_world_m = [[0.52, 0.275, 0.0], [0.52, -0.275, 0.0], [-0.52, 0.275, 0.0], [-0.52, -0.275, 0.0]];
+    e.contact = [1; 4];
+    e
+}
+
+fn planner_config(scope: &Scope) -> std::path::PathBuf {
+    let robot = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/llama/llama.toml");
+    scope.write("planner.toml", &format!("robot_config = {:?}\n", robot.display().to_string()))
+}
+
+/// Publishes the stance (and `each` once per round) every 20 ms until a plan arrives, at most
+/// 20 s; the plan.
+fn first_plan(rt: &Runtime, mut each: impl FnMut()) -> Option<FootstepPlan> {
+    let mut estimates = rt.publisher(&ESTIMATOR_STATE).unwrap();
+    let plans = rt.subscriber(&FOOTSTEP_PLAN).unwrap();
+    poll(Duration::from_secs(20), || {
+        estimates.publish(|e| *e = standing()).unwrap();
+        each();
+        std::thread::sleep(Duration::from_millis(20));
+        plans.latest().map(|p| *p)
+    })
+}
+
+#[test]
+fn the_xgait_process_streams_a_window_for_a_velocity_command() {
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut scope = Scope::new("planner-xgait");
+    let config = planner_config(&scope);
+    let mut cmd = scope.command("cairn-planner");
+    cmd.args(["--planner", "xgait", "--config"]).arg(&config);
+    let pid = scope.spawn(cmd);
+    let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+    let mut commands = rt.publisher(&VELOCITY_COMMAND).unwrap();
+    let plan = first_plan(&rt, || {
+        commands
+            .publish(|c| {
+                c.linear_body_m_s = [0.3, 0.0];
+                c.gait = Gait::Trot as u8;
+            })
+            .unwrap();
+    })
+    .expect("a plan within 20 s");
+    assert_eq!(cairn_runtime::writer_pid(plan.header.writer_id), pid, "the plan names its planner");
+    assert_eq!(plan.len, 16, "IHMC's preview of 16 steps");
+    let steps = &plan.steps[..plan.len as usize];
+    assert!((steps[0].start_time_s - 0.5).abs() < 0.15, "the first lift-off half a second on: {}", steps[0].start_time_s);
+    assert!(steps.windows(2).all(|w| w[1].start_time_s >= w[0].start_time_s), "ordered by lift-off");
+    assert!(steps.iter().all(|s| s.region_id == NO_REGION && s.touchdown_world_m[2].abs() < 1e-6), "blind, on the ground plane");
+    let last = steps.last().unwrap();
+    assert!(last.touchdown_world_m[0] > 0.6, "the steps go forward: {:?}", last.touchdown_world_m);
+}
+
+#[test]
+fn the_astar_process_plans_to_a_goal_over_the_regions_it_reads() {
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut scope = Scope::new("planner-astar");
+    let config = planner_config(&scope);
+    let mut cmd = scope.command("cairn-planner");
+    cmd.args(["--planner", "astar", "--config"]).arg(&config);
+    let pid = scope.spawn(cmd);
+    let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+    let mut regions = rt.publisher(&PLANAR_REGIONS).unwrap();
+    let mut goals = rt.publisher(&GOAL_POSE).unwrap();
+    let mut sent_goal = false;
+    let plan = first_plan(&rt, || {
+        // A floor 6 m square: the map first, the goal once the planner has had a map.
+        regions
+            .publish(|r: &mut PlanarRegions| {
+                r.len = 1;
+                r.regions[0].id = 5;
+                r.regions[0].world_pose_region.orientation_xyzw = [0.0, 0.0, 0.0, 1.0];
+                r.regions[0].polygon_count = 1;
+                r.regions[0].polygons[0].len = 4;
+                r.regions[0].polygons[0].vertices_region_m[..4].copy_from_slice(&[[-3.0, -3.0], [3.0, -3.0], [3.0, 3.0], [-3.0, 3.0]]);
+            })
+            .unwrap();
+        if !sent_goal {
+            std::thread::sleep(Duration::from_millis(300));
+            goals
+                .publish(|g: &mut GoalPose| {
+                    g.position_world_m = [1.5, 0.0, 0.594];
+                    g.speed_m_s = 0.2;
+                    g.gait = Gait::Amble as u8;
+                })
+                .unwrap();
+            sent_goal = true;
+        }
+    })
+    .expect("a plan within 20 s");
+    assert_eq!(cairn_runtime::writer_pid(plan.header.writer_id), pid);
+    let steps = &plan.steps[..plan.len as usize];
+    assert!(steps.len() >= 8, "{} steps", steps.len());
+    assert!(steps.iter().all(|s| s.region_id == 5), "every step on the floor region");
+    let centre = steps.iter().rev().take(4).map(|s| Vector3::from(s.touchdown_world_m)).sum::<Vector3<f64>>() / 4.0;
+    assert!((centre.x - 1.545).abs() < 0.2 && centre.y.abs() < 0.15, "the last stance stands at the goal: {centre:?}");
+}
