@@ -4,8 +4,8 @@
 //!
 //! Owns the goal and the timed steps. [`AstarFollower::plan_to`] plans from the estimated
 //! stance, the first step `start_delay_s` from now. [`AstarFollower::replan`] keeps every
-//! step that has started, plans on from the stance those steps leave (the touchdowns of the
-//! steps in the air, the other feet where they stand) with the quadrant that is next in X-Gait order, and times the
+//! step that has started, plans on from the stance those steps leave (their touchdowns; a
+//! foot that drifted from its touchdown where it stands) with the quadrant that is next in X-Gait order, and times the
 //! new steps on from the last started one: the controller gets a plan that continues the
 //! current one. [`AstarFollower::drifted`] says when a foot in contact stands further than
 //! `replan_drift_m` from where the plan put it. The windows ([`AstarFollower::window`]) have
@@ -114,11 +114,17 @@ impl AstarFollower {
     pub fn replan(&mut self, now_s: f64, map: &RegionMap, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<Option<AstarPlan>, AstarPlanError> {
         let Some(_) = self.goal else { return Ok(None) };
         let kept = self.steps.iter().take_while(|s| s.lift_off_s < now_s).count();
-        // Feet that have landed stand where they are (a drifted foot is the reason to replan);
-        // feet in the air will land where their step says.
+        // A foot plans on from its planned foothold: in the air it lands there, and standing
+        // within `replan_drift_m` of it the estimate's noise (millimetres to centimetres, a
+        // stone's margin) would only move the plan off. A foot that drifted further stands
+        // where it is estimated. Measured on the stepping stones (seeds 1-5, replanning on every
+        // 1 Hz map): every landed foot from its estimate, 1 of 5 walks succeeded.
         let mut feet = *feet_world_m;
-        for s in self.steps[..kept].iter().filter(|s| s.touchdown_s > now_s) {
-            feet[s.quadrant] = s.touchdown_world_m;
+        for s in &self.steps[..kept] {
+            let landed = s.touchdown_s <= now_s;
+            if !landed || (feet_world_m[s.quadrant] - s.touchdown_world_m).xy().norm() <= self.config.replan_drift_m {
+                feet[s.quadrant] = s.touchdown_world_m;
+            }
         }
         let yaw = self.yaws[..kept].last().copied().unwrap_or(body_yaw_rad);
         let timing = self.planner.timing();

@@ -133,6 +133,12 @@ fn named_slope_trot() -> Result<Course, CourseLoadError> {
     Course::find("slope-trot")
 }
 
+/// The stepping stones (the course trial's gait: amble, 0.5 s swings). The paper crossed them
+/// with step adjustment off; here it stays on, kept on each step's region (the controller's
+/// `step_adjustment.constrain_to_region`): on a stone it has a few millimetres, on the end
+/// platform room to catch the sway of the last steps. Measured on seeds 1-5: off, 2 of 5
+/// walks fell 3.9-4.8 m in (the lateral DCM error grew to 0.3 m over the end platform); on,
+/// 5 of 5 at 0.30 m/s.
 fn named_stepping_stones() -> Result<Course, CourseLoadError> {
     Course::find("stepping-stones")
 }
@@ -202,7 +208,7 @@ pub const TRIALS: &[Trial] = &[
     Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(600.0) },
     Trial { name: "course-flat-trot", about: "the flat-trot course: stream a 0.5 m/s trot to its goal 10 m ahead, blind (0.45 m/s on average with the speed-up and the stop)", terrain: Terrain::Course(named_flat_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 10.0)), push: None },
     Trial { name: "course-slope-trot", about: "the slope-trot course: stream a 0.28 m/s trot blind up the 8 deg incline to its goal 7 m ahead (t_sw 0.33 s, t_ds 0.1 s)", terrain: Terrain::Course(named_slope_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.86, 0.33, 0.28), 7.0)), push: None },
-    Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, no step adjustment", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.5, double_support_s: 0.1, step_adjustment: false }), push: None },
+    Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, step adjustment kept on the stones", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.5, double_support_s: 0.1, step_adjustment: true }), push: None },
     Trial { name: "course-gym-platform", about: "the gym-platform course: amble onto the 28 cm platform with A* plans", terrain: Terrain::Course(named_gym_platform), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.4, double_support_s: 0.1, step_adjustment: true }), push: None },
     Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(-600.0) },
 ];
