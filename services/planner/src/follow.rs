@@ -33,11 +33,18 @@ pub struct FollowConfig {
     pub replan_drift_m: f64,
     /// Steps ahead in each window (the sample holds 64). Default 64.
     pub window_steps: usize,
+    /// A landed foot further than this from its planned foothold replans from where it is
+    /// estimated (step adjustment moved it), a nearer one from its planned foothold (the
+    /// estimate's noise would move the plan off a stone's margin), m. Default 0.02. Measured:
+    /// every landed foot from its estimate, 1 of 5 stepping-stone walks crossed; every one from
+    /// its plan, the gym-platform walk with a block revealed mid-walk fell (the adjusted feet
+    /// made a stance no step could leave).
+    pub trust_estimate_beyond_m: f64,
 }
 
 impl Default for FollowConfig {
     fn default() -> Self {
-        Self { start_delay_s: 0.5, replan_drift_m: 0.1, window_steps: shared_types::MAX_STEPS }
+        Self { start_delay_s: 0.5, replan_drift_m: 0.1, window_steps: shared_types::MAX_STEPS, trust_estimate_beyond_m: 0.02 }
     }
 }
 
@@ -49,6 +56,9 @@ impl FollowConfig {
         }
         if !(self.replan_drift_m.is_finite() && self.replan_drift_m > 0.0) {
             return Err("follow.replan_drift_m must be a positive number".into());
+        }
+        if !(self.trust_estimate_beyond_m.is_finite() && self.trust_estimate_beyond_m >= 0.0) {
+            return Err("follow.trust_estimate_beyond_m must be zero or a positive number".into());
         }
         if !(1..=shared_types::MAX_STEPS).contains(&self.window_steps) {
             return Err(format!("follow.window_steps must lie in 1..={}", shared_types::MAX_STEPS));
@@ -114,15 +124,12 @@ impl AstarFollower {
     pub fn replan(&mut self, now_s: f64, map: &RegionMap, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<Option<AstarPlan>, AstarPlanError> {
         let Some(_) = self.goal else { return Ok(None) };
         let kept = self.steps.iter().take_while(|s| s.lift_off_s < now_s).count();
-        // A foot plans on from its planned foothold: in the air it lands there, and standing
-        // within `replan_drift_m` of it the estimate's noise (millimetres to centimetres, a
-        // stone's margin) would only move the plan off. A foot that drifted further stands
-        // where it is estimated. Measured on the stepping stones (seeds 1-5, replanning on every
-        // 1 Hz map): every landed foot from its estimate, 1 of 5 walks succeeded.
+        // A foot in the air lands on its planned foothold; a landed one plans on from it too
+        // unless it stands `trust_estimate_beyond_m` off it (the config's docs say why).
         let mut feet = *feet_world_m;
         for s in &self.steps[..kept] {
             let landed = s.touchdown_s <= now_s;
-            if !landed || (feet_world_m[s.quadrant] - s.touchdown_world_m).xy().norm() <= self.config.replan_drift_m {
+            if !landed || (feet_world_m[s.quadrant] - s.touchdown_world_m).xy().norm() <= self.config.trust_estimate_beyond_m {
                 feet[s.quadrant] = s.touchdown_world_m;
             }
         }

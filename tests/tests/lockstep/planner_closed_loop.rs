@@ -24,27 +24,34 @@ fn speed(o: &TrialOutcome) -> f64 {
     o.report.distance_m / o.report.walk_time_s
 }
 
+/// Trial `name` succeeds, covers `distance_m` and is at least as fast as the paper's
+/// `paper_m_s` on average.
+fn walks_at_least_as_fast_as_the_paper(name: &str, distance_m: f64, paper_m_s: f64) {
+    let o = run(name);
+    assert!(o.success, "{}", o.report);
+    assert!(o.report.distance_m > distance_m, "{}", o.report);
+    assert!(speed(&o) >= paper_m_s, "{:.3} m/s (the paper: {paper_m_s} m/s)", speed(&o));
+}
+
 #[test]
 fn the_gym_platform_is_climbed_with_astar_plans_faster_than_the_paper() {
-    let o = run("course-gym-platform");
-    assert!(o.success, "{}", o.report);
-    assert!(o.report.distance_m > 2.8, "{}", o.report);
-    // The paper: 2.91 m in 31.2 s, 9.3 cm/s.
-    assert!(speed(&o) >= 0.093, "{:.3} m/s", speed(&o));
+    // The paper: 2.91 m in 31.2 s.
+    walks_at_least_as_fast_as_the_paper("course-gym-platform", 2.8, 0.093);
+}
+
+#[test]
+fn the_stepping_stones_are_crossed_with_astar_plans_faster_than_the_paper() {
+    walks_at_least_as_fast_as_the_paper("course-stepping-stones", 4.8, 0.125);
 }
 
 #[test]
 fn the_slope_course_is_trotted_blind_by_streaming_at_the_papers_speed() {
-    let o = run("course-slope-trot");
-    assert!(o.success, "{}", o.report);
-    assert!(speed(&o) >= 0.25, "{:.3} m/s (the paper: about 25 cm/s)", speed(&o));
+    walks_at_least_as_fast_as_the_paper("course-slope-trot", 6.8, 0.25);
 }
 
 #[test]
 fn the_flat_course_is_trotted_by_streaming_at_45_cm_s() {
-    let o = run("course-flat-trot");
-    assert!(o.success, "{}", o.report);
-    assert!(speed(&o) >= 0.45, "{:.3} m/s", speed(&o));
+    walks_at_least_as_fast_as_the_paper("course-flat-trot", 9.8, 0.45);
 }
 
 fn gait_xgait(g: &GoalGait) -> cairn_planner::xgait::XGaitConfig {
