@@ -57,8 +57,9 @@ pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>) -> ([Pla
     // Steps that lift off together are taken in leg order, whatever order the plan lists them
     // in: the contact sequence and the DCM plan then do not depend on it (measured in the
     // lockstep trot in place: the same steps listed hind leg first, as X-Gait orders them,
-    // doubled the DCM error's RMS, 14 to 31 mm).
-    steps[..n].sort_by(|a, b| a.step.start_s.total_cmp(&b.step.start_s).then(a.step.leg.cmp(&b.step.leg)));
+    // doubled the DCM error's RMS, 14 to 31 mm). Unstable: the stable sort allocates, and no
+    // two steps share a leg and a lift-off time.
+    steps[..n].sort_unstable_by(|a, b| a.step.start_s.total_cmp(&b.step.start_s).then(a.step.leg.cmp(&b.step.leg)));
     (steps, n)
 }
 

@@ -67,14 +67,15 @@ impl ValidateConfig for PlannerConfig {
         if !(self.command_timeout_s.is_finite() && self.command_timeout_s > 0.0) {
             return Err(ConfigValueError::new("command_timeout_s", "must be a positive number"));
         }
-        let key = |e: &dyn std::fmt::Display| e.to_string().split(' ').next().unwrap_or_default().to_string();
-        self.xgait.validate().map_err(|e| ConfigValueError::new(key(&e), e.to_string()))?;
-        self.stream.validate().map_err(|e| ConfigValueError::new(key(&e), e.to_string()))?;
+        // Each section's error names its full key in its message; the section is the key here.
+        let section = |name: &str, e: &dyn std::fmt::Display| ConfigValueError::new(name, e.to_string());
+        self.xgait.validate().map_err(|e| section("xgait", &e))?;
+        self.stream.validate().map_err(|e| section("stream", &e))?;
         if let Some(t) = &self.trot_timing {
-            t.validate().map_err(|e| ConfigValueError::new(key(&e), e.to_string()))?;
+            t.validate().map_err(|e| section("trot_timing", &e))?;
         }
-        self.astar.validate().map_err(|e| ConfigValueError::new(key(&e), e.to_string()))?;
-        self.follow.validate().map_err(|e| ConfigValueError::new(key(&e), e))?;
+        self.astar.validate().map_err(|e| section("astar", &e))?;
+        self.follow.validate().map_err(|e| section("follow", &e))?;
         Ok(())
     }
 }

@@ -48,20 +48,30 @@ impl Default for FollowConfig {
     }
 }
 
+/// Why a [`FollowConfig`] was refused (the key named).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum FollowConfigError {
+    /// A value is not a positive number (`trust_estimate_beyond_m`: not zero or positive).
+    #[error("follow.{0} must be a positive number")]
+    NotPositive(&'static str),
+    /// The window cannot hold a step, or more than a plan sample holds.
+    #[error("follow.window_steps must lie in 1..={max}")]
+    WindowSteps {
+        /// The largest window.
+        max: usize,
+    },
+}
+
 impl FollowConfig {
-    /// Checks every key (the error names it).
-    pub fn validate(&self) -> Result<(), String> {
-        if !(self.start_delay_s.is_finite() && self.start_delay_s > 0.0) {
-            return Err("follow.start_delay_s must be a positive number".into());
-        }
-        if !(self.replan_drift_m.is_finite() && self.replan_drift_m > 0.0) {
-            return Err("follow.replan_drift_m must be a positive number".into());
-        }
-        if !(self.trust_estimate_beyond_m.is_finite() && self.trust_estimate_beyond_m >= 0.0) {
-            return Err("follow.trust_estimate_beyond_m must be zero or a positive number".into());
+    /// Checks every key.
+    pub fn validate(&self) -> Result<(), FollowConfigError> {
+        for (key, v, zero_ok) in [("start_delay_s", self.start_delay_s, false), ("replan_drift_m", self.replan_drift_m, false), ("trust_estimate_beyond_m", self.trust_estimate_beyond_m, true)] {
+            if !(v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0))) {
+                return Err(FollowConfigError::NotPositive(key));
+            }
         }
         if !(1..=shared_types::MAX_STEPS).contains(&self.window_steps) {
-            return Err(format!("follow.window_steps must lie in 1..={}", shared_types::MAX_STEPS));
+            return Err(FollowConfigError::WindowSteps { max: shared_types::MAX_STEPS });
         }
         Ok(())
     }
@@ -93,6 +103,11 @@ impl AstarFollower {
     /// A follower planning with `planner`.
     pub fn new(config: FollowConfig, planner: AstarPlanner) -> Self {
         Self { config, planner, goal: None, steps: Vec::new(), yaws: Vec::new(), planned_s: f64::NEG_INFINITY }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &FollowConfig {
+        &self.config
     }
 
     /// The timed steps of the plan (started ones included).

@@ -48,8 +48,7 @@ impl ClassifyExit for PlannerRunError {
 
 /// The base's yaw in an estimator state (its quaternion is stored x, y, z, w).
 pub fn base_yaw_rad(est: &EstimatorState) -> f64 {
-    let [x, y, z, w] = est.world_pose_base.orientation_xyzw;
-    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2
+    cairn_robots::model::quaternion_xyzw(est.world_pose_base.orientation_xyzw).euler_angles().2
 }
 
 /// The preset a config's phase is nearest (the plan's `gait` code).

@@ -22,8 +22,8 @@ use tracing::{info, warn};
 use crate::config::PlannerConfig;
 use crate::process::{gait_of, PlannerRunError};
 use crate::regions::RegionMap;
-use crate::stream::{needs_resend, plan_sample, stance_yaw_rad, Blind, OnRegions, Stance, StreamCommand, StreamPlanner, StreamStep};
-use crate::xgait::{XGaitRectangle, XGaitTiming, LEGS};
+use crate::stream::{stance_yaw_rad, Blind, OnRegions, PlanOutbox, Stance, StreamCommand, StreamPlanner};
+use crate::xgait::{XGaitRectangle, XGaitTiming};
 
 /// What a run did, for the log.
 #[derive(Debug, Clone, Copy, Default)]
@@ -41,9 +41,7 @@ pub struct StreamRunSummary {
 pub fn run_xgait_process(config_path: &Path) -> Result<StreamRunSummary, PlannerRunError> {
     let config = PlannerConfig::load(config_path)?;
     let robot = load_robot(&config.robot_config, None)?;
-    let feet = cairn_robots::nominal::nominal_feet_base_m(&robot);
-    let nominal: [Vector2<f64>; LEGS] = std::array::from_fn(|q| feet.get(q).map_or(Vector2::zeros(), |f| f.xy()));
-    let rectangle = XGaitRectangle::of(&config.xgait, &nominal);
+    let rectangle = XGaitRectangle::for_robot(&config.xgait, &robot);
     let shutdown = Shutdown::install().map_err(PlannerRunError::Signals)?;
     let runtime = Runtime::from_env("planner-xgait")?;
     let planner = StreamPlanner::new(config.stream, XGaitTiming::of(&config.xgait), config.trot_timing, rectangle);
@@ -70,7 +68,7 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
-    let mut state = StreamLoop { command: None, map: RegionMap::empty(), sent: Vec::new(), plan_id: 0, gait: gait_of(&config.xgait), summary: StreamRunSummary::default() };
+    let mut state = StreamLoop { command: None, map: RegionMap::empty(), outbox: PlanOutbox::default(), gait: gait_of(&config.xgait), summary: StreamRunSummary::default() };
     while !shutdown.requested() {
         std::thread::sleep(period);
         let Some(est) = ch.estimates.latest() else { continue };
@@ -87,8 +85,7 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
 struct StreamLoop {
     command: Option<VelocityCommand>,
     map: RegionMap,
-    sent: Vec<StreamStep>,
-    plan_id: u64,
+    outbox: PlanOutbox,
     gait: Gait,
     summary: StreamRunSummary,
 }
@@ -111,17 +108,11 @@ impl StreamLoop {
         let stance = Stance { feet_world_m: feet, contacts: est.contact.map(|c| c != 0), heading_rad: stance_yaw_rad(&feet) };
         let window = if self.map.is_empty() { planner.update(now_s, command, &stance, &Blind) } else { planner.update(now_s, command, &stance, &OnRegions::new(&self.map, planner.config())) };
         self.summary.updates += 1;
-        if window.is_empty() || !needs_resend(&self.sent, &window, now_s, planner.config().preview_steps) {
-            return;
-        }
-        self.plan_id += 1;
-        let plan = plan_sample(&window, self.plan_id, now_ns, self.gait as u8, config.step_adjustment);
+        let Some(plan) = self.outbox.due(&window, now_s, planner.config().preview_steps, now_ns, self.gait as u8, config.step_adjustment) else { return };
         match ch.plans.publish(|p| *p = plan) {
-            Ok(_) => {
-                self.summary.plans += 1;
-                self.sent = window;
-            }
+            Ok(_) => self.summary.plans += 1,
             Err(e) => {
+                self.outbox.undelivered();
                 self.summary.publish_errors += 1;
                 if self.summary.publish_errors.is_power_of_two() {
                     warn!("plan publish failed ({} so far): {e}", self.summary.publish_errors);

@@ -21,7 +21,7 @@ use crate::config::PlannerConfig;
 use crate::follow::{AstarFollower, Goal};
 use crate::regions::RegionMap;
 use crate::process::{base_yaw_rad, gait_of, PlannerRunError};
-use crate::stream::{needs_resend, plan_sample, StreamStep};
+use crate::stream::PlanOutbox;
 
 /// What an A* run did, for the log.
 #[derive(Debug, Clone, Copy, Default)]
@@ -68,7 +68,7 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
-    let (mut map, mut sent, mut plan_id, mut gait) = (RegionMap::empty(), Vec::<StreamStep>::new(), 0u64, gait_of(&config.xgait));
+    let (mut map, mut outbox, mut gait) = (RegionMap::empty(), PlanOutbox::default(), gait_of(&config.xgait));
     let mut summary = AstarRunSummary::default();
     while !shutdown.requested() {
         std::thread::sleep(period);
@@ -104,15 +104,13 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
             _ => {}
         }
         let window = follower.window(now_s);
-        if !window.is_empty() && needs_resend(&sent, &window, now_s, config.follow.window_steps) {
-            plan_id += 1;
-            let plan = plan_sample(&window, plan_id, est.header.stamp_ns, gait as u8, config.step_adjustment);
+        if let Some(plan) = outbox.due(&window, now_s, config.follow.window_steps, est.header.stamp_ns, gait as u8, config.step_adjustment) {
             match ch.plans.publish(|p| *p = plan) {
-                Ok(_) => {
-                    summary.windows += 1;
-                    sent = window;
+                Ok(_) => summary.windows += 1,
+                Err(e) => {
+                    outbox.undelivered();
+                    warn!("plan publish failed: {e}");
                 }
-                Err(e) => warn!("plan publish failed: {e}"),
             }
         }
         systemd.keep_alive(est.header.stamp_ns);

@@ -451,11 +451,40 @@ impl StreamPlanner {
     }
 }
 
+/// What goes to the controller: a window is sent when [`needs_resend`] says it changed, each as
+/// a plan sample with the next id. Every planner loop (the processes and the lockstep walks)
+/// sends through one.
+#[derive(Debug, Clone, Default)]
+pub struct PlanOutbox {
+    sent: Vec<StreamStep>,
+    plan_id: u64,
+}
+
+impl PlanOutbox {
+    /// The plan sample to send for `window` at `now_s` (times from `start_ns`), or `None` when
+    /// the controller already has it; `preview_steps` is the window's length when full.
+    pub fn due(&mut self, window: &[StreamStep], now_s: f64, preview_steps: usize, start_ns: u64, gait: u8, step_adjustment: bool) -> Option<FootstepPlan> {
+        if window.is_empty() || !needs_resend(&self.sent, window, now_s, preview_steps) {
+            return None;
+        }
+        self.sent.clear();
+        self.sent.extend_from_slice(window);
+        self.plan_id += 1;
+        Some(plan_sample(window, self.plan_id, start_ns, gait, step_adjustment))
+    }
+
+    /// The plan [`Self::due`] last returned did not reach the controller: the next window is
+    /// sent whatever it holds.
+    pub fn undelivered(&mut self) {
+        self.sent.clear();
+    }
+}
+
 /// Whether a new window must be sent to the controller, given the window it was last sent:
 /// when a step not yet started differs from the sent one (a new command, a new map) or the sent
 /// window has fewer than half of `preview_steps` steps left to start. Sending only changes
 /// keeps the plan channel (and its recording) to a few samples a second.
-pub fn needs_resend(sent: &[StreamStep], window: &[StreamStep], now_s: f64, preview_steps: usize) -> bool {
+fn needs_resend(sent: &[StreamStep], window: &[StreamStep], now_s: f64, preview_steps: usize) -> bool {
     let ahead = |w: &[StreamStep]| w.iter().filter(|s| s.lift_off_s >= now_s).count();
     if ahead(sent) * 2 < preview_steps.min(ahead(window)) {
         return true;

@@ -195,6 +195,14 @@ impl XGaitRectangle {
         Self { length_m: config.stance_length_m.unwrap_or(length), width_m: config.stance_width_m.unwrap_or(width) }
     }
 
+    /// The rectangle of `config` for `robot`: its absent sides from the robot's nominal stance
+    /// (`cairn_robots::nominal`; a robot without four feet leaves them zero).
+    pub fn for_robot(config: &XGaitConfig, robot: &cairn_robots::config::Robot) -> Self {
+        let feet = cairn_robots::nominal::nominal_feet_base_m(robot);
+        let nominal: [Vector2<f64>; LEGS] = std::array::from_fn(|q| feet.get(q).map_or(Vector2::zeros(), |f| f.xy()));
+        Self::of(config, &nominal)
+    }
+
     /// Quadrant `q`'s vertex, body frame, relative to the rectangle's centre.
     pub fn vertex_body(&self, q: usize) -> Vector2<f64> {
         let x = if is_front(q) { 0.5 } else { -0.5 } * self.length_m;

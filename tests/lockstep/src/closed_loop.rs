@@ -20,6 +20,7 @@ use cairn_motor_driver::config::DriverSetup;
 use cairn_motor_driver::core::{Driver, DriverInput, DriverOutput};
 use cairn_motor_driver::bus::Frames;
 use cairn_robots::config::{load_robot, Robot};
+use cairn_robots::model::quaternion_xyzw;
 use cairn_sim::config::SimConfig;
 use cairn_sim::course::Course;
 use cairn_sim::sim::{Sim, SimOutput};
@@ -190,17 +191,14 @@ impl ClosedLoop {
         use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
         let est = self.controller.estimate()?;
         let t = self.truth().world_pose_base;
-        let yaw_of = |q: &UnitQuaternion<f64>| q.euler_angles().2;
-        let [x, y, z, w] = t.orientation_xyzw;
-        let true_yaw = yaw_of(&UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)));
-        let est_yaw = yaw_of(&est.base_orientation_world);
+        let true_yaw = quaternion_xyzw(t.orientation_xyzw).euler_angles().2;
+        let est_yaw = est.base_orientation_world.euler_angles().2;
         let planar = |p: Vector3<f64>, yaw: f64| Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
         let est_from_true = planar(est.base_position_world_m, est_yaw) * planar(Vector3::from(t.position_m), true_yaw).inverse();
         let mut out = boxed_regions(truth);
         let n = (out.len as usize).min(out.regions.len());
         for r in &mut out.regions[..n] {
-            let [qx, qy, qz, qw] = r.world_pose_region.orientation_xyzw;
-            let pose = Isometry3::from_parts(Translation3::from(Vector3::from(r.world_pose_region.position_m)), UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz)));
+            let pose = Isometry3::from_parts(Translation3::from(Vector3::from(r.world_pose_region.position_m)), quaternion_xyzw(r.world_pose_region.orientation_xyzw));
             let moved = est_from_true * pose;
             let q = moved.rotation.quaternion().coords;
             r.world_pose_region = shared_types::Pose { position_m: moved.translation.vector.into(), orientation_xyzw: [q.x, q.y, q.z, q.w] };

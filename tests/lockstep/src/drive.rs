@@ -5,11 +5,11 @@
 //! with the velocity channel. No gait is written here: the steps are the planner's.
 
 use cairn_planner::regions::RegionMap;
-use cairn_planner::stream::{needs_resend, stance_yaw_rad, OnRegions, Stance, StepSurface, StreamCommand, StreamConfig, StreamPlanner, StreamStep, SurfacePoint};
+use cairn_planner::stream::{stance_yaw_rad, OnRegions, PlanOutbox, Stance, StreamCommand, StreamConfig, StreamPlanner, StreamStep};
 use cairn_planner::trot_timing::TrotTimingConfig;
 use cairn_planner::xgait::{preset_phase_rad, XGaitConfig, XGaitRectangle, XGaitTiming, LEGS};
-use nalgebra::{Vector2, Vector3};
-use shared_types::{Gait, NO_REGION};
+use nalgebra::Vector2;
+use shared_types::Gait;
 
 use crate::closed_loop::ClosedLoop;
 use crate::source::StepSource;
@@ -23,8 +23,6 @@ pub const UPDATE_PERIOD_S: f64 = 0.1;
 pub enum Footholds {
     /// On the plane through the latest footholds (blind walking).
     Blind,
-    /// On the simulator's true terrain under each step (a perfect height map; no regions).
-    TrueTerrain,
     /// On the loop's planar regions ([`ClosedLoop::regions`]), the ground plane where they
     /// have none.
     Regions,
@@ -92,27 +90,15 @@ impl Drive {
     }
 }
 
-/// The simulator's terrain as a step surface (for [`Footholds::TrueTerrain`]).
-struct TrueTerrain<'a>(&'a ClosedLoop);
-
-impl StepSurface for TrueTerrain<'_> {
-    fn project(&self, xy: Vector2<f64>) -> Option<SurfacePoint> {
-        self.0.sim.terrain_at(xy.x, xy.y).map(|(z, n)| SurfacePoint { point_world_m: Vector3::new(xy.x, xy.y, z), normal_world: Vector3::from(n), region_id: NO_REGION })
-    }
-}
-
 /// The robot's X-Gait rectangle: its nominal stance.
 pub fn rectangle(l: &ClosedLoop) -> XGaitRectangle {
-    let feet = cairn_robots::nominal::nominal_feet_base_m(&l.robot);
-    let nominal: [Vector2<f64>; LEGS] = std::array::from_fn(|q| feet.get(q).map_or(Vector2::zeros(), |f| f.xy()));
-    XGaitRectangle::of(&XGaitConfig::default(), &nominal)
+    XGaitRectangle::for_robot(&XGaitConfig::default(), &l.robot)
 }
 
 /// A [`Drive`] streamed through the planner.
 pub struct Streamer {
     planner: StreamPlanner,
     drive: Drive,
-    plan_id: u64,
     start_s: f64,
     next_update_s: f64,
     travelled_m: f64,
@@ -123,8 +109,7 @@ pub struct Streamer {
     /// Every step that has started, in lift-off order.
     pub started: Vec<StreamStep>,
     window: Vec<StreamStep>,
-    /// The window last sent to the controller.
-    sent: Vec<StreamStep>,
+    outbox: PlanOutbox,
 }
 
 impl Streamer {
@@ -134,7 +119,7 @@ impl Streamer {
         let config = StreamConfig { max_linear_acceleration_m_s2: drive.acceleration_m_s2, max_yaw_acceleration_rad_s2: drive.yaw_acceleration_rad_s2, step_in_place: drive.step_in_place, ..StreamConfig::default() };
         let trot = drive.trot_timing.then(TrotTimingConfig::default);
         let planner = StreamPlanner::new(config, xgait, trot, rectangle(l));
-        Self { planner, drive, plan_id: 0, start_s: f64::NAN, next_update_s: l.now_s(), travelled_m: 0.0, turned_rad: 0.0, last_body: None, first_body: None, stopping: false, started: Vec::new(), window: Vec::new(), sent: Vec::new() }
+        Self { planner, drive, start_s: f64::NAN, next_update_s: l.now_s(), travelled_m: 0.0, turned_rad: 0.0, last_body: None, first_body: None, stopping: false, started: Vec::new(), window: Vec::new(), outbox: PlanOutbox::default() }
     }
 
 
@@ -209,7 +194,6 @@ impl StepSource for Streamer {
         self.started.extend(self.window.iter().filter(|s| s.lift_off_s < now_s && s.lift_off_s > sent_before));
         self.window = match self.drive.footholds {
             Footholds::Blind => self.planner.update(now_s, command, &stance, &cairn_planner::stream::Blind),
-            Footholds::TrueTerrain => self.planner.update(now_s, command, &stance, &TrueTerrain(l)),
             Footholds::Regions => {
                 let map = l.regions.as_deref().map(RegionMap::new).unwrap_or_else(RegionMap::empty);
                 let surface = OnRegions::new(&map, self.planner.config());
@@ -224,10 +208,7 @@ impl StepSource for Streamer {
             self.last_body = Some((b.xy_world_m, b.yaw_rad));
             self.first_body.get_or_insert((b.xy_world_m, b.yaw_rad));
         }
-        if !self.window.is_empty() && needs_resend(&self.sent, &self.window, now_s, self.planner.config().preview_steps) {
-            self.sent.clone_from(&self.window);
-            self.plan_id += 1;
-            let plan = cairn_planner::stream::plan_sample(&self.window, self.plan_id, 0, self.drive.gait as u8, self.drive.step_adjustment);
+        if let Some(plan) = self.outbox.due(&self.window, now_s, self.planner.config().preview_steps, 0, self.drive.gait as u8, self.drive.step_adjustment) {
             l.send_plan(&plan);
         }
     }

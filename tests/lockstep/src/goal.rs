@@ -7,7 +7,7 @@
 use cairn_planner::astar::{AstarConfig, AstarPlanError, AstarPlanner, AstarPlannerBuildError, StepModel, StepModelBuildError};
 use cairn_planner::follow::{AstarFollower, FollowConfig, Goal};
 use cairn_planner::regions::RegionMap;
-use cairn_planner::stream::{needs_resend, plan_sample, StreamStep};
+use cairn_planner::stream::{PlanOutbox, StreamStep};
 use cairn_planner::xgait::{preset_phase_rad, XGaitConfig};
 use nalgebra::Vector2;
 use shared_types::Gait;
@@ -45,8 +45,7 @@ pub struct GoalWalker {
     follower: AstarFollower,
     gait: GoalGait,
     goal: Goal,
-    plan_id: u64,
-    sent: Vec<StreamStep>,
+    outbox: PlanOutbox,
     next_update_s: f64,
     start_s: f64,
     start_body: Option<(Vector2<f64>, f64)>,
@@ -86,7 +85,7 @@ impl GoalWalker {
         let model = StepModel::of(&l.robot, &xgait)?;
         let planner = AstarPlanner::new(astar, &xgait, model)?;
         let follower = AstarFollower::new(FollowConfig::default(), planner);
-        Ok(Self { follower, gait, goal, plan_id: 0, sent: Vec::new(), next_update_s: l.now_s(), start_s: f64::NAN, start_body: None, regions_fingerprint: 0, plans: 0, last_expanded: 0, partial: false, error: None, perceive: None, next_perception_s: l.now_s(), reveal: None })
+        Ok(Self { follower, gait, goal, outbox: PlanOutbox::default(), next_update_s: l.now_s(), start_s: f64::NAN, start_body: None, regions_fingerprint: 0, plans: 0, last_expanded: 0, partial: false, error: None, perceive: None, next_perception_s: l.now_s(), reveal: None })
     }
 
     /// The timed steps planned so far.
@@ -138,7 +137,7 @@ impl StepSource for GoalWalker {
             let Some(est) = l.controller.estimate() else { return };
             let centre = est.foot_position_world_m.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / 4.0;
             self.start_body = Some((centre, est.base_orientation_world.euler_angles().2));
-            self.start_s = now_s + FollowConfig::default().start_delay_s;
+            self.start_s = now_s + self.follower.config().start_delay_s;
             self.regions_fingerprint = fp;
             self.plan(l, now_s, true);
         } else if !self.follower.finished(now_s) {
@@ -149,10 +148,8 @@ impl StepSource for GoalWalker {
             }
         }
         let window = self.follower.window(now_s);
-        if !window.is_empty() && needs_resend(&self.sent, &window, now_s, FollowConfig::default().window_steps) {
-            self.plan_id += 1;
-            l.send_plan(&plan_sample(&window, self.plan_id, 0, self.gait.gait as u8, self.gait.step_adjustment));
-            self.sent = window;
+        if let Some(plan) = self.outbox.due(&window, now_s, self.follower.config().window_steps, 0, self.gait.gait as u8, self.gait.step_adjustment) {
+            l.send_plan(&plan);
         }
     }
 

@@ -237,7 +237,6 @@ fn with_distance(mut p: Drive, distance_m: f64) -> Drive {
 fn fast_trot(speed_m_s: f64, distance_m: f64) -> Drive {
     let mut p = with_distance(straight(Gait::Trot, 0.8, 0.35, speed_m_s), distance_m);
     p.trot_timing = true;
-    if std::env::var_os("CAIRN_TMP_TRUE").is_some() { p.footholds = Footholds::TrueTerrain; }
     p.acceleration_m_s2 = FAST_TROT_ACCELERATION_M_S2.min(speed_m_s / 2.0);
     p
 }

@@ -6,7 +6,7 @@
 //! the parts other than feet touching the terrain every 0.1 s of a walk
 //! and whenever those parts change (for finding out why one fails).
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use shared_types::OperatorModeKind;
 
 use crate::closed_loop::ClosedLoop;
@@ -95,8 +95,7 @@ impl std::fmt::Display for WalkReport {
 }
 
 fn yaw_of(orientation_xyzw: [f64; 4]) -> f64 {
-    let [x, y, z, w] = orientation_xyzw;
-    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)).euler_angles().2
+    cairn_robots::model::quaternion_xyzw(orientation_xyzw).euler_angles().2
 }
 
 /// Wrapped to (-pi, pi].

@@ -21,9 +21,17 @@ fn standing() -> EstimatorState {
     e
 }
 
-fn planner_config(scope: &Scope) -> std::path::PathBuf {
+/// A `cairn-planner --planner kind` on LLAMA with the default settings in a fresh deployment,
+/// a runtime of the test's in it, and the planner's pid.
+fn start_planner(tag: &str, kind: &str) -> (Scope, Runtime, u32) {
+    let mut scope = Scope::new(tag);
     let robot = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/llama/llama.toml");
-    scope.write("planner.toml", &format!("robot_config = {:?}\n", robot.display().to_string()))
+    let config = scope.write("planner.toml", &format!("robot_config = {:?}\n", robot.display().to_string()));
+    let mut cmd = scope.command("cairn-planner");
+    cmd.args(["--planner", kind, "--config"]).arg(&config);
+    let pid = scope.spawn(cmd);
+    let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+    (scope, rt, pid)
 }
 
 /// Publishes the stance (and `each` once per round) every 20 ms until a plan arrives, at most
@@ -42,12 +50,7 @@ fn first_plan(rt: &Runtime, mut each: impl FnMut()) -> Option<FootstepPlan> {
 #[test]
 fn the_xgait_process_streams_a_window_for_a_velocity_command() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut scope = Scope::new("planner-xgait");
-    let config = planner_config(&scope);
-    let mut cmd = scope.command("cairn-planner");
-    cmd.args(["--planner", "xgait", "--config"]).arg(&config);
-    let pid = scope.spawn(cmd);
-    let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+    let (_scope, rt, pid) = start_planner("planner-xgait", "xgait");
     let mut commands = rt.publisher(&VELOCITY_COMMAND).unwrap();
     let plan = first_plan(&rt, || {
         commands
@@ -71,12 +74,7 @@ fn the_xgait_process_streams_a_window_for_a_velocity_command() {
 #[test]
 fn the_astar_process_plans_to_a_goal_over_the_regions_it_reads() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut scope = Scope::new("planner-astar");
-    let config = planner_config(&scope);
-    let mut cmd = scope.command("cairn-planner");
-    cmd.args(["--planner", "astar", "--config"]).arg(&config);
-    let pid = scope.spawn(cmd);
-    let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+    let (_scope, rt, pid) = start_planner("planner-astar", "astar");
     let mut regions = rt.publisher(&PLANAR_REGIONS).unwrap();
     let mut goals = rt.publisher(&GOAL_POSE).unwrap();
     let mut sent_goal = false;
