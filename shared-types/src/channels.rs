@@ -81,6 +81,8 @@ pub const POINT_CLOUD: Channel<PointCloud> = Channel::new("sensors/point_cloud",
 pub const PLANAR_REGIONS: Channel<PlanarRegions> = Channel::new("perception/planar_regions", 1.0, 0, 1, 4, "perception: planes, concave hulls, convex polygons");
 /// Height map.
 pub const HEIGHT_MAP: Channel<HeightMap> = Channel::new("perception/height_map", 2.0, 0, 1, 4, "perception: height grid with foothold scores");
+/// Perception status.
+pub const PERCEPTION_STATUS: Channel<PerceptionStatus> = Channel::new("perception/status", 1.0, 0, 1, 16, "perception: sweeps integrated and rejected, rate, per-stage latency, why a sweep was rejected");
 /// Footstep plans.
 pub const FOOTSTEP_PLAN: Channel<FootstepPlan> = Channel::new("planner/footstep_plan", 0.0, 0, 1, 16, "planner (xgait or astar): timed footsteps");
 /// Velocity commands.
@@ -114,7 +116,8 @@ pub const BENCH_PONG: Channel<JointState> = Channel::new("bench/pong", 0.0, 0, 0
 pub static ALL: &[&ChannelSpec] = &[
     &JOINT_STATE.spec, &IMU.spec, &JOINT_COMMAND.spec, &CONTROLLER_STATUS.spec, &ESTIMATOR_STATE.spec,
     &CAN_TX.spec, &CAN_RX.spec, &ETHERCAT_TX.spec, &ETHERCAT_RX.spec, &SIM_IMU.spec, &GROUND_TRUTH.spec,
-    &POINT_CLOUD.spec, &PLANAR_REGIONS.spec, &HEIGHT_MAP.spec, &FOOTSTEP_PLAN.spec, &VELOCITY_COMMAND.spec,
+    &POINT_CLOUD.spec, &PLANAR_REGIONS.spec, &HEIGHT_MAP.spec, &PERCEPTION_STATUS.spec,
+    &FOOTSTEP_PLAN.spec, &VELOCITY_COMMAND.spec,
     &GOAL_POSE.spec, &OPERATOR_MODE.spec, &SUPERVISOR_HEALTH.spec, &ESTOP.spec, &SUPERVISOR_REQUEST.spec,
     &SUPERVISOR_REPLY.spec, &RECORDER_STATS.spec, &PULSE_FAST.spec, &PULSE_MEDIUM.spec, &PULSE_SLOW.spec,
     &BENCH_PING.spec, &BENCH_PONG.spec,

@@ -37,6 +37,7 @@ pub trait SampleVisitor {
 macro_rules! all_sample_types {
     ($m:ident) => {
         $m!(JointState, JointCommand, Imu, CanFrameBatch, EthercatPdoBatch, PointCloud, PlanarRegions, HeightMap,
+            PerceptionStatus,
             FootstepPlan, VelocityCommand, GoalPose, OperatorMode, EstimatorState, ControllerStatus, GroundTruth,
             SupervisorHealth, EStop, SupervisorRequest, SupervisorReply, RecorderStats, Pulse)
     };

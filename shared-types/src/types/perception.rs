@@ -179,3 +179,55 @@ impl Validate for HeightMap {
         Ok(())
     }
 }
+
+/// Stages of the perception pipeline, in the order they run; indexes
+/// [`PerceptionStatus::stage_latency_us`].
+pub const PERCEPTION_STAGES: [&str; 7] = ["filter", "integrate", "normals", "segment", "polygons", "height_map", "total"];
+
+/// Perception's health and timing, one sample per processed sweep (and per rejected one).
+#[derive(Debug, Clone, Copy, Pod, Zeroable, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cairn/PerceptionStatus/v1")]
+pub struct PerceptionStatus {
+    /// Sample header.
+    pub header: Header,
+    /// Stamp of the sweep this status is about, ns.
+    pub cloud_stamp_ns: u64,
+    /// Sweeps integrated since start.
+    pub sweeps_integrated: u64,
+    /// Sweeps rejected since start (invalid sample, no pose for the stamp).
+    pub sweeps_rejected: u64,
+    /// Sweeps integrated per second over the last few, Hz.
+    pub rate_hz: f64,
+    /// Wall time of each stage for this sweep, us, in the order of [`PERCEPTION_STAGES`].
+    pub stage_latency_us: [f64; 7],
+    /// Points in the sweep.
+    pub points_in: u32,
+    /// Points kept by the filters.
+    pub points_kept: u32,
+    /// Occupied map cells after integration.
+    pub map_cells: u32,
+    /// Cells whose normal was recomputed this sweep.
+    pub cells_updated: u32,
+    /// Cells evicted to keep the map within capacity, this sweep.
+    pub cells_evicted: u32,
+    /// Planar regions published.
+    pub regions: u32,
+    /// Regions re-polygonised this sweep (the others were unchanged).
+    pub regions_updated: u32,
+    /// 1 when this sweep was rejected; `error` says why.
+    pub rejected: u32,
+    /// Why the last sweep was rejected, empty when it was not.
+    pub error: [u8; 96],
+}
+crate::describe_struct!(PerceptionStatus { header, cloud_stamp_ns, sweeps_integrated, sweeps_rejected, rate_hz, stage_latency_us, points_in, points_kept, map_cells, cells_updated, cells_evicted, regions, regions_updated, rejected, error (text) });
+crate::impl_sample!(PerceptionStatus, "cairn/PerceptionStatus/v1");
+
+impl Validate for PerceptionStatus {
+    fn validate(&self) -> Result<(), SampleValidateError> {
+        let c = Check::new("PerceptionStatus");
+        c.all_finite("stage_latency_us", &self.stage_latency_us)?;
+        c.all_finite("rate_hz", &[self.rate_hz])?;
+        c.text("error", &self.error)
+    }
+}

@@ -1,0 +1,5 @@
+//! # cairn-perception: the environment model of the paper's section 3
+//!
+//! LIDAR sweeps become planar regions (the REA pipeline of Figures 4-5: filter, integrate,
+//! normals, segmentation, polygonisation) and a foothold height map.
+#![warn(missing_docs)]
