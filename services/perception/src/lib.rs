@@ -1,5 +1,19 @@
 //! # cairn-perception: the environment model of the paper's section 3
 //!
-//! LIDAR sweeps become planar regions (the REA pipeline of Figures 4-5: filter, integrate,
-//! normals, segmentation, polygonisation) and a foothold height map.
+//! LIDAR sweeps become planar regions (the REA pipeline of Figures 4-5) and a foothold height
+//! map. Pure library code, stage by stage:
+//! - [`filter`]: range, mixed-point ("flying") and self filtering of a sweep;
+//! - [`cell_map`]: the 2 cm cell map sweeps are integrated into, bounded in size;
+//! - [`normals`]: a consensus normal per cell;
+//! - [`segment`]: region growing into planar regions, incremental;
+//! - [`height_map`]: the height grid with a foothold score per cell;
+//!
+//! [`config`] reads the TOML.
 #![warn(missing_docs)]
+
+pub mod cell_map;
+pub mod config;
+pub mod filter;
+pub mod height_map;
+pub mod normals;
+pub mod segment;

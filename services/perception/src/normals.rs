@@ -1,0 +1,247 @@
+//! The second stage: a normal per occupied cell, from the cells around it (IHMC REA: search
+//! radius 0.08 m, least squares with consensus, 0.02 m from the plane).
+//!
+//! A plane is fitted by least squares (the covariance's smallest eigenvector) to the
+//! neighbours within a third of the radius, then refitted three times to the neighbours within the radius
+//! that lie within `max_distance_m` of the last plane: near an edge the first fit is the
+//! cell's own face, and the consensus keeps the other face out. A cell's normal is usable when
+//! enough neighbours agree and the cell itself lies on the plane; isolated returns (flying
+//! points, dust) have too few neighbours and never get one. Only cells whose neighbourhood
+//! changed are refitted. A last fit within three times the inliers' median distance keeps out
+//! the strip of a perpendicular face that the consensus band still admits.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use serde::Deserialize;
+
+use crate::cell_map::CellMap;
+use crate::config::{check_range, PerceptionConfigError};
+
+/// The normal stage's settings (`[normals]`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NormalConfig {
+    /// Neighbours within this of a cell fit its plane, m. Default 0.08 (IHMC REA).
+    pub radius_m: f64,
+    /// Neighbours within this of the plane agree with it, m. Default 0.02 (IHMC REA).
+    pub max_distance_m: f64,
+    /// Fewest agreeing neighbours (the cell included) for a usable normal. Default 8: a
+    /// fifth of the about 50 cells of a full 8 cm disc of 2 cm cells.
+    pub min_neighbours: usize,
+    /// Smallest share of the neighbours that must agree. Default 0.5: a cell on an edge
+    /// has its own face on one side only.
+    pub min_inlier_fraction: f64,
+}
+
+impl Default for NormalConfig {
+    fn default() -> Self {
+        Self { radius_m: 0.08, max_distance_m: 0.02, min_neighbours: 8, min_inlier_fraction: 0.5 }
+    }
+}
+
+impl NormalConfig {
+    /// Checks every key.
+    pub fn validate(&self) -> Result<(), PerceptionConfigError> {
+        check_range("normals.radius_m", self.radius_m, 0.01, 1.0)?;
+        check_range("normals.max_distance_m", self.max_distance_m, 0.001, 0.5)?;
+        check_range("normals.min_neighbours", self.min_neighbours as f64, 3.0, 10_000.0)?;
+        check_range("normals.min_inlier_fraction", self.min_inlier_fraction, 0.0, 1.0)
+    }
+}
+
+/// A plane through `centroid` with unit `normal`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    /// A point of the plane, m.
+    pub centroid: Vector3<f64>,
+    /// Unit normal (sign arbitrary).
+    pub normal: Vector3<f64>,
+}
+
+impl Plane {
+    /// Signed distance of `p` from the plane, m.
+    pub fn distance(&self, p: &Vector3<f64>) -> f64 {
+        (p - self.centroid).dot(&self.normal)
+    }
+}
+
+/// Least-squares plane of `points`; `None` for fewer than 3 or a degenerate set.
+pub fn fit_plane(points: impl Iterator<Item = Vector3<f64>> + Clone) -> Option<Plane> {
+    let (mut n, mut sum) = (0usize, Vector3::zeros());
+    for p in points.clone() {
+        n += 1;
+        sum += p;
+    }
+    if n < 3 {
+        return None;
+    }
+    let centroid = sum / n as f64;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = p - centroid;
+        cov += d * d.transpose();
+    }
+    let eig = SymmetricEigen::new(cov);
+    let k = eig.eigenvalues.imin();
+    let normal = eig.eigenvectors.column(k).into_owned();
+    let spread = eig.eigenvalues.iter().filter(|&&v| v > 1e-12).count();
+    (normal.norm() > 0.5 && spread >= 2).then(|| Plane { centroid, normal: normal.normalize() })
+}
+
+/// Counts of one normal update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NormalCounts {
+    /// Cells refitted.
+    pub fitted: usize,
+    /// Of those, with a usable normal.
+    pub usable: usize,
+}
+
+/// Refits the cells in `changed` and those within the radius of them, orienting normals to
+/// face `sensor_world_m`. Returns the refitted cells (sorted) in `refitted`.
+pub fn update_normals(map: &mut CellMap, changed: &[u32], sensor_world_m: &Vector3<f64>, config: &NormalConfig, refitted: &mut Vec<u32>) -> NormalCounts {
+    let r = config.radius_m as f32;
+    let mut around = Vec::new();
+    refitted.clear();
+    for &i in changed {
+        let p = map.cell(i).mean_world_m;
+        map.neighbours(&p, r, &mut around);
+        refitted.extend_from_slice(&around);
+    }
+    refitted.sort_unstable();
+    refitted.dedup();
+    let mut counts = NormalCounts { fitted: refitted.len(), usable: 0 };
+    for &i in refitted.iter() {
+        let p = map.cell(i).mean_world_m;
+        map.neighbours(&p, r, &mut around);
+        let fit = fit_cell(map, &p.cast(), &around, config);
+        let c = map.cell_mut(i);
+        c.fitted_at_m = c.mean_world_m;
+        c.normal_ok = false;
+        if let Some(mut n) = fit {
+            if n.dot(&(sensor_world_m - p.cast::<f64>())) < 0.0 {
+                n = -n;
+            }
+            c.normal_world = n.cast();
+            c.normal_ok = true;
+            counts.usable += 1;
+        }
+    }
+    counts
+}
+
+/// The first plane is fitted within this fraction of the radius: near enough that a cell 3 cm
+/// from an edge sees none of the other face, far enough for a dozen 2 cm cells.
+const INITIAL_FRACTION: f64 = 0.35;
+/// The narrowest band of the last fit, m: a few millimetres of averaged range noise.
+const MIN_TIGHT_BAND_M: f64 = 0.004;
+/// The last fit's band in medians of the inliers' distances (about two standard deviations
+/// of Gaussian noise).
+const TIGHT_BAND_MEDIANS: f64 = 3.0;
+
+/// The consensus normal of the cell at `p` among `around` (its neighbours within the radius).
+fn fit_cell(map: &CellMap, p: &Vector3<f64>, around: &[u32], config: &NormalConfig) -> Option<Vector3<f64>> {
+    if around.len() < config.min_neighbours {
+        return None;
+    }
+    let pts = || around.iter().map(|&j| map.cell(j).mean_world_m.cast::<f64>());
+    let near2 = (config.radius_m * INITIAL_FRACTION).powi(2);
+    let mut plane = fit_plane(pts().filter(|q| (q - p).norm_squared() <= near2)).or_else(|| fit_plane(pts()))?;
+    let band = config.max_distance_m;
+    for _ in 0..3 {
+        plane = fit_plane(pts().filter(|q| plane.distance(q).abs() <= band))?;
+    }
+    // A last fit within a band of the inliers' own spread: the strip of a perpendicular face
+    // that lies within the consensus band of the plane would tilt it by a few degrees.
+    // The median, not the rms: the strip's own distances would widen an rms band to admit it.
+    let mut dist: Vec<f64> = pts().map(|q| plane.distance(&q).abs()).filter(|d| *d <= band).collect();
+    let mid = dist.len() / 2;
+    let median = if dist.is_empty() { band } else { *dist.select_nth_unstable_by(mid, f64::total_cmp).1 };
+    let tight = (TIGHT_BAND_MEDIANS * median).clamp(MIN_TIGHT_BAND_M, band);
+    plane = fit_plane(pts().filter(|q| plane.distance(q).abs() <= tight)).unwrap_or(plane);
+    let inliers = pts().filter(|q| plane.distance(q).abs() <= band).count();
+    let agree = inliers >= config.min_neighbours && inliers as f64 >= config.min_inlier_fraction * around.len() as f64;
+    (agree && plane.distance(p).abs() <= band).then_some(plane.normal)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cell_map::MapConfig;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A 0.6 m box top at z 0.3 over a floor, 1 cm sampling with 3 mm noise.
+    fn box_on_floor(rng: &mut ChaCha8Rng) -> Vec<Vector3<f32>> {
+        let mut pts = Vec::new();
+        for i in 0..200 {
+            for j in 0..200 {
+                let (x, y) = (i as f32 * 0.01 - 1.0, j as f32 * 0.01 - 1.0);
+                let on_box = x.abs() < 0.3 && y.abs() < 0.3;
+                let z = if on_box { 0.3 } else { 0.0 };
+                pts.push(Vector3::new(x, y, z + rng.random_range(-0.003..0.003)));
+            }
+        }
+        for k in 0..60 {
+            for h in 0..30 {
+                // The box's -x side face.
+                pts.push(Vector3::new(-0.3, k as f32 * 0.01 - 0.3, h as f32 * 0.01));
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn normals_are_found_on_faces_and_kept_out_of_edges() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut map = CellMap::new(&MapConfig::default());
+        let sensor = Vector3::new(-2.0, 0.0, 1.0);
+        map.integrate(&box_on_floor(&mut rng), &sensor);
+        let changed = map.take_changed();
+        let mut refitted = Vec::new();
+        let c = update_normals(&mut map, &changed, &sensor, &NormalConfig::default(), &mut refitted);
+        assert_eq!(c.fitted, map.len());
+        let mut worst_top = 0.0f64;
+        for i in map.live_cells() {
+            let cell = map.cell(i);
+            let m = cell.mean_world_m;
+            let inner_top = m.x.abs() < 0.27 && m.y.abs() < 0.27 && m.z > 0.2;
+            if inner_top {
+                assert!(cell.normal_ok, "top cell at {m:?}");
+                let a = cell.normal_world.cast::<f64>().angle(&Vector3::z()).to_degrees();
+                worst_top = worst_top.max(a);
+            }
+            if cell.normal_ok && (m.x + 0.3).abs() < 0.005 && m.z > 0.05 && m.z < 0.25 && m.y.abs() < 0.25 {
+                assert!(cell.normal_world.x < -0.95, "the side face's normal points to the sensor: {:?}", cell.normal_world);
+            }
+        }
+        assert!(worst_top < 2.0, "top normals within {worst_top} deg");
+    }
+
+    #[test]
+    fn isolated_points_get_no_normal_and_refits_stay_local() {
+        let mut map = CellMap::new(&MapConfig::default());
+        let mut pts: Vec<Vector3<f32>> = (0..20).map(|k| Vector3::new(k as f32 * 0.1, 0.0, k as f32 * 0.05)).collect();
+        pts.extend((0..50 * 50).map(|k| Vector3::new(5.0 + (k % 50) as f32 * 0.01, (k / 50) as f32 * 0.01, 0.0)));
+        let s = Vector3::new(0.0, 0.0, 2.0);
+        map.integrate(&pts, &s);
+        let changed = map.take_changed();
+        let mut refitted = Vec::new();
+        update_normals(&mut map, &changed, &s, &NormalConfig::default(), &mut refitted);
+        for i in map.live_cells() {
+            let c = map.cell(i);
+            assert_eq!(c.normal_ok, c.mean_world_m.x >= 4.99, "at {:?}", c.mean_world_m);
+        }
+        // One new point on the patch refits only the cells around it.
+        map.integrate(&[Vector3::new(5.505, 0.255, 0.001)], &s);
+        let changed = map.take_changed();
+        let c = update_normals(&mut map, &changed, &s, &NormalConfig::default(), &mut refitted);
+        assert!(c.fitted > 0 && c.fitted < 60, "{} refitted", c.fitted);
+    }
+
+    #[test]
+    fn degenerate_sets_fit_no_plane() {
+        assert!(fit_plane([Vector3::zeros(); 5].into_iter()).is_none());
+        assert!(fit_plane((0..5).map(|k| Vector3::new(k as f64, 0.0, 0.0))).is_none());
+        assert!(fit_plane([Vector3::zeros(), Vector3::x()].into_iter()).is_none());
+    }
+}
