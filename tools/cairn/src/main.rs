@@ -117,7 +117,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<PublishError>()
         || cause.is::<cmd::SupervisorSilentError>()
         || cause.is::<cmd::trial::TrialsFailedError>()
-        || cause.is::<cmd::echo::NoRegionsSampleError>()
+        || cause.is::<cmd::echo::NoSampleError>()
         || cause.is::<cmd::plan::NoPlanError>()
     {
         Some(ExitClass::Runtime)

@@ -170,6 +170,55 @@ fn echo_saves_one_planar_regions_sample_in_the_planners_json_format() {
 }
 
 #[test]
+fn echo_saves_one_point_cloud_sample_as_pcd() {
+    let scope = Scope::new("cli-save-cloud");
+    let rt = cairn_runtime::Runtime::new(scope.deployment.clone(), "test-cloud").unwrap();
+    let mut publisher = rt.publisher(&shared_types::channels::POINT_CLOUD).unwrap();
+    // A sweep that does not fill the sample: only its `len` points are saved.
+    let points: Vec<[f32; 4]> = (0..1500).map(|i| {
+        let a = i as f32 * 0.01;
+        [3.0 * a.cos(), 3.0 * a.sin(), -0.4 + 1e-4 * i as f32, 0.5]
+    }).collect();
+    let pose = shared_types::Pose { position_m: [1.5, -0.25, 0.62], orientation_xyzw: [0.0, 0.0, 0.38268343236508984, 0.9238795325112867] };
+    let out = scope.dir.join("sweep.pcd");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cairn"))
+        .args(["--deployment", scope.deployment.name(), "echo", "sensors/point_cloud", "--save"])
+        .arg(&out)
+        .args(["--timeout-s", "20"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = loop {
+        publisher
+            .publish(|s| {
+                s.len = points.len() as u32;
+                s.world_pose_sensor = pose;
+                s.points_sensor[..points.len()].copy_from_slice(&points);
+                // Beyond `len`: not part of the sweep.
+                s.points_sensor[points.len()] = [9.0, 9.0, 9.0, 0.0];
+            })
+            .unwrap();
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "{status:?}");
+    let cloud = cairn_perception::io::read_cloud(&out).unwrap();
+    let want: Vec<[f32; 3]> = points.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    assert_eq!(cloud.points, want);
+    assert_eq!((cloud.non_finite, cloud.viewpoint), (0, Some(pose)));
+    // A point cloud is saved as PCD only; a name that says otherwise is a bad argument.
+    let o = cairn(&scope, &["echo", "sensors/point_cloud", "--save", "sweep.json", "--timeout-s", "0.1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("name the file FILE.pcd"), "{}", String::from_utf8_lossy(&o.stderr));
+    let empty = Scope::new("cli-save-cloud-none");
+    let o = cairn(&empty, &["echo", "sensors/point_cloud", "--save", "none.pcd", "--timeout-s", "0.3"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no sample on sensors/point_cloud within 0.3 s (is the simulator or a LIDAR driver running?)"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
 fn plan_refuses_bad_input_with_exit_2_naming_it() {
     let scope = Scope::new("cli-plan-bad");
     let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_cairn")).arg("plan").args(args).output().unwrap();
