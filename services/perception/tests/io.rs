@@ -3,7 +3,7 @@
 //!
 //! Reference figures (first and last finite point, coordinate sums) come from an independent
 //! decode of the same files: a plain Python LZF decoder and `struct`/`array` reads of the
-//! field blocks, written for this check and not sharing code with the crate.
+//! field blocks (`tests/data/clouds/reference_decode.py`), sharing no code with the crate.
 
 use std::path::{Path, PathBuf};
 

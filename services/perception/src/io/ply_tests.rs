@@ -1,5 +1,7 @@
 //! Tests of the PLY reader on files written here in the three encodings.
 
+use proptest::prelude::*;
+
 use super::*;
 
 /// The vertex's x, y, z and a few points; z has one NaN.
@@ -156,4 +158,28 @@ fn cutting_a_binary_file_anywhere_is_an_error_not_a_panic() {
     }
     assert!(header_end < vertices_end);
     assert_eq!(read_ply_bytes(&bytes[..vertices_end]).unwrap().points.len(), 3);
+}
+
+proptest::proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(3), ..ProptestConfig::default() })]
+
+    /// Bytes overwritten anywhere (counts, types, list lengths, values) and the file cut, in
+    /// the three encodings: an error or a cloud, never a panic.
+    #[test]
+    fn corrupting_a_ply_file_never_panics(
+        which in 0usize..3,
+        flips in proptest::collection::vec((any::<prop::sample::Index>(), prop_oneof![prop::sample::select(b"0123456789 \n-".to_vec()), any::<u8>()]), 1..6),
+        cut in any::<prop::sample::Index>(),
+    ) {
+        let format = [CloudFormat::PlyAscii, CloudFormat::PlyBinaryLittleEndian, CloudFormat::PlyBinaryBigEndian][which];
+        let mut bytes = ply(format, &points());
+        for (at, v) in flips {
+            let k = at.index(bytes.len());
+            bytes[k] = v;
+        }
+        bytes.truncate(cut.index(bytes.len() + 1).max(bytes.len() / 2));
+        if let Ok(c) = read_ply_bytes(&bytes) {
+            prop_assert!(c.points.len() + c.non_finite <= bytes.len());
+        }
+    }
 }
