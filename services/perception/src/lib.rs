@@ -8,12 +8,13 @@
 //! - [`segment`]: region growing into planar regions, incremental;
 //! - [`height_map`]: the height grid with a foothold score per cell;
 //!
-//! [`config`] reads the TOML.
+//! [`io`] reads point-cloud files (PCD, PLY, XYZ) and writes PCD; [`config`] reads the TOML.
 #![warn(missing_docs)]
 
 pub mod cell_map;
 pub mod config;
 pub mod filter;
 pub mod height_map;
+pub mod io;
 pub mod normals;
 pub mod segment;
