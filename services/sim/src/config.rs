@@ -270,6 +270,29 @@ impl Default for LidarConfig {
     }
 }
 
+impl LidarConfig {
+    /// Checks every key (named `lidar.<key>`); [`SimConfig`]'s validation runs this, and so
+    /// does a static scan ([`crate::scan`]), which takes a `LidarConfig` on its own.
+    pub fn validate(&self) -> Result<(), ConfigValueError> {
+        let l = self;
+        positive("lidar.fov_deg", l.fov_deg)?;
+        positive("lidar.step_deg", l.step_deg)?;
+        positive("lidar.scans_per_s", l.scans_per_s)?;
+        positive("lidar.range_min_m", l.range_min_m)?;
+        if l.range_max_m.partial_cmp(&l.range_min_m) != Some(std::cmp::Ordering::Greater) {
+            return Err(ConfigValueError::new("lidar.range_max_m", "must exceed range_min_m"));
+        }
+        non_negative("lidar.range_noise_std_m", l.range_noise_std_m)?;
+        positive("lidar.mixed_pixel_gap_m", l.mixed_pixel_gap_m)?;
+        non_negative("lidar.beam_divergence_deg", l.beam_divergence_deg)?;
+        positive("lidar.mount_rev_per_s", l.mount_rev_per_s)?;
+        if l.fov_deg > 360.0 || (l.fov_deg / l.step_deg) as usize + 1 > 4096 {
+            return Err(ConfigValueError::new("lidar.step_deg", "at most 4096 beams in at most 360 deg"));
+        }
+        Ok(())
+    }
+}
+
 /// Fall detector bounds.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -418,21 +441,7 @@ impl ValidateConfig for SimConfig {
         non_negative("imu.accel_noise_m_s2", i.accel_noise_m_s2)?;
         non_negative("imu.accel_bias_walk_m_s2_sqrt_s", i.accel_bias_walk_m_s2_sqrt_s)?;
         non_negative("imu.orientation_noise_rad", i.orientation_noise_rad)?;
-        let l = &self.lidar;
-        positive("lidar.fov_deg", l.fov_deg)?;
-        positive("lidar.step_deg", l.step_deg)?;
-        positive("lidar.scans_per_s", l.scans_per_s)?;
-        positive("lidar.range_min_m", l.range_min_m)?;
-        if l.range_max_m.partial_cmp(&l.range_min_m) != Some(std::cmp::Ordering::Greater) {
-            return Err(ConfigValueError::new("lidar.range_max_m", "must exceed range_min_m"));
-        }
-        non_negative("lidar.range_noise_std_m", l.range_noise_std_m)?;
-        positive("lidar.mixed_pixel_gap_m", l.mixed_pixel_gap_m)?;
-        non_negative("lidar.beam_divergence_deg", l.beam_divergence_deg)?;
-        positive("lidar.mount_rev_per_s", l.mount_rev_per_s)?;
-        if l.fov_deg > 360.0 || (l.fov_deg / l.step_deg) as usize + 1 > 4096 {
-            return Err(ConfigValueError::new("lidar.step_deg", "at most 4096 beams in at most 360 deg"));
-        }
+        self.lidar.validate()?;
         positive("fall.min_base_height_m", self.fall.min_base_height_m)?;
         positive("fall.max_tilt_rad", self.fall.max_tilt_rad)?;
         for (name, &q) in &self.start.joint_positions_rad {

@@ -12,6 +12,7 @@
 //! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers.
 //! - [`imu`], [`lidar`]: sensors.
 //! - [`course`], [`render`]: course files, their seeded variants, top-view pictures;
+//!   [`scan`]: static LIDAR sweeps of a course's terrain (the clouds perception is measured on);
 //!   [`course_regions`]: a course's walkable surfaces as planar regions (terrain truth).
 //! - [`config`]: `sim.toml`; [`run`]: the process shell (channels and clocks).
 #![warn(missing_docs)]
@@ -25,6 +26,7 @@ pub mod lidar;
 pub mod motor;
 pub mod render;
 pub mod robot_shapes;
+pub mod scan;
 pub mod run;
 pub mod sim;
 pub mod world;

@@ -64,6 +64,13 @@ impl Lidar {
         self.lines_per_sweep
     }
 
+    /// Simulated time of scan line `line` (1-based), s: lines are scanned every
+    /// `steps_per_line` control steps, the first at the first such step. [`Lidar::step`] and
+    /// the static sweeps of [`crate::scan`] both time their lines by this.
+    pub fn line_time_s(&self, line: u64) -> f64 {
+        (line * self.steps_per_line * self.period_ns) as f64 * 1e-9
+    }
+
     /// World pose of the (non-spinning) mount frame for a base at `world_pose_base`.
     pub fn mount_pose(&self, world_pose_base: &Pose) -> Pose {
         *world_pose_base * self.base_pose_mount
@@ -80,7 +87,7 @@ impl Lidar {
         if !step.is_multiple_of(self.steps_per_line) {
             return false;
         }
-        let t_s = (step * self.period_ns) as f64 * 1e-9;
+        let t_s = self.line_time_s(step / self.steps_per_line);
         let mount = self.mount_pose(&robot.body_pose(world, 0));
         let sensor = self.sensor_pose(&mount, t_s);
         let mut line = std::mem::take(&mut self.sweep_world);
