@@ -13,7 +13,7 @@
 //!
 //! Also: where the terrain is ([`TerrainScene::distance_to_terrain_m`]), whether a straight
 //! ray from a sensor reaches a point ([`TerrainScene::reaches`]), and mount poses spaced along
-//! a course's start-goal line ([`mounts_along_course`]).
+//! a line over a course ([`mounts_along`]).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -65,8 +65,8 @@ pub enum ScanError {
         /// Index in the mounts given.
         index: usize,
     },
-    /// A non-finite or negative argument.
-    #[error("{what} must be finite and positive, got {value}")]
+    /// A non-finite argument, or a length that is not positive.
+    #[error("{what}: {value} (must be finite, and a length positive)")]
     BadArgument {
         /// Which argument.
         what: &'static str,
@@ -177,27 +177,31 @@ pub fn scan_course(course: &Course, lidar: &LidarConfig, mounts_world: &[Pose], 
     TerrainScene::new(course)?.scan(lidar, mounts_world, seed)
 }
 
-/// Mount poses along `course`'s straight start-goal line, the first at the start, then every
-/// `spacing_m` short of the goal, each `height_m` above the terrain under it, its spin axis
-/// level and pointing from start to goal (the robot's mount pitched as
-/// [`LidarConfig::mount_rpy_rad`]'s default). The robot carries its LIDAR about 0.8 m above
-/// the ground (base 0.6 m, mount 0.2 m above it).
-pub fn mounts_along_course(scene: &TerrainScene, course: &Course, height_m: f64, spacing_m: f64) -> Result<Vec<Pose>, ScanError> {
+/// Mount poses on the straight line from `from_xy` to `to_xy` (a course's start and goal,
+/// say), the first at `from_xy`, then every `spacing_m` short of `to_xy`, each `height_m`
+/// above the terrain under it, its spin axis level and pointing along the line (the robot's
+/// mount pitched as [`LidarConfig::mount_rpy_rad`]'s default). The robot carries its LIDAR
+/// about 0.8 m above the ground (base 0.6 m, mount 0.2 m above it).
+pub fn mounts_along(scene: &TerrainScene, from_xy: [f64; 2], to_xy: [f64; 2], height_m: f64, spacing_m: f64) -> Result<Vec<Pose>, ScanError> {
     for (what, value) in [("height_m", height_m), ("spacing_m", spacing_m)] {
         if !(value.is_finite() && value > 0.0) {
             return Err(ScanError::BadArgument { what, value });
         }
     }
-    let (s, g) = (course.start.xy_m, course.goal.xy_m);
-    let (dx, dy) = (g[0] - s[0], g[1] - s[1]);
+    for (what, xy) in [("from_xy", from_xy), ("to_xy", to_xy)] {
+        if let Some(&value) = xy.iter().find(|v| !v.is_finite()) {
+            return Err(ScanError::BadArgument { what, value });
+        }
+    }
+    let (dx, dy) = (to_xy[0] - from_xy[0], to_xy[1] - from_xy[1]);
     let length = dx.hypot(dy);
-    let yaw = if length > 0.0 { dy.atan2(dx) } else { course.start.yaw_rad };
+    let yaw = if length > 0.0 { dy.atan2(dx) } else { 0.0 };
     let rotation = Rotation::from_rotation_z(yaw) * Rotation::from_rotation_y(std::f64::consts::FRAC_PI_2);
     let count = (length / spacing_m).ceil().max(1.0) as usize;
     let mounts = (0..count)
         .map(|i| {
             let f = if length > 0.0 { i as f64 * spacing_m / length } else { 0.0 };
-            let (x, y) = (s[0] + f * dx, s[1] + f * dy);
+            let (x, y) = (from_xy[0] + f * dx, from_xy[1] + f * dy);
             let ground = scene.height_m(x, y).unwrap_or(0.0);
             Pose::from_parts(Vector::new(x, y, ground + height_m), rotation)
         })

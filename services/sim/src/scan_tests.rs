@@ -134,7 +134,7 @@ fn bad_input_is_refused_with_its_cause() {
 fn mounts_follow_the_start_goal_line_above_the_terrain() {
     let course = gym();
     let scene = TerrainScene::new(&course).unwrap();
-    let mounts = mounts_along_course(&scene, &course, 0.8, 1.0).unwrap();
+    let mounts = mounts_along(&scene, course.start.xy_m, course.goal.xy_m, 0.8, 1.0).unwrap();
     // Start (0, 0) to goal (2.91, 0): mounts at x = 0, 1, 2.
     let xs: Vec<f64> = mounts.iter().map(|m| m.translation.x).collect();
     assert_eq!(xs, [0.0, 1.0, 2.0]);
@@ -143,6 +143,9 @@ fn mounts_follow_the_start_goal_line_above_the_terrain() {
     assert_eq!(zs, [800, 800, 940]);
     let axis = mounts[0].rotation * Vector::Z;
     assert!((axis - Vector::X).length() < 1e-12);
-    assert!(matches!(mounts_along_course(&scene, &course, f64::NAN, 1.0), Err(ScanError::BadArgument { what: "height_m", .. })));
+    assert!(matches!(mounts_along(&scene, [0.0; 2], [1.0, 0.0], f64::NAN, 1.0), Err(ScanError::BadArgument { what: "height_m", .. })));
+    assert!(matches!(mounts_along(&scene, [0.0; 2], [f64::INFINITY, 0.0], 0.8, 1.0), Err(ScanError::BadArgument { what: "to_xy", .. })));
+    // From a point to itself: one mount there, looking along +x.
+    assert_eq!(mounts_along(&scene, [0.5, 0.5], [0.5, 0.5], 0.8, 1.0).unwrap().len(), 1);
 }
 

@@ -24,13 +24,13 @@ pub(super) fn evaluate_faces(perceived: &[RegionGeom], truth: &[RegionGeom], obs
     (rows, small)
 }
 
-/// True when another truth face lies above the sample (more than the match distance), at it
+/// True when another truth face lies above the sample (by `buried_above_m`), at it
 /// or within the inset of it: the ground under a box, and the ground along a box's foot.
 fn buried(s: &Sample, index: usize, truth: &[RegionGeom], config: &EvalConfig) -> bool {
     let d = config.inset_m;
     let offsets = [(0.0, 0.0), (d, 0.0), (-d, 0.0), (0.0, d), (0.0, -d)];
     truth.iter().enumerate().any(|(j, other)| {
-        j != index && offsets.iter().any(|(dx, dy)| other.surface_z(s.world.x + dx, s.world.y + dy).is_some_and(|z| z > s.world.z + config.match_distance_m))
+        j != index && offsets.iter().any(|(dx, dy)| other.surface_z(s.world.x + dx, s.world.y + dy).is_some_and(|z| z > s.world.z + config.buried_above_m))
     })
 }
 

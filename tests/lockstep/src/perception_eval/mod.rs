@@ -13,7 +13,7 @@
 //!   the ground, [`EvalConfig::ground_id`], reported as such): the face sampled on a grid
 //!   ([`EvalConfig::grid_m`], the ground on [`EvalConfig::ground_grid_m`]) inset
 //!   [`EvalConfig::inset_m`] from its edges, leaving out samples under another truth face (the
-//!   ground under the boxes) or within the inset of one. The matched perceived region is the
+//!   ground under the boxes, a block's end inside a pallet) or within the inset of one. The matched perceived region is the
 //!   one whose surface lies within [`EvalConfig::match_distance_m`] (vertically) over most
 //!   samples. Its normal error; its height error at the face's centroid (the mean of the
 //!   vertical plane-to-plane difference over the samples, so tilt and offset are told apart)
@@ -71,6 +71,11 @@ pub struct EvalConfig {
     /// spurious samples). Default 0.03: three times the LIDAR's 1 cm range noise, under the
     /// smallest height step between the courses' faces (8 cm).
     pub match_distance_m: f64,
+    /// A face sample with another truth face more than this above it (at it, or within the
+    /// inset of it) is inside a solid or at its foot and is left out, m. Default 0.005: over
+    /// the f32 rounding of region vertices, under any step between faces; the gym course's
+    /// tilted blocks run 10 cm into the first pallet, 1 to 6 cm under its top.
+    pub buried_above_m: f64,
     /// "Covered by any region" counts regions within this vertical distance, m. Default 0.02.
     pub any_region_distance_m: f64,
     /// A region touches a face with at least this much of its area on it, m^2. Default 0.001
@@ -100,6 +105,7 @@ impl Default for EvalConfig {
             ground_grid_m: 0.05,
             inset_m: 0.02,
             match_distance_m: 0.03,
+            buried_above_m: 0.005,
             any_region_distance_m: 0.02,
             touch_area_m2: 0.001,
             gap_search_m: 0.5,
@@ -137,7 +143,7 @@ impl EvalConfig {
                 return Err(EvalConfigError::NotPositive(key));
             }
         }
-        let non_negative = [("min_face_side_m", self.min_face_side_m), ("inset_m", self.inset_m), ("touch_area_m2", self.touch_area_m2), ("gap_search_m", self.gap_search_m), ("max_gap_area_m2", self.max_gap_area_m2)];
+        let non_negative = [("min_face_side_m", self.min_face_side_m), ("inset_m", self.inset_m), ("buried_above_m", self.buried_above_m), ("touch_area_m2", self.touch_area_m2), ("gap_search_m", self.gap_search_m), ("max_gap_area_m2", self.max_gap_area_m2)];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(EvalConfigError::Negative(key));

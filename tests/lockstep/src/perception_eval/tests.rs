@@ -220,3 +220,15 @@ fn what_the_start_of_the_gym_course_sees() {
         assert_eq!(face(&report, id).observed_samples, 0, "{report}");
     }
 }
+
+
+#[test]
+fn a_face_running_into_a_higher_one_is_judged_where_it_is_a_surface() {
+    // A 40 cm block at 10 cm whose far half lies inside a pallet 14 cm high from x = 1.0 on
+    // (as the gym course's tilted blocks run into its first pallet).
+    let truth = [level(0, [1.0, 0.0, 0.0], [4.0, 4.0]), level(1, [1.0, 0.0, 0.1], [0.4, 0.4]), level(2, [1.5, 0.0, 0.14], [1.0, 1.0])];
+    let report = evaluate_regions(&regions(&truth), &regions(&truth), &all, &EvalConfig::default()).unwrap();
+    // Samples from x 0.82 to 0.98 (the inset from the pallet's edge too): 16 x 36.
+    assert_eq!(report.faces.iter().find(|f| f.id == 1).unwrap().samples, 16 * 36);
+    assert_eq!(failures(&report), Vec::<String>::new());
+}
