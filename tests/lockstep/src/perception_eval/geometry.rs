@@ -82,13 +82,21 @@ impl RegionGeom {
     /// Height of the region's surface under world (x, y), projecting vertically: `None` when
     /// that point of the plane lies outside every polygon, or the region is vertical.
     pub fn surface_z(&self, x: f64, y: f64) -> Option<f64> {
+        self.grown_surface_z(x, y, 0.0)
+    }
+
+    /// [`Self::surface_z`] with every polygon grown by `grow_m` (its edges moved out).
+    pub fn grown_surface_z(&self, x: f64, y: f64, grow_m: f64) -> Option<f64> {
         let b = &self.bound_xy;
-        if x < b[0] - 1e-9 || x > b[2] + 1e-9 || y < b[1] - 1e-9 || y > b[3] + 1e-9 {
+        // The bound in x-y is of the ungrown polygons: growing in the plane moves x-y by at
+        // most grow_m.
+        let slack = grow_m + 1e-9;
+        if x < b[0] - slack || x > b[2] + slack || y < b[1] - slack || y > b[3] + slack {
             return None;
         }
         let z = self.plane_z(x, y)?;
         let q = self.world_pose_region.inverse_transform_point(&Point3::new(x, y, z));
-        self.polygons_region.iter().any(|poly| inside(poly, [q.x, q.y], 0.0)).then_some(z)
+        self.polygons_region.iter().any(|poly| inside(poly, [q.x, q.y], -grow_m)).then_some(z)
     }
 
     /// The smallest width of its largest polygon, m: a rectangle's shorter side.

@@ -22,7 +22,8 @@
 //!   [`EvalConfig::any_region_distance_m`]; both again over the samples `observed` says were
 //!   visible;
 //! - **per perceived region**: its polygons sampled on the same grid; a sample lies on a truth
-//!   face when one lies within the match distance vertically of it, else "over a gap". The
+//!   face when one lies within the match distance vertically of it (faces grown by half of
+//!   [`EvalConfig::unresolved_gap_m`], so narrower gaps close), else "over a gap". The
 //!   faces it touches (at least [`EvalConfig::touch_area_m2`] of it on each); its area over
 //!   gaps, and over gaps *between* two touched faces (walking the region's grid both ways
 //!   along x, y and the diagonals from the gap sample meets two different faces within
@@ -78,6 +79,12 @@ pub struct EvalConfig {
     pub buried_above_m: f64,
     /// "Covered by any region" counts regions within this vertical distance, m. Default 0.02.
     pub any_region_distance_m: f64,
+    /// Gaps between faces narrower than this are not gaps, m: truth faces are grown by half
+    /// of it when a region's samples are told on a face or over a gap. Default 0.02: twice
+    /// the LIDAR's range noise; the gym course's rows of cinder blocks stand 1 cm apart, which
+    /// no scan with 1 cm noise resolves (and a 2.5 cm foot cannot fall into). It also keeps a
+    /// region's 1 cm of edge noise beyond a face from counting as over a gap.
+    pub unresolved_gap_m: f64,
     /// A region touches a face with at least this much of its area on it, m^2. Default 0.001
     /// (10 samples of 1 cm).
     pub touch_area_m2: f64,
@@ -107,6 +114,7 @@ impl Default for EvalConfig {
             match_distance_m: 0.03,
             buried_above_m: 0.005,
             any_region_distance_m: 0.02,
+            unresolved_gap_m: 0.02,
             touch_area_m2: 0.001,
             gap_search_m: 0.5,
             max_gap_area_m2: 0.002,
@@ -143,7 +151,7 @@ impl EvalConfig {
                 return Err(EvalConfigError::NotPositive(key));
             }
         }
-        let non_negative = [("min_face_side_m", self.min_face_side_m), ("inset_m", self.inset_m), ("buried_above_m", self.buried_above_m), ("touch_area_m2", self.touch_area_m2), ("gap_search_m", self.gap_search_m), ("max_gap_area_m2", self.max_gap_area_m2)];
+        let non_negative = [("min_face_side_m", self.min_face_side_m), ("inset_m", self.inset_m), ("buried_above_m", self.buried_above_m), ("unresolved_gap_m", self.unresolved_gap_m), ("touch_area_m2", self.touch_area_m2), ("gap_search_m", self.gap_search_m), ("max_gap_area_m2", self.max_gap_area_m2)];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(EvalConfigError::Negative(key));

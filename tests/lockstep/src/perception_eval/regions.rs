@@ -14,7 +14,7 @@ const DIRECTIONS: [(i64, i64); 4] = [(1, 0), (0, 1), (1, 1), (1, -1)];
 pub(super) fn evaluate_region(index: usize, r: &RegionGeom, truth: &[RegionGeom], config: &EvalConfig) -> RegionRow {
     let (samples, step) = r.samples(config.grid_m, 0.0, config.max_samples);
     let cell_m2 = step * step;
-    let labels: HashMap<(i64, i64), Option<usize>> = samples.iter().map(|s| (s.cell, face_under(s, truth, config.match_distance_m))).collect();
+    let labels: HashMap<(i64, i64), Option<usize>> = samples.iter().map(|s| (s.cell, face_under(s, truth, config.match_distance_m, config.unresolved_gap_m / 2.0))).collect();
     let mut on_face = vec![0usize; truth.len()];
     for f in labels.values().flatten() {
         on_face[*f] += 1;
@@ -50,12 +50,13 @@ pub(super) fn evaluate_region(index: usize, r: &RegionGeom, truth: &[RegionGeom]
     }
 }
 
-/// The truth face within `tol` vertically of the sample (the nearest), if any.
-fn face_under(s: &Sample, truth: &[RegionGeom], tol: f64) -> Option<usize> {
+/// The truth face within `tol` vertically of the sample (the nearest), its polygons grown by
+/// `grow_m`, if any.
+fn face_under(s: &Sample, truth: &[RegionGeom], tol: f64, grow_m: f64) -> Option<usize> {
     truth
         .iter()
         .enumerate()
-        .filter_map(|(j, f)| f.surface_z(s.world.x, s.world.y).map(|z| (j, (z - s.world.z).abs())))
+        .filter_map(|(j, f)| f.grown_surface_z(s.world.x, s.world.y, grow_m).map(|z| (j, (z - s.world.z).abs())))
         .filter(|&(_, d)| d <= tol)
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(j, _)| j)

@@ -124,7 +124,8 @@ fn a_region_bridging_two_blocks_spans_the_gap_and_an_overhang_does_not() {
     let report = eval(&perceived);
     let r = region(&report, 7);
     assert_eq!((r.touches.clone(), r.gap_between, r.spans_gap, r.spurious), (vec![1, 2], Some((1, 2)), true, false));
-    assert!((r.gap_between_area_m2 - 0.10 * 0.40).abs() < 0.002, "{r:?}");
+    // The 10 cm gap less the 2 cm taken as unresolved (1 cm off each block).
+    assert!((r.gap_between_area_m2 - 0.08 * 0.40).abs() < 0.002, "{r:?}");
     // Both blocks are found, by the same region.
     assert_eq!((face(&report, 1).coverage, face(&report, 2).coverage), (1.0, 1.0));
     let f = failures(&report);
@@ -134,7 +135,8 @@ fn a_region_bridging_two_blocks_spans_the_gap_and_an_overhang_does_not() {
     perceived[1] = level(1, [0.5, 0.0, 0.1], [0.46, 0.46]);
     let report = eval(&perceived);
     let r = region(&report, 1);
-    assert!(!r.spans_gap && (r.gap_area_m2 - (0.46 * 0.46 - 0.16)).abs() < 0.003 && r.gap_between_area_m2 == 0.0, "{r:?}");
+    // Over the gap beyond 1 cm from the block's edges.
+    assert!(!r.spans_gap && (r.gap_area_m2 - (0.46 * 0.46 - 0.42 * 0.42)).abs() < 0.003 && r.gap_between_area_m2 == 0.0, "{r:?}");
     assert_eq!(failures(&report), Vec::<String>::new());
 }
 
@@ -231,4 +233,28 @@ fn a_face_running_into_a_higher_one_is_judged_where_it_is_a_surface() {
     // Samples from x 0.82 to 0.98 (the inset from the pallet's edge too): 16 x 36.
     assert_eq!(report.faces.iter().find(|f| f.id == 1).unwrap().samples, 16 * 36);
     assert_eq!(failures(&report), Vec::<String>::new());
+}
+
+
+#[test]
+fn gaps_the_scanner_cannot_resolve_are_not_gaps() {
+    // The gym course's first two blocks of a row stand 1 cm apart (y -0.645 to -0.255 and
+    // -0.245 to 0.145): one region over both spans no gap; 6 cm apart, it does.
+    let course = Course::find("gym-platform").unwrap();
+    let truth = cairn_sim::course_planar_regions(&course).unwrap();
+    let mut merged = truth.clone();
+    merged.regions[1] = level(1, [0.85, -0.25, 0.08], [0.19, 0.79]);
+    merged.regions[2] = level(2, [0.85, -0.25, -5.0], [0.19, 0.19]);
+    let report = evaluate_regions(&merged, &truth, &all, &EvalConfig::default()).unwrap();
+    let r = region(&report, 1);
+    assert!(r.touches == [1, 2] && r.gap_area_m2 == 0.0 && !r.spans_gap, "{r:?}");
+    let mut apart = truth.clone();
+    apart.regions[2] = level(2, [0.85, 0.0, 0.08], [0.19, 0.39]);
+    let mut merged = apart.clone();
+    merged.regions[1] = level(1, [0.85, -0.225, 0.08], [0.19, 0.84]);
+    merged.regions[2] = level(2, [0.85, -0.25, -5.0], [0.19, 0.19]);
+    let report = evaluate_regions(&merged, &apart, &all, &EvalConfig::default()).unwrap();
+    let r = region(&report, 1);
+    // 6 cm less the unresolved 2 cm, along the blocks' 19 cm.
+    assert!(r.spans_gap && (r.gap_between_area_m2 - 0.04 * 0.19).abs() < 0.001, "{r:?}");
 }
