@@ -5,7 +5,7 @@
 //! (horizontally, 3 cm vertically), from the first mount and from all. Also the time per
 //! sweep and the flying points (returns over 5 cm from the terrain within 25 m).
 //!
-//! `cargo run -p cairn-lockstep --example perception_views [course ...]`
+//! `cargo run -p cairn-lockstep --example perception_views [--spacing-m 1.0] [course ...]`
 
 use std::collections::HashMap;
 use std::time::Instant;
@@ -43,14 +43,19 @@ fn hits(points: &[[f64; 3]]) -> impl Fn([f64; 3]) -> bool {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut spacing_m = 1.0;
+    if let Some(i) = args.iter().position(|a| a == "--spacing-m") {
+        spacing_m = args.get(i + 1).and_then(|v| v.parse().ok()).ok_or("--spacing-m needs a number")?;
+        args.drain(i..i + 2);
+    }
     let names = if args.is_empty() { ["gym-platform", "stepping-stones", "rock-field", "slope-trot"].map(String::from).to_vec() } else { args };
     let lidar = LidarConfig::default();
     for name in &names {
         let course = Course::find(name)?;
         let scene = TerrainScene::new(&course)?;
         let [_, _, x_max, _] = course.extent_xy();
-        let mounts = mounts_along(&scene, course.start.xy_m, [x_max.max(course.goal.xy_m[0]), course.start.xy_m[1]], 0.8, 1.0)?;
+        let mounts = mounts_along(&scene, course.start.xy_m, [x_max.max(course.goal.xy_m[0]), course.start.xy_m[1]], 0.8, spacing_m)?;
         let t0 = Instant::now();
         let sweeps = scene.scan(&lidar, &mounts, 1)?;
         let per_sweep_ms = t0.elapsed().as_secs_f64() * 1e3 / sweeps.len().max(1) as f64;
@@ -61,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|(ps, m)| ps.iter().filter(|p| (Vector3::from(**p) - Vector3::from(m.translation.to_array())).norm() < 25.0 && scene.distance_to_terrain_m(**p, 1.0).is_none_or(|d| d > 0.05)).count())
             .sum();
         let n_points: Vec<usize> = sweeps.iter().map(|s| s.points_sensor.len()).collect();
-        println!("== {name}: {} mounts at x = {:?} (0.8 m up), {per_sweep_ms:.1} ms per sweep, points {n_points:?}, flying {flying}", mounts.len(), mounts.iter().map(|m| format!("{:.1}", m.translation.x)).collect::<Vec<_>>());
+        println!("== {name}: {} mounts at x = {:?} (0.8 m up, every {spacing_m} m), {per_sweep_ms:.1} ms per sweep, points {n_points:?}, flying {flying}", mounts.len(), mounts.iter().map(|m| format!("{:.1}", m.translation.x)).collect::<Vec<_>>());
         let truth = course_planar_regions(&course)?;
         let eval = |observed: &dyn Fn([f64; 3]) -> bool| evaluate_regions(&truth, &truth, observed, &EvalConfig::default());
         let sensors: Vec<[f64; 3]> = mounts.iter().map(|m| m.translation.to_array()).collect();
