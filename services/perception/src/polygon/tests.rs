@@ -233,6 +233,22 @@ fn degenerate_input_gives_the_specific_error() {
     assert_eq!(polygonise(&sliver, &c), Err(PolygoniseError::DegenerateHull));
 }
 
+#[test]
+fn only_holes_wider_than_the_depth_are_respected() {
+    // A 0.3 m square gap: respected at the default 0.1 m depth, filled at 0.4 m.
+    let hole = |p: P2| in_rect(p, [0.6, 0.6], [0.9, 0.9]);
+    let pts = scan([0.0, 0.0], [1.5, 1.5], 8, |p| !hole(p));
+    let c = PolygonConfig::default();
+    let r = polygonise(&pts, &c).unwrap();
+    assert_eq!(r.holes.len(), 1);
+    assert!(!covered([0.75, 0.75], &r.polygons));
+    let wide = PolygonConfig { concavity_depth_m: 0.4, ..c };
+    let r = polygonise(&pts, &wide).unwrap();
+    assert!(r.holes.is_empty());
+    assert!(covered([0.75, 0.75], &r.polygons));
+    assert!((min_width(&[[0.0, 0.0], [0.0, 0.3], [0.4, 0.3], [0.4, 0.0]]) - 0.3).abs() < 1e-12);
+}
+
 mod property {
     use proptest::prelude::*;
 
@@ -252,6 +268,28 @@ mod property {
             let r = polygonise(&pts, &c).unwrap();
             check_invariants(&pts, &r, &c);
             prop_assert!(!r.polygons.is_empty());
+        }
+
+        /// Arbitrary point sets (clusters, lines, duplicates, any scale): a result or an error,
+        /// never a panic, and a result keeps the invariants.
+        #[test]
+        fn any_points_give_a_result_or_an_error(
+            pts in prop::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 0..400),
+            scale in prop::sample::select(vec![1e-6, 0.01, 0.3, 1.0, 100.0]),
+            dup in 0usize..50,
+        ) {
+            let mut pts: Vec<P2> = pts.into_iter().map(|(x, y)| [x * scale, y * scale]).collect();
+            let extra: Vec<P2> = pts.iter().take(dup).copied().collect();
+            pts.extend(extra);
+            let c = PolygonConfig::default();
+            if let Ok(r) = polygonise(&pts, &c) {
+                prop_assert!(r.hull.len() >= 3 && r.hull.len() <= c.max_hull_vertices);
+                prop_assert!(r.polygons.len() <= c.max_polygons);
+                for poly in &r.polygons {
+                    prop_assert!(poly.len() >= 3 && poly.len() <= c.max_polygon_vertices);
+                    prop_assert!(signed_area(poly) > 0.0);
+                }
+            }
         }
     }
 }
