@@ -6,12 +6,12 @@
 //! Before criterion, a plain loop prints the median and p99 of 200 runs of each case and the
 //! median of each stage, so the figures do not depend on criterion's sampling.
 //!
-//! Measured 2026-12-17 on this 2-core machine (load average 1.5 to 2 from other builds), two
-//! runs: square with hole (5 430 points, 8 polygons) median 3.5-3.6 ms, p99 4.3-8.1 ms; L (4 603
-//! points, 3 polygons) 2.3 ms, p99 2.6-2.7 ms; ring (4 964 points, 16 polygons, 2 dropped)
-//! 2.6-2.7 ms, p99 3.1 ms (criterion: 3.0, 2.5 and 3.0 ms). The concave hull is 85-95 % of it,
-//! and spade's Delaunay bulk load alone 1.9-2.9 ms of that; simplification takes 11-16 us and
-//! the decomposition 6-38 us.
+//! Measured 2026-12-17 on this 2-core machine (load average 1.3 to 2 from other builds), four
+//! runs: square with hole (5 430 points, 8 polygons) median 3.0-3.7 ms, p99 4.3-8.1 ms; L (4 603
+//! points, 3-4 polygons) 2.3 ms, p99 2.6-3.3 ms; ring (4 964 points, 16 polygons) 2.6-2.7 ms,
+//! p99 3.1-3.8 ms (criterion: 3.0, 2.5 and 3.0 ms). The concave hull is 85-95 % of it, and
+//! spade's Delaunay bulk load alone 1.9-2.9 ms of that; simplification takes 9-16 us and the
+//! decomposition 6-40 us.
 
 use std::hint::black_box;
 use std::time::Instant;

@@ -147,7 +147,7 @@ fn an_l_is_cut_into_convex_pieces_inside_it() {
         assert!(r.polygons.len() >= 2, "{}", r.polygons.len());
         for poly in &r.polygons {
             // 25 cm^2: the alpha shape itself fills the L's concave corner with triangles of
-            // edges up to 0.1 m (about 20 cm^2 at worst in these seeds).
+            // edges up to 0.1 m (over seeds 0-59: median 13 cm^2, at most 23).
             let out = area_outside(poly, l);
             assert!(out < 25e-4, "seed {seed}: {out} m^2 outside the L: {poly:?}");
         }

@@ -4,16 +4,15 @@
 //! limit the piece is cut at the deepest one and both halves are decomposed, otherwise the
 //! piece is given as its convex hull.
 //!
-//! The limit is the concavity depth, except at hole vertices and near the ends of earlier cuts,
-//! where it is the boundary's noise ([`Limits`]). The cut from notch `r` goes to the candidate
-//! that best resolves it, after the paper's heuristic: candidates in the notch's resolution
-//! cone (the cone between the extensions of its two edges, where a cut leaves both new angles
-//! convex) come first, and among them the one with the highest
-//! `(1 + concavity / depth) / (depth + length)` (deep notches resolved together, short cuts);
-//! the candidates are the polygon's vertices and the point where the cone's bisector first
-//! meets the boundary. A vertex outside the cone is taken only when no cut in the cone is a
-//! diagonal. A notch joined by a short edge to another notch (a concave corner the alpha shape
-//! has rounded) is instead cut along that edge, extended ([`rounded_corner_cut`]).
+//! The limit is the concavity depth, except at hole vertices and near the ends of earlier cuts
+//! (close to one, or in a pocket touching one), where it is the boundary's noise ([`Limits`]).
+//! The cut from notch `r` goes to the candidate that best resolves it, after the paper's
+//! heuristic: candidates in the notch's resolution cone (the cone between the extensions of
+//! its two edges, where a cut leaves both new angles convex) come first, and among them the one
+//! with the highest `(1 + concavity / depth) / (depth + length)` (deep notches resolved
+//! together, short cuts); the candidates are the polygon's vertices and the point where the
+//! cone's bisector first meets the boundary. A vertex outside the cone is taken only when no
+//! cut in the cone is a diagonal.
 
 use super::super::geometry::{convex_hull, cross, dist, dist_to_segment, is_reflex, locally_inside, segments_intersect, sub, EPS_M, P2};
 
@@ -34,26 +33,22 @@ const NEAR_CUT_PER_DEPTH: f64 = 2.0;
 pub(crate) struct Limits {
     /// Notches of the outer boundary, m: the concavity depth.
     pub depth_m: f64,
-    /// Notches that are vertices of a hole or lie near a cut's end, m: the boundary's noise
-    /// after simplification. No piece's hull then reaches into a hole further than that; and a
-    /// rounded concave corner, which a cut at one of its notches leaves protruding from the
-    /// other piece along a whole side (a shallow pocket the concavity depth would accept), is
-    /// cut again until it no longer does.
-    pub hole_depth_m: f64,
+    /// Notches held strictly, m: the boundary's noise after simplification. These are the
+    /// vertices of holes, so that no piece's hull reaches into a hole further than that, and
+    /// the notches near the end of an earlier cut (within [`NEAR_CUT_PER_DEPTH`] depths, or in
+    /// a pocket that touches the cut): a concave corner the alpha shape rounds into several
+    /// notches, cut at one, leaves the others protruding from a piece along a whole side (a
+    /// shallow pocket the concavity depth would accept), and is cut again until none does.
+    pub strict_m: f64,
     /// Every hole vertex, sorted (`total_cmp` on x then y) for lookup.
     pub hole_points: Vec<P2>,
 }
 
 impl Limits {
-    /// The limit at `p`: strict at a hole vertex and within twice the concavity depth of a
-    /// cut's end (`cut_ends`), the concavity depth elsewhere.
-    fn for_vertex(&self, p: P2, cut_ends: &[P2]) -> f64 {
-        let hole = self.hole_points.binary_search_by(|q| q[0].total_cmp(&p[0]).then(q[1].total_cmp(&p[1]))).is_ok();
-        if hole || cut_ends.iter().any(|&c| dist(c, p) < NEAR_CUT_PER_DEPTH * self.depth_m) {
-            self.hole_depth_m
-        } else {
-            self.depth_m
-        }
+    /// Whether `p` is a hole vertex or lies near a cut's end (`cut_ends`).
+    fn strict_at(&self, p: P2, cut_ends: &[P2]) -> bool {
+        self.hole_points.binary_search_by(|q| q[0].total_cmp(&p[0]).then(q[1].total_cmp(&p[1]))).is_ok()
+            || cut_ends.iter().any(|&c| dist(c, p) < NEAR_CUT_PER_DEPTH * self.depth_m)
     }
 }
 
@@ -72,8 +67,17 @@ pub(crate) fn decompose(polygon: Vec<P2>, limits: &Limits, max_cuts: usize) -> P
         if hull.len() < 3 {
             continue;
         }
-        let concavity = concavities(&piece, &hull);
-        let notches = deep_notches(&piece, &concavity, limits, &cut_ends);
+        let (concavity, pocket) = concavities(&piece, &hull);
+        let strict_pockets = pockets_at_cuts(&piece, &pocket, &cut_ends);
+        let limit = |i: usize| {
+            let strict = strict_pockets.contains(&pocket[i]) || limits.strict_at(piece[i], &cut_ends);
+            if strict {
+                limits.strict_m
+            } else {
+                limits.depth_m
+            }
+        };
+        let notches = deep_notches(&piece, &concavity, limit);
         if notches.is_empty() {
             out.hulls.push(hull);
             continue;
@@ -97,15 +101,17 @@ pub(crate) fn decompose(polygon: Vec<P2>, limits: &Limits, max_cuts: usize) -> P
     out
 }
 
-/// The concavity of every vertex: its distance to the bridge of its pocket (the hull edge
+/// The concavity of every vertex, and the pocket it lies in (named by the pocket's first hull
+/// vertex; `usize::MAX` on the hull): its distance to the bridge of its pocket (the hull edge
 /// spanning the chain of vertices between two hull vertices), zero on the hull (Lien and
 /// Amato's straight-line concavity). The distance to the nearest hull edge would understate a
 /// notch that happens to lie near another side of the hull.
-fn concavities(piece: &[P2], hull: &[P2]) -> Vec<f64> {
+fn concavities(piece: &[P2], hull: &[P2]) -> (Vec<f64>, Vec<usize>) {
     let n = piece.len();
     let mut c = vec![0.0; n];
+    let mut pocket = vec![usize::MAX; n];
     let on_hull: Vec<bool> = piece.iter().map(|p| hull.contains(p)).collect();
-    let Some(start) = on_hull.iter().position(|&h| h) else { return c };
+    let Some(start) = on_hull.iter().position(|&h| h) else { return (c, pocket) };
     let mut from = start;
     for k in 1..=n {
         let i = (start + k) % n;
@@ -113,20 +119,40 @@ fn concavities(piece: &[P2], hull: &[P2]) -> Vec<f64> {
             for m in 1..(i + n - from) % n {
                 let j = (from + m) % n;
                 c[j] = dist_to_segment(piece[j], piece[from], piece[i]);
+                pocket[j] = from;
             }
             from = i;
         }
     }
-    c
+    (c, pocket)
+}
+
+/// The pockets (by their first hull vertex) that touch a vertex of `piece` at a cut's end.
+fn pockets_at_cuts(piece: &[P2], pocket: &[usize], cut_ends: &[P2]) -> Vec<usize> {
+    let n = piece.len();
+    let mut ids = Vec::new();
+    for e in (0..n).filter(|&e| cut_ends.contains(&piece[e])) {
+        if pocket[e] != usize::MAX {
+            ids.push(pocket[e]);
+            continue;
+        }
+        // A hull vertex: the pocket after it, and the one before (named by the previous hull
+        // vertex).
+        ids.push(e);
+        if let Some(prev) = (1..n).map(|k| (e + n - k) % n).find(|&j| pocket[j] == usize::MAX) {
+            ids.push(prev);
+        }
+    }
+    ids
 }
 
 /// The reflex vertices deeper than their limit, deepest first.
-fn deep_notches(piece: &[P2], concavity: &[f64], limits: &Limits, cut_ends: &[P2]) -> Vec<(usize, f64)> {
+fn deep_notches(piece: &[P2], concavity: &[f64], limit: impl Fn(usize) -> f64) -> Vec<(usize, f64)> {
     let n = piece.len();
     let mut v: Vec<(usize, f64)> = (0..n)
         .filter(|&i| is_reflex(piece[(i + n - 1) % n], piece[i], piece[(i + 1) % n]))
         .map(|i| (i, concavity[i]))
-        .filter(|&(i, c)| c >= limits.for_vertex(piece[i], cut_ends))
+        .filter(|&(i, c)| c >= limit(i))
         .collect();
     v.sort_by(|a, b| b.1.total_cmp(&a.1));
     v
@@ -174,9 +200,6 @@ fn in_cone(d: P2, (u0, u1): (P2, P2)) -> bool {
 fn best_cut(piece: &[P2], r: usize, concavity: &[f64], depth_m: f64) -> Option<(Vec<P2>, usize, usize)> {
     let n = piece.len();
     let cone = resolution_cone(piece, r)?;
-    if let Some(cut) = rounded_corner_cut(piece, r, cone, depth_m) {
-        return Some(cut);
-    }
     let v = piece[r];
     let score = |j: usize| {
         let p = piece[j];
@@ -211,25 +234,6 @@ fn best_cut(piece: &[P2], r: usize, concavity: &[f64], depth_m: f64) -> Option<(
         return Some((poly, a, b));
     }
     outside.iter().find(|&&(_, j)| is_diagonal(piece, r, j)).map(|&(_, j)| (piece.to_vec(), r, j))
-}
-
-/// The cut at a corner the alpha shape has rounded into two notches joined by an edge shorter
-/// than the depth: along that edge, extended beyond `r`. It leaves the edge straight in one
-/// piece (so `r` does not protrude from it along a whole side) and the other notch deeper
-/// there, to be cut in turn; a cut from `r` elsewhere would leave the other notch protruding
-/// into a shallow pocket the depth accepts.
-fn rounded_corner_cut(piece: &[P2], r: usize, (u0, u1): (P2, P2), depth_m: f64) -> Option<(Vec<P2>, usize, usize)> {
-    let n = piece.len();
-    let notch = |j: usize| is_reflex(piece[(j + n - 1) % n], piece[j], piece[(j + 1) % n]);
-    let (prev, next) = ((r + n - 1) % n, (r + 1) % n);
-    let mut cuts = Vec::new();
-    if notch(next) && dist(piece[r], piece[next]) < depth_m {
-        cuts.extend(ray_cut(piece, r, u1));
-    }
-    if notch(prev) && dist(piece[r], piece[prev]) < depth_m {
-        cuts.extend(ray_cut(piece, r, u0));
-    }
-    cuts.into_iter().min_by(|a, b| dist(a.0[a.1], a.0[a.2]).total_cmp(&dist(b.0[b.1], b.0[b.2])))
 }
 
 /// The cut along the bisector of notch `r`'s resolution cone to where it first meets the
@@ -295,7 +299,7 @@ mod tests {
     use crate::polygon::geometry::signed_area;
 
     fn outer_only(depth_m: f64) -> Limits {
-        Limits { depth_m, hole_depth_m: depth_m, hole_points: Vec::new() }
+        Limits { depth_m, strict_m: depth_m, hole_points: Vec::new() }
     }
 
     #[test]

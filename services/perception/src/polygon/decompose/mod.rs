@@ -8,8 +8,8 @@
 //! shallower than the concavity depth, and each piece is given as its convex hull.
 //!
 //! Two departures from the paper, both for what its 0.1 m depth would let through: a hole's
-//! notches, and notches within two depths of an earlier cut's end, are held to twice the
-//! simplification tolerance (the boundary's noise). Otherwise a piece's hull could reach 0.1 m
+//! notches, and notches within two depths of an earlier cut's end or in a pocket touching it,
+//! are held to twice the simplification tolerance (the boundary's noise). Otherwise a piece's hull could reach 0.1 m
 //! into a hole around its corners (the brief: no polygon covers a hole), and a concave corner
 //! the alpha shape rounds into two notches, cut at one, would leave the other protruding a few
 //! centimetres along a whole side of the other piece (on an L of 0.6 m arms, 100-300 cm^2
@@ -30,9 +30,10 @@ use super::geometry::{orient, signed_area, P2};
 /// (a region that needs more cuts than eight per output polygon is noise, not terrain).
 const CUTS_PER_POLYGON: usize = 8;
 
-/// Deepest a hole's notch may lie inside a piece's hull, in simplification tolerances: a hull
-/// edge along a simplified hole side may pass its vertices by the tolerance at each end.
-const HOLE_DEPTH_PER_TOLERANCE: f64 = 2.0;
+/// Deepest a strictly held notch (a hole's, or one near a cut) may lie in its pocket, in
+/// simplification tolerances: a hull edge along a simplified side may pass its vertices by the
+/// tolerance at each end.
+const STRICT_DEPTH_PER_TOLERANCE: f64 = 2.0;
 
 /// The convex polygons of one region.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,7 +59,7 @@ pub fn convex_decomposition(outer: &[P2], holes: &[Vec<P2>], config: &PolygonCon
     hole_points.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     let limits = cut::Limits {
         depth_m: config.concavity_depth_m,
-        hole_depth_m: (HOLE_DEPTH_PER_TOLERANCE * config.simplify_tolerance_m).min(config.concavity_depth_m),
+        strict_m: (STRICT_DEPTH_PER_TOLERANCE * config.simplify_tolerance_m).min(config.concavity_depth_m),
         hole_points,
     };
     let pieces = cut::decompose(ring, &limits, CUTS_PER_POLYGON * config.max_polygons);
