@@ -6,6 +6,7 @@
 //! - [`cell_map`]: the 2 cm cell map sweeps are integrated into, bounded in size;
 //! - [`normals`]: a consensus normal per cell;
 //! - [`segment`]: region growing into planar regions, incremental;
+//! - [`polygon`]: one region's points to its concave hull and convex polygons;
 //! - [`height_map`]: the height grid with a foothold score per cell;
 //!
 //! [`io`] reads point-cloud files (PCD, PLY, XYZ) and writes PCD; [`config`] reads the TOML.
@@ -17,4 +18,5 @@ pub mod filter;
 pub mod height_map;
 pub mod io;
 pub mod normals;
+pub mod polygon;
 pub mod segment;
