@@ -296,6 +296,17 @@ impl<T: Sample> Publisher<T> {
 
     /// As [`publish`](Self::publish), with the stamp given (simulated or lock-step time).
     pub fn publish_stamped(&mut self, stamp_ns: u64, fill: impl FnOnce(&mut T)) -> Result<Header, PublishError> {
+        self.send_sample(stamp_ns, fill, true)
+    }
+
+    /// As [`publish`](Self::publish) but without validating: for fault injection only (tests
+    /// and fuzzing that check a reader refuses what a broken or hostile writer sends). Every
+    /// process publishes through the validating calls.
+    pub fn publish_unvalidated(&mut self, fill: impl FnOnce(&mut T)) -> Result<Header, PublishError> {
+        self.send_sample(monotonic_ns(), fill, false)
+    }
+
+    fn send_sample(&mut self, stamp_ns: u64, fill: impl FnOnce(&mut T), validate: bool) -> Result<Header, PublishError> {
         let channel = self.spec.name;
         let mut loan = self.publisher.loan_uninit().map_err(|source| PublishError::Loan { channel, source })?;
         // SAFETY: every sample type is `Zeroable`: all-zero bytes are a valid value.
@@ -307,7 +318,9 @@ impl<T: Sample> Publisher<T> {
         fill(payload);
         let header = Header { stamp_ns, seq: self.seq + 1, writer_id: self.writer_id };
         *payload.header_mut() = header;
-        payload.validate().map_err(|source| PublishError::Invalid { channel, source })?;
+        if validate {
+            payload.validate().map_err(|source| PublishError::Invalid { channel, source })?;
+        }
         sample.send().map_err(|source| PublishError::Send { channel, source })?;
         self.seq += 1;
         if self.events.dynamic_config().number_of_listeners() > 0 {
