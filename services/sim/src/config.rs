@@ -240,7 +240,12 @@ pub struct LidarConfig {
     /// Beam divergence, deg: the footprint is sampled at +-half of it. Default 0.25.
     pub beam_divergence_deg: f64,
     /// Mount rotation speed, rev/s; one half turn of a 270 deg scanner covers the sphere and
-    /// makes one published sweep. Default 0.5 (a sweep per second: the POINT_CLOUD rate).
+    /// makes one published sweep. Default 0.5048, about a sweep per second (the POINT_CLOUD
+    /// rate) but not exactly: a real spindle is not phase-locked to its scanner. At 0.5 every
+    /// sweep's 40 lines fall in the same 40 planes, 4.5 deg apart, and a robot standing still
+    /// never sees between them (6 cm on the ground under a sensor 0.8 m up); at 0.5048 each
+    /// sweep turns 1.74 deg past the half turn, 0.38 of the line spacing (the golden ratio's
+    /// part), so successive sweeps fall between the earlier ones.
     pub mount_rev_per_s: f64,
     /// Mount pose on the base: position (m) and roll-pitch-yaw (rad). The mount spins about its
     /// own z axis; the scan plane contains that axis. Default 0.7 m ahead (clear of the body's
@@ -263,7 +268,7 @@ impl Default for LidarConfig {
             range_noise_std_m: 0.01,
             mixed_pixel_gap_m: 0.05,
             beam_divergence_deg: 0.25,
-            mount_rev_per_s: 0.5,
+            mount_rev_per_s: 0.5048,
             mount_xyz_m: [0.7, 0.0, 0.2],
             mount_rpy_rad: [0.0, std::f64::consts::FRAC_PI_2, 0.0],
         }

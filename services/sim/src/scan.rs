@@ -5,11 +5,12 @@
 //! as the simulator builds its own) and the static sweep schedule. The beams are the
 //! simulator's own: [`Lidar::scan_line`] with its range noise and mixed ("flying") returns at
 //! depth edges, each line's spin angle from [`Lidar::sensor_pose`] at [`Lidar::line_time_s`],
-//! so a sweep here is the sweep [`Lidar::step`] publishes with the mount held still: lines 1 to
-//! `lines_per_sweep` (half a mount turn), the points in the mount frame (not spinning), the
-//! mount's world pose as the cloud's pose. Every mount gets the same half turn (same line
-//! times, so the same beam directions in its frame); one ChaCha8 stream seeded once draws the
-//! noise of all sweeps in order, so the result is a function of the seed.
+//! so a sweep here is the sweep [`Lidar::step`] publishes with the mount held still: half a
+//! mount turn of lines, the points in the mount frame (not spinning), the mount's world pose as
+//! the cloud's pose. The spindle turns on from one mount's sweep to the next (sweep `i` scans
+//! lines `i n + 1` to `(i + 1) n`), as it does while the robot walks, so successive sweeps'
+//! lines interleave; one ChaCha8 stream seeded once draws the noise of all sweeps in order, so
+//! the result is a function of the seed.
 //!
 //! Also: where the terrain is ([`TerrainScene::distance_to_terrain_m`]), whether a straight
 //! ray from a sensor reaches a point ([`TerrainScene::reaches`]), and mount poses spaced along
@@ -112,12 +113,15 @@ impl TerrainScene {
             return Err(ScanError::SweepTooLarge { beams, max: MAX_SWEEP_BEAMS });
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = scanner.lines_per_sweep();
         let sweeps = mounts_world
             .iter()
-            .map(|mount| {
+            .enumerate()
+            .map(|(i, mount)| {
                 let inv = mount.inverse();
                 let mut points_sensor = Vec::with_capacity(MAX_POINTS.min(beams as usize));
-                for line in 1..=scanner.lines_per_sweep() {
+                // The spindle turns on from sweep to sweep, as it does while the robot walks.
+                for line in i as u64 * n + 1..=(i as u64 + 1) * n {
                     let sensor = scanner.sensor_pose(mount, scanner.line_time_s(line));
                     scanner.scan_line(&self.world, &sensor, &mut rng, |p| {
                         let q = inv * p;
