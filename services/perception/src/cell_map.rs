@@ -3,8 +3,9 @@
 //! coarse index of bricks (`BRICK_CELLS` cells a side) for radius queries.
 //!
 //! Owns the cells, their hit counts and the per-cell results of the later stages (normal,
-//! region label), and what a sweep changed. A cell's mean follows at most `max_hits` points,
-//! so a surface that moved is relearnt within that many hits. The map stays within
+//! region label), and what a sweep changed. A cell's mean weighs what it had as at most
+//! `max_hits` points against each sweep's points in it, so a surface that moved is relearnt
+//! within that many hits, and the same sweep again moves nothing. The map stays within
 //! `capacity_cells`: cells beyond `max_distance_m` of the sensor (horizontally) or unseen for
 //! `max_age_sweeps` go first, then the farthest.
 //!
@@ -90,6 +91,8 @@ pub struct Cell {
     key: u64,
     live: bool,
     queued: bool,
+    sweep_sum: Vector3<f32>,
+    sweep_n: u32,
 }
 
 /// What integrating one sweep did to the map.
@@ -99,6 +102,14 @@ pub struct IntegrateCounts {
     pub new_cells: usize,
     /// Cells evicted (distance, age, capacity).
     pub evicted: usize,
+}
+
+/// A cell as its brick lists it: index and lattice coordinates, so a radius query reads one
+/// contiguous list a brick and touches only the cells it returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct BrickEntry {
+    cell: u32,
+    lattice: [i32; 3],
 }
 
 /// Multiplicative hash of a packed lattice key: the keys are well mixed integers already, and
@@ -134,9 +145,10 @@ pub struct CellMap {
     cells: Vec<Cell>,
     free: Vec<u32>,
     index: KeyMap<u32>,
-    bricks: KeyMap<Vec<u32>>,
+    bricks: KeyMap<Vec<BrickEntry>>,
     sweep: u32,
     changed: Vec<u32>,
+    swept: Vec<u32>,
     live: usize,
 }
 
@@ -152,6 +164,7 @@ impl CellMap {
             bricks: KeyMap::default(),
             sweep: 0,
             changed: Vec::new(),
+            swept: Vec::new(),
             live: 0,
         }
     }
@@ -226,6 +239,7 @@ impl CellMap {
         }
     }
 
+    /// Lattice coordinates of `p`, in cells of `per` lattice cells a side.
     fn lattice(&self, p: &Vector3<f32>, per: i64) -> [i64; 3] {
         let s = self.inv_res / per as f64;
         [(f64::from(p.x) * s).floor() as i64, (f64::from(p.y) * s).floor() as i64, (f64::from(p.z) * s).floor() as i64]
@@ -238,6 +252,10 @@ impl CellMap {
         let mut counts = IntegrateCounts::default();
         let max_hits = self.config.max_hits;
         let change2 = (self.config.change_m * self.config.change_m) as f32;
+        // The sweep's points are summed per cell first, then each cell's mean moves to the
+        // weighted mean of what it had (at most `max_hits` points' worth) and the sweep's: the
+        // same sweep again leaves every mean where it was.
+        let mut hit: Vec<u32> = std::mem::take(&mut self.swept);
         for p in points_world_m {
             let key = pack(self.lattice(p, 1));
             let i = match self.index.get(&key) {
@@ -248,21 +266,34 @@ impl CellMap {
                 }
             };
             let c = &mut self.cells[i as usize];
+            if c.sweep_n == 0 {
+                hit.push(i);
+                c.sweep_sum = Vector3::zeros();
+            }
+            c.sweep_sum += p;
+            c.sweep_n += 1;
+        }
+        for &i in &hit {
+            let c = &mut self.cells[i as usize];
             let was_new = c.hits == 0;
-            c.hits = (c.hits + 1).min(max_hits);
-            c.mean_world_m += (p - c.mean_world_m) / c.hits as f32;
-            let moved = (c.mean_world_m - c.fitted_at_m).norm_squared() > change2;
+            let (old, n) = (c.hits.min(max_hits) as f32, c.sweep_n as f32);
+            c.mean_world_m = (c.mean_world_m * old + c.sweep_sum) / (old + n);
+            c.hits = (c.hits + c.sweep_n).min(max_hits);
+            c.sweep_n = 0;
             c.last_sweep = self.sweep;
+            let moved = (c.mean_world_m - c.fitted_at_m).norm_squared() > change2;
             if was_new || moved {
                 self.mark(i);
             }
         }
+        hit.clear();
+        self.swept = hit;
         counts.evicted = self.evict(sensor_world_m);
         counts
     }
 
     fn insert(&mut self, key: u64, p: &Vector3<f32>) -> u32 {
-        let cell = Cell { mean_world_m: *p, hits: 0, last_sweep: 0, normal_world: Vector3::z(), normal_ok: false, fitted_at_m: *p, region: NO_REGION, key, live: true, queued: false };
+        let cell = Cell { mean_world_m: *p, hits: 0, last_sweep: 0, normal_world: Vector3::z(), normal_ok: false, fitted_at_m: *p, region: NO_REGION, key, live: true, queued: false, sweep_sum: Vector3::zeros(), sweep_n: 0 };
         let i = match self.free.pop() {
             Some(i) => {
                 self.cells[i as usize] = cell;
@@ -274,8 +305,9 @@ impl CellMap {
             }
         };
         self.index.insert(key, i);
-        let brick = pack(self.lattice(p, BRICK_CELLS));
-        self.bricks.entry(brick).or_default().push(i);
+        let lattice = self.lattice(p, 1);
+        let brick = pack(lattice.map(|v| v.div_euclid(BRICK_CELLS)));
+        self.bricks.entry(brick).or_default().push(BrickEntry { cell: i, lattice: lattice.map(|v| v as i32) });
         self.live += 1;
         i
     }
@@ -285,7 +317,7 @@ impl CellMap {
         self.index.remove(&c.key);
         let brick = pack(self.brick_of_key(c.key));
         if let Some(list) = self.bricks.get_mut(&brick) {
-            list.retain(|&j| j != i);
+            list.retain(|e| e.cell != i);
             if list.is_empty() {
                 self.bricks.remove(&brick);
             }
@@ -337,19 +369,22 @@ impl CellMap {
         gone.len()
     }
 
-    /// Indices of the occupied cells whose mean lies within `radius_m` of `p`, into `out`
-    /// (cleared first).
+    /// Indices of the occupied cells whose lattice cell lies within `radius_m` of the lattice
+    /// cell of `p`, centre to centre, into `out` (cleared first). Lattice distances, not the
+    /// means': exact to half a cell, and a query never reads a cell it does not return.
     pub fn neighbours(&self, p: &Vector3<f32>, radius_m: f32, out: &mut Vec<u32>) {
         out.clear();
-        let r = Vector3::repeat(radius_m);
-        let lo = self.lattice(&(p - r), BRICK_CELLS);
-        let hi = self.lattice(&(p + r), BRICK_CELLS);
-        let r2 = radius_m * radius_m;
+        let c = self.lattice(p, 1);
+        let r_cells = f64::from(radius_m) * self.inv_res;
+        // With a little slack: 0.08 m (an f32) over 2 cm cells is 4 cells less a few ulps.
+        let r2 = (r_cells * r_cells + 1e-3).floor() as i64;
+        let reach = (r_cells + 1e-3).floor() as i64;
+        let (lo, hi) = (c.map(|v| (v - reach).div_euclid(BRICK_CELLS)), c.map(|v| (v + reach).div_euclid(BRICK_CELLS)));
         for bx in lo[0]..=hi[0] {
             for by in lo[1]..=hi[1] {
                 for bz in lo[2]..=hi[2] {
                     let Some(list) = self.bricks.get(&pack([bx, by, bz])) else { continue };
-                    out.extend(list.iter().copied().filter(|&j| (self.cells[j as usize].mean_world_m - p).norm_squared() <= r2));
+                    out.extend(list.iter().filter(|e| (0..3).map(|k| (i64::from(e.lattice[k]) - c[k]).pow(2)).sum::<i64>() <= r2).map(|e| e.cell));
                 }
             }
         }
@@ -393,9 +428,10 @@ mod tests {
         pts.extend(plane_points(40, 0.05));
         m.integrate(&pts, &Vector3::zeros());
         let mut out = Vec::new();
-        for q in [Vector3::new(0.2, 0.2, 0.0), Vector3::new(0.0, 0.0, 0.03), Vector3::new(0.39, 0.1, 0.05)] {
+        for q in [Vector3::new(0.21, 0.21, 0.01), Vector3::new(0.01, 0.01, 0.03), Vector3::new(0.39, 0.11, 0.05)] {
             m.neighbours(&q, 0.08, &mut out);
-            let mut brute: Vec<u32> = m.live_cells().filter(|&i| (m.cell(i).mean_world_m - q).norm() <= 0.08).collect();
+            let cell_of = |v: &Vector3<f32>| v.map(|x| (x / 0.02).floor());
+            let mut brute: Vec<u32> = m.live_cells().filter(|&i| (cell_of(&m.cell(i).mean_world_m) - cell_of(&q)).norm() <= 4.0 + 1e-4).collect();
             out.sort_unstable();
             brute.sort_unstable();
             assert_eq!(out, brute);
@@ -428,7 +464,8 @@ mod tests {
             let c = m.cell_mut(i);
             c.fitted_at_m = c.mean_world_m;
         }
-        for _ in 0..3 {
+        // Each sweep halves the distance left (4 points against 4 points' worth).
+        for _ in 0..5 {
             m.integrate(&plane_points(10, 0.018), &Vector3::zeros());
         }
         assert!(!m.changed().is_empty());

@@ -6,10 +6,13 @@
 //! - [`cell_map`]: the 2 cm cell map sweeps are integrated into, bounded in size;
 //! - [`normals`]: a consensus normal per cell;
 //! - [`segment`]: region growing into planar regions, incremental;
-//! - [`polygon`]: one region's points to its concave hull and convex polygons;
+//! - [`polygon`]: concave hulls and approximate convex decomposition of each region;
 //! - [`height_map`]: the height grid with a foothold score per cell;
+//! - [`pipeline`]: the stages chained, incremental from sweep to sweep.
 //!
-//! [`io`] reads point-cloud files (PCD, PLY, XYZ) and writes PCD; [`config`] reads the TOML.
+//! The process in `main.rs` and [`run`] connect the pipeline to the channels, placing each
+//! sweep with the estimator's pose at its stamp ([`pose_history`]); [`io`] reads point-cloud
+//! files (PCD, PLY, XYZ) and writes PCD; [`config`] reads the TOML.
 #![warn(missing_docs)]
 
 pub mod cell_map;
@@ -18,5 +21,8 @@ pub mod filter;
 pub mod height_map;
 pub mod io;
 pub mod normals;
+pub mod pipeline;
 pub mod polygon;
+pub mod pose_history;
+pub mod run;
 pub mod segment;

@@ -2,15 +2,18 @@
 //! radius 0.08 m, least squares with consensus, 0.02 m from the plane).
 //!
 //! A plane is fitted by least squares (the covariance's smallest eigenvector) to the
-//! neighbours within a third of the radius, then refitted three times to the neighbours within the radius
+//! neighbours within a third of the radius, then refitted twice to the neighbours within the radius
 //! that lie within `max_distance_m` of the last plane: near an edge the first fit is the
 //! cell's own face, and the consensus keeps the other face out. A cell's normal is usable when
 //! enough neighbours agree and the cell itself lies on the plane; isolated returns (flying
-//! points, dust) have too few neighbours and never get one. Only cells whose neighbourhood
-//! changed are refitted. A last fit within three times the inliers' median distance keeps out
+//! points, dust) have too few neighbours and never get one. Only cells that moved, and their
+//! neighbours still without a normal, are refitted. A plane the line of sight to the sensor meets at under 4 deg is
+//! refused: one scan line's points, spread along its beams by range noise, span the scan
+//! plane, which passes through the sensor. Inside a face, where every neighbour lies within the band of the
+//! plane of them all, that plane is the normal. A last fit within three times the inliers' median distance keeps out
 //! the strip of a perpendicular face that the consensus band still admits.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
 use crate::cell_map::CellMap;
@@ -55,6 +58,9 @@ pub struct Plane {
     pub centroid: Vector3<f64>,
     /// Unit normal (sign arbitrary).
     pub normal: Vector3<f64>,
+    /// Standard deviation of the fitted points along the plane's narrower in-plane axis, m:
+    /// how wide the point set is (a single scan line is a few millimetres wide).
+    pub width_std_m: f64,
 }
 
 impl Plane {
@@ -64,27 +70,73 @@ impl Plane {
     }
 }
 
-/// Least-squares plane of `points`; `None` for fewer than 3 or a degenerate set.
-pub fn fit_plane(points: impl Iterator<Item = Vector3<f64>> + Clone) -> Option<Plane> {
-    let (mut n, mut sum) = (0usize, Vector3::zeros());
-    for p in points.clone() {
-        n += 1;
-        sum += p;
+/// Running sums of points, enough for a least-squares plane.
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    n: usize,
+    sum: Vector3<f64>,
+    outer: Matrix3<f64>,
+}
+
+impl Moments {
+    fn add(&mut self, p: &Vector3<f64>) {
+        self.n += 1;
+        self.sum += p;
+        self.outer += p * p.transpose();
     }
-    if n < 3 {
+
+    fn plane(&self) -> Option<Plane> {
+        if self.n < 3 {
+            return None;
+        }
+        let centroid = self.sum / self.n as f64;
+        let cov = self.outer / self.n as f64 - centroid * centroid.transpose();
+        smallest_eigenvector(&cov).map(|(normal, middle)| Plane { centroid, normal, width_std_m: middle.max(0.0).sqrt() })
+    }
+}
+
+/// Least-squares plane of `points`; `None` for fewer than 3 or a degenerate (collinear or
+/// coincident) set.
+pub fn fit_plane(points: impl Iterator<Item = Vector3<f64>>) -> Option<Plane> {
+    let mut m = Moments::default();
+    for p in points {
+        m.add(&p);
+    }
+    m.plane()
+}
+
+/// The unit eigenvector of the smallest eigenvalue of the symmetric `a`: the eigenvalues in
+/// closed form (the trigonometric solution of the characteristic cubic), the vector as the
+/// largest cross product of two rows of `a - lambda I`; with the middle eigenvalue. `None` for
+/// points on a line or at a
+/// point, and for a line with noise across it (the middle spread under `PLANARITY` times the
+/// smallest).
+fn smallest_eigenvector(a: &Matrix3<f64>) -> Option<(Vector3<f64>, f64)> {
+    let p1 = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+    let q = a.trace() / 3.0;
+    let p2 = (a[(0, 0)] - q).powi(2) + (a[(1, 1)] - q).powi(2) + (a[(2, 2)] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if p.is_nan() || p <= 1e-300 {
         return None;
     }
-    let centroid = sum / n as f64;
-    let mut cov = Matrix3::zeros();
-    for p in points {
-        let d = p - centroid;
-        cov += d * d.transpose();
+    let b = (a - Matrix3::identity() * q) / p;
+    let phi = (b.determinant() / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    let middle = 3.0 * q - largest - smallest;
+    // The closed form loses about half the digits near a double root: a relative 1e-6 is
+    // zero. And the plane must stand out: a middle spread no larger than a few times the
+    // smallest is a line with noise across it (one scan line alone), whose normal could point
+    // anywhere around it.
+    if !(middle > 1e-6 * largest.abs() && middle > PLANARITY * smallest.max(0.0)) {
+        return None;
     }
-    let eig = SymmetricEigen::new(cov);
-    let k = eig.eigenvalues.imin();
-    let normal = eig.eigenvectors.column(k).into_owned();
-    let spread = eig.eigenvalues.iter().filter(|&&v| v > 1e-12).count();
-    (normal.norm() > 0.5 && spread >= 2).then(|| Plane { centroid, normal: normal.normalize() })
+    let m = a - Matrix3::identity() * smallest;
+    let (r0, r1, r2) = (m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose());
+    let candidates = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
+    let best = candidates.iter().max_by(|x, y| x.norm_squared().total_cmp(&y.norm_squared()))?;
+    let n = best.norm();
+    (n > 0.0).then(|| (best / n, middle))
 }
 
 /// Counts of one normal update.
@@ -96,29 +148,43 @@ pub struct NormalCounts {
     pub usable: usize,
 }
 
-/// Refits the cells in `changed` and those within the radius of them, orienting normals to
-/// face `sensor_world_m`. Returns the refitted cells (sorted) in `refitted`.
+/// Fits the cells in `changed` and those within the radius of them that have no usable normal
+/// yet, orienting normals to face `sensor_world_m`. Returns the fitted cells (sorted) in
+/// `refitted`. A cell with a normal is refitted only when it moved itself: a neighbour coming
+/// or going changes a consensus fit of dozens of cells by little, and refitting every cell
+/// next to a new one would refit the whole far field every sweep (range noise there keeps
+/// finding new cells).
 pub fn update_normals(map: &mut CellMap, changed: &[u32], sensor_world_m: &Vector3<f64>, config: &NormalConfig, refitted: &mut Vec<u32>) -> NormalCounts {
     let r = config.radius_m as f32;
     let mut around = Vec::new();
+    let (mut buf, mut dist) = (Vec::new(), Vec::new());
     refitted.clear();
-    for &i in changed {
-        let p = map.cell(i).mean_world_m;
-        map.neighbours(&p, r, &mut around);
-        refitted.extend_from_slice(&around);
+    if changed.len() * 2 >= map.len() {
+        // Most cells changed (the first sweeps): refit them all, without the gathering.
+        refitted.extend(map.live_cells());
+    } else {
+        for &i in changed {
+            let p = map.cell(i).mean_world_m;
+            map.neighbours(&p, r, &mut around);
+            refitted.push(i);
+            refitted.extend(around.iter().copied().filter(|&j| !map.cell(j).normal_ok));
+        }
+        refitted.sort_unstable();
+        refitted.dedup();
     }
-    refitted.sort_unstable();
-    refitted.dedup();
     let mut counts = NormalCounts { fitted: refitted.len(), usable: 0 };
     for &i in refitted.iter() {
         let p = map.cell(i).mean_world_m;
         map.neighbours(&p, r, &mut around);
-        let fit = fit_cell(map, &p.cast(), &around, config);
+        let fit = fit_cell(map, &p.cast(), &around, config, &mut buf, &mut dist);
         let c = map.cell_mut(i);
         c.fitted_at_m = c.mean_world_m;
         c.normal_ok = false;
-        if let Some(mut n) = fit {
-            if n.dot(&(sensor_world_m - p.cast::<f64>())) < 0.0 {
+        let to_sensor = (sensor_world_m - p.cast::<f64>()).normalize();
+        // A plane through the sensor is what one scan line's range noise spans (its points lie
+        // in the scan plane), not a surface: a real one seen that edge-on returns nothing.
+        if let Some(mut n) = fit.filter(|n| n.dot(&to_sensor).abs() >= MIN_INCIDENCE_DEG.to_radians().sin()) {
+            if n.dot(&to_sensor) < 0.0 {
                 n = -n;
             }
             c.normal_world = n.cast();
@@ -132,35 +198,62 @@ pub fn update_normals(map: &mut CellMap, changed: &[u32], sensor_world_m: &Vecto
 /// The first plane is fitted within this fraction of the radius: near enough that a cell 3 cm
 /// from an edge sees none of the other face, far enough for a dozen 2 cm cells.
 const INITIAL_FRACTION: f64 = 0.35;
+/// A fitted plane the line of sight meets at less than this is the scan plane itself, deg
+/// (the ground 8 m away from a sensor 0.8 m up is seen at 5.7 deg).
+const MIN_INCIDENCE_DEG: f64 = 4.0;
+/// How many times the smallest spread the middle one must be for a plane (see
+/// `smallest_eigenvector`).
+const PLANARITY: f64 = 4.0;
+/// Refits to the consensus inliers before the last, tight one.
+const CONSENSUS_ROUNDS: usize = 2;
 /// The narrowest band of the last fit, m: a few millimetres of averaged range noise.
 const MIN_TIGHT_BAND_M: f64 = 0.004;
 /// The last fit's band in medians of the inliers' distances (about two standard deviations
 /// of Gaussian noise).
 const TIGHT_BAND_MEDIANS: f64 = 3.0;
 
-/// The consensus normal of the cell at `p` among `around` (its neighbours within the radius).
-fn fit_cell(map: &CellMap, p: &Vector3<f64>, around: &[u32], config: &NormalConfig) -> Option<Vector3<f64>> {
+/// The consensus normal of the cell at `p` among `around` (its neighbours within the radius);
+/// `buf` is scratch for their points, relative to `p`.
+fn fit_cell(map: &CellMap, p: &Vector3<f64>, around: &[u32], config: &NormalConfig, buf: &mut Vec<Vector3<f64>>, dist: &mut Vec<f64>) -> Option<Vector3<f64>> {
     if around.len() < config.min_neighbours {
         return None;
     }
-    let pts = || around.iter().map(|&j| map.cell(j).mean_world_m.cast::<f64>());
-    let near2 = (config.radius_m * INITIAL_FRACTION).powi(2);
-    let mut plane = fit_plane(pts().filter(|q| (q - p).norm_squared() <= near2)).or_else(|| fit_plane(pts()))?;
+    buf.clear();
+    buf.extend(around.iter().map(|&j| map.cell(j).mean_world_m.cast::<f64>() - p));
+    let within = |plane: &Plane, band: f64| {
+        let mut m = Moments::default();
+        for q in buf.iter().filter(|q| plane.distance(q).abs() <= band) {
+            m.add(q);
+        }
+        m
+    };
     let band = config.max_distance_m;
-    for _ in 0..3 {
-        plane = fit_plane(pts().filter(|q| plane.distance(q).abs() <= band))?;
+    // Inside a face (most cells) every neighbour is on the plane of them all: done.
+    let all = fit_plane(buf.iter().copied())?;
+    if buf.iter().all(|q| all.distance(q).abs() <= band) {
+        return (buf.len() >= config.min_neighbours).then_some(all.normal);
+    }
+    let near2 = (config.radius_m * INITIAL_FRACTION).powi(2);
+    let mut first = Moments::default();
+    for q in buf.iter().filter(|q| q.norm_squared() <= near2) {
+        first.add(q);
+    }
+    let mut plane = first.plane().unwrap_or(all);
+    for _ in 0..CONSENSUS_ROUNDS {
+        plane = within(&plane, band).plane()?;
     }
     // A last fit within a band of the inliers' own spread: the strip of a perpendicular face
-    // that lies within the consensus band of the plane would tilt it by a few degrees.
-    // The median, not the rms: the strip's own distances would widen an rms band to admit it.
-    let mut dist: Vec<f64> = pts().map(|q| plane.distance(&q).abs()).filter(|d| *d <= band).collect();
+    // that lies within the consensus band of the plane would tilt it by a few degrees. The
+    // median, not the rms: the strip's own distances would widen an rms band to admit it.
+    dist.clear();
+    dist.extend(buf.iter().map(|q| plane.distance(q).abs()).filter(|d| *d <= band));
     let mid = dist.len() / 2;
     let median = if dist.is_empty() { band } else { *dist.select_nth_unstable_by(mid, f64::total_cmp).1 };
     let tight = (TIGHT_BAND_MEDIANS * median).clamp(MIN_TIGHT_BAND_M, band);
-    plane = fit_plane(pts().filter(|q| plane.distance(q).abs() <= tight)).unwrap_or(plane);
-    let inliers = pts().filter(|q| plane.distance(q).abs() <= band).count();
+    plane = within(&plane, tight).plane().unwrap_or(plane);
+    let inliers = within(&plane, band).n;
     let agree = inliers >= config.min_neighbours && inliers as f64 >= config.min_inlier_fraction * around.len() as f64;
-    (agree && plane.distance(p).abs() <= band).then_some(plane.normal)
+    (agree && plane.distance(&Vector3::zeros()).abs() <= band).then_some(plane.normal)
 }
 
 #[cfg(test)]
@@ -241,7 +334,17 @@ mod tests {
     #[test]
     fn degenerate_sets_fit_no_plane() {
         assert!(fit_plane([Vector3::zeros(); 5].into_iter()).is_none());
-        assert!(fit_plane((0..5).map(|k| Vector3::new(k as f64, 0.0, 0.0))).is_none());
+        let line = fit_plane((0..5).map(|k| Vector3::new(k as f64, 0.0, 0.0)));
+        assert!(line.is_none(), "{line:?}");
         assert!(fit_plane([Vector3::zeros(), Vector3::x()].into_iter()).is_none());
+        // A tilted plane's normal, against nalgebra's iterative eigensolver.
+        let n = Vector3::new(0.3, -0.2, 0.9).normalize();
+        let (u, v) = (n.cross(&Vector3::x()).normalize(), n.cross(&n.cross(&Vector3::x())).normalize());
+        let pts: Vec<Vector3<f64>> = (0..50).map(|k| u * (k % 7) as f64 * 0.01 + v * (k / 7) as f64 * 0.01 + n * 0.001 * ((k * 37 % 11) as f64 - 5.0)).collect();
+        let plane = fit_plane(pts.iter().copied()).unwrap();
+        let c = pts.iter().map(|p| (p - plane.centroid) * (p - plane.centroid).transpose()).sum::<Matrix3<f64>>();
+        let eig = nalgebra::SymmetricEigen::new(c);
+        let reference = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
+        assert!(plane.normal.dot(&reference).abs() > 1.0 - 1e-9, "{:?} vs {reference:?}", plane.normal);
     }
 }

@@ -1,11 +1,14 @@
 //! The third stage: cells grouped into planar regions by region growing (IHMC REA: neighbours
 //! within 0.05 m whose normals are within 10 deg of the region's and whose points lie within
-//! 0.05 m of its plane; regions of fewer than 50 cells are dropped).
+//! 0.05 m of its plane; regions of fewer than 50 cells are dropped; our defaults are tighter,
+//! 6 deg and 0.03 m, see [`SegmentConfig`]).
 //!
 //! Owns the regions (as cell lists with their least-squares plane) and their ids. Incremental:
-//! a region survives a sweep untouched unless one of its cells, or a cell next to it, was
-//! refitted; the touched regions are dissolved and regrown from their cells and the refitted
-//! ones. A regrown region takes the id most of its cells had, so ids stay stable while a
+//! a region survives a sweep untouched unless one of its cells was refitted or a refitted cell
+//! with a normal lies next to it; the touched regions are dissolved and regrown from their cells and the refitted
+//! ones. A region's plane is refitted without its cells that lie off it by over three
+//! medians (edge cells holding a side face's returns). A region narrower than `min_width_std_m` (a lone scan line) is dropped like a small
+//! one. A regrown region takes the id most of its cells had, so ids stay stable while a
 //! region grows.
 
 use std::collections::HashMap;
@@ -17,6 +20,7 @@ use crate::cell_map::{CellMap, NO_REGION};
 use crate::config::{check_range, PerceptionConfigError};
 use crate::normals::{fit_plane, Plane};
 
+
 /// The segmentation's settings (`[segmentation]`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -24,17 +28,25 @@ pub struct SegmentConfig {
     /// Cells within this of a region's cell are candidates to join it, m. Default 0.05 (IHMC
     /// REA's search radius).
     pub radius_m: f64,
-    /// Largest angle between a candidate's normal and the region's, deg. Default 10 (IHMC).
+    /// Largest angle between a candidate's normal and the region's, deg. Default 6, not IHMC's
+    /// 10: faces that meet at 8 deg (a curb running into the 8 deg slope of the rock field)
+    /// must stay two regions, each within 2 deg of its face.
     pub max_angle_deg: f64,
-    /// Largest distance of a candidate from the region's plane, m. Default 0.05 (IHMC).
+    /// Largest distance of a candidate from the region's plane, m. Default 0.03, not IHMC's
+    /// 0.05: six times the noise of a cell's mean (about 5 mm), and it stops a region running
+    /// on over a slope joining it before the slope rises 3 cm.
     pub max_distance_m: f64,
     /// Fewest cells of a region. Default 50 (IHMC): 200 cm^2 of 2 cm cells.
     pub min_cells: usize,
+    /// Smallest standard deviation of a region's cells across its narrower in-plane axis, m.
+    /// Default 0.02 (a strip 7 cm wide): a lone scan line, a few millimetres wide, is no
+    /// surface, and its plane is any plane through the line.
+    pub min_width_std_m: f64,
 }
 
 impl Default for SegmentConfig {
     fn default() -> Self {
-        Self { radius_m: 0.05, max_angle_deg: 10.0, max_distance_m: 0.05, min_cells: 50 }
+        Self { radius_m: 0.05, max_angle_deg: 6.0, max_distance_m: 0.03, min_cells: 50, min_width_std_m: 0.02 }
     }
 }
 
@@ -44,7 +56,8 @@ impl SegmentConfig {
         check_range("segmentation.radius_m", self.radius_m, 0.005, 1.0)?;
         check_range("segmentation.max_angle_deg", self.max_angle_deg, 0.1, 90.0)?;
         check_range("segmentation.max_distance_m", self.max_distance_m, 0.001, 1.0)?;
-        check_range("segmentation.min_cells", self.min_cells as f64, 3.0, 1.0e7)
+        check_range("segmentation.min_cells", self.min_cells as f64, 3.0, 1.0e7)?;
+        check_range("segmentation.min_width_std_m", self.min_width_std_m, 0.0, 10.0)
     }
 }
 
@@ -107,6 +120,12 @@ impl Segmentation {
     /// Regrows the regions touched by the `refitted` cells (see the module doc).
     pub fn update(&mut self, map: &mut CellMap, refitted: &[u32], config: &SegmentConfig) -> SegmentUpdate {
         let mut touched: Vec<u32> = refitted.iter().map(|&i| map.cell(i).region).filter(|&r| r != NO_REGION).collect();
+        // A refitted cell outside every region may join the regions next to it.
+        let mut around = Vec::new();
+        for &i in refitted.iter().filter(|&&i| map.cell(i).region == NO_REGION && map.cell(i).normal_ok) {
+            map.neighbours(&map.cell(i).mean_world_m, config.radius_m as f32, &mut around);
+            touched.extend(around.iter().map(|&j| map.cell(j).region).filter(|&r| r != NO_REGION));
+        }
         touched.sort_unstable();
         touched.dedup();
         let mut old_id: HashMap<u32, u32> = HashMap::new();
@@ -130,8 +149,10 @@ impl Segmentation {
         let mut claimed: Vec<u32> = Vec::new();
         for &s in &seeds {
             let Some(cells) = self.grow(map, s, config) else { continue };
+            let Some(plane) = region_plane(map, &cells).filter(|p| p.width_std_m >= config.min_width_std_m) else {
+                continue;
+            };
             let id = self.pick_id(&cells, &old_id, &mut claimed);
-            let Some(plane) = fit_plane(cells.iter().map(|&c| map.cell(c).mean_world_m.cast::<f64>())) else { continue };
             let plane = orient_like(plane, &cells, map);
             let slot = self.free.pop().unwrap_or_else(|| {
                 self.slots.push(None);
@@ -203,6 +224,27 @@ impl Segmentation {
         claimed.push(id);
         id
     }
+}
+
+/// Cells farther than this many medians of the cells' distances from a region's first plane
+/// are left out of its final one (about two standard deviations of Gaussian noise).
+const REGION_BAND_MEDIANS: f64 = 3.0;
+/// The narrowest band of a region's final fit, m (averaged range noise).
+const MIN_REGION_BAND_M: f64 = 0.004;
+
+/// The least-squares plane of a region's cells, refitted without the cells off it by more than
+/// `REGION_BAND_MEDIANS` medians: edge cells that caught a side face's returns, or a mixed
+/// return, pull a small region's plane by a degree or two.
+fn region_plane(map: &CellMap, cells: &[u32]) -> Option<Plane> {
+    let points = || cells.iter().map(|&c| map.cell(c).mean_world_m.cast::<f64>());
+    let first = fit_plane(points())?;
+    let mut dist: Vec<f64> = points().map(|p| first.distance(&p).abs()).collect();
+    let mid = dist.len() / 2;
+    let median = *dist.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let band = (REGION_BAND_MEDIANS * median).max(MIN_REGION_BAND_M);
+    let refit = fit_plane(points().filter(|p| first.distance(p).abs() <= band))?;
+    // The width is the whole region's, not the inliers'.
+    Some(Plane { width_std_m: first.width_std_m, ..refit })
 }
 
 /// `plane` with its normal on the side the cells' normals face.
