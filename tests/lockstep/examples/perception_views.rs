@@ -7,40 +7,13 @@
 //!
 //! `cargo run -p cairn-lockstep --example perception_views [--spacing-m 1.0] [course ...]`
 
-use std::collections::HashMap;
 use std::time::Instant;
 
-use cairn_lockstep::perception_eval::{evaluate_regions, visible_from, EvalConfig, EvalReport};
+use cairn_lockstep::perception_eval::{evaluate_regions, returns_near, visible_from, world_points, EvalConfig, EvalReport};
 use cairn_sim::config::LidarConfig;
-use cairn_sim::scan::{mounts_along, Sweep, TerrainScene};
+use cairn_sim::scan::{mounts_along, TerrainScene};
 use cairn_sim::{course_planar_regions, Course};
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
-
-/// A return this close (horizontally) to a face sample counts as hitting it, m.
-const HIT_RADIUS_M: f64 = 0.05;
-/// And this close vertically, m.
-const HIT_HEIGHT_M: f64 = 0.03;
-
-fn world_points(s: &Sweep) -> Vec<[f64; 3]> {
-    let [x, y, z, w] = s.world_pose_sensor.orientation_xyzw;
-    let pose = Isometry3::from_parts(Translation3::from(Vector3::from(s.world_pose_sensor.position_m)), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)));
-    s.points_sensor.iter().map(|p| (pose * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))).coords.into()).collect()
-}
-
-/// Whether a return lies near a point: the points binned on a grid of the hit radius.
-fn hits(points: &[[f64; 3]]) -> impl Fn([f64; 3]) -> bool {
-    let key = |x: f64, y: f64| ((x / HIT_RADIUS_M).floor() as i64, (y / HIT_RADIUS_M).floor() as i64);
-    let mut bins: HashMap<(i64, i64), Vec<[f64; 3]>> = HashMap::new();
-    for p in points {
-        bins.entry(key(p[0], p[1])).or_default().push(*p);
-    }
-    move |q: [f64; 3]| {
-        let (i, j) = key(q[0], q[1]);
-        (i - 1..=i + 1).any(|a| {
-            (j - 1..=j + 1).any(|b| bins.get(&(a, b)).is_some_and(|v| v.iter().any(|p| (p[0] - q[0]).hypot(p[1] - q[1]) <= HIT_RADIUS_M && (p[2] - q[2]).abs() <= HIT_HEIGHT_M)))
-        })
-    }
-}
+use nalgebra::Vector3;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
@@ -72,9 +45,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let sensors: Vec<[f64; 3]> = mounts.iter().map(|m| m.translation.to_array()).collect();
         let los_first = eval(&visible_from(&course, &sensors[..1], 30.0)?)?;
         let los_all = eval(&visible_from(&course, &sensors, 30.0)?)?;
-        let hit_first = eval(&hits(&points[0]))?;
+        let hit_first = eval(&returns_near(&points[0]))?;
         let all_points: Vec<[f64; 3]> = points.concat();
-        let hit_all = eval(&hits(&all_points))?;
+        let hit_all = eval(&returns_near(&all_points))?;
         print_table(&[&los_first, &los_all, &hit_first, &hit_all]);
     }
     Ok(())

@@ -167,6 +167,12 @@ impl ClosedLoop {
         &self.sim_out.ground_truth
     }
 
+    /// The LIDAR sweep the last period completed, if it completed one (the simulator's LIDAR
+    /// must be on: [`sim_config`] turns it off).
+    pub fn completed_sweep(&self) -> Option<&shared_types::PointCloud> {
+        self.sim_out.cloud_ready.then_some(&*self.sim_out.cloud)
+    }
+
     /// Records every controller input from now on into [`ClosedLoop::recording`]; called
     /// before the first step, the recording replays the controller's whole life.
     pub fn record_inputs(&mut self) {

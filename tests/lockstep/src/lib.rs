@@ -6,8 +6,9 @@
 //! to a goal with the A* planner over planar regions; [`walk`] walks
 //! a drive and measures it; [`trot`] is the trot the benches and the QP tests record; [`steps`]
 //! is the steps course and its leg-clearance probe; [`trial`] names the trials of the
-//! controller on terrain that `cairn trial` sweeps over seeds; [`perception_eval`] measures
-//! perceived planar regions against a course's terrain truth (issue 15).
+//! controller on terrain that `cairn trial` sweeps over seeds; [`perceive`] runs the perception
+//! pipeline on the simulated LIDAR's sweeps, and [`perception_eval`] measures perceived planar
+//! regions against a course's terrain truth (issue 15).
 //!
 //! The controller sees only what the driver and the IMU give; ground truth is for measuring.
 #![warn(missing_docs)]
@@ -15,6 +16,7 @@
 pub mod closed_loop;
 pub mod drive;
 pub mod goal;
+pub mod perceive;
 pub mod perception_eval;
 pub mod source;
 pub mod steps;

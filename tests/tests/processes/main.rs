@@ -5,6 +5,7 @@
 //! `cargo test -p cairn-tests --test processes supervisor::`.
 
 mod controller_restart;
+mod perception_process;
 mod planner_process;
 mod process_shell;
 mod supervisor;

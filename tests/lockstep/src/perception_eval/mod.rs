@@ -213,3 +213,34 @@ pub fn visible_from(course: &Course, sensors: &[[f64; 3]], range_m: f64) -> Resu
 
 #[cfg(test)]
 mod tests;
+
+/// A return this close (horizontally) to a point counts as hitting it for [`returns_near`], m.
+pub const HIT_RADIUS_M: f64 = 0.05;
+/// And this close vertically, m.
+pub const HIT_HEIGHT_M: f64 = 0.03;
+
+/// Whether a LIDAR return lies near a point (within [`HIT_RADIUS_M`] horizontally and
+/// [`HIT_HEIGHT_M`] vertically): what a scanner saw, as `observed` for [`evaluate_regions`].
+/// The points are binned on a grid of the hit radius.
+pub fn returns_near(points_world: &[[f64; 3]]) -> impl Fn([f64; 3]) -> bool {
+    use std::collections::HashMap;
+    let key = |x: f64, y: f64| ((x / HIT_RADIUS_M).floor() as i64, (y / HIT_RADIUS_M).floor() as i64);
+    let mut bins: HashMap<(i64, i64), Vec<[f64; 3]>> = HashMap::new();
+    for p in points_world {
+        bins.entry(key(p[0], p[1])).or_default().push(*p);
+    }
+    move |q: [f64; 3]| {
+        let (i, j) = key(q[0], q[1]);
+        (i - 1..=i + 1).any(|a| {
+            (j - 1..=j + 1).any(|b| bins.get(&(a, b)).is_some_and(|v| v.iter().any(|p| (p[0] - q[0]).hypot(p[1] - q[1]) <= HIT_RADIUS_M && (p[2] - q[2]).abs() <= HIT_HEIGHT_M)))
+        })
+    }
+}
+
+/// A static sweep's points in the world frame.
+pub fn world_points(s: &cairn_sim::scan::Sweep) -> Vec<[f64; 3]> {
+    use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+    let [x, y, z, w] = s.world_pose_sensor.orientation_xyzw;
+    let pose = Isometry3::from_parts(Translation3::from(Vector3::from(s.world_pose_sensor.position_m)), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)));
+    s.points_sensor.iter().map(|p| (pose * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))).coords.into()).collect()
+}
