@@ -25,12 +25,15 @@ pub struct FilterConfig {
     /// under 7 deg from a 1 m high sensor and a 0.25 deg beam step spaces points 3.5 cm apart,
     /// coarser than the 2 cm map.
     pub range_max_m: f64,
-    /// Range jump that makes two beam neighbours lie on different surfaces, m; the larger of
-    /// this and `jump_per_m` times the range. Default 0.03 (three sigma of the UTM-30LX's
-    /// 1 cm range noise).
+    /// How far a return may lie from the range its line predicts on either side before it
+    /// counts as mixed, m; the larger of this and `jump_per_m` times the range. Default 0.015:
+    /// one and a half sigma of the UTM-30LX's 1 cm range noise. Looser, a mixed return a few
+    /// centimetres off an edge joins that surface's region and stretches it over the gap (the
+    /// static course sweeps measured 4-5 cm overhangs at 0.03); a good return is dropped only
+    /// when both sides disagree with it.
     pub jump_m: f64,
-    /// Range-proportional part of the jump threshold. Default 0.01 (1 cm a metre: the
-    /// spacing of 0.25 deg beams on a surface at 70 deg incidence is about that).
+    /// Range-proportional part of the tolerance. Default 0.0025 (it takes over beyond 6 m,
+    /// where a real scanner's noise grows).
     pub jump_per_m: f64,
     /// Two consecutive returns whose directions differ by less than this are beam
     /// neighbours, deg. Default 0.6 (a little over two 0.25 deg steps, so one dropout between
@@ -53,8 +56,8 @@ impl Default for FilterConfig {
         Self {
             range_min_m: 0.3,
             range_max_m: 8.0,
-            jump_m: 0.03,
-            jump_per_m: 0.01,
+            jump_m: 0.015,
+            jump_per_m: 0.0025,
             neighbour_max_angle_deg: 0.6,
             body_min_base_m: [-0.75, -0.4, -0.42],
             body_max_base_m: [0.7, 0.4, 0.35],
@@ -192,7 +195,9 @@ mod tests {
             } else {
                 r
             };
-            if r < 7.0 {
+            // Down to 10 deg of grazing: beyond, the range's curvature over two beams passes
+            // the tolerance and a plane is no longer told from a mixed return.
+            if a.to_degrees() <= 80.0 {
                 let p = dir * r;
                 pts.push([p.x as f32, p.y as f32, p.z as f32, 1.0]);
             }

@@ -1,7 +1,8 @@
 //! The second stage: a normal per occupied cell, from the cells around it (IHMC REA: search
 //! radius 0.08 m, least squares with consensus, 0.02 m from the plane).
 //!
-//! A plane is fitted by least squares (the covariance's smallest eigenvector) to the
+//! Cells weigh their hits (a mean of n returns has 1/n of one's noise variance). A plane is
+//! fitted by least squares (the covariance's smallest eigenvector) to the
 //! neighbours within a third of the radius, then refitted twice to the neighbours within the radius
 //! that lie within `max_distance_m` of the last plane: near an edge the first fit is the
 //! cell's own face, and the consensus keeps the other face out. A cell's normal is usable when
@@ -70,27 +71,29 @@ impl Plane {
     }
 }
 
-/// Running sums of points, enough for a least-squares plane.
+/// Running weighted sums of points, enough for a least-squares plane.
 #[derive(Debug, Clone, Copy, Default)]
 struct Moments {
     n: usize,
+    weight: f64,
     sum: Vector3<f64>,
     outer: Matrix3<f64>,
 }
 
 impl Moments {
-    fn add(&mut self, p: &Vector3<f64>) {
+    fn add(&mut self, p: &Vector3<f64>, w: f64) {
         self.n += 1;
-        self.sum += p;
-        self.outer += p * p.transpose();
+        self.weight += w;
+        self.sum += p * w;
+        self.outer += p * p.transpose() * w;
     }
 
     fn plane(&self) -> Option<Plane> {
-        if self.n < 3 {
+        if self.n < 3 || self.weight <= 0.0 {
             return None;
         }
-        let centroid = self.sum / self.n as f64;
-        let cov = self.outer / self.n as f64 - centroid * centroid.transpose();
+        let centroid = self.sum / self.weight;
+        let cov = self.outer / self.weight - centroid * centroid.transpose();
         smallest_eigenvector(&cov).map(|(normal, middle)| Plane { centroid, normal, width_std_m: middle.max(0.0).sqrt() })
     }
 }
@@ -98,9 +101,15 @@ impl Moments {
 /// Least-squares plane of `points`; `None` for fewer than 3 or a degenerate (collinear or
 /// coincident) set.
 pub fn fit_plane(points: impl Iterator<Item = Vector3<f64>>) -> Option<Plane> {
+    fit_plane_weighted(points.map(|p| (p, 1.0)))
+}
+
+/// Weighted least-squares plane of `(point, weight)` pairs (a cell's mean weighs its hits: its
+/// noise variance falls as one over them).
+pub fn fit_plane_weighted(points: impl Iterator<Item = (Vector3<f64>, f64)>) -> Option<Plane> {
     let mut m = Moments::default();
-    for p in points {
-        m.add(&p);
+    for (p, w) in points {
+        m.add(&p, w);
     }
     m.plane()
 }
@@ -214,29 +223,32 @@ const TIGHT_BAND_MEDIANS: f64 = 3.0;
 
 /// The consensus normal of the cell at `p` among `around` (its neighbours within the radius);
 /// `buf` is scratch for their points, relative to `p`.
-fn fit_cell(map: &CellMap, p: &Vector3<f64>, around: &[u32], config: &NormalConfig, buf: &mut Vec<Vector3<f64>>, dist: &mut Vec<f64>) -> Option<Vector3<f64>> {
+fn fit_cell(map: &CellMap, p: &Vector3<f64>, around: &[u32], config: &NormalConfig, buf: &mut Vec<(Vector3<f64>, f64)>, dist: &mut Vec<f64>) -> Option<Vector3<f64>> {
     if around.len() < config.min_neighbours {
         return None;
     }
     buf.clear();
-    buf.extend(around.iter().map(|&j| map.cell(j).mean_world_m.cast::<f64>() - p));
+    buf.extend(around.iter().map(|&j| {
+        let c = map.cell(j);
+        (c.mean_world_m.cast::<f64>() - p, f64::from(c.hits))
+    }));
     let within = |plane: &Plane, band: f64| {
         let mut m = Moments::default();
-        for q in buf.iter().filter(|q| plane.distance(q).abs() <= band) {
-            m.add(q);
+        for (q, w) in buf.iter().filter(|(q, _)| plane.distance(q).abs() <= band) {
+            m.add(q, *w);
         }
         m
     };
     let band = config.max_distance_m;
     // Inside a face (most cells) every neighbour is on the plane of them all: done.
-    let all = fit_plane(buf.iter().copied())?;
-    if buf.iter().all(|q| all.distance(q).abs() <= band) {
+    let all = fit_plane_weighted(buf.iter().copied())?;
+    if buf.iter().all(|(q, _)| all.distance(q).abs() <= band) {
         return (buf.len() >= config.min_neighbours).then_some(all.normal);
     }
     let near2 = (config.radius_m * INITIAL_FRACTION).powi(2);
     let mut first = Moments::default();
-    for q in buf.iter().filter(|q| q.norm_squared() <= near2) {
-        first.add(q);
+    for (q, w) in buf.iter().filter(|(q, _)| q.norm_squared() <= near2) {
+        first.add(q, *w);
     }
     let mut plane = first.plane().unwrap_or(all);
     for _ in 0..CONSENSUS_ROUNDS {
@@ -246,7 +258,7 @@ fn fit_cell(map: &CellMap, p: &Vector3<f64>, around: &[u32], config: &NormalConf
     // that lies within the consensus band of the plane would tilt it by a few degrees. The
     // median, not the rms: the strip's own distances would widen an rms band to admit it.
     dist.clear();
-    dist.extend(buf.iter().map(|q| plane.distance(q).abs()).filter(|d| *d <= band));
+    dist.extend(buf.iter().map(|(q, _)| plane.distance(q).abs()).filter(|d| *d <= band));
     let mid = dist.len() / 2;
     let median = if dist.is_empty() { band } else { *dist.select_nth_unstable_by(mid, f64::total_cmp).1 };
     let tight = (TIGHT_BAND_MEDIANS * median).clamp(MIN_TIGHT_BAND_M, band);

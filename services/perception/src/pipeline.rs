@@ -2,8 +2,11 @@
 //! and only what it changed is refitted, regrown and polygonised; the regions and the height
 //! map are read out into their samples.
 //!
-//! Owns the map, the segmentation and each region's polygons. The hull and polygons are grown
-//! by half a cell: they run through the outer cells' means, half a cell inside the surface. Never reads the clock except to
+//! Owns the map, the segmentation and each region's polygons. A region's outline is drawn
+//! through its cells that lie on its plane within three medians of their distances and have at
+//! least half the segmentation's core count of its cells around them (a stray return at an
+//! edge stretches no hull), and grown by half a cell: it runs
+//! through the outer cells' means, half a cell inside the surface. Never reads the clock except to
 //! time its stages for the status sample.
 
 use std::time::Instant;
@@ -18,6 +21,12 @@ use crate::height_map::build_height_map;
 use crate::normals::update_normals;
 use crate::polygon::polygonise;
 use crate::segment::{Segment, Segmentation};
+
+/// A region's outline passes through its cells within this many medians of their distances
+/// from its plane (about two standard deviations of Gaussian noise)...
+const OUTLINE_BAND_MEDIANS: f64 = 3.0;
+/// ...and never narrower than this, m.
+const MIN_OUTLINE_BAND_M: f64 = 0.006;
 
 /// One sweep as the pipeline takes it.
 #[derive(Debug, Clone, Copy)]
@@ -226,7 +235,7 @@ impl Perception {
             }
         }
         for &slot in &update.regrown {
-            let region = self.segmentation.region(slot).and_then(|seg| self.polygonise(seg));
+            let region = self.segmentation.region(slot).and_then(|seg| self.polygonise(slot, seg));
             report.regions_degenerate += usize::from(region.is_none());
             if self.regions.len() <= slot as usize {
                 self.regions.resize(slot as usize + 1, None);
@@ -240,15 +249,30 @@ impl Perception {
     }
 
     /// The region frame, hull and polygons of `seg`; `None` when its points are degenerate.
-    fn polygonise(&self, seg: &Segment) -> Option<Region> {
+    fn polygonise(&self, slot: u32, seg: &Segment) -> Option<Region> {
         let normal = seg.plane.normal;
         let rotation = UnitQuaternion::rotation_between(&Vector3::z(), &normal).unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
         let origin = seg.plane.centroid;
         let world_pose_region = Isometry3::from_parts(origin.into(), rotation);
         let inv = world_pose_region.inverse();
+        // A cell off the region's plane by more than its cells' own spread, or with few of its
+        // region around it, is a stray return at an edge (a mixed one that lay near one
+        // surface): it stays in the region, but does not stretch the outline over the gap.
+        let mut around = Vec::new();
+        let radius = self.config.segmentation.radius_m as f32;
+        let min_around = self.config.segmentation.min_core_neighbours.div_ceil(2);
+        let off = |c: u32| seg.plane.distance(&self.map.cell(c).mean_world_m.cast()).abs();
+        let mut dist: Vec<f64> = seg.cells.iter().map(|&c| off(c)).collect();
+        let mid = dist.len() / 2;
+        let band = dist.select_nth_unstable_by(mid, f64::total_cmp).1.max(0.0) * OUTLINE_BAND_MEDIANS;
+        let band = band.max(MIN_OUTLINE_BAND_M);
         let points: Vec<[f64; 2]> = seg
             .cells
             .iter()
+            .filter(|&&c| {
+                self.map.neighbours(&self.map.cell(c).mean_world_m, radius, &mut around);
+                off(c) <= band && around.iter().filter(|&&j| self.map.cell(j).region == slot).count() >= min_around
+            })
             .map(|&c| {
                 let p = inv * Point3::from(self.map.cell(c).mean_world_m.cast::<f64>());
                 [p.x, p.y]

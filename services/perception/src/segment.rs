@@ -18,7 +18,7 @@ use serde::Deserialize;
 
 use crate::cell_map::{CellMap, NO_REGION};
 use crate::config::{check_range, PerceptionConfigError};
-use crate::normals::{fit_plane, Plane};
+use crate::normals::{fit_plane_weighted, Plane};
 
 
 /// The segmentation's settings (`[segmentation]`).
@@ -38,6 +38,11 @@ pub struct SegmentConfig {
     pub max_distance_m: f64,
     /// Fewest cells of a region. Default 50 (IHMC): 200 cm^2 of 2 cm cells.
     pub min_cells: usize,
+    /// Fewest neighbours within the radius with a normal like its own (itself included) for a
+    /// cell to grow its region further. Default 6: a face's cell has about 20 neighbours
+    /// within 5 cm when dense, a lone scan line's cells about 5, a chain of edge returns over
+    /// a gap fewer.
+    pub min_core_neighbours: usize,
     /// Smallest standard deviation of a region's cells across its narrower in-plane axis, m.
     /// Default 0.02 (a strip 7 cm wide): a lone scan line, a few millimetres wide, is no
     /// surface, and its plane is any plane through the line.
@@ -46,7 +51,7 @@ pub struct SegmentConfig {
 
 impl Default for SegmentConfig {
     fn default() -> Self {
-        Self { radius_m: 0.05, max_angle_deg: 6.0, max_distance_m: 0.03, min_cells: 50, min_width_std_m: 0.02 }
+        Self { radius_m: 0.05, max_angle_deg: 6.0, max_distance_m: 0.03, min_cells: 50, min_core_neighbours: 6, min_width_std_m: 0.02 }
     }
 }
 
@@ -57,6 +62,7 @@ impl SegmentConfig {
         check_range("segmentation.max_angle_deg", self.max_angle_deg, 0.1, 90.0)?;
         check_range("segmentation.max_distance_m", self.max_distance_m, 0.001, 1.0)?;
         check_range("segmentation.min_cells", self.min_cells as f64, 3.0, 1.0e7)?;
+        check_range("segmentation.min_core_neighbours", self.min_core_neighbours as f64, 1.0, 1000.0)?;
         check_range("segmentation.min_width_std_m", self.min_width_std_m, 0.0, 10.0)
     }
 }
@@ -186,9 +192,16 @@ impl Segmentation {
         let mut around = Vec::new();
         let mut next = 0;
         while next < cells.len() {
-            let p = map.cell(cells[next]).mean_world_m;
+            let here = map.cell(cells[next]);
+            let p = here.mean_world_m;
             next += 1;
             map.neighbours(&p, config.radius_m as f32, &mut around);
+            // Only a cell amid its own face grows the region (a core cell, as in DBSCAN): a
+            // thin chain of edge returns across a gap joins a region but leads it nowhere.
+            let alike = around.iter().filter(|&&j| map.cell(j).normal_ok && map.cell(j).normal_world.dot(&here.normal_world) >= cos_max).count();
+            if alike < config.min_core_neighbours {
+                continue;
+            }
             let n = n_sum.normalize();
             let centroid = p_sum / cells.len() as f32;
             for &j in &around {
@@ -236,13 +249,13 @@ const MIN_REGION_BAND_M: f64 = 0.004;
 /// `REGION_BAND_MEDIANS` medians: edge cells that caught a side face's returns, or a mixed
 /// return, pull a small region's plane by a degree or two.
 fn region_plane(map: &CellMap, cells: &[u32]) -> Option<Plane> {
-    let points = || cells.iter().map(|&c| map.cell(c).mean_world_m.cast::<f64>());
-    let first = fit_plane(points())?;
-    let mut dist: Vec<f64> = points().map(|p| first.distance(&p).abs()).collect();
+    let points = || cells.iter().map(|&c| (map.cell(c).mean_world_m.cast::<f64>(), f64::from(map.cell(c).hits)));
+    let first = fit_plane_weighted(points())?;
+    let mut dist: Vec<f64> = points().map(|(p, _)| first.distance(&p).abs()).collect();
     let mid = dist.len() / 2;
     let median = *dist.select_nth_unstable_by(mid, f64::total_cmp).1;
     let band = (REGION_BAND_MEDIANS * median).max(MIN_REGION_BAND_M);
-    let refit = fit_plane(points().filter(|p| first.distance(p).abs() <= band))?;
+    let refit = fit_plane_weighted(points().filter(|(p, _)| first.distance(p).abs() <= band))?;
     // The width is the whole region's, not the inliers'.
     Some(Plane { width_std_m: first.width_std_m, ..refit })
 }

@@ -7,6 +7,7 @@
 mod controller_closed_loop;
 mod controller_terrain;
 mod controller_whole_tick;
+mod perception_courses;
 mod planner_closed_loop;
 mod planner_courses;
 mod qp_solvers_agree;
