@@ -8,6 +8,7 @@ use serde::Deserialize;
 
 use crate::astar::AstarConfig;
 use crate::follow::FollowConfig;
+use crate::height_map::HeightMapConfig;
 use crate::stream::StreamConfig;
 use crate::trot_timing::TrotTimingConfig;
 use crate::xgait::XGaitConfig;
@@ -45,6 +46,24 @@ pub struct PlannerConfig {
     /// How an A* plan is walked and replanned.
     #[serde(default)]
     pub follow: FollowConfig,
+    /// The terrain model both planners plan on. Default `regions`.
+    #[serde(default)]
+    pub terrain: TerrainSource,
+    /// The height-map terrain (used with `terrain = "height_map"`).
+    #[serde(default)]
+    pub height_map: HeightMapConfig,
+}
+
+/// Which perception output the planners plan on (`terrain`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TerrainSource {
+    /// `perception/planar_regions` (the paper's model; the default, what every trial measured
+    /// so far ran on).
+    #[default]
+    Regions,
+    /// `perception/height_map`: the foothold-scored grid of section 7 ([`crate::height_map`]).
+    HeightMap,
 }
 
 fn default_update_rate_hz() -> f64 {
@@ -76,6 +95,7 @@ impl ValidateConfig for PlannerConfig {
         }
         self.astar.validate().map_err(|e| section("astar", &e))?;
         self.follow.validate().map_err(|e| section("follow", &e))?;
+        self.height_map.validate().map_err(|e| section("height_map", &e))?;
         Ok(())
     }
 }
@@ -114,5 +134,20 @@ mod tests {
         assert!(e.contains("update_rate_hz"), "{e}");
         let e = parse("robot_config = 'r.toml'\n[stream]\npreview = 3\n").unwrap_err().to_string();
         assert!(e.contains("preview"), "{e}");
+        let e = parse("robot_config = 'r.toml'\n[height_map]\nmin_score = 0.0\n").unwrap_err().to_string();
+        assert!(e.contains("height_map.min_score"), "{e}");
+        let e = parse("robot_config = 'r.toml'\n[height_map]\nsearch_radius_m = -0.1\n").unwrap_err().to_string();
+        assert!(e.contains("height_map.search_radius_m"), "{e}");
+        let e = parse("robot_config = 'r.toml'\nterrain = 'voxels'\n").unwrap_err().to_string();
+        assert!(e.contains("terrain"), "{e}");
+    }
+
+    #[test]
+    fn the_terrain_model_defaults_to_regions_and_can_be_the_height_map() {
+        let c = parse("robot_config = 'r.toml'\n").expect("loads");
+        assert_eq!((c.terrain, c.height_map), (TerrainSource::Regions, HeightMapConfig::default()));
+        let c = parse("robot_config = 'r.toml'\nterrain = 'height_map'\n[height_map]\nmin_score = 0.7\n").expect("loads");
+        assert_eq!(c.terrain, TerrainSource::HeightMap);
+        assert_eq!(c.height_map.min_score, 0.7);
     }
 }

@@ -17,7 +17,7 @@ use serde::Deserialize;
 
 use crate::astar::{AstarPlan, AstarPlanError, AstarPlanner, AstarRequest, PlannedStep};
 use crate::astar::timing::delay_between;
-use crate::regions::RegionMap;
+use crate::terrain_model::TerrainModel;
 use crate::stream::StreamStep;
 use crate::xgait::LEGS;
 
@@ -122,7 +122,7 @@ impl AstarFollower {
 
     /// Plans to `goal` from `feet_world_m` (body yaw `body_yaw_rad`) on `map`, the first step
     /// lifting off `start_delay_s` after `now_s`; replaces any plan.
-    pub fn plan_to(&mut self, now_s: f64, goal: Goal, map: &RegionMap, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<AstarPlan, AstarPlanError> {
+    pub fn plan_to(&mut self, now_s: f64, goal: Goal, map: &dyn TerrainModel, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<AstarPlan, AstarPlanError> {
         self.goal = Some(goal);
         let first = self.planner.timing().step_order()[0];
         let plan = self.search(map, feet_world_m, body_yaw_rad, first)?;
@@ -136,7 +136,7 @@ impl AstarFollower {
     /// Replans on `map` from the steps started by `now_s` (module docs); the feet not in the
     /// air stand at `feet_world_m`. Without a goal nothing is planned; when the search finds no
     /// plan the current one is kept and the error returned.
-    pub fn replan(&mut self, now_s: f64, map: &RegionMap, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<Option<AstarPlan>, AstarPlanError> {
+    pub fn replan(&mut self, now_s: f64, map: &dyn TerrainModel, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<Option<AstarPlan>, AstarPlanError> {
         let Some(_) = self.goal else { return Ok(None) };
         let kept = self.steps.iter().take_while(|s| s.lift_off_s < now_s).count();
         // A foot in the air lands on its planned foothold; a landed one plans on from it too
@@ -166,7 +166,7 @@ impl AstarFollower {
         Ok(Some(plan))
     }
 
-    fn search(&mut self, map: &RegionMap, feet: &[Vector3<f64>; LEGS], yaw: f64, first: usize) -> Result<AstarPlan, AstarPlanError> {
+    fn search(&mut self, map: &dyn TerrainModel, feet: &[Vector3<f64>; LEGS], yaw: f64, first: usize) -> Result<AstarPlan, AstarPlanError> {
         let goal = self.goal.ok_or(AstarPlanError::BadRequest("goal"))?;
         let mut request = AstarRequest::new(*feet, yaw, goal.xy_world_m, goal.yaw_rad);
         request.first_quadrant = first;
@@ -219,6 +219,7 @@ mod tests {
     use super::*;
     use crate::astar::{AstarConfig, StepModel};
     use crate::terrain::TerrainBuilder;
+    use crate::regions::RegionMap;
     use crate::xgait::XGaitConfig;
 
     fn follower() -> AstarFollower {

@@ -1,13 +1,21 @@
 //! What the planner processes share: their error type (one exit rule: 2 for a bad config or
-//! robot, 1 for a failure while running) and the readings of an estimator state and a config
-//! both loops make.
+//! robot, 1 for a failure while running), the readings of an estimator state and a config
+//! both loops make, and the terrain input (`terrain` in planner.toml: the planar-regions or
+//! the height-map channel, and the newest model built from it).
 
 use cairn_robots::config::RobotLoadError;
 use cairn_runtime::config::ConfigLoadError;
 use cairn_runtime::process::{ClassifyExit, ExitClass};
-use cairn_runtime::{PublisherOpenError, RuntimeInitError, SubscriberOpenError};
-use shared_types::{EstimatorState, Gait};
+use cairn_runtime::{PublisherOpenError, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake};
+use shared_types::channels::{HEIGHT_MAP, PLANAR_REGIONS};
+use shared_types::{EstimatorState, Gait, HeightMap, PlanarRegions};
+use tracing::warn;
 
+use crate::config::{PlannerConfig, TerrainSource};
+use crate::height_map::{HeightMapConfig, HeightMapTerrain, OnHeightMap};
+use crate::regions::RegionMap;
+use crate::stream::{Blind, OnRegions, StepSurface, StreamConfig};
+use crate::terrain_model::TerrainModel;
 use crate::xgait::{preset_phase_rad, XGaitConfig};
 
 /// Why the planner process stopped with an error.
@@ -54,4 +62,74 @@ pub fn base_yaw_rad(est: &EstimatorState) -> f64 {
 /// The preset a config's phase is nearest (the plan's `gait` code).
 pub fn gait_of(xgait: &XGaitConfig) -> Gait {
     [Gait::Trot, Gait::Amble, Gait::Pace].into_iter().min_by(|a, b| (preset_phase_rad(*a) - xgait.phase_rad).abs().total_cmp(&(preset_phase_rad(*b) - xgait.phase_rad).abs())).unwrap_or(Gait::Trot)
+}
+
+/// The terrain channel a planner process reads (`terrain`).
+pub enum TerrainInput {
+    /// `perception/planar_regions`.
+    Regions(Subscriber<PlanarRegions>),
+    /// `perception/height_map`, with the foothold threshold.
+    HeightMap(Subscriber<HeightMap>, f64),
+}
+
+/// The newest terrain model a process has: empty regions until a sample arrives.
+pub enum Terrain {
+    /// Planar regions.
+    Regions(RegionMap),
+    /// A height map.
+    HeightMap(Box<HeightMapTerrain>),
+}
+
+impl TerrainInput {
+    /// Subscribes to the channel `config.terrain` names.
+    pub fn open(runtime: &Runtime, config: &PlannerConfig) -> Result<Self, SubscriberOpenError> {
+        Ok(match config.terrain {
+            TerrainSource::Regions => Self::Regions(runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?),
+            TerrainSource::HeightMap => Self::HeightMap(runtime.subscriber_with(&HEIGHT_MAP, HEIGHT_MAP.spec.buffer, Wake::Poll)?, config.height_map.min_score),
+        })
+    }
+
+    /// The model of a sample that arrived since the last call, if any; a height map that
+    /// cannot be used is logged and skipped (the previous model is kept).
+    pub fn poll(&mut self) -> Option<Terrain> {
+        match self {
+            Self::Regions(s) => s.latest().map(|r| Terrain::Regions(RegionMap::new(&r))),
+            Self::HeightMap(s, min_score) => {
+                let sample = s.latest()?;
+                match HeightMapTerrain::new(&sample, *min_score) {
+                    Ok(t) => Some(Terrain::HeightMap(Box::new(t))),
+                    Err(e) => {
+                        warn!("height map skipped: {e}");
+                        None
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl Default for Terrain {
+    fn default() -> Self {
+        Self::Regions(RegionMap::empty())
+    }
+}
+
+impl Terrain {
+    /// The model, for the A* planner.
+    pub fn model(&self) -> &dyn TerrainModel {
+        match self {
+            Self::Regions(m) => m,
+            Self::HeightMap(h) => h.as_ref(),
+        }
+    }
+
+    /// Runs `f` with the streaming planner's step surface on this terrain: blind over no
+    /// region.
+    pub fn with_surface<R>(&self, stream: &StreamConfig, height_map: &HeightMapConfig, f: impl FnOnce(&dyn StepSurface) -> R) -> R {
+        match self {
+            Self::Regions(m) if m.is_empty() => f(&Blind),
+            Self::Regions(m) => f(&OnRegions::new(m, stream)),
+            Self::HeightMap(h) => f(&OnHeightMap::new(h, height_map)),
+        }
+    }
 }

@@ -3,7 +3,8 @@
 //! `xgait` (the streaming planner): each update reads the newest estimator state (the feet,
 //! the contacts, and the plans' clock: its stamp), the newest velocity command (taken as zero
 //! once older than `command_timeout_s`, so a dead operator link stops the robot) and the newest
-//! planar regions (steps go on them where they exist, else on the ground plane), replans, and
+//! terrain sample (`terrain`: planar regions or the height map; steps go on it where it has
+//! footholds near, else on the ground plane), replans, and
 //! publishes the window when it changed ([`crate::stream::needs_resend`]). Times in the plan
 //! count from the estimator state's stamp, `CLOCK_MONOTONIC`: the controller must run with
 //! `clock = "stamp"` to execute them on time.
@@ -15,14 +16,13 @@ use cairn_robots::config::load_robot;
 use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use nalgebra::{Vector2, Vector3};
-use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, PLANAR_REGIONS, VELOCITY_COMMAND};
-use shared_types::{EstimatorState, FootstepPlan, Gait, PlanarRegions, VelocityCommand};
+use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, VELOCITY_COMMAND};
+use shared_types::{EstimatorState, FootstepPlan, Gait, VelocityCommand};
 use tracing::{info, warn};
 
 use crate::config::PlannerConfig;
-use crate::process::{gait_of, PlannerRunError};
-use crate::regions::RegionMap;
-use crate::stream::{stance_yaw_rad, Blind, OnRegions, PlanOutbox, Stance, StreamCommand, StreamPlanner};
+use crate::process::{gait_of, PlannerRunError, Terrain, TerrainInput};
+use crate::stream::{stance_yaw_rad, PlanOutbox, Stance, StreamCommand, StreamPlanner};
 use crate::xgait::{XGaitRectangle, XGaitTiming};
 
 /// What a run did, for the log.
@@ -53,7 +53,7 @@ pub fn run_xgait_process(config_path: &Path) -> Result<StreamRunSummary, Planner
 struct StreamChannels {
     estimates: Subscriber<EstimatorState>,
     commands: Subscriber<VelocityCommand>,
-    region_samples: Subscriber<PlanarRegions>,
+    terrain_samples: TerrainInput,
     plans: Publisher<FootstepPlan>,
 }
 
@@ -62,13 +62,13 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
     let mut ch = StreamChannels {
         estimates: runtime.subscriber_with(&ESTIMATOR_STATE, ESTIMATOR_STATE.spec.buffer, Wake::Poll)?,
         commands: runtime.subscriber_with(&VELOCITY_COMMAND, VELOCITY_COMMAND.spec.buffer, Wake::Poll)?,
-        region_samples: runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?,
+        terrain_samples: TerrainInput::open(runtime, config)?,
         plans: runtime.publisher(&FOOTSTEP_PLAN)?,
     };
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
-    let mut state = StreamLoop { command: None, map: RegionMap::empty(), outbox: PlanOutbox::default(), gait: gait_of(&config.xgait), summary: StreamRunSummary::default() };
+    let mut state = StreamLoop { command: None, terrain: Terrain::default(), outbox: PlanOutbox::default(), gait: gait_of(&config.xgait), summary: StreamRunSummary::default() };
     while !shutdown.requested() {
         std::thread::sleep(period);
         let Some(est) = ch.estimates.latest() else { continue };
@@ -84,7 +84,7 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
 /// What the streaming loop carries between updates.
 struct StreamLoop {
     command: Option<VelocityCommand>,
-    map: RegionMap,
+    terrain: Terrain,
     outbox: PlanOutbox,
     gait: Gait,
     summary: StreamRunSummary,
@@ -97,8 +97,8 @@ impl StreamLoop {
         if let Some(c) = ch.commands.latest() {
             self.command = Some(*c);
         }
-        if let Some(r) = ch.region_samples.latest() {
-            self.map = RegionMap::new(&r);
+        if let Some(t) = ch.terrain_samples.poll() {
+            self.terrain = t;
         }
         let command = self.command.filter(|c| now_ns.saturating_sub(c.header.stamp_ns) as f64 * 1e-9 <= config.command_timeout_s).map_or(StreamCommand::default(), |c| StreamCommand {
             linear_body_m_s: Vector2::from(c.linear_body_m_s),
@@ -106,7 +106,8 @@ impl StreamLoop {
         });
         let feet = est.foot_pos_world_m.map(Vector3::from);
         let stance = Stance { feet_world_m: feet, contacts: est.contact.map(|c| c != 0), heading_rad: stance_yaw_rad(&feet) };
-        let window = if self.map.is_empty() { planner.update(now_s, command, &stance, &Blind) } else { planner.update(now_s, command, &stance, &OnRegions::new(&self.map, planner.config())) };
+        let stream = *planner.config();
+        let window = self.terrain.with_surface(&stream, &config.height_map, |surface| planner.update(now_s, command, &stance, surface));
         self.summary.updates += 1;
         let Some(plan) = self.outbox.due(&window, now_s, planner.config().preview_steps, now_ns, self.gait as u8, config.step_adjustment) else { return };
         match ch.plans.publish(|p| *p = plan) {

@@ -1,6 +1,6 @@
 //! The A* planner process's loop: plans to each new goal (`operator/goal`) from the estimated
-//! stance over the newest planar regions, hands the controller the plan's windows as the robot
-//! walks, and replans from the steps in progress when a new regions sample arrives or a foot
+//! stance over the newest terrain model (`terrain`: planar regions or the height map), hands
+//! the controller the plan's windows as the robot walks, and replans from the steps in progress when a new terrain sample arrives or a foot
 //! drifts from its foothold ([`crate::follow`]). A goal that has no plan is logged with the
 //! reason; the robot then finishes the steps already started and stands. Plan times count from
 //! the estimator state's stamp, as the streaming planner's.
@@ -12,15 +12,14 @@ use cairn_robots::config::load_robot;
 use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use nalgebra::{Vector2, Vector3};
-use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE, PLANAR_REGIONS};
-use shared_types::{EstimatorState, FootstepPlan, GoalPose, PlanarRegions};
+use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE};
+use shared_types::{EstimatorState, FootstepPlan, GoalPose};
 use tracing::{info, warn};
 
 use crate::astar::{AstarPlanner, StepModel};
 use crate::config::PlannerConfig;
 use crate::follow::{AstarFollower, Goal};
-use crate::regions::RegionMap;
-use crate::process::{base_yaw_rad, gait_of, PlannerRunError};
+use crate::process::{base_yaw_rad, gait_of, PlannerRunError, Terrain, TerrainInput};
 use crate::stream::PlanOutbox;
 
 /// What an A* run did, for the log.
@@ -52,7 +51,7 @@ pub fn run_astar_process(config_path: &Path) -> Result<AstarRunSummary, PlannerR
 struct Channels {
     estimates: Subscriber<EstimatorState>,
     goals: Subscriber<GoalPose>,
-    region_samples: Subscriber<PlanarRegions>,
+    terrain_samples: TerrainInput,
     plans: Publisher<FootstepPlan>,
 }
 
@@ -61,14 +60,14 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
     let mut ch = Channels {
         estimates: runtime.subscriber_with(&ESTIMATOR_STATE, ESTIMATOR_STATE.spec.buffer, Wake::Poll)?,
         goals: runtime.subscriber_with(&GOAL_POSE, GOAL_POSE.spec.buffer, Wake::Poll)?,
-        region_samples: runtime.subscriber_with(&PLANAR_REGIONS, PLANAR_REGIONS.spec.buffer, Wake::Poll)?,
+        terrain_samples: TerrainInput::open(runtime, config)?,
         plans: runtime.publisher(&FOOTSTEP_PLAN)?,
     };
     let base_to_centre = stance_centre_offset(robot);
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
-    let (mut map, mut outbox, mut gait) = (RegionMap::empty(), PlanOutbox::default(), gait_of(&config.xgait));
+    let (mut map, mut outbox, mut gait) = (Terrain::default(), PlanOutbox::default(), gait_of(&config.xgait));
     let mut summary = AstarRunSummary::default();
     while !shutdown.requested() {
         std::thread::sleep(period);
@@ -77,7 +76,7 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         let now_s = est.header.stamp_ns as f64 * 1e-9;
         let feet = est.foot_pos_world_m.map(Vector3::from);
         let yaw = base_yaw_rad(&est);
-        let new_map = ch.region_samples.latest().map(|r| RegionMap::new(&r));
+        let new_map = ch.terrain_samples.poll();
         let map_changed = new_map.is_some();
         if let Some(m) = new_map {
             map = m;
@@ -86,9 +85,9 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
             summary.goals += 1;
             gait = shared_types::Gait::from_code(g.gait).unwrap_or(gait);
             let centre = Vector2::new(g.position_world_m[0], g.position_world_m[1]) + nalgebra::Rotation2::new(g.yaw_world_rad) * base_to_centre;
-            Some(follower.plan_to(now_s, Goal { xy_world_m: centre, yaw_rad: g.yaw_world_rad }, &map, &feet, yaw).map(Some))
+            Some(follower.plan_to(now_s, Goal { xy_world_m: centre, yaw_rad: g.yaw_world_rad }, map.model(), &feet, yaw).map(Some))
         } else if !follower.finished(now_s) && (map_changed || follower.drifted(now_s, &feet, est.contact.map(|c| c != 0))) {
-            Some(follower.replan(now_s, &map, &feet, yaw))
+            Some(follower.replan(now_s, map.model(), &feet, yaw))
         } else {
             None
         };

@@ -22,7 +22,8 @@ use cairn_robots::leg_clearance::{terrain_gap_m, Capsule, LegCapsulesError};
 use super::config::AstarConfig;
 use super::stance::{centre_xy, mean_z, wrap_angle, Feet, StepModel};
 use super::PlannedStep;
-use crate::regions::{Projection, RegionMap};
+use crate::regions::Projection;
+use crate::terrain_model::TerrainModel;
 use crate::xgait::{is_left, LEGS};
 
 /// A `safeStep` check, by the reason it gives.
@@ -105,7 +106,7 @@ pub struct StepMeasure {
 /// Checks the step of quadrant `q` from stance `parent` (body yaw `parent_yaw_rad`) to
 /// `foothold` with body yaw `yaw_rad` (module docs); the measure or the first failing check.
 #[allow(clippy::too_many_arguments)]
-pub fn safe_step(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, parent: &Feet, parent_yaw_rad: f64, q: usize, foothold: &Projection, yaw_rad: f64) -> Result<StepMeasure, StepCheck> {
+pub fn safe_step(config: &AstarConfig, map: &dyn TerrainModel, model: &mut StepModel, parent: &Feet, parent_yaw_rad: f64, q: usize, foothold: &Projection, yaw_rad: f64) -> Result<StepMeasure, StepCheck> {
     let f = foothold.point_world_m;
     if foothold.distance_inside_m < config.min_inside_m - 1e-9 {
         return Err(StepCheck::EdgeMargin);
@@ -162,7 +163,7 @@ pub fn safe_step(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, p
 }
 
 /// The body box's footprint (its x-y bounding box, conservative) against the terrain.
-fn body_clear(config: &AstarConfig, map: &RegionMap, model: &StepModel, feet: &Feet, yaw_rad: f64) -> Result<(), StepCheck> {
+fn body_clear(config: &AstarConfig, map: &dyn TerrainModel, model: &StepModel, feet: &Feet, yaw_rad: f64) -> Result<(), StepCheck> {
     let (base, _) = model.body_pose(feet, yaw_rad);
     let rot = Rotation2::new(yaw_rad);
     let (hx, hy) = (0.5 * config.body_length_m, 0.5 * config.body_width_m);
@@ -187,7 +188,7 @@ const LEG_NEIGHBOURHOOD_M: f64 = 0.5;
 const CAPSULE_PIECE_M: f64 = 0.06;
 
 /// Every leg's thigh and shin against the terrain (module docs).
-fn legs_clear(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, feet: &Feet, yaw_rad: f64) -> Result<(), StepCheck> {
+fn legs_clear(config: &AstarConfig, map: &dyn TerrainModel, model: &mut StepModel, feet: &Feet, yaw_rad: f64) -> Result<(), StepCheck> {
     let (base, orientation) = model.body_pose(feet, yaw_rad);
     let terrain = |x: f64, y: f64| map.height_at(Vector2::new(x, y)).unwrap_or(f64::NEG_INFINITY);
     for (k, foot) in feet.iter().enumerate() {
@@ -219,7 +220,7 @@ fn legs_clear(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, feet
 
 /// Whether the terrain under `c`'s x-y bounding box may come within `margin_m` of its
 /// underside (false: certainly clear, the sampled test is skipped).
-fn capsule_may_touch(map: &RegionMap, c: &Capsule, margin_m: f64) -> bool {
+fn capsule_may_touch(map: &dyn TerrainModel, c: &Capsule, margin_m: f64) -> bool {
     let lo = c.a_world_m.inf(&c.b_world_m).xy() - Vector2::repeat(c.radius_m);
     let hi = c.a_world_m.sup(&c.b_world_m).xy() + Vector2::repeat(c.radius_m);
     let lowest = c.a_world_m.z.min(c.b_world_m.z) - c.radius_m;
@@ -248,7 +249,7 @@ pub enum StepViolation {
 
 /// Runs [`safe_step`] over `steps` from the stance `start_feet` with body yaw
 /// `start_yaw_rad`, re-projecting every touchdown onto `map`.
-pub fn check_plan(config: &AstarConfig, map: &RegionMap, model: &mut StepModel, start_feet: &Feet, start_yaw_rad: f64, steps: &[PlannedStep]) -> Result<(), StepViolation> {
+pub fn check_plan(config: &AstarConfig, map: &dyn TerrainModel, model: &mut StepModel, start_feet: &Feet, start_yaw_rad: f64, steps: &[PlannedStep]) -> Result<(), StepViolation> {
     let mut feet = *start_feet;
     let mut yaw = start_yaw_rad;
     for (index, s) in steps.iter().enumerate() {

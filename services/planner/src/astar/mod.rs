@@ -10,7 +10,7 @@
 //! the phase ([`crate::xgait::XGaitTiming::next_step`]). `expand` places candidates at
 //! configured x-y offsets around the X-Gait rectangle's vertex (the rectangle centred on the
 //! stance, turned by each candidate yaw offset), `doProjection` is
-//! [`crate::regions::RegionMap::project_inside`], `safeStep` is [`checks::safe_step`], and
+//! [`crate::terrain_model::TerrainModel::project_inside`] (planar regions or the height map), `safeStep` is [`checks::safe_step`], and
 //! the edge cost and the heuristic are in [`search`]. A lattice flood fill first checks that
 //! single-foot steps within reach can connect the start to the goal at all ([`reach`]), so an
 //! impossible goal fails at once instead of at the time limit.

@@ -10,7 +10,7 @@ use std::collections::VecDeque;
 use nalgebra::Vector2;
 
 use super::config::AstarConfig;
-use crate::regions::RegionMap;
+use crate::terrain_model::TerrainModel;
 
 /// How far beyond the start and goal the flood fill may wander, m.
 const MARGIN_M: f64 = 2.0;
@@ -20,7 +20,7 @@ const MAX_CELLS: usize = 400_000;
 /// Whether every one of `goal_vertices` has a standable cell within `radius_m` that steps
 /// within reach connect to one of `start_xy` (None: all connected; Some(k): goal vertex k is
 /// not).
-pub fn disconnected_goal_vertex(config: &AstarConfig, map: &RegionMap, start_xy: &[Vector2<f64>], goal_vertices: &[Vector2<f64>], radius_m: f64) -> Option<usize> {
+pub fn disconnected_goal_vertex(config: &AstarConfig, map: &dyn TerrainModel, start_xy: &[Vector2<f64>], goal_vertices: &[Vector2<f64>], radius_m: f64) -> Option<usize> {
     let h = config.lattice_m;
     let (mut lo, mut hi) = (start_xy[0], start_xy[0]);
     for p in start_xy.iter().chain(goal_vertices) {

@@ -24,7 +24,8 @@ use super::config::{AstarConfig, AstarConfigError};
 use super::reach::disconnected_goal_vertex;
 use super::stance::{centre_xy, wrap_angle, Feet, StepModel};
 use super::{AstarPlan, AstarPlanError, AstarRequest, PlannedStep, SearchStats};
-use crate::regions::{Projection, RegionMap};
+use crate::regions::Projection;
+use crate::terrain_model::TerrainModel;
 use crate::xgait::{is_left, XGaitConfig, XGaitConfigError, XGaitTiming, LEGS};
 
 /// The paper's node identity: the step's lattice cell, the yaw cell and the quadrant; with
@@ -99,7 +100,7 @@ pub struct AstarPlanner {
 /// One search's working state.
 struct Search<'a> {
     config: &'a AstarConfig,
-    map: &'a RegionMap,
+    map: &'a dyn TerrainModel,
     request: &'a AstarRequest,
     nodes: Vec<Node>,
     index: HashMap<NodeKey, usize>,
@@ -139,7 +140,7 @@ impl AstarPlanner {
     }
 
     /// Plans from `request`'s stance to its goal over `map` (Algorithm 1, module docs).
-    pub fn plan(&mut self, map: &RegionMap, request: &AstarRequest) -> Result<AstarPlan, AstarPlanError> {
+    pub fn plan(&mut self, map: &dyn TerrainModel, request: &AstarRequest) -> Result<AstarPlan, AstarPlanError> {
         let started = Instant::now();
         let start_feet = self.start_feet(map, request)?;
         let goal_vertices: Vec<Vector2<f64>> = (0..LEGS).map(|q| self.model.vertex_world(request.goal_xy_world_m, request.goal_yaw_rad, q)).collect();
@@ -187,7 +188,7 @@ impl AstarPlanner {
         Err(AstarPlanError::GoalUnreachable { most_rejected: search.stats.most_rejected(), stats: Box::new(search.stats) })
     }
 
-    fn start_feet(&self, map: &RegionMap, request: &AstarRequest) -> Result<Feet, AstarPlanError> {
+    fn start_feet(&self, map: &dyn TerrainModel, request: &AstarRequest) -> Result<Feet, AstarPlanError> {
         let finite = request.feet_world_m.iter().all(|f| f.iter().all(|v| v.is_finite()));
         if !finite {
             return Err(AstarPlanError::BadRequest("feet_world_m"));
@@ -294,7 +295,7 @@ impl AstarPlanner {
     /// in step order from the last one, for at most two rounds; a step failing `safeStep` or
     /// taking the centre out of the goal tolerance goes part of the way (3/4, 1/2, 1/4) or is
     /// left out.
-    fn square_up(&mut self, map: &RegionMap, request: &AstarRequest, last: &Node, steps: &mut Vec<PlannedStep>) {
+    fn square_up(&mut self, map: &dyn TerrainModel, request: &AstarRequest, last: &Node, steps: &mut Vec<PlannedStep>) {
         let mut feet = last.feet;
         let mut yaw = last.yaw_rad;
         let mut q = last.moved;
