@@ -1,6 +1,7 @@
 //! The planner processes over real shared memory: `cairn-planner --planner xgait` streams a
 //! window of X-Gait steps for a velocity command, `--planner astar` a plan to a goal over the
-//! planar regions it reads; each plan names its writer (the planner's pid, which the
+//! planar regions it reads, and with `terrain = "height_map"` the streamed steps land on the
+//! height map it reads; each plan names its writer (the planner's pid, which the
 //! controller checks against the supervisor's active planner).
 
 use std::time::Duration;
@@ -8,8 +9,8 @@ use std::time::Duration;
 use cairn_runtime::Runtime;
 use cairn_tests::{poll, Scope};
 use nalgebra::Vector3;
-use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE, PLANAR_REGIONS, VELOCITY_COMMAND};
-use shared_types::{EstimatorState, FootstepPlan, Gait, GoalPose, PlanarRegions, NO_REGION};
+use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE, HEIGHT_MAP, PLANAR_REGIONS, VELOCITY_COMMAND};
+use shared_types::{EstimatorState, FootstepPlan, Gait, GoalPose, HeightMap, PlanarRegions, HEIGHT_MAP_CELLS, NO_REGION};
 
 /// LLAMA's nominal stance around the origin (feet 1.04 m by 0.55 m), on flat ground.
 fn standing() -> EstimatorState {
@@ -21,12 +22,12 @@ fn standing() -> EstimatorState {
     e
 }
 
-/// A `cairn-planner --planner kind` on LLAMA with the default settings in a fresh deployment,
-/// a runtime of the test's in it, and the planner's pid.
-fn start_planner(tag: &str, kind: &str) -> (Scope, Runtime, u32) {
+/// A `cairn-planner --planner kind` on LLAMA with the default settings and the top-level keys
+/// `extra` in a fresh deployment, a runtime of the test's in it, and the planner's pid.
+fn start_planner(tag: &str, kind: &str, extra: &str) -> (Scope, Runtime, u32) {
     let mut scope = Scope::new(tag);
     let robot = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/llama/llama.toml");
-    let config = scope.write("planner.toml", &format!("robot_config = {:?}\n", robot.display().to_string()));
+    let config = scope.write("planner.toml", &format!("robot_config = {:?}\n{extra}", robot.display().to_string()));
     let mut cmd = scope.command("cairn-planner");
     cmd.args(["--planner", kind, "--config"]).arg(&config);
     let pid = scope.spawn(cmd);
@@ -50,7 +51,7 @@ fn first_plan(rt: &Runtime, mut each: impl FnMut()) -> Option<FootstepPlan> {
 #[test]
 fn the_xgait_process_streams_a_window_for_a_velocity_command() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (_scope, rt, pid) = start_planner("planner-xgait", "xgait");
+    let (_scope, rt, pid) = start_planner("planner-xgait", "xgait", "");
     let mut commands = rt.publisher(&VELOCITY_COMMAND).unwrap();
     let plan = first_plan(&rt, || {
         commands
@@ -74,7 +75,7 @@ fn the_xgait_process_streams_a_window_for_a_velocity_command() {
 #[test]
 fn the_astar_process_plans_to_a_goal_over_the_regions_it_reads() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (_scope, rt, pid) = start_planner("planner-astar", "astar");
+    let (_scope, rt, pid) = start_planner("planner-astar", "astar", "");
     let mut regions = rt.publisher(&PLANAR_REGIONS).unwrap();
     let mut goals = rt.publisher(&GOAL_POSE).unwrap();
     let mut sent_goal = false;
@@ -109,4 +110,51 @@ fn the_astar_process_plans_to_a_goal_over_the_regions_it_reads() {
     assert!(steps.iter().all(|s| s.region_id == 5), "every step on the floor region");
     let centre = steps.iter().rev().take(4).map(|s| Vector3::from(s.touchdown_world_m)).sum::<Vector3<f64>>() / 4.0;
     assert!((centre.x - 1.545).abs() < 0.2 && centre.y.abs() < 0.15, "the last stance stands at the goal: {centre:?}");
+}
+
+#[test]
+fn the_xgait_process_streams_onto_the_height_map_when_asked() {
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (_scope, rt, pid) = start_planner("planner-xgait-hm", "xgait", "terrain = \"height_map\"\n");
+    let mut maps = rt.publisher(&HEIGHT_MAP).unwrap();
+    let mut commands = rt.publisher(&VELOCITY_COMMAND).unwrap();
+    // A floor 5 cm up (the blind ground plane through the feet is at 0) with a gap across it
+    // from x = 0.9 to 1.1 m where nothing was seen; every other cell scores 1.
+    let n = HEIGHT_MAP_CELLS;
+    let gap = |k: usize| {
+        let x = ((k % n) as f64 + 0.5 - n as f64 / 2.0) * 0.04;
+        x > 0.9 && x < 1.1
+    };
+    let fill = |m: &mut HeightMap| {
+        m.center_world_m = [0.0, 0.0];
+        m.resolution_m = 0.04;
+        for k in 0..n * n {
+            m.known[k] = u8::from(!gap(k));
+            m.height_world_m[k] = 0.05;
+            m.foothold_score[k] = if gap(k) { 0.0 } else { 1.0 };
+        }
+    };
+    let mut rounds = 0;
+    let plan = first_plan(&rt, || {
+        maps.publish(fill).unwrap();
+        // The command once the planner has had a map.
+        rounds += 1;
+        if rounds > 15 {
+            commands
+                .publish(|c| {
+                    c.linear_body_m_s = [0.3, 0.0];
+                    c.gait = Gait::Trot as u8;
+                })
+                .unwrap();
+        }
+    })
+    .expect("a plan within 20 s");
+    assert_eq!(cairn_runtime::writer_pid(plan.header.writer_id), pid);
+    let steps = &plan.steps[..plan.len as usize];
+    assert_eq!(steps.len(), 16);
+    assert!(steps.iter().all(|s| s.region_id == NO_REGION), "no region on a height map");
+    assert!(steps.iter().all(|s| (s.touchdown_world_m[2] - 0.05).abs() < 1e-6), "every step on the map's floor: {:?}", steps.iter().map(|s| s.touchdown_world_m).collect::<Vec<_>>());
+    let xs: Vec<f64> = steps.iter().map(|s| s.touchdown_world_m[0]).collect();
+    assert!(xs.iter().all(|x| !(0.9..=1.1).contains(x)), "no step in the gap: {xs:?}");
+    assert!(xs.iter().any(|&x| x > 1.1), "the window reaches beyond the gap: {xs:?}");
 }
