@@ -166,7 +166,8 @@ fn streamed_steps_cross_the_gap_and_climb_the_box_on_foothold_cells_only() {
 
 /// The score the sample gives the cell under `xy` (0 off the grid or unknown).
 fn score_at(m: &HeightMap, xy: Vector2<f64>) -> f32 {
-    let c = (xy - Vector2::from(m.center_world_m)) / m.resolution_m + Vector2::repeat(N as f64 / 2.0);
+    // As the terrain finds a cell: from the grid's low corner.
+    let c = (xy - (Vector2::from(m.center_world_m) - Vector2::repeat(m.resolution_m * N as f64 / 2.0))) / m.resolution_m;
     let (x, y) = (c.x.floor(), c.y.floor());
     if x < 0.0 || y < 0.0 || x >= N as f64 || y >= N as f64 {
         return 0.0;

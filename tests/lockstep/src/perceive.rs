@@ -205,3 +205,7 @@ fn polygon_samples(r: &shared_types::PlanarRegion) -> Vec<[f64; 3]> {
     }
     out
 }
+
+#[cfg(test)]
+#[path = "perceive_height_map_tests.rs"]
+mod height_map_tests;

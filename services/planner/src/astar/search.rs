@@ -205,8 +205,12 @@ impl AstarPlanner {
         }
         let mut feet = request.feet_world_m;
         for (quadrant, f) in feet.iter_mut().enumerate() {
-            let p = map.project_inside(f.xy(), 0.0, self.config.max_wiggle_m).ok_or(AstarPlanError::StartNotOnRegion { quadrant })?;
-            *f = p.point_world_m;
+            // A foot already stands where it stands: off every foothold surface (on a height
+            // map, a cell scoring under the threshold) it keeps its x-y at the terrain's
+            // height there. Over planar regions the fallback never applies (the height field
+            // is the highest region containing the point, which the projection finds).
+            let p = map.project_inside(f.xy(), 0.0, self.config.max_wiggle_m).map(|p| p.point_world_m).or_else(|| map.height_at(f.xy()).map(|z| nalgebra::Vector3::new(f.x, f.y, z)));
+            *f = p.ok_or(AstarPlanError::StartNotOnRegion { quadrant })?;
         }
         Ok(feet)
     }
