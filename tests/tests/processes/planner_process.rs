@@ -112,31 +112,30 @@ fn the_astar_process_plans_to_a_goal_over_the_regions_it_reads() {
     assert!((centre.x - 1.545).abs() < 0.2 && centre.y.abs() < 0.15, "the last stance stands at the goal: {centre:?}");
 }
 
+/// A height map of a floor 5 cm up (the blind ground plane through the feet is at 0) with a
+/// gap across it from x = 0.9 to 1.1 m where nothing was seen; every other cell scores 1.
+fn floor_with_gap(m: &mut HeightMap) {
+    let n = HEIGHT_MAP_CELLS;
+    m.center_world_m = [0.0, 0.0];
+    m.resolution_m = 0.04;
+    for k in 0..n * n {
+        let x = ((k % n) as f64 + 0.5 - n as f64 / 2.0) * 0.04;
+        let gap = x > 0.9 && x < 1.1;
+        m.known[k] = u8::from(!gap);
+        m.height_world_m[k] = 0.05;
+        m.foothold_score[k] = if gap { 0.0 } else { 1.0 };
+    }
+}
+
 #[test]
 fn the_xgait_process_streams_onto_the_height_map_when_asked() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (_scope, rt, pid) = start_planner("planner-xgait-hm", "xgait", "terrain = \"height_map\"\n");
     let mut maps = rt.publisher(&HEIGHT_MAP).unwrap();
     let mut commands = rt.publisher(&VELOCITY_COMMAND).unwrap();
-    // A floor 5 cm up (the blind ground plane through the feet is at 0) with a gap across it
-    // from x = 0.9 to 1.1 m where nothing was seen; every other cell scores 1.
-    let n = HEIGHT_MAP_CELLS;
-    let gap = |k: usize| {
-        let x = ((k % n) as f64 + 0.5 - n as f64 / 2.0) * 0.04;
-        x > 0.9 && x < 1.1
-    };
-    let fill = |m: &mut HeightMap| {
-        m.center_world_m = [0.0, 0.0];
-        m.resolution_m = 0.04;
-        for k in 0..n * n {
-            m.known[k] = u8::from(!gap(k));
-            m.height_world_m[k] = 0.05;
-            m.foothold_score[k] = if gap(k) { 0.0 } else { 1.0 };
-        }
-    };
     let mut rounds = 0;
     let plan = first_plan(&rt, || {
-        maps.publish(fill).unwrap();
+        maps.publish(floor_with_gap).unwrap();
         // The command once the planner has had a map.
         rounds += 1;
         if rounds > 15 {
@@ -157,4 +156,36 @@ fn the_xgait_process_streams_onto_the_height_map_when_asked() {
     let xs: Vec<f64> = steps.iter().map(|s| s.touchdown_world_m[0]).collect();
     assert!(xs.iter().all(|x| !(0.9..=1.1).contains(x)), "no step in the gap: {xs:?}");
     assert!(xs.iter().any(|&x| x > 1.1), "the window reaches beyond the gap: {xs:?}");
+}
+
+#[test]
+fn the_astar_process_plans_across_the_height_map_when_asked() {
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (_scope, rt, pid) = start_planner("planner-astar-hm", "astar", "terrain = \"height_map\"\n");
+    let mut maps = rt.publisher(&HEIGHT_MAP).unwrap();
+    let mut goals = rt.publisher(&GOAL_POSE).unwrap();
+    let mut sent_goal = false;
+    let plan = first_plan(&rt, || {
+        maps.publish(floor_with_gap).unwrap();
+        if !sent_goal {
+            std::thread::sleep(Duration::from_millis(300));
+            goals
+                .publish(|g: &mut GoalPose| {
+                    g.position_world_m = [1.5, 0.0, 0.644];
+                    g.speed_m_s = 0.2;
+                    g.gait = Gait::Amble as u8;
+                })
+                .unwrap();
+            sent_goal = true;
+        }
+    })
+    .expect("a plan within 20 s");
+    assert_eq!(cairn_runtime::writer_pid(plan.header.writer_id), pid);
+    let steps = &plan.steps[..plan.len as usize];
+    assert!(steps.len() >= 8, "{} steps", steps.len());
+    assert!(steps.iter().all(|s| s.region_id == NO_REGION), "no region on a height map");
+    assert!(steps.iter().all(|s| (s.touchdown_world_m[2] - 0.05).abs() < 1e-6), "every step on the map's floor");
+    let xs: Vec<f64> = steps.iter().map(|s| s.touchdown_world_m[0]).collect();
+    assert!(xs.iter().all(|x| !(0.9..=1.1).contains(x)), "no step in the gap: {xs:?}");
+    assert!(xs.iter().any(|&x| x > 1.1), "the plan crosses the gap: {xs:?}");
 }
