@@ -8,7 +8,8 @@
 //! - [`segment`]: region growing into planar regions, incremental;
 //! - [`polygon`]: concave hulls and approximate convex decomposition of each region;
 //! - [`height_map`]: the height grid with a foothold score per cell;
-//! - [`pipeline`]: the stages chained, incremental from sweep to sweep.
+//! - [`pipeline`]: the stages chained, incremental from sweep to sweep;
+//! - [`offline`]: a recorded cloud through the pipeline once, in chunks a sweep holds.
 //!
 //! The process in `main.rs` and [`run`] connect the pipeline to the channels, placing each
 //! sweep with the estimator's pose at its stamp ([`pose_history`]); [`io`] reads point-cloud
@@ -21,6 +22,7 @@ pub mod filter;
 pub mod height_map;
 pub mod io;
 pub mod normals;
+pub mod offline;
 pub mod pipeline;
 pub mod polygon;
 pub mod pose_history;
