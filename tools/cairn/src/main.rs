@@ -47,6 +47,9 @@ enum Command {
     /// Plan footsteps offline with A* on a course's terrain or a saved regions file; prints
     /// the steps with their timing and the search's statistics; exits 1 with no plan.
     Plan(cmd::plan::PlanArgs),
+    /// Run the perception pipeline once on a recorded cloud (.pcd, .ply, .xyz); prints the
+    /// planar regions found and the time per stage.
+    Segment(cmd::segment::SegmentArgs),
     /// Rigid-body dynamics of a URDF at given states, as JSON.
     Dyn(cmd::dyn_cmd::DynArgs),
     /// Print a URDF's tree, masses, limits and validation findings.
@@ -76,6 +79,7 @@ fn main() -> ExitCode {
         Command::Sim(a) => cmd::sim::run(a),
         Command::Trial(a) => cmd::trial::run(a),
         Command::Plan(a) => cmd::plan::run(a),
+        Command::Segment(a) => cmd::segment::run(a),
         Command::Dyn(a) => cmd::dyn_cmd::run(a),
         Command::CheckUrdf(a) => cmd::check_urdf::run(a),
     };
@@ -119,6 +123,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<cmd::trial::TrialsFailedError>()
         || cause.is::<cmd::echo::NoSampleError>()
         || cause.is::<cmd::plan::NoPlanError>()
+        || cause.is::<cmd::segment::SegmentPngError>()
     {
         Some(ExitClass::Runtime)
     } else {

@@ -303,3 +303,81 @@ fn plan_over_a_gap_beyond_reach_exits_1_with_the_reason() {
     assert!(started.elapsed() < Duration::from_secs(10), "well within the time limit");
     assert!(png.exists(), "the picture is drawn without a plan too");
 }
+
+/// `cairn segment`'s JSON report, or a panic with what it printed.
+fn segment_json(o: &Output) -> serde_json::Value {
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stdout(o)))
+}
+
+fn clouds(name: &str) -> String {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../../services/perception/tests/data/clouds/").to_string() + name
+}
+
+#[test]
+fn segment_finds_the_stairs_levels_and_draws_them() {
+    let scope = Scope::new("cli-segment");
+    let png = scope.dir.join("stairs.png");
+    // An elevation map in the odometry frame: seen from 3 m over its near edge (the perception
+    // crate's tests/real_clouds.rs says why), its levels measured at 0.598, 0.768, 0.937, 1.101
+    // and 1.275 m.
+    let o = Command::new(env!("CARGO_BIN_EXE_cairn")).args(["segment", "--cloud", &clouds("anymal_stairs_06.pcd"), "--pose", "1,0.8,3,0,0,0,1", "--json", "--png"]).arg(&png).output().unwrap();
+    let v = segment_json(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("read 107772 points") && err.contains("as 2 sweeps") && err.contains("sweep 2/2"), "progress on stderr: {err}");
+    assert_eq!((v["cloud"]["points"].as_u64(), v["sensor_source"].as_str()), (Some(107_772), Some("pose")));
+    let sweeps = v["sweeps"].as_array().unwrap();
+    assert_eq!(sweeps.iter().map(|s| s["points"].as_u64().unwrap()).collect::<Vec<_>>(), vec![65_536, 42_236]);
+    let stages: Vec<f64> = v["stage_us"].as_array().unwrap().iter().map(|s| s.as_f64().unwrap()).collect();
+    assert!(stages.len() == 5 && stages.iter().all(|&s| s > 0.0), "{stages:?}");
+    assert!((stages.iter().sum::<f64>() - v["total_us"].as_f64().unwrap()).abs() < 1e-6);
+    let regions = v["regions"].as_array().unwrap();
+    let f = |r: &serde_json::Value, key: &str, k: usize| r[key][k].as_f64().unwrap();
+    for z in [0.598, 0.768, 0.937, 1.101, 1.275] {
+        let level = regions.iter().find(|r| r["tilt_deg"].as_f64() < Some(4.0) && f(r, "normal", 2) > 0.0 && r["area_m2"].as_f64() > Some(0.08) && (f(r, "centroid_m", 2) - z).abs() < 0.02);
+        let r = level.unwrap_or_else(|| panic!("no level at {z}: {}", stdout(&o)));
+        let hull = r["hull_m"].as_array().unwrap();
+        assert!(hull.len() >= 3 && !r["polygons_m"].as_array().unwrap().is_empty());
+        assert!(hull.iter().all(|p| (p[2].as_f64().unwrap() - z).abs() < 0.06), "the hull on the level at {z}: {r}");
+    }
+    let areas: Vec<f64> = regions.iter().map(|r| r["area_m2"].as_f64().unwrap()).collect();
+    assert!(areas.windows(2).all(|w| w[0] >= w[1]), "the largest first");
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+}
+
+#[test]
+fn segment_places_the_sensor_as_asked_and_refuses_bad_clouds_with_exit_2() {
+    let scope = Scope::new("cli-segment-bad");
+    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_cairn")).arg("segment").args(args).output().unwrap();
+    // A 1.2 m floor 1 m below a sensor whose pose (the VIEWPOINT) is 1 m up: the floor is at
+    // z 0 placed with the viewpoint, at z -1 in the file's own frame.
+    let floor: Vec<[f32; 3]> = (0..3600).map(|i| [(i % 60) as f32 * 0.02 - 0.59, (i / 60) as f32 * 0.02 - 0.59, -1.0]).collect();
+    let view = shared_types::Pose { position_m: [0.0, 0.0, 1.0], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+    let file = scope.dir.join("floor.pcd");
+    cairn_perception::io::write_pcd(&file, &floor, Some(&view)).unwrap();
+    let height = |args: &[&str]| {
+        let v = segment_json(&run(&[&["--cloud", file.to_str().unwrap(), "--json"], args].concat()));
+        assert_eq!(v["regions"].as_array().unwrap().len(), 1, "{v}");
+        v["regions"][0]["centroid_m"][2].as_f64().unwrap()
+    };
+    assert!((height(&["--viewpoint"]) - 0.0).abs() < 1e-4);
+    assert!((height(&[]) + 1.0).abs() < 1e-4);
+    assert!((height(&["--pose", "0,0,-3,0,0,0,1"]) + 1.0).abs() < 1e-4, "a pose moves no point");
+    let stderr = |o: &Output| String::from_utf8_lossy(&o.stderr).into_owned();
+    let malformed = scope.write("malformed.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+    let empty = scope.write("empty.xyz", "");
+    let xyz = scope.write("one.xyz", "1 2 3\n");
+    let wrong = scope.write("cloud.las", "");
+    for (args, says) in [
+        (vec!["--cloud", malformed.to_str().unwrap()], "malformed.pcd: header line"),
+        (vec!["--cloud", "/nonexistent/cloud.ply"], "/nonexistent/cloud.ply: cannot read"),
+        (vec!["--cloud", wrong.to_str().unwrap()], "cloud.las: unknown point-cloud extension"),
+        (vec!["--cloud", empty.to_str().unwrap()], "empty.xyz: no finite point"),
+        (vec!["--cloud", xyz.to_str().unwrap(), "--viewpoint"], "one.xyz: --viewpoint, but the file has no VIEWPOINT"),
+        (vec!["--cloud", xyz.to_str().unwrap(), "--pose", "0,0,0,0,0,0,2"], "norm 2"),
+    ] {
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+}

@@ -10,6 +10,7 @@ pub mod plan;
 pub mod plan_draw;
 pub mod record;
 pub mod request;
+pub mod segment;
 pub mod sim;
 pub mod status;
 pub mod topics;

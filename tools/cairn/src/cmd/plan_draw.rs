@@ -1,5 +1,5 @@
-//! Pictures of a footstep plan for `cairn plan --png`: a top view of the planar regions with
-//! the plan's touchdowns over them.
+//! Top views of planar regions: with a footstep plan's touchdowns over them for `cairn plan
+//! --png` ([`render_plan`]), alone for `cairn segment --png` ([`render_regions`]).
 //!
 //! Owns the rasterising (by hand onto an RGB buffer, written with `png`); it plans nothing.
 //! What it draws, world x to the right and y up:
@@ -11,9 +11,9 @@
 //!   red, FR blue, HL green, HR yellow), each numbered with its index in the plan;
 //! - the start and goal poses as rings with a heading tick (start white, goal magenta).
 //!
-//! The view covers the steps, start and goal with [`PlanDrawConfig::context_m`] of terrain
+//! A plan's view covers the steps, start and goal with [`PlanDrawConfig::context_m`] of terrain
 //! around them (regions beyond are cut off: a course's ground reaches metres past its
-//! elements), at [`PlanDrawConfig::pixels_per_m`], scaled down when a side would exceed
+//! elements); regions alone are shown whole, with that margin. Both at [`PlanDrawConfig::pixels_per_m`], scaled down when a side would exceed
 //! [`PlanDrawConfig::max_side_px`].
 
 use std::io::BufWriter;
@@ -33,8 +33,9 @@ pub struct PlanDrawConfig {
     pub pixels_per_m: f64,
     /// Largest image side, pixels; a larger view is drawn at a lower resolution. Default 3000.
     pub max_side_px: u32,
-    /// Terrain shown around the steps, start and goal, m. Default 0.8: a stance's half width
-    /// (0.275 m on LLAMA) and a step's reach (0.5 m) around every foothold.
+    /// Terrain shown around the steps, start and goal (around the regions when there is no
+    /// plan), m. Default 0.8: a stance's half width (0.275 m on LLAMA) and a step's reach
+    /// (0.5 m) around every foothold.
     pub context_m: f64,
 }
 
@@ -172,19 +173,43 @@ pub fn render_plan(regions: &PlanarRegions, steps: &[(u8, [f64; 3])], start: [f6
             return Err(PlanDrawError::NotFinite(what.to_string()));
         }
     }
-    let planes: Vec<RegionPlane> = regions.regions[..(regions.len as usize).min(regions.regions.len())].iter().filter_map(RegionPlane::of).collect();
+    let planes = region_planes(regions);
     let mut image = blank_image(steps, start, goal, config);
-    let (lo, hi) = planes.iter().flat_map(|p| p.polygons.iter().flatten().map(|v| v.z)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
-    for plane in &planes {
-        fill_region(&mut image, plane, lo, hi);
-    }
-    for plane in &planes {
-        outline_region(&mut image, plane);
-    }
+    draw_regions(&mut image, &planes);
     draw_steps(&mut image, steps);
     draw_pose(&mut image, start, START_COLOUR);
     draw_pose(&mut image, goal, GOAL_COLOUR);
     Ok(image)
+}
+
+/// Draws the regions alone (module docs), the view over all their hulls and polygons.
+pub fn render_regions(regions: &PlanarRegions, config: &PlanDrawConfig) -> Result<PlanImage, PlanDrawError> {
+    config.validate()?;
+    let planes = region_planes(regions);
+    let vertices = || planes.iter().flat_map(|p| p.hull.iter().chain(p.polygons.iter().flatten()));
+    let lo = vertices().fold(Vector2::repeat(f64::INFINITY), |lo, v| lo.inf(&v.xy()));
+    let hi = vertices().fold(Vector2::repeat(f64::NEG_INFINITY), |hi, v| hi.sup(&v.xy()));
+    // No region to draw: a picture of the margin around the origin.
+    let (lo, hi) = if lo.x <= hi.x { (lo, hi) } else { (Vector2::zeros(), Vector2::zeros()) };
+    let mut image = blank_view(lo, hi, config);
+    draw_regions(&mut image, &planes);
+    Ok(image)
+}
+
+/// The drawable regions of `regions`.
+fn region_planes(regions: &PlanarRegions) -> Vec<RegionPlane> {
+    regions.regions[..(regions.len as usize).min(regions.regions.len())].iter().filter_map(RegionPlane::of).collect()
+}
+
+/// Fills the regions, shaded over their range of heights, then outlines them.
+fn draw_regions(image: &mut PlanImage, planes: &[RegionPlane]) {
+    let (lo, hi) = planes.iter().flat_map(|p| p.polygons.iter().flatten().map(|v| v.z)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
+    for plane in planes {
+        fill_region(image, plane, lo, hi);
+    }
+    for plane in planes {
+        outline_region(image, plane);
+    }
 }
 
 /// A region's plane and its polygons, world frame.
@@ -228,6 +253,11 @@ fn blank_image(steps: &[(u8, [f64; 3])], start: [f64; 3], goal: [f64; 3], config
         lo = lo.inf(&Vector2::new(p[0], p[1]));
         hi = hi.sup(&Vector2::new(p[0], p[1]));
     }
+    blank_view(lo, hi, config)
+}
+
+/// The image of world x-y `lo` to `hi` with the context around, filled with the background.
+fn blank_view(lo: Vector2<f64>, hi: Vector2<f64>, config: &PlanDrawConfig) -> PlanImage {
     let span = hi - lo + Vector2::repeat(2.0 * config.context_m);
     let longest = span.x.max(span.y).max(1e-3);
     let pixels_per_m = config.pixels_per_m.min(f64::from(config.max_side_px - 1) / longest);

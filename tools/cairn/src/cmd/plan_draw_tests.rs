@@ -93,3 +93,26 @@ fn bad_input_is_an_error_naming_it() {
     let image = render_plan(&empty, &[], [0.0; 3], [0.0; 3], &PlanDrawConfig::default()).unwrap();
     assert!(image.width >= 1 && image.height >= 1, "nothing but a start: still a picture");
 }
+
+#[test]
+fn regions_alone_are_drawn_whole_with_the_margin_around_them() {
+    let (c, regions) = stones();
+    let config = PlanDrawConfig { context_m: 0.1, max_side_px: 3000, ..Default::default() };
+    let image = render_regions(&without_ground(&regions), &config).unwrap();
+    // The platforms' and stones' hulls (ground left out) bound the view, 0.1 m either side.
+    let stones = &c.boxes;
+    let lo_x = stones.iter().map(|b| b.center_m[0] - 0.5 * b.size_m[0]).fold(f64::INFINITY, f64::min);
+    let hi_x = stones.iter().map(|b| b.center_m[0] + 0.5 * b.size_m[0]).fold(f64::NEG_INFINITY, f64::max);
+    let width_m = image.width as f64 / image.pixels_per_m;
+    assert!((width_m - (hi_x - lo_x + 0.2)).abs() < 0.05, "{width_m:.3} m wide for boxes over {:.3} m", hi_x - lo_x);
+    let (a, b) = (&c.boxes[1], &c.boxes[3]);
+    let gap_x = 0.5 * ((a.center_m[0] + 0.5 * a.size_m[0]) + (b.center_m[0] - 0.5 * b.size_m[0]));
+    let (px, py) = image.pixel_of(a.center_m[0], a.center_m[1]).unwrap();
+    assert_ne!(image.rgb_at(px, py), BACKGROUND, "a stone");
+    let (px, py) = image.pixel_of(gap_x, a.center_m[1]).unwrap();
+    assert_eq!(image.rgb_at(px, py), BACKGROUND, "the gap");
+    let empty: Box<PlanarRegions> = bytemuck::zeroed_box();
+    let image = render_regions(&empty, &config).unwrap();
+    assert!(image.width >= 1 && image.rgb.iter().all(|&v| BACKGROUND.contains(&v)), "no region: a blank picture");
+    assert!(render_regions(&regions, &PlanDrawConfig { context_m: f64::NAN, ..Default::default() }).unwrap_err().to_string().contains("context_m"));
+}
