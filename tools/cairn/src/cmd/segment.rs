@@ -57,10 +57,13 @@ pub struct SegmentArgs {
     /// Draw the regions from above to this PNG.
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
-    /// The sensor's pose in the cloud's frame: x, y, z (m), quaternion x, y, z, w (module docs).
+    /// The sensor's pose in the cloud's frame, x, y, z (m) and quaternion x, y, z, w; the points
+    /// stay where the file has them (a cloud in a world or odometry frame). Default: the sensor
+    /// at the cloud's origin.
     #[arg(long, value_name = "X,Y,Z,QX,QY,QZ,QW", allow_hyphen_values = true, value_parser = parse_sensor_pose, conflicts_with = "viewpoint")]
     pub pose: Option<SensorPoseArg>,
-    /// Place the points with the PCD's `VIEWPOINT`, the sensor's pose in the world (module docs).
+    /// Take the PCD's `VIEWPOINT` as the sensor's pose in the world and the points as in the
+    /// sensor frame (as PCL and `cairn echo --save` write it); regions come out in that world.
     #[arg(long)]
     pub viewpoint: bool,
 }
