@@ -20,7 +20,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-use crate::config::{check_range, PerceptionConfigError};
+use crate::config_check::{check_range, PerceptionConfigError};
 
 /// Cells per brick side: 4 cells of 2 cm, so an 8 cm query spans at most 3 bricks an axis.
 const BRICK_CELLS: i64 = 4;

@@ -7,54 +7,14 @@ use cairn_runtime::config::{ConfigLoadError, ConfigValueError, ValidateConfig};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::Deserialize;
 
+pub use crate::config_check::{check_range, PerceptionConfigError};
+
 use crate::cell_map::MapConfig;
 use crate::filter::FilterConfig;
 use crate::height_map::HeightMapConfig;
 use crate::normals::NormalConfig;
 use crate::polygon::PolygonConfig;
 use crate::segment::SegmentConfig;
-
-/// A setting out of its range, or a config file that cannot be used.
-#[derive(Debug, thiserror::Error)]
-pub enum PerceptionConfigError {
-    /// A number outside its range.
-    #[error("{key}: {value} is outside [{min}, {max}]")]
-    OutOfRange {
-        /// The full key, `section.name`.
-        key: &'static str,
-        /// The value given.
-        value: f64,
-        /// Smallest allowed.
-        min: f64,
-        /// Largest allowed.
-        max: f64,
-    },
-    /// Settings that contradict each other.
-    #[error("{key}: {why}")]
-    Inconsistent {
-        /// The full key at fault.
-        key: &'static str,
-        /// What is wrong.
-        why: String,
-    },
-    /// A section's own check failed (its message names the key).
-    #[error("{section}: {message}")]
-    Section {
-        /// The section.
-        section: &'static str,
-        /// Its error.
-        message: String,
-    },
-}
-
-/// `value` must be finite and within `[min, max]`.
-pub fn check_range(key: &'static str, value: f64, min: f64, max: f64) -> Result<(), PerceptionConfigError> {
-    if value.is_finite() && (min..=max).contains(&value) {
-        Ok(())
-    } else {
-        Err(PerceptionConfigError::OutOfRange { key, value, min, max })
-    }
-}
 
 /// Every stage's settings.
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]

@@ -13,7 +13,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::Deserialize;
 
-use crate::config::{check_range, PerceptionConfigError};
+use crate::config_check::{check_range, PerceptionConfigError};
 
 /// The filter's settings (`[filter]`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]

@@ -12,7 +12,7 @@ use serde::Deserialize;
 use shared_types::{HeightMap, HEIGHT_MAP_CELLS};
 
 use crate::cell_map::CellMap;
-use crate::config::{check_range, PerceptionConfigError};
+use crate::config_check::{check_range, PerceptionConfigError};
 
 const N: usize = HEIGHT_MAP_CELLS;
 

@@ -18,6 +18,7 @@
 
 pub mod cell_map;
 pub mod config;
+pub mod config_check;
 pub mod filter;
 pub mod height_map;
 pub mod io;

@@ -18,7 +18,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
 use crate::cell_map::CellMap;
-use crate::config::{check_range, PerceptionConfigError};
+use crate::config_check::{check_range, PerceptionConfigError};
 
 /// The normal stage's settings (`[normals]`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]

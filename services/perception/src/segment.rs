@@ -17,7 +17,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 
 use crate::cell_map::{CellMap, NO_REGION};
-use crate::config::{check_range, PerceptionConfigError};
+use crate::config_check::{check_range, PerceptionConfigError};
 use crate::normals::{fit_plane_weighted, Plane};
 
 

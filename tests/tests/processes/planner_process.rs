@@ -48,6 +48,27 @@ fn first_plan(rt: &Runtime, mut each: impl FnMut()) -> Option<FootstepPlan> {
     })
 }
 
+/// Publishes the stance and the map (`publish_map`) every 20 ms and, once the planner has had a
+/// map, an amble goal 1.5 m ahead with the base `base_z` up; the first plan, within 20 s.
+fn plan_to_goal(rt: &Runtime, base_z: f64, mut publish_map: impl FnMut()) -> Option<FootstepPlan> {
+    let mut goals = rt.publisher(&GOAL_POSE).unwrap();
+    let mut sent_goal = false;
+    first_plan(rt, || {
+        publish_map();
+        if !sent_goal {
+            std::thread::sleep(Duration::from_millis(300));
+            goals
+                .publish(|g: &mut GoalPose| {
+                    g.position_world_m = [1.5, 0.0, base_z];
+                    g.speed_m_s = 0.2;
+                    g.gait = Gait::Amble as u8;
+                })
+                .unwrap();
+            sent_goal = true;
+        }
+    })
+}
+
 #[test]
 fn the_xgait_process_streams_a_window_for_a_velocity_command() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -77,9 +98,7 @@ fn the_astar_process_plans_to_a_goal_over_the_regions_it_reads() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (_scope, rt, pid) = start_planner("planner-astar", "astar", "");
     let mut regions = rt.publisher(&PLANAR_REGIONS).unwrap();
-    let mut goals = rt.publisher(&GOAL_POSE).unwrap();
-    let mut sent_goal = false;
-    let plan = first_plan(&rt, || {
+    let plan = plan_to_goal(&rt, 0.594, || {
         // A floor 6 m square: the map first, the goal once the planner has had a map.
         regions
             .publish(|r: &mut PlanarRegions| {
@@ -91,17 +110,6 @@ fn the_astar_process_plans_to_a_goal_over_the_regions_it_reads() {
                 r.regions[0].polygons[0].vertices_region_m[..4].copy_from_slice(&[[-3.0, -3.0], [3.0, -3.0], [3.0, 3.0], [-3.0, 3.0]]);
             })
             .unwrap();
-        if !sent_goal {
-            std::thread::sleep(Duration::from_millis(300));
-            goals
-                .publish(|g: &mut GoalPose| {
-                    g.position_world_m = [1.5, 0.0, 0.594];
-                    g.speed_m_s = 0.2;
-                    g.gait = Gait::Amble as u8;
-                })
-                .unwrap();
-            sent_goal = true;
-        }
     })
     .expect("a plan within 20 s");
     assert_eq!(cairn_runtime::writer_pid(plan.header.writer_id), pid);
@@ -163,21 +171,8 @@ fn the_astar_process_plans_across_the_height_map_when_asked() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (_scope, rt, pid) = start_planner("planner-astar-hm", "astar", "terrain = \"height_map\"\n");
     let mut maps = rt.publisher(&HEIGHT_MAP).unwrap();
-    let mut goals = rt.publisher(&GOAL_POSE).unwrap();
-    let mut sent_goal = false;
-    let plan = first_plan(&rt, || {
+    let plan = plan_to_goal(&rt, 0.644, || {
         maps.publish(floor_with_gap).unwrap();
-        if !sent_goal {
-            std::thread::sleep(Duration::from_millis(300));
-            goals
-                .publish(|g: &mut GoalPose| {
-                    g.position_world_m = [1.5, 0.0, 0.644];
-                    g.speed_m_s = 0.2;
-                    g.gait = Gait::Amble as u8;
-                })
-                .unwrap();
-            sent_goal = true;
-        }
     })
     .expect("a plan within 20 s");
     assert_eq!(cairn_runtime::writer_pid(plan.header.writer_id), pid);
