@@ -51,6 +51,19 @@ pub fn sim_config(seed: u64) -> SimConfig {
     c
 }
 
+/// [`sim_config`] with the simulator's LIDAR on (its default sweeps, about one a second), for
+/// the loops that perceive their terrain ([`crate::perceive::LoopPerception`]).
+pub fn sim_config_with_lidar(seed: u64) -> SimConfig {
+    let mut c = sim_config(seed);
+    c.lidar.enabled = true;
+    c
+}
+
+/// The perception pipeline's shipped config (`services/perception/perception.toml`).
+pub fn perception_config() -> cairn_perception::config::PerceptionConfig {
+    cairn_perception::config::PerceptionConfig::load(&workspace().join("services/perception/perception.toml")).expect("perception.toml loads")
+}
+
 /// The controller's shipped config.
 pub fn controller_config() -> ControllerConfig {
     ControllerConfig::load(&workspace().join("services/controller/controller.toml")).expect("controller.toml loads")

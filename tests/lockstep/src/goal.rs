@@ -3,6 +3,13 @@
 //! controller the plan's windows as the robot walks, and replans from the steps in progress
 //! when the regions change or a foot drifts from its planned foothold
 //! (`cairn_planner::follow`), as the planner process does with the map channel.
+//!
+//! The regions come from one of three places: the loop's as they are, the terrain truth
+//! re-expressed in the estimator's frame once a second ([`GoalWalker::perceive`], a perfect
+//! perception), or the perception pipeline fed the simulator's LIDAR sweeps
+//! ([`GoalWalker::perception`], nothing of the course's geometry). A first search that finds
+//! no plan (nothing mapped yet) is retried whenever the regions change, for
+//! [`FIRST_PLAN_WAIT_S`] at most.
 
 use cairn_planner::astar::{AstarConfig, AstarPlanError, AstarPlanner, AstarPlannerBuildError, StepModel, StepModelBuildError};
 use cairn_planner::follow::{AstarFollower, FollowConfig, Goal};
@@ -14,6 +21,7 @@ use shared_types::Gait;
 
 use crate::closed_loop::ClosedLoop;
 use crate::drive::UPDATE_PERIOD_S;
+use crate::perceive::LoopPerception;
 use crate::source::StepSource;
 
 /// Why a goal walker could not be built.
@@ -50,6 +58,8 @@ pub struct GoalWalker {
     start_s: f64,
     start_body: Option<(Vector2<f64>, f64)>,
     regions_fingerprint: u64,
+    /// When the first search ran (NaN before).
+    first_search_s: f64,
     /// Plans made (the first and every replan).
     pub plans: usize,
     /// Expansions of the last search.
@@ -58,6 +68,8 @@ pub struct GoalWalker {
     pub partial: bool,
     /// Why the last search found no plan, if it did not.
     pub error: Option<AstarPlanError>,
+    /// Every search that found no plan: when (s, the loop's clock) and why.
+    pub plan_errors: Vec<(f64, AstarPlanError)>,
     /// The terrain truth a perfect perception re-expresses in the controller's frame every
     /// [`PERCEPTION_PERIOD_S`] ([`ClosedLoop::perceived_regions`]); `None`: the loop's regions
     /// are used as they are.
@@ -66,7 +78,15 @@ pub struct GoalWalker {
     /// A scripted change of the terrain truth: from this time (s after the first lift-off)
     /// the perception sees these regions instead (a block coming into view).
     pub reveal: Option<(f64, Box<shared_types::PlanarRegions>)>,
+    /// The perception pipeline on the loop's LIDAR sweeps (the simulator's LIDAR on): stepped
+    /// every period (a sweep is there for one period only), its regions become the loop's
+    /// after every sweep it integrates. Set it, not [`GoalWalker::perceive`].
+    pub perception: Option<LoopPerception>,
 }
+
+/// How long a walker whose first search found no plan keeps retrying on new regions before it
+/// gives up (done, never walked), s after its first search: a few sweeps at 1 Hz.
+pub const FIRST_PLAN_WAIT_S: f64 = 10.0;
 
 /// How often the emulated perception publishes regions, s (the planar-regions channel's 1 Hz).
 pub const PERCEPTION_PERIOD_S: f64 = 1.0;
@@ -85,7 +105,12 @@ impl GoalWalker {
         let model = StepModel::of(&l.robot, &xgait)?;
         let planner = AstarPlanner::new(astar, &xgait, model)?;
         let follower = AstarFollower::new(FollowConfig::default(), planner);
-        Ok(Self { follower, gait, goal, outbox: PlanOutbox::default(), next_update_s: l.now_s(), start_s: f64::NAN, start_body: None, regions_fingerprint: 0, plans: 0, last_expanded: 0, partial: false, error: None, perceive: None, next_perception_s: l.now_s(), reveal: None })
+        Ok(Self { follower, gait, goal, outbox: PlanOutbox::default(), next_update_s: l.now_s(), start_s: f64::NAN, start_body: None, regions_fingerprint: 0, plans: 0, last_expanded: 0, partial: false, error: None, plan_errors: Vec::new(), perceive: None, next_perception_s: l.now_s(), reveal: None, perception: None, first_search_s: f64::NAN })
+    }
+
+    /// Whether a walker that has no plan yet has stopped retrying by `now_s`.
+    fn gave_up(&self, now_s: f64) -> bool {
+        self.plans == 0 && now_s >= self.first_search_s + FIRST_PLAN_WAIT_S
     }
 
     /// The timed steps planned so far.
@@ -106,13 +131,21 @@ impl GoalWalker {
                 self.error = None;
             }
             Ok(None) => {}
-            Err(e) => self.error = Some(e),
+            Err(e) => {
+                self.plan_errors.push((now_s, e.clone()));
+                self.error = Some(e);
+            }
         }
     }
 }
 
 impl StepSource for GoalWalker {
     fn step(&mut self, l: &mut ClosedLoop) {
+        if let Some(p) = &mut self.perception {
+            if let Some(regions) = p.step(l) {
+                l.regions = Some(regions);
+            }
+        }
         let now_s = l.now_s();
         if now_s + 1e-9 < self.next_update_s {
             return;
@@ -138,8 +171,15 @@ impl StepSource for GoalWalker {
             let centre = est.foot_position_world_m.iter().map(|f| f.xy()).sum::<Vector2<f64>>() / 4.0;
             self.start_body = Some((centre, est.base_orientation_world.euler_angles().2));
             self.start_s = now_s + self.follower.config().start_delay_s;
+            self.first_search_s = now_s;
             self.regions_fingerprint = fp;
             self.plan(l, now_s, true);
+        } else if self.plans == 0 {
+            // No plan yet: search again from the stance whenever the map changes.
+            if fp != self.regions_fingerprint && !self.gave_up(now_s) {
+                self.regions_fingerprint = fp;
+                self.plan(l, now_s, true);
+            }
         } else if !self.follower.finished(now_s) {
             let drifted = l.controller.estimate().is_some_and(|est| self.follower.drifted(now_s, &est.foot_position_world_m, l.out.status.contact.map(|c| c != 0)));
             if fp != self.regions_fingerprint || drifted {
@@ -158,7 +198,7 @@ impl StepSource for GoalWalker {
     }
 
     fn done(&self, now_s: f64) -> bool {
-        !self.start_s.is_nan() && self.follower.finished(now_s)
+        !self.start_s.is_nan() && (if self.plans == 0 { self.gave_up(now_s) } else { self.follower.finished(now_s) })
     }
 
     fn body_start(&self) -> Option<(Vector2<f64>, f64)> {

@@ -6,14 +6,20 @@
 //! - [`LoopPerception`]: inside the closed loop, each sweep the simulator publishes is placed
 //!   with the controller's estimate at the sweep's end (base pose times the mount, not ground
 //!   truth) and the robot's own returns are dropped with the estimated feet, as the process
-//!   does with the estimator's state at the sweep's stamp.
+//!   does with the estimator's state at the sweep's stamp. The ground under a standing robot
+//!   is never in view (under the body, behind the sensor's blind cone, cleared around each
+//!   foot by the self filter), so a loop perception can be given the stance it starts from
+//!   ([`LoopPerception::seed_stance`]): a region through the estimated feet
+//!   ([`stance_region`], proprioception, as elevation maps initialise the robot's footprint),
+//!   added to every sample it returns. A perceived region higher at a point hides it there
+//!   (the planner takes the highest region).
 
 use cairn_perception::config::PerceptionConfig;
 use cairn_perception::filter::Body;
 use cairn_perception::pipeline::{isometry_of, Perception, PoseError, Sweep, SweepError, SweepReport};
 use cairn_sim::scan::Sweep as StaticSweep;
-use nalgebra::Isometry3;
-use shared_types::{PlanarRegions, PointCloud};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use shared_types::{PlanarRegion, PlanarRegions, PointCloud};
 
 use crate::closed_loop::ClosedLoop;
 
@@ -69,12 +75,61 @@ pub struct LoopPerception {
     pub reports: Vec<SweepReport>,
     /// Sweeps refused, with why.
     pub refused: Vec<String>,
+    /// The stance region added to every sample ([`LoopPerception::seed_stance`]).
+    stance: Option<PlanarRegion>,
+}
+
+/// How far the stance region reaches past the standing feet, m: past the self filter's 12 cm
+/// around each foot by nothing, short of the first rocks of the rock field (about 0.65 m ahead
+/// of the base, the front feet at 0.52 m).
+pub const STANCE_MARGIN_M: f64 = 0.1;
+
+/// The stance region's id (the pipeline numbers its regions up from 0).
+pub const STANCE_REGION_ID: u32 = u32::MAX - 1;
+
+/// The ground under `feet_world_m` as a planar region: the plane through the feet (normal
+/// from the diagonals, front-left to hind-right and front-right to hind-left), its x axis along
+/// `body_yaw_rad`, a rectangle over the feet grown by `margin_m`. `None` for non-finite or
+/// degenerate feet (coincident diagonals, a plane tilted past vertical).
+pub fn stance_region(feet_world_m: &[Vector3<f64>; 4], body_yaw_rad: f64, margin_m: f64) -> Option<PlanarRegion> {
+    let finite = feet_world_m.iter().all(|f| f.iter().all(|v| v.is_finite())) && body_yaw_rad.is_finite() && margin_m.is_finite() && margin_m >= 0.0;
+    if !finite {
+        return None;
+    }
+    let normal = (feet_world_m[0] - feet_world_m[3]).cross(&(feet_world_m[1] - feet_world_m[2]));
+    let normal = if normal.z < 0.0 { -normal } else { normal }.try_normalize(1e-9).filter(|n| n.z > 0.0)?;
+    let centre = feet_world_m.iter().sum::<Vector3<f64>>() / 4.0;
+    let tilt = UnitQuaternion::rotation_between(&Vector3::z(), &normal).unwrap_or_else(UnitQuaternion::identity);
+    let pose = Isometry3::from_parts(centre.into(), tilt * UnitQuaternion::from_euler_angles(0.0, 0.0, body_yaw_rad));
+    let local: Vec<_> = feet_world_m.iter().map(|f| pose.inverse_transform_point(&(*f).into())).collect();
+    let (lo, hi) = local.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| ([lo[0].min(p.x), lo[1].min(p.y)], [hi[0].max(p.x), hi[1].max(p.y)]));
+    let (lo, hi) = (lo.map(|v| (v - margin_m) as f32), hi.map(|v| (v + margin_m) as f32));
+    let corners = [[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]];
+    let mut r: PlanarRegion = bytemuck::Zeroable::zeroed();
+    r.id = STANCE_REGION_ID;
+    let q = pose.rotation.quaternion().coords;
+    r.world_pose_region = shared_types::Pose { position_m: centre.into(), orientation_xyzw: [q.x, q.y, q.z, q.w] };
+    r.hull_len = 4;
+    r.hull_region_m[..4].copy_from_slice(&corners);
+    r.polygon_count = 1;
+    r.polygons[0].len = 4;
+    r.polygons[0].vertices_region_m[..4].copy_from_slice(&corners);
+    Some(r)
 }
 
 impl LoopPerception {
     /// A pipeline with `config`; its `[sensor]` mount must be the simulator's.
     pub fn new(config: &PerceptionConfig) -> Result<Self, PerceiveError> {
-        Ok(Self { perception: Perception::new(config)?, base_pose_mount: config.sensor.base_pose_mount(), reports: Vec::new(), refused: Vec::new() })
+        Ok(Self { perception: Perception::new(config)?, base_pose_mount: config.sensor.base_pose_mount(), reports: Vec::new(), refused: Vec::new(), stance: None })
+    }
+
+    /// From now on every sample also holds the stance the loop's robot stands on now
+    /// ([`stance_region`] of the estimated feet, [`STANCE_MARGIN_M`]); false when there is
+    /// no estimate or its feet make no plane.
+    pub fn seed_stance(&mut self, l: &ClosedLoop) -> bool {
+        let Some(est) = l.controller.estimate() else { return false };
+        self.stance = stance_region(&est.foot_position_world_m, est.base_orientation_world.euler_angles().2, STANCE_MARGIN_M);
+        self.stance.is_some()
     }
 
     /// Integrates the sweep the loop's last period completed, if any; the regions after it.
@@ -88,7 +143,12 @@ impl LoopPerception {
         match self.perception.process(&sweep) {
             Ok(r) => {
                 self.reports.push(r);
-                Some(regions_sample(&self.perception))
+                let mut out = regions_sample(&self.perception);
+                if let Some(stance) = self.stance.filter(|_| (out.len as usize) < out.regions.len()) {
+                    out.regions[out.len as usize] = stance;
+                    out.len += 1;
+                }
+                Some(out)
             }
             Err(e) => {
                 self.refused.push(format!("at {:.2} s: {e}", l.now_s()));
@@ -204,4 +264,51 @@ fn polygon_samples(r: &shared_types::PlanarRegion) -> Vec<[f64; 3]> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{stance_region, STANCE_REGION_ID};
+    use cairn_planner::regions::RegionMap;
+    use nalgebra::{Vector2, Vector3};
+
+    fn sample(r: shared_types::PlanarRegion) -> Box<shared_types::PlanarRegions> {
+        let mut out: Box<shared_types::PlanarRegions> = bytemuck::zeroed_box();
+        out.regions[0] = r;
+        out.len = 1;
+        out
+    }
+
+    #[test]
+    fn the_stance_region_holds_every_foot_on_their_plane_with_the_margin_past_them() {
+        // A stance turned 30 deg, on ground 0.1 m up rising 5 % along world x.
+        let yaw = 30f64.to_radians();
+        let rot = nalgebra::Rotation2::new(yaw);
+        let feet = [[0.52, 0.275], [0.52, -0.275], [-0.52, 0.275], [-0.52, -0.275]].map(|[x, y]| {
+            let p = Vector2::new(1.0, 2.0) + rot * Vector2::new(x, y);
+            Vector3::new(p.x, p.y, 0.1 + 0.05 * p.x)
+        });
+        let r = stance_region(&feet, yaw, 0.1).expect("four feet make a plane");
+        assert_eq!(r.id, STANCE_REGION_ID);
+        let map = RegionMap::new(&sample(r));
+        for f in &feet {
+            let p = map.project(f.xy()).expect("a foot is on the region");
+            assert!((p.point_world_m.z - f.z).abs() < 1e-5, "on the feet's plane: {} vs {}", p.point_world_m.z, f.z);
+            assert!((p.distance_inside_m - 0.1).abs() < 1e-3, "the margin past each foot (x-y, on a 5 % slope): {}", p.distance_inside_m);
+        }
+        // 0.15 m ahead of the front feet, along the body: off the region.
+        assert!(map.project(Vector2::new(1.0, 2.0) + rot * Vector2::new(0.67, 0.0)).is_none());
+        assert!(map.project(Vector2::new(1.0, 2.0) + rot * Vector2::new(0.6, 0.0)).is_some());
+    }
+
+    #[test]
+    fn no_stance_region_from_feet_that_make_no_plane_or_are_not_numbers() {
+        let line = [0.0, 0.1, 0.2, 0.3].map(|x| Vector3::new(x, 0.0, 0.0));
+        assert!(stance_region(&line, 0.0, 0.1).is_none(), "feet in a line");
+        let mut feet = [[0.5, 0.3], [0.5, -0.3], [-0.5, 0.3], [-0.5, -0.3]].map(|[x, y]| Vector3::new(x, y, 0.0));
+        assert!(stance_region(&feet, 0.0, f64::NAN).is_none());
+        assert!(stance_region(&feet, 0.0, -0.1).is_none());
+        feet[2].z = f64::NAN;
+        assert!(stance_region(&feet, 0.0, 0.1).is_none());
+    }
 }

@@ -5,15 +5,26 @@
 //!
 //! A trial succeeds when the robot never went down, no part but a foot touched the terrain,
 //! the base ended within [`END_TOLERANCE_M`] of where the plan's body reference ends and its
-//! turn within [`YAW_TOLERANCE_RAD`] of the plan's.
+//! turn within [`YAW_TOLERANCE_RAD`] of the plan's; a walk to a goal also needs its true stance
+//! centre to end within [`END_TOLERANCE_M`] of the course's goal (a partial plan, or none, is
+//! walked to its end without reaching it).
+//!
+//! The `perceived-` trials walk to the goal on regions from the perception pipeline alone
+//! ([`crate::perceive::LoopPerception`] on the simulator's LIDAR, placed with the controller's
+//! estimate): no region of the course's geometry reaches the planner or the controller. The
+//! sweeps of the 1.5 s stand before the walk are integrated (those of the stand-up are not: the
+//! estimate's frame moves onto the course's at its end); the ground the robot stands on, never
+//! in view, is a region through its estimated feet ([`LoopPerception::seed_stance`]).
 
 use cairn_sim::course::{Course, CourseLoadError};
 
-use crate::closed_loop::{controller_config, sim_config, ClosedLoop};
+use crate::closed_loop::{controller_config, perception_config, sim_config, sim_config_with_lidar, ClosedLoop};
+use crate::perceive::{LoopPerception, PerceiveError};
 use crate::drive::{Drive, Footholds};
 use shared_types::Gait;
 use crate::steps::{StepsCourse, StepsProbe, StepsReport};
 use crate::goal::{GoalGait, GoalWalker};
+use crate::source::StepSource;
 use crate::walk::{stand_up, walk, walk_with, WalkReport};
 use cairn_planner::astar::AstarConfig;
 use cairn_planner::follow::Goal;
@@ -59,6 +70,9 @@ enum Walk {
     /// To the course's goal with the A* planner over the course's planar regions (terrain
     /// truth), in this gait.
     Goal(GoalGait),
+    /// To the course's goal with the A* planner over the regions the perception pipeline makes
+    /// of the simulator's LIDAR sweeps, in this gait.
+    PerceivedGoal(GoalGait),
 }
 
 /// What a trial walks on.
@@ -98,6 +112,14 @@ pub enum TrialRunError {
         /// Why.
         source: cairn_sim::course_regions::CourseRegionsError,
     },
+    /// The perception pipeline refused its config.
+    #[error("trial `{name}`: {source}")]
+    Perception {
+        /// The trial.
+        name: &'static str,
+        /// Why.
+        source: PerceiveError,
+    },
     /// The A* planner could not be built for the robot.
     #[error("trial `{name}`: {source}")]
     Planner {
@@ -119,6 +141,58 @@ pub struct TrialOutcome {
     pub success: bool,
     /// The steps trials' extra figures.
     pub steps: Option<StepsReport>,
+    /// The goal trials' extra figures.
+    pub goal: Option<GoalReport>,
+}
+
+/// What a walk to a goal measured beyond the walk's figures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalReport {
+    /// Distance of the true stance centre (the mean of the true feet) at the end from the
+    /// course's goal, m (x-y).
+    pub goal_error_m: f64,
+    /// Plans made (the first and every replan).
+    pub plans: usize,
+    /// Searches that found no plan.
+    pub plan_failures: usize,
+    /// Whether the last plan was partial.
+    pub partial: bool,
+    /// The perception's figures (the `perceived-` trials).
+    pub perception: Option<PerceptionFigures>,
+}
+
+/// What the perception did in a `perceived-` trial.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PerceptionFigures {
+    /// Sweeps integrated.
+    pub sweeps: usize,
+    /// Sweeps refused.
+    pub refused: usize,
+    /// Wall time per sweep (`SweepReport::total_us`), median, us (this machine, this build).
+    pub sweep_median_us: f64,
+    /// Its largest, us.
+    pub sweep_max_us: f64,
+    /// Regions after the last sweep.
+    pub regions: usize,
+}
+
+impl PerceptionFigures {
+    fn of(p: &LoopPerception) -> Self {
+        let mut t: Vec<f64> = p.reports.iter().map(|r| r.total_us()).collect();
+        t.sort_by(f64::total_cmp);
+        let sweep_median_us = t.get(t.len() / 2).copied().unwrap_or(0.0);
+        Self { sweeps: p.reports.len(), refused: p.refused.len(), sweep_median_us, sweep_max_us: t.last().copied().unwrap_or(0.0), regions: p.reports.last().map_or(0, |r| r.regions) }
+    }
+}
+
+impl std::fmt::Display for GoalReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "goal off {:.3} m, {} plans, {} searches without a plan, last plan {}", self.goal_error_m, self.plans, self.plan_failures, if self.partial { "partial" } else { "complete" })?;
+        if let Some(p) = &self.perception {
+            write!(f, "; perception: {} sweeps ({} refused), {} regions at the end, sweep median {:.1} ms max {:.1} ms", p.sweeps, p.refused, p.regions, p.sweep_median_us * 1e-3, p.sweep_max_us * 1e-3)?;
+        }
+        Ok(())
+    }
 }
 
 fn straight(gait: Gait, cycle_s: f64, swing_s: f64, speed_m_s: f64) -> Drive {
@@ -146,6 +220,20 @@ fn named_stepping_stones() -> Result<Course, CourseLoadError> {
 fn named_gym_platform() -> Result<Course, CourseLoadError> {
     Course::find("gym-platform")
 }
+
+/// The rock field (the gym platform's gait). Measured on seeds 1-5 on the terrain truth
+/// (`course-rock-field`): 1 of 5 reached the goal (seed 3, 0.342 m/s), the others fell on the
+/// rocks 1.2-3.4 m in, after searches that found no plan from the stance the slipping feet left;
+/// with 0.5 s swings 2 of 5.
+fn named_rock_field() -> Result<Course, CourseLoadError> {
+    Course::find("rock-field")
+}
+
+/// The gym platform's gait: amble, 0.4 s swings.
+const AMBLE_0_4: GoalGait = GoalGait { gait: Gait::Amble, swing_s: 0.4, double_support_s: 0.1, step_adjustment: true };
+
+/// The stepping stones' gait: amble, 0.5 s swings.
+const AMBLE_0_5: GoalGait = GoalGait { gait: Gait::Amble, swing_s: 0.5, double_support_s: 0.1, step_adjustment: true };
 
 fn flat() -> Result<Course, CourseLoadError> {
     Ok(Course::flat(1.0))
@@ -208,8 +296,12 @@ pub const TRIALS: &[Trial] = &[
     Trial { name: "push-forward-0.45-600", about: "trot at 0.45 m/s, pushed forward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(600.0) },
     Trial { name: "course-flat-trot", about: "the flat-trot course: stream a 0.5 m/s trot to its goal 10 m ahead, blind (0.45 m/s on average with the speed-up and the stop)", terrain: Terrain::Course(named_flat_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.8, 0.35, 0.5), 10.0)), push: None },
     Trial { name: "course-slope-trot", about: "the slope-trot course: stream a 0.28 m/s trot blind up the 8 deg incline to its goal 7 m ahead (t_sw 0.33 s, t_ds 0.1 s)", terrain: Terrain::Course(named_slope_trot), walk: Walk::Stream(|| with_distance(straight(Gait::Trot, 0.86, 0.33, 0.28), 7.0)), push: None },
-    Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, step adjustment kept on the stones", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.5, double_support_s: 0.1, step_adjustment: true }), push: None },
-    Trial { name: "course-gym-platform", about: "the gym-platform course: amble onto the 28 cm platform with A* plans", terrain: Terrain::Course(named_gym_platform), walk: Walk::Goal(GoalGait { gait: Gait::Amble, swing_s: 0.4, double_support_s: 0.1, step_adjustment: true }), push: None },
+    Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, step adjustment kept on the stones", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(AMBLE_0_5), push: None },
+    Trial { name: "course-gym-platform", about: "the gym-platform course: amble onto the 28 cm platform with A* plans", terrain: Terrain::Course(named_gym_platform), walk: Walk::Goal(AMBLE_0_4), push: None },
+    Trial { name: "course-rock-field", about: "the rock-field course: amble over the rocks and the curb to its goal with A* plans", terrain: Terrain::Course(named_rock_field), walk: Walk::Goal(AMBLE_0_4), push: None },
+    Trial { name: "perceived-gym-platform", about: "the gym-platform course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_gym_platform), walk: Walk::PerceivedGoal(AMBLE_0_4), push: None },
+    Trial { name: "perceived-rock-field", about: "the rock-field course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_rock_field), walk: Walk::PerceivedGoal(AMBLE_0_4), push: None },
+    Trial { name: "perceived-stepping-stones", about: "the stepping-stones course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_stepping_stones), walk: Walk::PerceivedGoal(AMBLE_0_5), push: None },
     Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(-600.0) },
 ];
 
@@ -282,15 +374,31 @@ impl Trial {
             Terrain::Steps(s) => s.course(self.name),
         };
         let course = course.map_err(|source| TrialRunError::Course { name: self.name, source: Box::new(source) })?;
-        let mut l = ClosedLoop::new(&course, sim_config(seed), controller_config());
+        let perceived = matches!(self.walk, Walk::PerceivedGoal(_));
+        let mut l = ClosedLoop::new(&course, if perceived { sim_config_with_lidar(seed) } else { sim_config(seed) }, controller_config());
         stand_up(&mut l);
-        l.run_for(1.5, |_| {});
-        let (report, steps) = match self.walk {
-            Walk::Stream(make) => self.stream(&mut l, &course, make())?,
-            Walk::Goal(gait) => (self.walk_to_goal(&mut l, &course, gait)?, None),
+        let mut perception = if perceived { Some(LoopPerception::new(&perception_config()).map_err(|source| TrialRunError::Perception { name: self.name, source })?) } else { None };
+        if let Some(p) = &mut perception {
+            // The ground under the standing robot is never in view (`perceive` says why).
+            p.seed_stance(&l);
+        }
+        l.run_for(1.5, |l| {
+            if let Some(regions) = perception.as_mut().and_then(|p| p.step(l)) {
+                l.regions = Some(regions);
+            }
+        });
+        let (report, steps, goal) = match self.walk {
+            Walk::Stream(make) => {
+                let (report, steps) = self.stream(&mut l, &course, make())?;
+                (report, steps, None)
+            }
+            Walk::Goal(gait) | Walk::PerceivedGoal(gait) => {
+                let (report, goal) = self.walk_to_goal(&mut l, &course, gait, perception)?;
+                (report, None, Some(goal))
+            }
         };
-        let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD;
-        Ok(TrialOutcome { seed, report, success, steps })
+        let success = !report.fell && report.body_contact_ticks == 0 && report.end_error_m <= END_TOLERANCE_M && report.yaw_error_rad.abs() <= YAW_TOLERANCE_RAD && goal.is_none_or(|g| g.goal_error_m <= END_TOLERANCE_M);
+        Ok(TrialOutcome { seed, report, success, steps, goal })
     }
 
     /// Streams `drive` on `course` (regions from its terrain truth for steps on regions).
@@ -316,20 +424,34 @@ impl Trial {
         Ok((report, probe.map(|p| p.finish(streamer.started.iter().map(|s| s.touchdown_world_m.x)))))
     }
 
-    /// Walks to the course's goal with A* plans over its terrain truth.
-    fn walk_to_goal(&self, l: &mut ClosedLoop, course: &Course, gait: GoalGait) -> Result<WalkReport, TrialRunError> {
-        let truth = self.regions(course)?;
-        l.regions = Some(crate::closed_loop::boxed_regions(&truth));
+    /// Walks to the course's goal with A* plans: over the regions of `perception` when given
+    /// (the loop's regions are its own), else over the course's terrain truth.
+    fn walk_to_goal(&self, l: &mut ClosedLoop, course: &Course, gait: GoalGait, perception: Option<LoopPerception>) -> Result<(WalkReport, GoalReport), TrialRunError> {
         let goal = Goal { xy_world_m: nalgebra::Vector2::from(course.goal.xy_m), yaw_rad: course.goal.yaw_rad };
         let mut walker = GoalWalker::new(l, gait, AstarConfig::default(), goal).map_err(|source| TrialRunError::Planner { name: self.name, source })?;
-        // The estimate drifts from the simulator's frame as the robot walks: the regions are
-        // what a perception would see, in the estimator's frame, once a second.
-        walker.perceive = Some(truth);
-        let report = walk_with(l, &mut walker, |_, _| {});
-        if let Some(e) = &walker.error {
-            eprintln!("{}: the last A* search found no plan: {e}", self.name);
+        if perception.is_some() {
+            walker.perception = perception;
+        } else {
+            let truth = self.regions(course)?;
+            l.regions = Some(crate::closed_loop::boxed_regions(&truth));
+            // The estimate drifts from the simulator's frame as the robot walks: the regions
+            // are what a perception would see, in the estimator's frame, once a second.
+            walker.perceive = Some(truth);
         }
-        Ok(report)
+        let report = walk_with(l, &mut walker, |_, _| {});
+        for (t, e) in walker.plan_errors.iter().take(4) {
+            eprintln!("{}: at {:.1} s into the walk the A* search found no plan: {e}", self.name, t - walker.start_s());
+        }
+        if let Some(p) = &walker.perception {
+            for r in p.refused.iter().take(3) {
+                eprintln!("{}: perception refused a sweep {r}", self.name);
+            }
+        }
+        let feet = l.truth().foot_pos_world_m;
+        let centre = feet.iter().fold([0.0; 2], |a, f| [a[0] + 0.25 * f[0], a[1] + 0.25 * f[1]]);
+        let goal_error_m = (centre[0] - goal.xy_world_m.x).hypot(centre[1] - goal.xy_world_m.y);
+        let goal = GoalReport { goal_error_m, plans: walker.plans, plan_failures: walker.plan_errors.len(), partial: walker.partial, perception: walker.perception.as_ref().map(PerceptionFigures::of) };
+        Ok((report, goal))
     }
 
     fn regions(&self, course: &Course) -> Result<Box<shared_types::PlanarRegions>, TrialRunError> {

@@ -1,6 +1,8 @@
 //! Issue 14's closed loop: the planner's plans walked in the lockstep loop (`cairn_lockstep`)
-//! on the paper's courses, with regions from the course geometry (terrain truth), on one seed
-//! (`CAIRN_TEST_SEED`, default 1; the sweep over seeds 1-5 is `cairn trial course-...`). Each
+//! on the paper's courses, with regions from the course geometry (terrain truth), and on the
+//! gym platform from the perception pipeline on the simulated LIDAR, on one seed
+//! (`CAIRN_TEST_SEED`, default 1; the sweep over seeds 1-5 is `cairn trial course-...` and
+//! `cairn trial perceived-...`). Each
 //! prints its report (`-- --nocapture`). The turn by a yaw-rate command is
 //! `controller_terrain::a_plan_turning_ninety_degrees_in_place_turns_the_body_with_it`.
 
@@ -52,6 +54,20 @@ fn the_slope_course_is_trotted_blind_by_streaming_at_the_papers_speed() {
 #[test]
 fn the_flat_course_is_trotted_by_streaming_at_45_cm_s() {
     walks_at_least_as_fast_as_the_paper("course-flat-trot", 9.8, 0.45);
+}
+
+#[test]
+fn the_gym_platform_is_climbed_on_perceived_regions_only_faster_than_the_paper() {
+    // The LIDAR on, every sweep through the perception pipeline placed with the controller's
+    // estimate, A* on its regions (and the stance the robot stood on, from its feet): nothing
+    // of the course's geometry reaches the planner or the controller.
+    let o = run("perceived-gym-platform");
+    let g = o.goal.expect("a goal trial reports its goal");
+    let p = g.perception.expect("a perceived trial reports its perception");
+    eprintln!("{g}");
+    assert!(o.success && g.goal_error_m < 0.2, "{}; {g}", o.report);
+    assert!(o.report.distance_m > 2.8 && speed(&o) >= 0.093, "{}", o.report);
+    assert!(p.sweeps >= 8 && p.refused == 0 && g.plans >= 2, "every sweep of the walk perceived and planned on: {g}");
 }
 
 fn gait_xgait(g: &GoalGait) -> cairn_planner::xgait::XGaitConfig {

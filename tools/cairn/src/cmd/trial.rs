@@ -67,6 +67,9 @@ pub fn run(args: TrialArgs) -> anyhow::Result<()> {
             if let Some(s) = &o.steps {
                 println!("{} seed {seed}: {s}", t.name);
             }
+            if let Some(g) = &o.goal {
+                println!("{} seed {seed}: {g}", t.name);
+            }
             outcomes.push(o);
         }
         let ok = outcomes.iter().filter(|o| o.success).count();
