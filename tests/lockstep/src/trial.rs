@@ -172,6 +172,8 @@ pub struct PerceptionFigures {
     pub sweep_median_us: f64,
     /// Its largest, us.
     pub sweep_max_us: f64,
+    /// The median of each stage (filter, integrate, normals, segment, polygons), us.
+    pub stage_median_us: [f64; 5],
     /// Regions after the last sweep.
     pub regions: usize,
 }
@@ -180,8 +182,12 @@ impl PerceptionFigures {
     fn of(p: &LoopPerception) -> Self {
         let mut t: Vec<f64> = p.reports.iter().map(|r| r.total_us()).collect();
         t.sort_by(f64::total_cmp);
-        let sweep_median_us = t.get(t.len() / 2).copied().unwrap_or(0.0);
-        Self { sweeps: p.reports.len(), refused: p.refused.len(), sweep_median_us, sweep_max_us: t.last().copied().unwrap_or(0.0), regions: p.reports.last().map_or(0, |r| r.regions) }
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(0.0)
+        };
+        let stage_median_us = std::array::from_fn(|k| median(p.reports.iter().map(|r| r.stage_us[k]).collect()));
+        Self { sweeps: p.reports.len(), refused: p.refused.len(), sweep_median_us: median(t.clone()), sweep_max_us: t.last().copied().unwrap_or(0.0), stage_median_us, regions: p.reports.last().map_or(0, |r| r.regions) }
     }
 }
 
@@ -189,7 +195,8 @@ impl std::fmt::Display for GoalReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "goal off {:.3} m, {} plans, {} searches without a plan, last plan {}", self.goal_error_m, self.plans, self.plan_failures, if self.partial { "partial" } else { "complete" })?;
         if let Some(p) = &self.perception {
-            write!(f, "; perception: {} sweeps ({} refused), {} regions at the end, sweep median {:.1} ms max {:.1} ms", p.sweeps, p.refused, p.regions, p.sweep_median_us * 1e-3, p.sweep_max_us * 1e-3)?;
+            let [a, b, c, d, e] = p.stage_median_us.map(|s| s * 1e-3);
+            write!(f, "; perception: {} sweeps ({} refused), {} regions at the end, sweep median {:.1} ms max {:.1} ms (stage medians: filter {a:.1}, integrate {b:.1}, normals {c:.1}, segment {d:.1}, polygons {e:.1} ms)", p.sweeps, p.refused, p.regions, p.sweep_median_us * 1e-3, p.sweep_max_us * 1e-3)?;
         }
         Ok(())
     }
@@ -223,7 +230,7 @@ fn named_gym_platform() -> Result<Course, CourseLoadError> {
 
 /// The rock field (the gym platform's gait). Measured on seeds 1-5 on the terrain truth
 /// (`course-rock-field`): 1 of 5 reached the goal (seed 3, 0.342 m/s), the others fell on the
-/// rocks 1.2-3.4 m in, after searches that found no plan from the stance the slipping feet left;
+/// rocks 1.3-3.4 m in, after searches that found no plan from the stance the slipping feet left;
 /// with 0.5 s swings 2 of 5.
 fn named_rock_field() -> Result<Course, CourseLoadError> {
     Course::find("rock-field")
