@@ -6,7 +6,8 @@
 //! - [`LoopPerception`]: inside the closed loop, each sweep the simulator publishes is placed
 //!   with the controller's estimate at the sweep's end (base pose times the mount, not ground
 //!   truth) and the robot's own returns are dropped with the estimated feet, as the process
-//!   does with the estimator's state at the sweep's stamp. The ground under a standing robot
+//!   does with the estimator's state at the sweep's stamp (or, to tell the pipeline's errors
+//!   from the drift of the estimate, with the true pose: [`Placement::TruePose`]). The ground under a standing robot
 //!   is never in view (under the body, behind the sensor's blind cone, cleared around each
 //!   foot by the self filter), so a loop perception can be given the stance it starts from
 //!   ([`LoopPerception::seed_stance`]): a region through the estimated feet
@@ -77,6 +78,21 @@ pub struct LoopPerception {
     pub refused: Vec<String>,
     /// The stance region added to every sample ([`LoopPerception::seed_stance`]).
     stance: Option<PlanarRegion>,
+    /// Where each sweep is placed.
+    pub placement: Placement,
+}
+
+/// Where a loop perception places each sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Placement {
+    /// With the controller's estimate (base pose, feet), as the perception process does.
+    #[default]
+    Estimate,
+    /// With the simulator's true base pose and feet, the regions then moved into the
+    /// estimator's frame as it stands at the sweep ([`ClosedLoop::perceived_regions`]): a
+    /// perfect localiser. It tells the pipeline's errors from those of the map built in a
+    /// drifting frame; never for a walk that claims perception only.
+    TruePose,
 }
 
 /// How far the stance region reaches past the standing feet, m: past the self filter's 12 cm
@@ -120,7 +136,7 @@ pub fn stance_region(feet_world_m: &[Vector3<f64>; 4], body_yaw_rad: f64, margin
 impl LoopPerception {
     /// A pipeline with `config`; its `[sensor]` mount must be the simulator's.
     pub fn new(config: &PerceptionConfig) -> Result<Self, PerceiveError> {
-        Ok(Self { perception: Perception::new(config)?, base_pose_mount: config.sensor.base_pose_mount(), reports: Vec::new(), refused: Vec::new(), stance: None })
+        Ok(Self { perception: Perception::new(config)?, base_pose_mount: config.sensor.base_pose_mount(), reports: Vec::new(), refused: Vec::new(), stance: None, placement: Placement::Estimate })
     }
 
     /// From now on every sample also holds the stance the loop's robot stands on now
@@ -136,14 +152,24 @@ impl LoopPerception {
     pub fn step(&mut self, l: &ClosedLoop) -> Option<Box<PlanarRegions>> {
         let cloud: &PointCloud = l.completed_sweep()?;
         let est = l.controller.estimate()?;
-        let world_pose_base = Isometry3::from_parts(est.base_position_world_m.into(), est.base_orientation_world);
-        let body = Body { world_pose_base, feet_world_m: est.foot_position_world_m };
+        let (world_pose_base, feet_world_m) = match self.placement {
+            Placement::Estimate => (Isometry3::from_parts(est.base_position_world_m.into(), est.base_orientation_world), est.foot_position_world_m),
+            Placement::TruePose => {
+                let t = l.truth();
+                let pose = Isometry3::from_parts(Vector3::from(t.world_pose_base.position_m).into(), cairn_robots::model::quaternion_xyzw(t.world_pose_base.orientation_xyzw));
+                (pose, t.foot_pos_world_m.map(Vector3::from))
+            }
+        };
+        let body = Body { world_pose_base, feet_world_m };
         let n = (cloud.len as usize).min(cloud.points_sensor.len());
         let sweep = Sweep { points_sensor: &cloud.points_sensor[..n], ordered: true, world_pose_sensor: world_pose_base * self.base_pose_mount, body: Some(body) };
         match self.perception.process(&sweep) {
             Ok(r) => {
                 self.reports.push(r);
                 let mut out = regions_sample(&self.perception);
+                if self.placement == Placement::TruePose {
+                    out = l.perceived_regions(&out)?;
+                }
                 if let Some(stance) = self.stance.filter(|_| (out.len as usize) < out.regions.len()) {
                     out.regions[out.len as usize] = stance;
                     out.len += 1;

@@ -14,12 +14,13 @@
 //! estimate): no region of the course's geometry reaches the planner or the controller. The
 //! sweeps of the 1.5 s stand before the walk are integrated (those of the stand-up are not: the
 //! estimate's frame moves onto the course's at its end); the ground the robot stands on, never
-//! in view, is a region through its estimated feet ([`LoopPerception::seed_stance`]).
+//! in view, is a region through its estimated feet ([`LoopPerception::seed_stance`]). The
+//! `localised-` trials place the sweeps with the true pose instead ([`Placement::TruePose`]).
 
 use cairn_sim::course::{Course, CourseLoadError};
 
 use crate::closed_loop::{controller_config, perception_config, sim_config, sim_config_with_lidar, ClosedLoop};
-use crate::perceive::{LoopPerception, PerceiveError};
+use crate::perceive::{LoopPerception, PerceiveError, Placement};
 use crate::drive::{Drive, Footholds};
 use shared_types::Gait;
 use crate::steps::{StepsCourse, StepsProbe, StepsReport};
@@ -71,8 +72,8 @@ enum Walk {
     /// truth), in this gait.
     Goal(GoalGait),
     /// To the course's goal with the A* planner over the regions the perception pipeline makes
-    /// of the simulator's LIDAR sweeps, in this gait.
-    PerceivedGoal(GoalGait),
+    /// of the simulator's LIDAR sweeps, in this gait, each sweep placed so.
+    PerceivedGoal(GoalGait, Placement),
 }
 
 /// What a trial walks on.
@@ -306,9 +307,11 @@ pub const TRIALS: &[Trial] = &[
     Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, step adjustment kept on the stones", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(AMBLE_0_5), push: None },
     Trial { name: "course-gym-platform", about: "the gym-platform course: amble onto the 28 cm platform with A* plans", terrain: Terrain::Course(named_gym_platform), walk: Walk::Goal(AMBLE_0_4), push: None },
     Trial { name: "course-rock-field", about: "the rock-field course: amble over the rocks and the curb to its goal with A* plans", terrain: Terrain::Course(named_rock_field), walk: Walk::Goal(AMBLE_0_4), push: None },
-    Trial { name: "perceived-gym-platform", about: "the gym-platform course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_gym_platform), walk: Walk::PerceivedGoal(AMBLE_0_4), push: None },
-    Trial { name: "perceived-rock-field", about: "the rock-field course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_rock_field), walk: Walk::PerceivedGoal(AMBLE_0_4), push: None },
-    Trial { name: "perceived-stepping-stones", about: "the stepping-stones course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_stepping_stones), walk: Walk::PerceivedGoal(AMBLE_0_5), push: None },
+    Trial { name: "perceived-gym-platform", about: "the gym-platform course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_gym_platform), walk: Walk::PerceivedGoal(AMBLE_0_4, Placement::Estimate), push: None },
+    Trial { name: "perceived-rock-field", about: "the rock-field course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_rock_field), walk: Walk::PerceivedGoal(AMBLE_0_4, Placement::Estimate), push: None },
+    Trial { name: "perceived-stepping-stones", about: "the stepping-stones course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_stepping_stones), walk: Walk::PerceivedGoal(AMBLE_0_5, Placement::Estimate), push: None },
+    Trial { name: "localised-rock-field", about: "perceived-rock-field with each sweep placed with the true pose (a perfect localiser; not perception only)", terrain: Terrain::Course(named_rock_field), walk: Walk::PerceivedGoal(AMBLE_0_4, Placement::TruePose), push: None },
+    Trial { name: "localised-stepping-stones", about: "perceived-stepping-stones with each sweep placed with the true pose (a perfect localiser; not perception only)", terrain: Terrain::Course(named_stepping_stones), walk: Walk::PerceivedGoal(AMBLE_0_5, Placement::TruePose), push: None },
     Trial { name: "push-backward-0.45-600", about: "trot at 0.45 m/s, pushed backward 600 N for 0.1 s", terrain: Terrain::Course(flat), walk: Walk::Stream(pushed_trot), push: forward(-600.0) },
 ];
 
@@ -381,11 +384,16 @@ impl Trial {
             Terrain::Steps(s) => s.course(self.name),
         };
         let course = course.map_err(|source| TrialRunError::Course { name: self.name, source: Box::new(source) })?;
-        let perceived = matches!(self.walk, Walk::PerceivedGoal(_));
+        let placement = match self.walk {
+            Walk::PerceivedGoal(_, p) => Some(p),
+            _ => None,
+        };
+        let perceived = placement.is_some();
         let mut l = ClosedLoop::new(&course, if perceived { sim_config_with_lidar(seed) } else { sim_config(seed) }, controller_config());
         stand_up(&mut l);
         let mut perception = if perceived { Some(LoopPerception::new(&perception_config()).map_err(|source| TrialRunError::Perception { name: self.name, source })?) } else { None };
         if let Some(p) = &mut perception {
+            p.placement = placement.unwrap_or_default();
             // The ground under the standing robot is never in view (`perceive` says why).
             p.seed_stance(&l);
         }
@@ -399,7 +407,7 @@ impl Trial {
                 let (report, steps) = self.stream(&mut l, &course, make())?;
                 (report, steps, None)
             }
-            Walk::Goal(gait) | Walk::PerceivedGoal(gait) => {
+            Walk::Goal(gait) | Walk::PerceivedGoal(gait, _) => {
                 let (report, goal) = self.walk_to_goal(&mut l, &course, gait, perception)?;
                 (report, None, Some(goal))
             }
