@@ -255,7 +255,7 @@ pub fn measure_course(course: &cairn_sim::Course, config: &PerceptionConfig, hei
 }
 
 /// The regions of `regions` tilted at most `max_tilt_deg`.
-fn walkable_only(regions: &PlanarRegions, max_tilt_deg: f64) -> Box<PlanarRegions> {
+pub fn walkable_only(regions: &PlanarRegions, max_tilt_deg: f64) -> Box<PlanarRegions> {
     let mut out: Box<PlanarRegions> = bytemuck::zeroed_box();
     for r in &regions.regions[..regions.len as usize] {
         let [x, y, _, _] = r.world_pose_region.orientation_xyzw;

@@ -462,11 +462,37 @@ impl Trial {
                 eprintln!("{}: perception refused a sweep {r}", self.name);
             }
         }
+        if walker.perception.is_some() {
+            self.check_perceived(l, course, walker.perception.as_ref());
+        }
         let feet = l.truth().foot_pos_world_m;
         let centre = feet.iter().fold([0.0; 2], |a, f| [a[0] + 0.25 * f[0], a[1] + 0.25 * f[1]]);
         let goal_error_m = (centre[0] - goal.xy_world_m.x).hypot(centre[1] - goal.xy_world_m.y);
         let goal = GoalReport { goal_error_m, plans: walker.plans, plan_failures: walker.plan_errors.len(), partial: walker.partial, perception: walker.perception.as_ref().map(PerceptionFigures::of) };
         Ok((report, goal))
+    }
+
+    /// Prints how the walk's last perceived regions compare with the course's truth moved into
+    /// the estimator's frame (issue 15's first item on the sweeps taken while walking): the
+    /// faces the map's cells cover are judged.
+    fn check_perceived(&self, l: &ClosedLoop, course: &Course, perception: Option<&LoopPerception>) {
+        use crate::perception_eval::{evaluate_regions, returns_near, Criteria, EvalConfig};
+        let (Some(p), Some(perceived), Ok(truth)) = (perception, l.regions.as_deref(), self.regions(course)) else { return };
+        let Some(truth_est) = l.perceived_regions(&truth) else { return };
+        let map = p.perception.map();
+        let cells: Vec<[f64; 3]> = map.live_cells().map(|i| map.cell(i).mean_world_m.cast::<f64>().into()).collect();
+        let walkable = crate::perceive::walkable_only(perceived, crate::perceive::WALKABLE_TILT_DEG);
+        let failures = evaluate_regions(&walkable, &truth_est, &returns_near(&cells), &EvalConfig::default()).map(|r| {
+            let judged = r.faces.iter().filter(|f| !f.ground && f.observed_area_m2 >= Criteria::default().min_observed_area_m2).count();
+            (judged, r.failures(&Criteria::default()).unwrap_or_default())
+        });
+        match failures {
+            Ok((judged, f)) => {
+                let f: Vec<String> = f.into_iter().filter(|f| !f.contains("spurious")).collect();
+                eprintln!("{}: the walk's regions against the truth in the estimator's frame: {judged} faces judged, {} failures{}{}", self.name, f.len(), if f.is_empty() { "" } else { ": " }, f.join("; "));
+            }
+            Err(e) => eprintln!("{}: the walk's regions could not be compared: {e}", self.name),
+        }
     }
 
     fn regions(&self, course: &Course) -> Result<Box<shared_types::PlanarRegions>, TrialRunError> {

@@ -1,7 +1,7 @@
 //! The perception process over real shared memory: `cairn-perception` places a sweep with the
 //! estimator's pose at its stamp, publishes planar regions, the height map and its status; a
-//! sweep it cannot use (NaN points, a length over capacity, a non-unit quaternion, no pose near
-//! its stamp) is reported in the status with the reason, nothing is published from it, and the
+//! sweep it cannot use (NaN points, a length over capacity, a non-unit quaternion, no points, no
+//! pose near its stamp) is reported in the status with the reason, nothing is published from it, and the
 //! next good sweep is used.
 
 use std::time::Duration;
@@ -67,19 +67,27 @@ fn the_perception_process_finds_the_floor_and_a_box_and_refuses_bad_sweeps() {
     let heights = rt.subscriber(&HEIGHT_MAP).unwrap();
     let status = rt.subscriber(&PERCEPTION_STATUS).unwrap();
     let now = cairn_runtime::clock::monotonic_ns;
-    // The estimator runs; a sweep published with the current stamp is placed with its pose.
-    // Bad samples go out unvalidated, as a broken driver would send them.
+    // The estimator runs before the first sweep, so its stamp has a pose.
+    poll(Duration::from_secs(20), || {
+        estimates.publish_stamped(now(), |e| *e = standing(now())).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+        status.latest()
+    })
+    .expect("the process's first status");
+    // The estimator runs on; a sweep published with the current stamp is placed with its pose.
+    // Bad samples go out unvalidated, as a broken driver would send them. A sweep's status is
+    // the first whose count of sweeps (integrated and rejected) passes the last one's.
+    let mut counted = 0;
     let mut send = |fill: &Fill| {
-        let mut wait_until = |pred: &mut dyn FnMut(&PerceptionStatus) -> bool| {
-            poll(Duration::from_secs(20), || {
-                estimates.publish_stamped(now(), |e| *e = standing(now())).unwrap();
-                std::thread::sleep(Duration::from_millis(5));
-                status.latest().filter(|s| pred(s)).map(|s| *s)
-            })
-        };
-        wait_until(&mut |_| true);
         clouds.publish_unvalidated(|c| fill(c)).unwrap();
-        wait_until(&mut |s| s.cloud_stamp_ns > 0 || s.rejected == 1).expect("a status for the sweep within 20 s")
+        let s = poll(Duration::from_secs(20), || {
+            estimates.publish_stamped(now(), |e| *e = standing(now())).unwrap();
+            std::thread::sleep(Duration::from_millis(5));
+            status.latest().filter(|s| s.sweeps_integrated + s.sweeps_rejected > counted).map(|s| *s)
+        })
+        .expect("a status for the sweep within 20 s");
+        counted = s.sweeps_integrated + s.sweeps_rejected;
+        s
     };
     let s = send(&floor_and_box);
     assert_eq!((s.rejected, s.sweeps_integrated), (0, 1), "{:?}", shared_types::text::as_str(&s.error));
@@ -113,9 +121,17 @@ fn the_perception_process_finds_the_floor_and_a_box_and_refuses_bad_sweeps() {
         assert_eq!(s.sweeps_integrated, 1);
         assert!(regions.latest().is_none(), "{what}: nothing published");
     }
+    // A valid but empty sweep: the pipeline refuses it.
+    let s = send(&|c: &mut PointCloud| {
+        floor_and_box(c);
+        c.len = 0;
+    });
+    let why = shared_types::text::as_str(&s.error).unwrap_or("").to_string();
+    assert!(s.rejected == 1 && why.contains("no points"), "{why}");
+    assert!(regions.latest().is_none(), "nothing published");
     // The process goes on: a good sweep is integrated.
     let s = send(&floor_and_box);
-    assert_eq!((s.rejected, s.sweeps_integrated, s.sweeps_rejected), (0, 2, 3), "{s:?}");
+    assert_eq!((s.rejected, s.sweeps_integrated, s.sweeps_rejected), (0, 2, 4), "{s:?}");
 }
 
 #[test]
