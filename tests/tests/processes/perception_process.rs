@@ -10,7 +10,7 @@ use cairn_runtime::Runtime;
 use cairn_tests::{poll, Scope};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use shared_types::channels::{ESTIMATOR_STATE, HEIGHT_MAP, PERCEPTION_STATUS, PLANAR_REGIONS, POINT_CLOUD};
-use shared_types::{EstimatorState, PerceptionStatus, PointCloud, MAX_POINTS};
+use shared_types::{EstimatorState, PointCloud, MAX_POINTS};
 
 /// LLAMA standing at the origin, base 0.594 m up.
 fn standing(stamp_ns: u64) -> EstimatorState {
