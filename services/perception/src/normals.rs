@@ -114,6 +114,17 @@ pub fn fit_plane_weighted(points: impl Iterator<Item = (Vector3<f64>, f64)>) -> 
     m.plane()
 }
 
+/// `medians` times the median of `dist` (reordered), at least `min`: an inlier band from the
+/// points' own spread (the median, not the rms: outliers inside a wider band would widen an
+/// rms band to admit them). `None` for no distances.
+pub fn median_band(dist: &mut [f64], medians: f64, min: f64) -> Option<f64> {
+    if dist.is_empty() {
+        return None;
+    }
+    let mid = dist.len() / 2;
+    Some((medians * *dist.select_nth_unstable_by(mid, f64::total_cmp).1).max(min))
+}
+
 /// The unit eigenvector of the smallest eigenvalue of the symmetric `a`: the eigenvalues in
 /// closed form (the trigonometric solution of the characteristic cubic), the vector as the
 /// largest cross product of two rows of `a - lambda I`; with the middle eigenvalue. `None` for
@@ -255,13 +266,10 @@ fn fit_cell(map: &CellMap, p: &Vector3<f64>, around: &[u32], config: &NormalConf
         plane = within(&plane, band).plane()?;
     }
     // A last fit within a band of the inliers' own spread: the strip of a perpendicular face
-    // that lies within the consensus band of the plane would tilt it by a few degrees. The
-    // median, not the rms: the strip's own distances would widen an rms band to admit it.
+    // that lies within the consensus band of the plane would tilt it by a few degrees.
     dist.clear();
     dist.extend(buf.iter().map(|(q, _)| plane.distance(q).abs()).filter(|d| *d <= band));
-    let mid = dist.len() / 2;
-    let median = if dist.is_empty() { band } else { *dist.select_nth_unstable_by(mid, f64::total_cmp).1 };
-    let tight = (TIGHT_BAND_MEDIANS * median).clamp(MIN_TIGHT_BAND_M, band);
+    let tight = median_band(dist, TIGHT_BAND_MEDIANS, MIN_TIGHT_BAND_M).map_or(band, |b| b.min(band));
     plane = within(&plane, tight).plane().unwrap_or(plane);
     let inliers = within(&plane, band).n;
     let agree = inliers >= config.min_neighbours && inliers as f64 >= config.min_inlier_fraction * around.len() as f64;

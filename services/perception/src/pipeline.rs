@@ -18,7 +18,7 @@ use crate::cell_map::CellMap;
 use crate::config::{PerceptionConfig, PerceptionConfigError};
 use crate::filter::{filter_sweep, Body, FilterCounts};
 use crate::height_map::build_height_map;
-use crate::normals::update_normals;
+use crate::normals::{median_band, update_normals};
 use crate::polygon::polygonise;
 use crate::segment::{Segment, Segmentation};
 
@@ -263,9 +263,7 @@ impl Perception {
         let min_around = self.config.segmentation.min_core_neighbours.div_ceil(2);
         let off = |c: u32| seg.plane.distance(&self.map.cell(c).mean_world_m.cast()).abs();
         let mut dist: Vec<f64> = seg.cells.iter().map(|&c| off(c)).collect();
-        let mid = dist.len() / 2;
-        let band = dist.select_nth_unstable_by(mid, f64::total_cmp).1.max(0.0) * OUTLINE_BAND_MEDIANS;
-        let band = band.max(MIN_OUTLINE_BAND_M);
+        let band = median_band(&mut dist, OUTLINE_BAND_MEDIANS, MIN_OUTLINE_BAND_M)?;
         let points: Vec<[f64; 2]> = seg
             .cells
             .iter()

@@ -18,7 +18,7 @@ use serde::Deserialize;
 
 use crate::cell_map::{CellMap, NO_REGION};
 use crate::config_check::{check_range, PerceptionConfigError};
-use crate::normals::{fit_plane_weighted, Plane};
+use crate::normals::{fit_plane_weighted, median_band, Plane};
 
 
 /// The segmentation's settings (`[segmentation]`).
@@ -252,9 +252,7 @@ fn region_plane(map: &CellMap, cells: &[u32]) -> Option<Plane> {
     let points = || cells.iter().map(|&c| (map.cell(c).mean_world_m.cast::<f64>(), f64::from(map.cell(c).hits)));
     let first = fit_plane_weighted(points())?;
     let mut dist: Vec<f64> = points().map(|(p, _)| first.distance(&p).abs()).collect();
-    let mid = dist.len() / 2;
-    let median = *dist.select_nth_unstable_by(mid, f64::total_cmp).1;
-    let band = (REGION_BAND_MEDIANS * median).max(MIN_REGION_BAND_M);
+    let band = median_band(&mut dist, REGION_BAND_MEDIANS, MIN_REGION_BAND_M)?;
     let refit = fit_plane_weighted(points().filter(|(p, _)| first.distance(p).abs() <= band))?;
     // The width is the whole region's, not the inliers'.
     Some(Plane { width_std_m: first.width_std_m, ..refit })

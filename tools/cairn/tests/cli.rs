@@ -133,13 +133,7 @@ fn echo_saves_one_planar_regions_sample_in_the_planners_json_format() {
     let rt = cairn_runtime::Runtime::new(scope.deployment.clone(), "test-regions").unwrap();
     let mut publisher = rt.publisher(&shared_types::channels::PLANAR_REGIONS).unwrap();
     let out = scope.dir.join("regions.json");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cairn"))
-        .args(["--deployment", scope.deployment.name(), "echo", "perception/planar_regions", "--save"])
-        .arg(&out)
-        .args(["--timeout-s", "20"])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_echo_save(&scope, "perception/planar_regions", &out);
     let status = loop {
         publisher
             .publish(|s| {
@@ -181,13 +175,7 @@ fn echo_saves_one_point_cloud_sample_as_pcd() {
     }).collect();
     let pose = shared_types::Pose { position_m: [1.5, -0.25, 0.62], orientation_xyzw: [0.0, 0.0, 0.38268343236508984, 0.9238795325112867] };
     let out = scope.dir.join("sweep.pcd");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cairn"))
-        .args(["--deployment", scope.deployment.name(), "echo", "sensors/point_cloud", "--save"])
-        .arg(&out)
-        .args(["--timeout-s", "20"])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_echo_save(&scope, "sensors/point_cloud", &out);
     let status = loop {
         publisher
             .publish(|s| {
@@ -380,4 +368,15 @@ fn segment_places_the_sensor_as_asked_and_refuses_bad_clouds_with_exit_2() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     }
+}
+
+/// `cairn echo CHANNEL --save OUT --timeout-s 20` on the scope's deployment, stderr piped.
+fn spawn_echo_save(scope: &Scope, channel: &str, out: &std::path::Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_cairn"))
+        .args(["--deployment", scope.deployment.name(), "echo", channel, "--save"])
+        .arg(out)
+        .args(["--timeout-s", "20"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
 }

@@ -237,10 +237,9 @@ pub fn returns_near(points_world: &[[f64; 3]]) -> impl Fn([f64; 3]) -> bool {
     }
 }
 
-/// A static sweep's points in the world frame.
+/// A static sweep's points in the world frame (none for an unusable pose).
 pub fn world_points(s: &cairn_sim::scan::Sweep) -> Vec<[f64; 3]> {
-    use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
-    let [x, y, z, w] = s.world_pose_sensor.orientation_xyzw;
-    let pose = Isometry3::from_parts(Translation3::from(Vector3::from(s.world_pose_sensor.position_m)), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)));
+    use nalgebra::Point3;
+    let Ok(pose) = cairn_perception::pipeline::isometry_of(&s.world_pose_sensor) else { return Vec::new() };
     s.points_sensor.iter().map(|p| (pose * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))).coords.into()).collect()
 }
