@@ -166,6 +166,8 @@ struct LoopState {
     pending_start: bool,
     clock: ClockSource,
     first_stamp_ns: Option<u64>,
+    /// The plans' clock at the last tick: what its outputs are stamped with.
+    now_ns: u64,
     ticks: u64,
     plans_refused: u64,
     publish_errors: u64,
@@ -187,6 +189,7 @@ impl LoopState {
             pending_start: config.start_mode == StartMode::StandUp,
             clock: config.clock,
             first_stamp_ns: None,
+            now_ns: 0,
             ticks: 0,
             plans_refused: 0,
             publish_errors: 0,
@@ -203,6 +206,7 @@ impl LoopState {
         }
         let imu_now = self.imu?;
         let now_ns = self.plan_clock_ns(joint_state.header.stamp_ns);
+        self.now_ns = now_ns;
         let input = ControllerInput { now_ns, joint_state: &joint_state, imu: &imu_now };
         self.apply_requests(controller, channels, &input);
         controller.tick(&input, &mut self.out);
@@ -265,14 +269,15 @@ impl LoopState {
         }
     }
 
-    /// Publishes the last tick's command, status and estimate; failures are counted and logged
-    /// at powers of two.
+    /// Publishes the last tick's command, status and estimate, stamped with the tick's time on
+    /// the plans' clock (the planners count their plans from the estimate's stamp, and the
+    /// perception places sweeps by it); failures are counted and logged at powers of two.
     fn publish(&mut self, channels: &mut Channels) {
-        let out = &self.out;
+        let (out, now) = (&self.out, self.now_ns);
         let results = [
-            channels.command_pub.publish(|c| *c = out.command).err(),
-            channels.status_pub.publish(|s| *s = out.status).err(),
-            channels.estimate_pub.publish(|e| *e = out.estimate).err(),
+            channels.command_pub.publish_stamped(now, |c| *c = out.command).err(),
+            channels.status_pub.publish_stamped(now, |s| *s = out.status).err(),
+            channels.estimate_pub.publish_stamped(now, |e| *e = out.estimate).err(),
         ];
         for e in results.into_iter().flatten() {
             self.publish_errors += 1;

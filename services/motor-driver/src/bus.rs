@@ -165,6 +165,12 @@ pub trait Bus {
     fn late_frames(&self) -> u64 {
         0
     }
+
+    /// The stamp of the newest reply batch, where the bus carries one (the simulator's: its
+    /// simulated time in lockstep); `None` on a real bus.
+    fn reply_stamp_ns(&self) -> Option<u64> {
+        None
+    }
 }
 
 #[cfg(test)]

@@ -108,6 +108,36 @@ pub struct DriverConfig {
     /// and laptops run unprivileged; the robot computer's config turns them on.
     #[serde(default)]
     pub realtime: cairn_runtime::rt::RealtimeConfig,
+    /// What starts a cycle. Default `timer`: a periodic timer at `control_rate_hz`, as on the
+    /// robot. `lockstep` (the `sim` backend with a lockstep simulator only): a cycle starts
+    /// when the controller's command for the last joint state arrives, or after
+    /// `lockstep_command_wait_ms` without one, so the loop runs as fast as the machine allows
+    /// and simulated time never depends on scheduling; joint states and the IMU then carry the
+    /// simulator's stamps (simulated time), the clock every process of such a deployment uses.
+    #[serde(default)]
+    pub pacing: Pacing,
+    /// With `pacing = "lockstep"`, how long a cycle waits for the controller's command before it
+    /// goes on without one (counted towards `command_timeout_periods`), ms. Default 250:
+    /// simulated time stands still meanwhile, so waiting costs no safety, and a controller
+    /// descheduled on a loaded 2-core machine (a perception sweep takes about 80 ms) must not
+    /// look dead.
+    #[serde(default = "default_lockstep_wait")]
+    pub lockstep_command_wait_ms: u64,
+}
+
+/// What starts a driver cycle (`pacing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Pacing {
+    /// A periodic timer at the control rate.
+    #[default]
+    Timer,
+    /// The controller's command (a lockstep simulation).
+    Lockstep,
+}
+
+fn default_lockstep_wait() -> u64 {
+    250
 }
 
 fn default_robot_config() -> PathBuf {
@@ -163,6 +193,12 @@ impl ValidateConfig for DriverConfig {
         }
         if self.reply_timeout_us == 0 || self.reply_timeout_us > 1_000_000 {
             return Err(ConfigValueError::new("reply_timeout_us", format!("must be in 1..=1000000 us, got {}", self.reply_timeout_us)));
+        }
+        if self.pacing == Pacing::Lockstep && self.backend != Backend::Sim {
+            return Err(ConfigValueError::new("pacing", "lockstep pacing needs the sim backend (a real bus runs on the timer)"));
+        }
+        if self.lockstep_command_wait_ms == 0 || self.lockstep_command_wait_ms > 60_000 {
+            return Err(ConfigValueError::new("lockstep_command_wait_ms", format!("must be in 1..=60000 ms, got {}", self.lockstep_command_wait_ms)));
         }
         if self.backend == Backend::Socketcan && self.interfaces.is_empty() {
             return Err(ConfigValueError::new("interfaces", "the socketcan backend needs at least one interface"));

@@ -11,18 +11,19 @@
 //! on the robot the IMU has its own driver (not part of this process yet).
 
 use std::path::Path;
+use std::time::Duration;
 
 use cairn_bus_protocol::mit::MitSpecial;
 use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
 use cairn_runtime::{
-    monotonic_ns, PeriodicTimer, PublishError, Publisher, PublisherOpenError, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake,
+    monotonic_ns, PeriodicTimer, PublishError, Publisher, PublisherOpenError, Received, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake,
 };
 use shared_types::channels::{ESTOP, IMU, JOINT_COMMAND, JOINT_STATE, SIM_IMU, SUPERVISOR_REQUEST};
 use shared_types::{CanFrame, EStop, Imu, JointCommand, JointState, SupervisorAction, SupervisorRequest};
 use tracing::{error, info, warn};
 
 use crate::bus::{Bus, BusExchangeError, Frames};
-use crate::config::{Backend, DriverConfigLoadError, DriverSetup};
+use crate::config::{Backend, DriverConfigLoadError, DriverSetup, Pacing};
 use crate::core::{DampReason, Driver, DriverCounters, DriverCreateError, DriverInput, DriverOutput, Safety};
 use crate::sim_bus::{SimBus, SimBusOpenError};
 use crate::socketcan_bus::{SocketCanBus, SocketCanOpenError};
@@ -155,7 +156,7 @@ pub fn run<B: Bus<Frame = CanFrame>>(
     shutdown: &Shutdown,
 ) -> Result<RunSummary, DriverRunError> {
     let mut driver = Driver::new(setup.params.clone())?;
-    let mut channels = DriverChannels::open(runtime, imu_passthrough)?;
+    let mut channels = DriverChannels::open(runtime, imu_passthrough, setup.config.pacing)?;
     let mut frames = Frames::default();
     let mut replies = Frames::default();
     let startup_ns = setup.config.startup_timeout_ms * 1_000_000;
@@ -175,19 +176,24 @@ struct DriverChannels {
     requests: Subscriber<SupervisorRequest>,
     /// The simulator's IMU, with `imu_passthrough`.
     imu_in: Option<Subscriber<Imu>>,
+    /// The newest IMU sample passed through, repeated while a lockstep simulator waits for
+    /// the controller's first command.
+    last_imu: Option<Imu>,
     state_pub: Publisher<JointState>,
     imu_pub: Publisher<Imu>,
 }
 
 impl DriverChannels {
-    fn open(runtime: &Runtime, imu_passthrough: bool) -> Result<Self, DriverRunError> {
-        let commands = runtime.subscriber_with(&JOINT_COMMAND, JOINT_COMMAND.spec.buffer, Wake::Poll)?;
+    fn open(runtime: &Runtime, imu_passthrough: bool, pacing: Pacing) -> Result<Self, DriverRunError> {
+        // Lockstep sleeps until the command is published; the timer reads the queue each cycle.
+        let wake = if pacing == Pacing::Lockstep { Wake::OnPublish } else { Wake::Poll };
+        let commands = runtime.subscriber_with(&JOINT_COMMAND, JOINT_COMMAND.spec.buffer, wake)?;
         let estops = runtime.subscriber_with(&ESTOP, ESTOP.spec.buffer, Wake::Poll)?;
         let requests = runtime.subscriber_with(&SUPERVISOR_REQUEST, SUPERVISOR_REQUEST.spec.buffer, Wake::Poll)?;
         let imu_in = if imu_passthrough { Some(runtime.subscriber_with(&SIM_IMU, SIM_IMU.spec.buffer, Wake::Poll)?) } else { None };
         let state_pub = runtime.publisher(&JOINT_STATE)?;
         let imu_pub = runtime.publisher(&IMU)?;
-        Ok(Self { commands, estops, requests, imu_in, state_pub, imu_pub })
+        Ok(Self { commands, estops, requests, imu_in, last_imu: None, state_pub, imu_pub })
     }
 
     /// Whether a re-arm request arrived since the last call (drains the requests).
@@ -201,14 +207,24 @@ impl DriverChannels {
 
     /// Publishes the joint state of `out` and passes the newest IMU sample through, counting
     /// failures in `errors`.
-    fn publish(&mut self, out: &DriverOutput, errors: &mut u64) {
-        if let Err(e) = self.state_pub.publish(|s| *s = out.state) {
-            count_publish_error(errors, e);
-        }
-        if let Some(imu) = self.imu_in.as_ref().and_then(|s| s.latest()) {
-            if let Err(e) = self.imu_pub.publish(|m| *m = *imu) {
+    /// `stamp_ns` stamps the joint state (the monotonic clock if `None`); a passed-through IMU
+    /// sample then keeps the simulator's stamp too.
+    fn publish(&mut self, out: &DriverOutput, stamp_ns: Option<u64>, errors: &mut u64) {
+        let fresh = self.imu_in.as_ref().and_then(|s| s.latest()).map(|i| *i);
+        // A lockstep simulator that has not stepped yet sent its last sample before the
+        // controller listened: repeat it, or the controller never sees an IMU and never commands.
+        let imu = fresh.or(if stamp_ns.is_some() { self.last_imu } else { None });
+        // The IMU first: the controller ticks when the joint state arrives and reads the IMU
+        // then, so the two of one period must both be there.
+        if let Some(imu) = imu {
+            self.last_imu = Some(imu);
+            let imu_stamp_ns = if stamp_ns.is_some() { imu.header.stamp_ns } else { monotonic_ns() };
+            if let Err(e) = self.imu_pub.publish_stamped(imu_stamp_ns, |m| *m = imu) {
                 count_publish_error(errors, e);
             }
+        }
+        if let Err(e) = self.state_pub.publish_stamped(stamp_ns.unwrap_or_else(monotonic_ns), |s| *s = out.state) {
+            count_publish_error(errors, e);
         }
     }
 }
@@ -251,8 +267,8 @@ fn exit_motor_mode<B: Bus<Frame = CanFrame>>(driver: &Driver, bus: &mut B, frame
     }
 }
 
-/// The periodic cycle until `shutdown` is requested, between systemd's ready and stopping
-/// notices; returns the failed exchanges and the timer's overruns.
+/// The cycle until `shutdown` is requested, between systemd's ready and stopping notices;
+/// returns the failed exchanges and the timer's overruns (none in lockstep).
 fn serve<B: Bus<Frame = CanFrame>>(
     setup: &DriverSetup,
     driver: &mut Driver,
@@ -264,21 +280,23 @@ fn serve<B: Bus<Frame = CanFrame>>(
     let n = driver.motors();
     let mut systemd = Systemd::from_env();
     systemd.ready();
-    let mut timer = PeriodicTimer::new(setup.period_ns);
+    let mut pace = Pace::new(setup);
     let mut out = DriverOutput::default();
     let mut last_safety = driver.safety();
     let mut invalid_seen = 0;
     let mut bus_errors = 0u64;
     let mut publish_errors = 0u64;
     let reply_ns = setup.config.reply_timeout_us * 1000;
+    let mut commanded = false;
     while !shutdown.requested() {
-        let tick = timer.wait();
-        let command = channels.commands.latest();
+        let (woke_ns, command) = pace.next_cycle(&channels.commands);
         let invalid = channels.commands.stats().invalid;
         let estop = channels.estops.latest().map(|e| e.engaged != 0);
         let rearm = channels.rearm_requested();
+        // In lockstep the simulator's stamp is the deployment's clock (simulated time).
+        let stamp_ns = if pace.is_lockstep() { bus.reply_stamp_ns() } else { None };
         let input = DriverInput {
-            now_ns: tick.woke_ns,
+            now_ns: stamp_ns.unwrap_or(woke_ns),
             command: command.as_deref(),
             commands_refused_upstream: invalid.saturating_sub(invalid_seen),
             estop,
@@ -286,12 +304,20 @@ fn serve<B: Bus<Frame = CanFrame>>(
             replies: replies.as_slice(),
         };
         invalid_seen = invalid;
+        let input_had_command = input.command.is_some();
         driver.step(&input, &mut out);
         drop(command);
-        channels.publish(&out, &mut publish_errors);
+        channels.publish(&out, stamp_ns, &mut publish_errors);
         if out.safety != last_safety {
             log_transition(driver, out.safety);
             last_safety = out.safety;
+        }
+        commanded |= input_had_command;
+        // A lockstep simulator steps on each exchange: it waits for the controller's first
+        // command, so that how long the controller takes to start never changes the run.
+        if pace.is_lockstep() && !commanded {
+            systemd.keep_alive(woke_ns);
+            continue;
         }
         if let Err(e) = bus.exchange(out.frames.as_slice(), n, monotonic_ns() + reply_ns, replies) {
             bus_errors += 1;
@@ -300,10 +326,61 @@ fn serve<B: Bus<Frame = CanFrame>>(
                 error!("bus exchange failed ({bus_errors} so far): {e}");
             }
         }
-        systemd.keep_alive(tick.woke_ns);
+        systemd.keep_alive(woke_ns);
     }
     systemd.stopping();
-    (bus_errors, timer.overruns())
+    (bus_errors, pace.overruns())
+}
+
+/// What starts a cycle (the config's `pacing`).
+enum Pace {
+    /// The periodic timer.
+    Timer(PeriodicTimer),
+    /// The controller's next command, or the wait running out.
+    Lockstep { wait: Duration },
+}
+
+impl Pace {
+    fn new(setup: &DriverSetup) -> Self {
+        match setup.config.pacing {
+            Pacing::Timer => Self::Timer(PeriodicTimer::new(setup.period_ns)),
+            Pacing::Lockstep => Self::Lockstep { wait: Duration::from_millis(setup.config.lockstep_command_wait_ms) },
+        }
+    }
+
+    fn is_lockstep(&self) -> bool {
+        matches!(self, Self::Lockstep { .. })
+    }
+
+    /// Waits for the next cycle; returns when it started (`CLOCK_MONOTONIC`) and the newest
+    /// command received since the last cycle.
+    fn next_cycle(&mut self, commands: &Subscriber<JointCommand>) -> (u64, Option<Received<JointCommand>>) {
+        match self {
+            Self::Timer(timer) => {
+                let tick = timer.wait();
+                (tick.woke_ns, commands.latest())
+            }
+            Self::Lockstep { wait } => {
+                let start = monotonic_ns();
+                let deadline = start + wait.as_nanos() as u64;
+                loop {
+                    let command = commands.latest();
+                    let now = monotonic_ns();
+                    if command.is_some() || now >= deadline {
+                        return (now, command);
+                    }
+                    commands.wait(Duration::from_nanos(deadline - now));
+                }
+            }
+        }
+    }
+
+    fn overruns(&self) -> u64 {
+        match self {
+            Self::Timer(timer) => timer.overruns(),
+            Self::Lockstep { .. } => 0,
+        }
+    }
 }
 
 /// Logs a change of the safety state to `safety`, naming a lost motor.

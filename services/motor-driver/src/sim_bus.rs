@@ -26,13 +26,15 @@ pub struct SimBus {
     tx: Publisher<CanFrameBatch>,
     rx: Subscriber<CanFrameBatch>,
     late: u64,
+    /// The header stamp of the newest reply batch taken.
+    reply_stamp_ns: Option<u64>,
 }
 
 impl SimBus {
     /// Opens `CAN_TX` for writing and `CAN_RX` for reading (woken on publish, so the wait for
     /// replies sleeps instead of spinning).
     pub fn open(runtime: &Runtime) -> Result<Self, SimBusOpenError> {
-        Ok(Self { tx: runtime.publisher(&CAN_TX)?, rx: runtime.subscriber_with(&CAN_RX, CAN_RX.spec.buffer, Wake::OnPublish)?, late: 0 })
+        Ok(Self { tx: runtime.publisher(&CAN_TX)?, rx: runtime.subscriber_with(&CAN_RX, CAN_RX.spec.buffer, Wake::OnPublish)?, late: 0, reply_stamp_ns: None })
     }
 
     /// Batches the simulator refused by validation so far.
@@ -64,6 +66,7 @@ impl Bus for SimBus {
         let start = replies.len();
         loop {
             while let Some(b) = self.rx.receive() {
+                self.reply_stamp_ns = Some(b.header.stamp_ns);
                 let n = (b.len as usize).min(MAX_CAN_FRAMES);
                 for f in &b.frames[..n] {
                     replies.push(*f);
@@ -79,5 +82,9 @@ impl Bus for SimBus {
 
     fn late_frames(&self) -> u64 {
         self.late
+    }
+
+    fn reply_stamp_ns(&self) -> Option<u64> {
+        self.reply_stamp_ns
     }
 }

@@ -34,6 +34,8 @@ pub struct PerceptionConfig {
     pub height_map: HeightMapConfig,
     /// Where the sensor sits and how sweeps are placed.
     pub sensor: SensorConfig,
+    /// The stance region seeded from the estimated feet (the process's).
+    pub stance: crate::stance::StanceConfig,
 }
 
 /// How a sweep is placed in the world (`[sensor]`).
@@ -100,7 +102,8 @@ impl PerceptionConfig {
         self.segmentation.validate()?;
         self.polygon.validate().map_err(|e| PerceptionConfigError::Section { section: "polygon", message: e.to_string() })?;
         self.height_map.validate()?;
-        self.sensor.validate()
+        self.sensor.validate()?;
+        self.stance.validate()
     }
 
     /// Parses and validates TOML text; `source` names it in errors.

@@ -9,7 +9,8 @@
 //! - [`polygon`]: concave hulls and approximate convex decomposition of each region;
 //! - [`height_map`]: the height grid with a foothold score per cell;
 //! - [`pipeline`]: the stages chained, incremental from sweep to sweep;
-//! - [`offline`]: a recorded cloud through the pipeline once, in chunks a sweep holds.
+//! - [`offline`]: a recorded cloud through the pipeline once, in chunks a sweep holds;
+//! - [`stance`]: the stance the robot starts from, seeded from the estimated feet.
 //!
 //! The process in `main.rs` and [`run`] connect the pipeline to the channels, placing each
 //! sweep with the estimator's pose at its stamp ([`pose_history`]); [`io`] reads point-cloud
@@ -29,3 +30,4 @@ pub mod polygon;
 pub mod pose_history;
 pub mod run;
 pub mod segment;
+pub mod stance;

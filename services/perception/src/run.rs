@@ -6,7 +6,8 @@
 //! used (refused by the sample's validation: NaN points, a length over capacity, a non-unit
 //! quaternion; or without an estimator pose near its stamp; or rejected by the pipeline) is
 //! reported in the status with the reason, and nothing is published from it; the process goes
-//! on with the next.
+//! on with the next. Every regions sample also holds the stance the robot first stood on
+//! ([`crate::stance`]), and carries the sweep's stamp.
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -24,6 +25,7 @@ use crate::config::{PerceptionConfig, PerceptionConfigError, PoseSource};
 use crate::filter::Body;
 use crate::pipeline::{isometry_of, Perception, Sweep, SweepReport};
 use crate::pose_history::PoseHistory;
+use crate::stance::{append_stance, StanceSeeder};
 
 /// Why the perception process stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -96,6 +98,8 @@ struct Loop {
     invalid_seen: u64,
     summary: PerceptionRunSummary,
     last_base: Option<Body>,
+    /// The stance region added to every regions sample.
+    stance: StanceSeeder,
 }
 
 /// Runs `perception` on the channels of `runtime` until `shutdown`.
@@ -109,7 +113,8 @@ pub fn run(runtime: &Runtime, perception: Perception, shutdown: &Shutdown) -> Re
     };
     let mut systemd = Systemd::from_env();
     systemd.ready();
-    let mut l = Loop { perception, history: PoseHistory::default(), status: bytemuck::Zeroable::zeroed(), recent: [0; 5], invalid_seen: 0, summary: PerceptionRunSummary::default(), last_base: None };
+    let stance = StanceSeeder::new(perception.config().stance.clone());
+    let mut l = Loop { stance, perception, history: PoseHistory::default(), status: bytemuck::Zeroable::zeroed(), recent: [0; 5], invalid_seen: 0, summary: PerceptionRunSummary::default(), last_base: None };
     let mut last_status = Instant::now();
     while !shutdown.requested() {
         // Short waits: the estimator's queue (256 samples at 1 kHz) is drained between them.
@@ -144,6 +149,7 @@ impl Loop {
             let Ok(world_pose_base) = isometry_of(&est.world_pose_base) else { continue };
             let body = Body { world_pose_base, feet_world_m: est.foot_pos_world_m.map(Vector3::from) };
             self.history.push(est.header.stamp_ns, body);
+            self.stance.observe(&world_pose_base, &body.feet_world_m, &est.contact);
             self.last_base = Some(body);
         }
     }
@@ -190,10 +196,13 @@ impl Loop {
         let t = Instant::now();
         let center = self.last_base.map_or([0.0; 2], |b| [b.world_pose_base.translation.x, b.world_pose_base.translation.y]);
         let p = &self.perception;
-        let mut ok = ch.regions.publish(|out| {
+        let stance = self.stance.stance();
+        // Stamped with the sweep's stamp: the regions are the terrain as of that sweep.
+        let mut ok = ch.regions.publish_stamped(stamp_ns, |out| {
             p.write_regions(out);
+            append_stance(out, stance);
         }).is_ok();
-        ok &= ch.height_map.publish(|out| p.write_height_map(center, out)).is_ok();
+        ok &= ch.height_map.publish_stamped(stamp_ns, |out| p.write_height_map(center, out)).is_ok();
         let height_map_us = t.elapsed().as_secs_f64() * 1e6;
         if !ok {
             self.summary.publish_errors += 1;

@@ -200,6 +200,18 @@ impl AstarFollower {
         })
     }
 
+    /// Delays every step lifting off at or after `from_s` by `by_s` (a search that took `by_s`
+    /// of the robot's time: its steps were timed from when it began). Nothing for `by_s <= 0`.
+    pub fn delay_from(&mut self, from_s: f64, by_s: f64) {
+        if !(by_s > 0.0 && by_s.is_finite()) {
+            return;
+        }
+        for s in self.steps.iter_mut().filter(|s| s.lift_off_s >= from_s) {
+            s.lift_off_s += by_s;
+            s.touchdown_s += by_s;
+        }
+    }
+
     /// Whether every step has landed by `now_s`.
     pub fn finished(&self, now_s: f64) -> bool {
         self.steps.last().is_none_or(|s| s.touchdown_s <= now_s)

@@ -2,7 +2,8 @@
 //! stance over the newest terrain model (`terrain`: planar regions or the height map), hands
 //! the controller the plan's windows as the robot walks, and replans from the steps in progress when a new terrain sample arrives or a foot
 //! drifts from its foothold ([`crate::follow`]). A goal that has no plan is logged with the
-//! reason; the robot then finishes the steps already started and stands. Plan times count from
+//! reason and searched for again, from the stance, whenever a new terrain sample arrives;
+//! meanwhile the robot finishes the steps already started and stands. Plan times count from
 //! the estimator state's stamp, as the streaming planner's.
 
 use std::path::Path;
@@ -69,6 +70,7 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
     let period = Duration::from_secs_f64(1.0 / config.update_rate_hz);
     let (mut map, mut outbox, mut gait) = (Terrain::default(), PlanOutbox::default(), gait_of(&config.xgait));
     let mut summary = AstarRunSummary::default();
+    let mut unplanned: Option<Goal> = None;
     while !shutdown.requested() {
         std::thread::sleep(period);
         let Some(est) = ch.estimates.latest() else { continue };
@@ -81,16 +83,39 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         if let Some(m) = new_map {
             map = m;
         }
-        let result = if let Some(g) = ch.goals.latest() {
+        let new_goal = ch.goals.latest().map(|g| {
             summary.goals += 1;
             gait = shared_types::Gait::from_code(g.gait).unwrap_or(gait);
             let centre = Vector2::new(g.position_world_m[0], g.position_world_m[1]) + nalgebra::Rotation2::new(g.yaw_world_rad) * base_to_centre;
-            Some(follower.plan_to(now_s, Goal { xy_world_m: centre, yaw_rad: g.yaw_world_rad }, map.model(), &feet, yaw).map(Some))
+            Goal { xy_world_m: centre, yaw_rad: g.yaw_world_rad }
+        });
+        if new_goal.is_some() {
+            unplanned = new_goal;
+        }
+        // A goal without a plan yet (the terrain ahead not seen) is searched for again from
+        // the stance whenever the terrain changes.
+        let result = if let Some(goal) = unplanned.filter(|_| new_goal.is_some() || map_changed) {
+            let r = follower.plan_to(now_s, goal, map.model(), &feet, yaw);
+            if r.is_ok() {
+                unplanned = None;
+            }
+            Some(r.map(Some))
         } else if !follower.finished(now_s) && (map_changed || follower.drifted(now_s, &feet, est.contact.map(|c| c != 0))) {
             Some(follower.replan(now_s, map.model(), &feet, yaw))
         } else {
             None
         };
+        // The search took the robot's time too (a lockstep simulation runs on meanwhile): its
+        // steps, timed from when it began, start that much later, counted from the newest
+        // estimate.
+        let (mut now_s, mut stamp_ns) = (now_s, est.header.stamp_ns);
+        if matches!(result, Some(Ok(Some(_)))) {
+            if let Some(later) = ch.estimates.latest() {
+                let later_s = later.header.stamp_ns as f64 * 1e-9;
+                follower.delay_from(now_s, later_s - now_s);
+                (now_s, stamp_ns) = (later_s, later.header.stamp_ns);
+            }
+        }
         match result {
             Some(Ok(Some(plan))) => {
                 summary.plans += 1;
@@ -103,7 +128,7 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
             _ => {}
         }
         let window = follower.window(now_s);
-        if let Some(plan) = outbox.due(&window, now_s, config.follow.window_steps, est.header.stamp_ns, gait as u8, config.step_adjustment) {
+        if let Some(plan) = outbox.due(&window, now_s, config.follow.window_steps, stamp_ns, gait as u8, config.step_adjustment) {
             match ch.plans.publish(|p| *p = plan) {
                 Ok(_) => summary.windows += 1,
                 Err(e) => {
@@ -112,7 +137,7 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
                 }
             }
         }
-        systemd.keep_alive(est.header.stamp_ns);
+        systemd.keep_alive(stamp_ns);
     }
     systemd.stopping();
     info!("astar planner stopped: {summary:?}");

@@ -171,11 +171,17 @@ pub struct ClockConfig {
     pub lockstep_timeout_ms: u64,
     /// Stop after this many control periods; 0 runs until SIGTERM. Default 0.
     pub max_steps: u64,
+    /// Lockstep: simulated time may run at most this many times faster than the wall clock;
+    /// 0 for no limit. Default 0. A deployment whose asynchronous processes (recorder,
+    /// perception, planner) must keep up with the 1 kHz loop sets it: the loop itself runs
+    /// faster than real time, and what cannot keep up loses samples. Simulated time, and so
+    /// the physics and the control, are the same at any factor.
+    pub max_real_time_factor: f64,
 }
 
 impl Default for ClockConfig {
     fn default() -> Self {
-        Self { mode: ClockMode::Lockstep, lockstep_timeout_ms: 100, max_steps: 0 }
+        Self { mode: ClockMode::Lockstep, lockstep_timeout_ms: 100, max_steps: 0, max_real_time_factor: 0.0 }
     }
 }
 
@@ -307,11 +313,15 @@ pub struct FallConfig {
     pub min_base_height_m: f64,
     /// Tilt of the base z axis from vertical beyond this is a fall, rad. Default 0.8 (46 deg).
     pub max_tilt_rad: f64,
+    /// The detector arms once the robot has stood (no fall condition) this long without a
+    /// break, s. Default 1.0: a robot that starts lying, or sags while its controller starts
+    /// and stands it up, has not fallen; one that has stood a second and goes down has.
+    pub arm_after_s: f64,
 }
 
 impl Default for FallConfig {
     fn default() -> Self {
-        Self { min_base_height_m: 0.25, max_tilt_rad: 0.8 }
+        Self { min_base_height_m: 0.25, max_tilt_rad: 0.8, arm_after_s: 1.0 }
     }
 }
 
@@ -418,6 +428,8 @@ impl ValidateConfig for SimConfig {
         if p.substeps == 0 {
             return Err(ConfigValueError::new("physics.substeps", "must be positive"));
         }
+        non_negative("clock.max_real_time_factor", self.clock.max_real_time_factor)?;
+        non_negative("fall.arm_after_s", self.fall.arm_after_s)?;
         positive("physics.contact_natural_frequency_hz", p.contact_natural_frequency_hz)?;
         positive("physics.contact_damping_ratio", p.contact_damping_ratio)?;
         non_negative("physics.gravity_m_s2", p.gravity_m_s2)?;

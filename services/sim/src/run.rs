@@ -9,7 +9,11 @@
 //!   since the last one (in order, so a motor's newest command wins) and steps. A late command
 //!   is late, as on hardware.
 //!
-//! Headers are stamped with the monotonic clock at publication; payloads come from the core.
+//! Headers are stamped, in lockstep, with simulated time: the monotonic time the loop started
+//! plus the simulated time, the clock of a lockstep deployment (the motor-driver passes it on
+//! in its joint states, the controller's plans and estimates count in it, and the perception
+//! matches each sweep to the estimate by it); in real time, with the monotonic clock at
+//! publication. Payloads come from the core.
 //!
 //! [`run_process`] is the whole `cairn-sim` process behind its command line: config, course and
 //! robot loaded, the deployment joined, [`run`] until a signal; its error says which exit class
@@ -79,8 +83,7 @@ impl Ports {
         })
     }
 
-    fn publish(&mut self, out: &SimOutput) -> Result<bool, PublishError> {
-        let now = monotonic_ns();
+    fn publish(&mut self, out: &SimOutput, now: u64) -> Result<bool, PublishError> {
         self.rx.publish_stamped(now, |b| {
             let n = out.replies.len().min(MAX_CAN_FRAMES);
             b.len = n as u32;
@@ -118,6 +121,7 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
     let mut timer = PeriodicTimer::new(period_ns);
     let timeout = Duration::from_millis(clock.lockstep_timeout_ms);
     let mut waited_ns = 0u64;
+    let origin_ns = monotonic_ns();
     systemd.ready();
     while !shutdown.requested() && (clock.max_steps == 0 || summary.steps < clock.max_steps) {
         frames.clear();
@@ -147,9 +151,16 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
         }
         sim.step(&frames, &mut out);
         summary.steps += 1;
+        if clock.mode == ClockMode::Lockstep && clock.max_real_time_factor > 0.0 {
+            hold_to_rate(origin_ns, out.ground_truth.sim_time_ns, clock.max_real_time_factor);
+        }
         // A sample refused by validation is a simulator fault worth seeing, not a reason to end
         // the world the rest of the stack is running in: count it, log it sparingly, go on.
-        match ports.publish(&out) {
+        let stamp_ns = match clock.mode {
+            ClockMode::Lockstep => origin_ns + out.ground_truth.sim_time_ns,
+            ClockMode::Realtime => monotonic_ns(),
+        };
+        match ports.publish(&out, stamp_ns) {
             Ok(true) => summary.clouds += 1,
             Ok(false) => {}
             Err(e) => {
@@ -164,6 +175,17 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
     summary.bus = sim.bus_stats();
     summary.fallen = out.ground_truth.fallen != 0;
     Ok(summary)
+}
+
+/// Sleeps while simulated time `sim_ns` runs more than `factor` times ahead of the wall clock
+/// since `origin_ns` (in whole milliseconds: sleeping every period would cost more than it
+/// holds).
+fn hold_to_rate(origin_ns: u64, sim_ns: u64, factor: f64) {
+    let due_ns = origin_ns + (sim_ns as f64 / factor) as u64;
+    let now = monotonic_ns();
+    if due_ns > now + 1_000_000 {
+        std::thread::sleep(Duration::from_nanos(due_ns - now));
+    }
 }
 
 /// What the `cairn-sim` process is started with (its command line).

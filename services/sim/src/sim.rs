@@ -126,6 +126,11 @@ pub struct Sim {
     lidar: Option<Lidar>,
     rng: ChaCha8Rng,
     steps: u64,
+    /// Since when the robot stands (base high enough, upright, no thigh or body on the
+    /// terrain) without a break, ns of simulated time.
+    up_since_ns: Option<u64>,
+    /// The robot has stood `fall.arm_after_s` (the config's docs): only then can it fall.
+    fall_armed: bool,
     fallen: bool,
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -227,6 +232,8 @@ impl Sim {
             lidar,
             rng: ChaCha8Rng::seed_from_u64(config.seed),
             steps: 0,
+            up_since_ns: None,
+            fall_armed: false,
             fallen: false,
             q: vec![0.0; n],
             qd: vec![0.0; n],
@@ -415,7 +422,11 @@ impl Sim {
         let up = pose.rotation * Vector::Z;
         let tilt = up.z.clamp(-1.0, 1.0).acos();
         let f = &self.config.fall;
-        self.fallen |= thigh_or_body || height < f.min_base_height_m || tilt > f.max_tilt_rad;
+        let down = thigh_or_body || height < f.min_base_height_m || tilt > f.max_tilt_rad;
+        let now_ns = self.time_ns();
+        self.up_since_ns = if down { None } else { Some(self.up_since_ns.unwrap_or(now_ns)) };
+        self.fall_armed |= self.up_since_ns.is_some_and(|t| (now_ns - t) as f64 * 1e-9 >= f.arm_after_s);
+        self.fallen |= self.fall_armed && down;
         gt.fallen = u8::from(self.fallen);
     }
 

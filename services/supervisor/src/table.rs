@@ -280,11 +280,13 @@ impl Table {
                 ch.writers.push((h.writer_id, h.seq));
             }
         }
-        // A sample stamped after an owner's start shows that owner publishes.
+        // A sample written by the owner's instance (its pid is in the writer id) shows that
+        // owner publishes. Stamps cannot tell: in a lockstep deployment they are simulated
+        // time, behind the wall clock the start is taken on.
         for k in 0..self.channels[c].owners.len() {
             let o = self.channels[c].owners[k];
             let p = &mut self.processes[o];
-            if p.state == ProcessState::Starting && h.stamp_ns >= p.started_ns {
+            if p.state == ProcessState::Starting && (p.pid == Some(cairn_runtime::writer_pid(h.writer_id)) || h.stamp_ns >= p.started_ns) {
                 let all_seen = p.spec.publishes.iter().all(|w| {
                     self.channels.iter().find(|c| c.spec.name == w.channel.name).is_some_and(|c| c.last_sample_ns >= p.started_ns)
                 });

@@ -130,7 +130,8 @@ pub struct GroundTruth {
     pub joint_len: u32,
     /// 1 while any body part other than a foot touches the terrain.
     pub body_contact: u8,
-    /// 1 once the fall detector has fired.
+    /// 1 once the fall detector has fired (it arms once the robot has stood: a robot that
+    /// starts lying down has not fallen).
     pub fallen: u8,
     /// Explicit padding (zero).
     pub _pad: [u8; 2],

@@ -18,8 +18,9 @@
 use cairn_perception::config::PerceptionConfig;
 use cairn_perception::filter::Body;
 use cairn_perception::pipeline::{isometry_of, Perception, PoseError, Sweep, SweepError, SweepReport};
+pub use cairn_perception::stance::{append_stance, stance_region, STANCE_MARGIN_M, STANCE_REGION_ID};
 use cairn_sim::scan::Sweep as StaticSweep;
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use shared_types::{PlanarRegion, PlanarRegions, PointCloud};
 
 use crate::closed_loop::ClosedLoop;
@@ -95,44 +96,6 @@ pub enum Placement {
     TruePose,
 }
 
-/// How far the stance region reaches past the standing feet, m: past the self filter's 12 cm
-/// around each foot by nothing, short of the first rocks of the rock field (about 0.65 m ahead
-/// of the base, the front feet at 0.52 m).
-pub const STANCE_MARGIN_M: f64 = 0.1;
-
-/// The stance region's id (the pipeline numbers its regions up from 0).
-pub const STANCE_REGION_ID: u32 = u32::MAX - 1;
-
-/// The ground under `feet_world_m` as a planar region: the plane through the feet (normal
-/// from the diagonals, front-left to hind-right and front-right to hind-left), its x axis along
-/// `body_yaw_rad`, a rectangle over the feet grown by `margin_m`. `None` for non-finite or
-/// degenerate feet (coincident diagonals, a plane tilted past vertical).
-pub fn stance_region(feet_world_m: &[Vector3<f64>; 4], body_yaw_rad: f64, margin_m: f64) -> Option<PlanarRegion> {
-    let finite = feet_world_m.iter().all(|f| f.iter().all(|v| v.is_finite())) && body_yaw_rad.is_finite() && margin_m.is_finite() && margin_m >= 0.0;
-    if !finite {
-        return None;
-    }
-    let normal = (feet_world_m[0] - feet_world_m[3]).cross(&(feet_world_m[1] - feet_world_m[2]));
-    let normal = if normal.z < 0.0 { -normal } else { normal }.try_normalize(1e-9).filter(|n| n.z > 0.0)?;
-    let centre = feet_world_m.iter().sum::<Vector3<f64>>() / 4.0;
-    let tilt = UnitQuaternion::rotation_between(&Vector3::z(), &normal).unwrap_or_else(UnitQuaternion::identity);
-    let pose = Isometry3::from_parts(centre.into(), tilt * UnitQuaternion::from_euler_angles(0.0, 0.0, body_yaw_rad));
-    let local: Vec<_> = feet_world_m.iter().map(|f| pose.inverse_transform_point(&(*f).into())).collect();
-    let (lo, hi) = local.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| ([lo[0].min(p.x), lo[1].min(p.y)], [hi[0].max(p.x), hi[1].max(p.y)]));
-    let (lo, hi) = (lo.map(|v| (v - margin_m) as f32), hi.map(|v| (v + margin_m) as f32));
-    let corners = [[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]];
-    let mut r: PlanarRegion = bytemuck::Zeroable::zeroed();
-    r.id = STANCE_REGION_ID;
-    let q = pose.rotation.quaternion().coords;
-    r.world_pose_region = shared_types::Pose { position_m: centre.into(), orientation_xyzw: [q.x, q.y, q.z, q.w] };
-    r.hull_len = 4;
-    r.hull_region_m[..4].copy_from_slice(&corners);
-    r.polygon_count = 1;
-    r.polygons[0].len = 4;
-    r.polygons[0].vertices_region_m[..4].copy_from_slice(&corners);
-    Some(r)
-}
-
 impl LoopPerception {
     /// A pipeline with `config`; its `[sensor]` mount must be the simulator's.
     pub fn new(config: &PerceptionConfig) -> Result<Self, PerceiveError> {
@@ -170,10 +133,7 @@ impl LoopPerception {
                 if self.placement == Placement::TruePose {
                     out = l.perceived_regions(&out)?;
                 }
-                if let Some(stance) = self.stance.filter(|_| (out.len as usize) < out.regions.len()) {
-                    out.regions[out.len as usize] = stance;
-                    out.len += 1;
-                }
+                append_stance(&mut out, self.stance.as_ref());
                 Some(out)
             }
             Err(e) => {

@@ -21,6 +21,12 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The main job: the whole stack walks a course on the simulated robot, end to end, and
+    /// reports how it went (run folder with the MCAP recording); exits 1 when the run fails.
+    Demo(cmd::demo::DemoArgs),
+    /// Every course of the paper in K variants (`cairn demo` runs); success rate and speed per
+    /// course beside the paper's; exits 1 when a run does not succeed.
+    Courses(cmd::courses::CoursesArgs),
     /// Run a launch file under the supervisor in the foreground, with a health view.
     Up(cmd::up::UpArgs),
     /// Show the supervisor's health of every process and channel.
@@ -67,6 +73,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let deployment = cli.deployment.as_deref();
     let result = match cli.command {
+        Command::Demo(a) => cmd::demo::run(a),
+        Command::Courses(a) => cmd::courses::run(a),
         Command::Up(a) => cmd::up::run(a, deployment),
         Command::Status(a) => cmd::status::run(a, deployment),
         Command::Request(a) => cmd::request::run(a, deployment),
@@ -121,6 +129,8 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<PublishError>()
         || cause.is::<cmd::SupervisorSilentError>()
         || cause.is::<cmd::trial::TrialsFailedError>()
+        || cause.is::<cmd::demo::DemoFailedError>()
+        || cause.is::<cmd::courses::CoursesFailedError>()
         || cause.is::<cmd::echo::NoSampleError>()
         || cause.is::<cmd::plan::NoPlanError>()
         || cause.is::<cmd::segment::SegmentPngError>()

@@ -2,6 +2,8 @@
 
 pub mod bench;
 pub mod check_urdf;
+pub mod courses;
+pub mod demo;
 pub mod dyn_cmd;
 pub mod echo;
 pub mod hz;
