@@ -73,7 +73,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let deployment = cli.deployment.as_deref();
     let result = match cli.command {
-        Command::Demo(a) => cmd::demo::run(a),
+        Command::Demo(a) => cmd::demo::run(a, deployment),
         Command::Courses(a) => cmd::courses::run(a),
         Command::Up(a) => cmd::up::run(a, deployment),
         Command::Status(a) => cmd::status::run(a, deployment),

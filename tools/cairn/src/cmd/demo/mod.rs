@@ -146,9 +146,9 @@ pub struct DemoOutcome {
     pub recording: PathBuf,
 }
 
-/// Runs `cairn demo`.
-pub fn run(args: DemoArgs) -> anyhow::Result<()> {
-    let outcome = run_demo(&args)?;
+/// Runs `cairn demo` on `deployment` (default: `demo-<pid>`, a deployment of the run's own).
+pub fn run(args: DemoArgs, deployment: Option<&str>) -> anyhow::Result<()> {
+    let outcome = run_demo(&args, deployment)?;
     std::fs::write(outcome.folder.join("outcome.json"), serde_json::to_string_pretty(&outcome)?).context("writing outcome.json")?;
     if args.json {
         println!("{}", serde_json::to_string(&outcome)?);
@@ -163,7 +163,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
 
 /// Runs one demo (the module docs), returning its outcome; errors are a run that could not
 /// be set up.
-pub fn run_demo(args: &DemoArgs) -> anyhow::Result<DemoOutcome> {
+pub fn run_demo(args: &DemoArgs, deployment: Option<&str>) -> anyhow::Result<DemoOutcome> {
     let wall = Instant::now();
     let gait = args.gait.map(|g| match g {
         GaitArg::Trot => shared_types::Gait::Trot,
@@ -173,7 +173,7 @@ pub fn run_demo(args: &DemoArgs) -> anyhow::Result<DemoOutcome> {
     let plan = RunPlan::new(&args.course, args.seed, args.variant, args.realtime, gait, args.speed, args.planner.map(|p| p == PlannerArg::Astar))?;
     let unix_s = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
     let folder = std::path::absolute(args.runs_dir.join(plan.folder_name(unix_s)))?;
-    let deployment = format!("demo-{}", std::process::id());
+    let deployment = deployment.map_or_else(|| format!("demo-{}", std::process::id()), str::to_string);
     let search: Vec<PathBuf> = std::env::current_exe().ok().and_then(|p| p.parent().map(|d| d.to_path_buf())).into_iter().collect();
     let run = setup::prepare(&plan, &args.launch, &folder, &deployment, &search)?;
     eprintln!("cairn demo: {} ({}), {} with {}, seed {}{}; run folder {}", plan.course.name, plan.course.description, gait_name(plan.gait), if plan.astar { "A*" } else { "X-Gait streaming" }, plan.seed, plan.variant.map(|v| format!(", variant {v}")).unwrap_or_default(), folder.display());

@@ -1,0 +1,72 @@
+//! The main job end to end (issue 16): `cairn demo` on the default course runs the whole stack
+//! under the supervisor, stands the robot up and walks it; its run folder holds the configs,
+//! the outcome and an MCAP recording that the official Python `mcap` package reads, with every
+//! channel of the stack's process graph present and no sample missing.
+//!
+//! Whether a walk reaches the goal is the closed loop's to say, not this test's: the planner
+//! and the perception run on the wall clock beside the lockstep loop, so one run on a loaded CI
+//! machine is no measure of a success rate (`cairn courses` is). The test asks that the robot
+//! stood, walked a metre towards the goal, and that the run was recorded whole.
+
+use std::collections::BTreeSet;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use cairn_tests::Scope;
+
+/// Channels of the process graph the demo runs: all but the synthetic ones and the EtherCAT bus
+/// (the demo's driver is on the simulated CAN bus).
+fn stack_channels() -> BTreeSet<&'static str> {
+    shared_types::channels::ALL.iter().map(|c| c.name).filter(|n| !n.starts_with("test/") && !n.starts_with("bench/") && !n.starts_with("bus/ethercat")).collect()
+}
+
+#[test]
+fn the_demo_stands_the_robot_up_walks_it_and_records_every_channel_whole() {
+    let mut scope = Scope::new("demo");
+    let runs = scope.dir.join("runs");
+    let out_path = scope.dir.join("outcome.json");
+    let mut demo = Command::new(env!("CARGO_BIN_EXE_cairn"));
+    demo.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+    demo.args(["--deployment", scope.deployment.name(), "demo", "gym-platform", "--quiet", "--json", "--timeout-s", "60", "--runs-dir"]).arg(&runs);
+    demo.stdout(Stdio::from(std::fs::File::create(&out_path).unwrap())).stderr(Stdio::null());
+    let pid = scope.spawn(demo);
+    let status = scope.wait_exit(pid, Duration::from_secs(240)).expect("the demo ends by itself");
+    let text = std::fs::read_to_string(&out_path).unwrap();
+    let outcome: serde_json::Value = serde_json::from_str(text.lines().last().expect("an outcome line")).expect("the outcome is JSON");
+    eprintln!("demo outcome: {outcome}");
+    assert_eq!(status.success(), outcome["success"] == true, "exit 0 exactly when the run succeeded");
+    assert!(outcome["walk_s"].as_f64().unwrap() > 0.0, "the robot stood up and was sent walking: {outcome}");
+    assert!(outcome["distance_m"].as_f64().unwrap() > 1.0, "it walked a metre or more: {outcome}");
+    assert!(outcome["plans"].as_u64().unwrap() >= 1 && outcome["sweeps"].as_u64().unwrap() >= 1, "planned on perceived terrain: {outcome}");
+    let folder = std::path::PathBuf::from(outcome["folder"].as_str().unwrap());
+    for f in ["outcome.json", "launch.toml", "config/sim.toml", "config/driver.toml", "config/controller.toml", "config/perception.toml", "config/planner-astar.toml"] {
+        assert!(folder.join(f).is_file(), "{f} in the run folder");
+    }
+    let recording = outcome["recording"].as_str().unwrap();
+    let counts = python_counts(recording);
+    assert_eq!(counts["end"], "complete", "the recording was finished");
+    let topics: BTreeSet<&str> = counts["topics"].as_object().unwrap().keys().map(String::as_str).collect();
+    let missing: Vec<_> = stack_channels().into_iter().filter(|c| !topics.contains(c)).collect();
+    assert!(missing.is_empty(), "channels missing from the recording: {missing:?}");
+    for (topic, t) in counts["topics"].as_object().unwrap() {
+        let seqs: Vec<u64> = t["seqs"].as_array().unwrap().iter().filter_map(|v| v.as_u64()).collect();
+        let gaps: u64 = seqs.windows(2).map(|w| w[1].saturating_sub(w[0] + 1)).sum();
+        // One writer per channel here but the supervisor's request and reply channels (none).
+        assert_eq!(gaps, 0, "{topic}: {gaps} samples missing between the first and the last recorded");
+    }
+}
+
+/// The recorder crate's check script (`mcap_counts.py`) on `path`, installing `mcap` with pip
+/// when it is missing.
+fn python_counts(path: &str) -> serde_json::Value {
+    let has = |args: &[&str]| Command::new("python3").args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success());
+    assert!(has(&["--version"]), "python3 is needed to read the recording with the official mcap package");
+    if !has(&["-c", "import mcap"]) {
+        let ok = Command::new("python3").args(["-m", "pip", "install", "--quiet", "mcap"]).status().is_ok_and(|s| s.success());
+        assert!(ok && has(&["-c", "import mcap"]), "`python3 -m pip install mcap` failed");
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../services/recorder/tests/mcap_counts.py");
+    let out = Command::new("python3").arg(script).arg(path).output().expect("python3 runs");
+    assert!(out.status.success(), "mcap_counts.py failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("mcap_counts.py prints JSON")
+}
