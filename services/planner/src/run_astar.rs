@@ -17,7 +17,7 @@ use shared_types::channels::{ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE};
 use shared_types::{EstimatorState, FootstepPlan, GoalPose};
 use tracing::{info, warn};
 
-use crate::astar::{AstarPlanner, StepModel};
+use crate::astar::{AstarPlan, AstarPlanError, AstarPlanner, StepModel};
 use crate::config::PlannerConfig;
 use crate::follow::{AstarFollower, Goal};
 use crate::process::{base_yaw_rad, gait_of, PlannerRunError, Terrain, TerrainInput};
@@ -76,8 +76,6 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         let Some(est) = ch.estimates.latest() else { continue };
         let est = *est;
         let now_s = est.header.stamp_ns as f64 * 1e-9;
-        let feet = est.foot_pos_world_m.map(Vector3::from);
-        let yaw = base_yaw_rad(&est);
         let new_map = ch.terrain_samples.poll();
         let map_changed = new_map.is_some();
         if let Some(m) = new_map {
@@ -92,19 +90,7 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         if new_goal.is_some() {
             unplanned = new_goal;
         }
-        // A goal without a plan yet (the terrain ahead not seen) is searched for again from
-        // the stance whenever the terrain changes.
-        let result = if let Some(goal) = unplanned.filter(|_| new_goal.is_some() || map_changed) {
-            let r = follower.plan_to(now_s, goal, map.model(), &feet, yaw);
-            if r.is_ok() {
-                unplanned = None;
-            }
-            Some(r.map(Some))
-        } else if !follower.finished(now_s) && (map_changed || follower.drifted(now_s, &feet, est.contact.map(|c| c != 0))) {
-            Some(follower.replan(now_s, map.model(), &feet, yaw))
-        } else {
-            None
-        };
+        let result = search(&mut follower, &mut unplanned, new_goal.is_some(), map_changed, map.model(), &est);
         // The search took the robot's time too (a lockstep simulation runs on meanwhile): its
         // steps, timed from when it began, start that much later, counted from the newest
         // estimate.
@@ -142,6 +128,26 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
     systemd.stopping();
     info!("astar planner stopped: {summary:?}");
     Ok(summary)
+}
+
+/// Plans to `unplanned` (the newest goal, while it has no plan: the terrain ahead not seen yet)
+/// when it is new or the terrain changed, else replans the plan being walked when the terrain
+/// changed or a foot drifted from its foothold; `None` when nothing was searched.
+fn search(follower: &mut AstarFollower, unplanned: &mut Option<Goal>, new_goal: bool, map_changed: bool, map: &dyn crate::terrain_model::TerrainModel, est: &EstimatorState) -> Option<Result<Option<AstarPlan>, AstarPlanError>> {
+    let now_s = est.header.stamp_ns as f64 * 1e-9;
+    let feet = est.foot_pos_world_m.map(Vector3::from);
+    let yaw = base_yaw_rad(est);
+    if let Some(goal) = unplanned.filter(|_| new_goal || map_changed) {
+        let r = follower.plan_to(now_s, goal, map, &feet, yaw);
+        if r.is_ok() {
+            *unplanned = None;
+        }
+        Some(r.map(Some))
+    } else if !follower.finished(now_s) && (map_changed || follower.drifted(now_s, &feet, est.contact.map(|c| c != 0))) {
+        Some(follower.replan(now_s, map, &feet, yaw))
+    } else {
+        None
+    }
 }
 
 /// The stance centre relative to the base at the nominal stance, body x-y: a goal names the
