@@ -8,11 +8,17 @@
 //! stats_period_s = 1.0          # how often `recorder/stats` is published
 //! compression_level = 3         # zstd level of each chunk
 //! chunk_size_bytes = 4194304    # a chunk is also closed when it holds this many bytes
+//!
+//! [foxglove]                     # the viewer channels beside the raw ones (crate::viewer)
+//! enabled = true                 # write them at all
+//! robot_config = "../robots/llama/llama.toml"  # relative to this file; none: no link frames
+//! rate_hz = 50.0                 # the 1 kHz sources are decimated to this rate
+//! height_map_stride = 2          # the terrain mesh takes every 2nd height-map cell
 //! ```
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use cairn_runtime::config::{ConfigValueError, ValidateConfig};
+use cairn_runtime::config::{ConfigLoadError, ConfigValueError, ValidateConfig};
 use serde::Deserialize;
 
 /// Every tunable of the recorder. Defaults are given per field; [`Default`] uses them all.
@@ -39,6 +45,37 @@ pub struct RecorderConfig {
     /// Uncompressed size at which a chunk is closed before its flush period ends, bytes. Default
     /// 4 MiB: large enough that only bulky channels (point clouds, maps) reach it.
     pub chunk_size_bytes: u64,
+    /// The Foxglove viewer channels (`[foxglove]`).
+    pub foxglove: FoxgloveConfig,
+}
+
+/// `[foxglove]`: what the recorder writes, beside the raw channels, for the Foxglove app
+/// ([`crate::viewer`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FoxgloveConfig {
+    /// Write the viewer channels. Default true: they cost about 1 % of a core (see the crate
+    /// README's figures) and make a recording viewable as it is.
+    pub enabled: bool,
+    /// The robot config (`robots/<name>/<name>.toml`), relative to the recorder's config file
+    /// (or, given with `--robot`, to the working directory), as the controller's
+    /// `robot_config` is. Default none: without a robot the link frames (`/tf`) and the robot
+    /// skeleton (`/scene/robot`) are not written; every other viewer channel is.
+    pub robot_config: Option<PathBuf>,
+    /// Rate to which the 1 kHz sources (joint state, estimator state, controller status, ground
+    /// truth) are decimated, by their sample stamps, Hz. Default 50: smooth playback in the app
+    /// at 5 % of the samples. Slower channels (regions, height map, plans, LIDAR sweeps) are
+    /// converted sample for sample.
+    pub rate_hz: f64,
+    /// The terrain mesh takes every `height_map_stride`-th cell of the height map in x and y.
+    /// Default 2: a 64 x 64 mesh, about 0.3 MB a map before compression instead of 1.2 MB.
+    pub height_map_stride: u32,
+}
+
+impl Default for FoxgloveConfig {
+    fn default() -> Self {
+        Self { enabled: true, robot_config: None, rate_hz: 50.0, height_map_stride: 2 }
+    }
 }
 
 impl Default for RecorderConfig {
@@ -50,11 +87,22 @@ impl Default for RecorderConfig {
             stats_period_s: 1.0,
             compression_level: 3,
             chunk_size_bytes: 4 * 1024 * 1024,
+            foxglove: FoxgloveConfig::default(),
         }
     }
 }
 
 impl RecorderConfig {
+    /// Loads and validates `path`; `foxglove.robot_config` is resolved against the file's
+    /// directory.
+    pub fn load(path: &Path) -> Result<Self, ConfigLoadError> {
+        let mut c: Self = cairn_runtime::config::load(path)?;
+        if let Some(robot) = c.foxglove.robot_config.take() {
+            c.foxglove.robot_config = Some(path.parent().unwrap_or(Path::new(".")).join(robot));
+        }
+        Ok(c)
+    }
+
     /// [`flush_period_s`](Self::flush_period_s) in ns.
     pub fn flush_period_ns(&self) -> u64 {
         seconds_to_ns(self.flush_period_s)
@@ -96,6 +144,16 @@ impl ValidateConfig for RecorderConfig {
         if self.output_path.as_os_str().is_empty() {
             return Err(ConfigValueError::new("output_path", "must not be empty"));
         }
+        let fx = &self.foxglove;
+        if !(fx.rate_hz.is_finite() && fx.rate_hz > 0.0 && fx.rate_hz <= 1000.0) {
+            return Err(ConfigValueError::new("foxglove.rate_hz", format!("must be above 0 and at most 1000 Hz, not {}", fx.rate_hz)));
+        }
+        if !(1..=64).contains(&fx.height_map_stride) {
+            return Err(ConfigValueError::new("foxglove.height_map_stride", format!("must be between 1 and 64, not {}", fx.height_map_stride)));
+        }
+        if fx.robot_config.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
+            return Err(ConfigValueError::new("foxglove.robot_config", "must not be empty"));
+        }
         Ok(())
     }
 }
@@ -126,5 +184,21 @@ mod tests {
     fn an_out_of_range_value_names_its_key() {
         assert_eq!(parse("compression_level = 40\n").unwrap_err(), "config recorder.toml: `compression_level`: must be between 1 and 19, not 40");
         assert!(parse("flush_period_s = 0.0\n").unwrap_err().contains("`flush_period_s`"));
+        assert!(parse("[foxglove]\nrate_hz = 0.0\n").unwrap_err().contains("`foxglove.rate_hz`"));
+        assert!(parse("[foxglove]\nheight_map_stride = 0\n").unwrap_err().contains("`foxglove.height_map_stride`"));
+        assert!(parse("[foxglove]\nrobot = \"x.toml\"\n").unwrap_err().contains("unknown field `robot`"));
+    }
+
+    #[test]
+    fn the_robot_config_is_resolved_against_the_config_file() {
+        let dir = std::env::temp_dir().join(format!("rec-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("recorder.toml");
+        std::fs::write(&path, "[foxglove]\nrobot_config = \"../robots/llama/llama.toml\"\nrate_hz = 25.0\n").unwrap();
+        let c = RecorderConfig::load(&path);
+        let _ = std::fs::remove_dir_all(&dir);
+        let c = c.unwrap();
+        assert_eq!(c.foxglove.robot_config, Some(dir.join("../robots/llama/llama.toml")));
+        assert_eq!((c.foxglove.rate_hz, c.foxglove.enabled, c.foxglove.height_map_stride), (25.0, true, 2));
     }
 }

@@ -60,11 +60,41 @@
 //! is tested to cover every byte of every type), the flush deadline (the crate only closes
 //! chunks by size), and the tolerant reader's bookkeeping ([`reader`]): the crate's message
 //! stream stops at a truncation with an error and no account of what it kept, while a crash
-//! recording needs "everything in complete chunks, and how it ended". The Foxglove schemas of
-//! DESIGN.md section 1 are not written yet.
+//! recording needs "everything in complete chunks, and how it ended".
+//!
+//! ## What a person looks at: the viewer channels
+//! Beside the raw channels, the recorder writes what the Foxglove app shows, in Foxglove's own
+//! published schemas (protobuf, schema and types from the `foxglove` SDK crate) and as JSON
+//! plots ([`viewer`]; `[foxglove]` in the config, `--robot` on the command line). Each is made
+//! from the raw sample right after that sample is written, so a conversion can never cost a raw
+//! sample its place in the file; a sample the viewer cannot use (invalid, or a joint count that
+//! is not the robot's) is skipped and counted, and said once in the log. The 1 kHz sources are
+//! decimated to `foxglove.rate_hz` (50 Hz) by their stamps; the others are converted whole. A
+//! topic joins the file with its first message. Times: log and publish time as for the raw
+//! sample; the message's own `timestamp` is the sample's stamp (`CLOCK_MONOTONIC`).
+//!
+//! | topic | schema | from | shows |
+//! | --- | --- | --- | --- |
+//! | `/tf` | `foxglove.FrameTransforms` | `driver/joint_state` | parent link to child link for every link but the base (forward kinematics; needs the robot); channel metadata `links` lists the child frames in order |
+//! | `/tf/base` | `foxglove.FrameTransforms` | `controller/estimator_state` | `world` to the base link (`base` without a robot) |
+//! | `/tf/truth` | `foxglove.FrameTransforms` | `sim/ground_truth` | `world` to `base_truth` |
+//! | `/scene/robot` | `foxglove.SceneUpdate` | `driver/joint_state` | the skeleton, each entity locked to its link frame, written again every second (needs the robot) |
+//! | `/scene/regions` | `foxglove.SceneUpdate` | `perception/planar_regions` | entity `region/<id>` per region: convex polygons as triangles, hull as a line loop |
+//! | `/scene/terrain` | `foxglove.SceneUpdate` | `perception/height_map` | the height map as a mesh, red (unusable) to green (ideal foothold) |
+//! | `/scene/footsteps` | `foxglove.SceneUpdate` | `planner/footstep_plan` | a sphere per touchdown coloured by leg, each leg's steps joined |
+//! | `/scene/controller` | `foxglove.SceneUpdate` | `controller/status` | planned and adjusted footholds, DCM reference and estimate, CoM, VRP |
+//! | `/lidar` | `foxglove.PointCloud` | `sensors/point_cloud` | the sweep, x y z intensity (`f32`), at the sensor's world pose |
+//! | `/plot/controller` | JSON `cairn.plot.Controller` | `controller/status` | DCM, CoM, VRP, tick compute time and period, QP, contacts |
+//! | `/plot/estimator` | JSON `cairn.plot.Estimator` | `controller/estimator_state` | base position, height, velocities, contacts |
+//! | `/plot/joints` | JSON `cairn.plot.Joints` | `driver/joint_state` | angles, speeds, torques by joint name |
+//!
+//! Every viewer channel has the metadata `source_channel` and `description`. The crate reader
+//! ([`read_recording`]) lists them like any channel, with `layout_matches` false and nothing
+//! decoded; `tests/foxglove_check.py` decodes them with the official Python packages.
 //!
 //! ## Layout
-//! [`writer`] is the pure core (samples and times in, MCAP and counts out), [`discovery`]
+//! [`writer`] is the pure core (samples and times in, MCAP and counts out), [`viewer`] the pure
+//! converter to the Foxglove channels, [`discovery`]
 //! classifies services, [`reader`] reads files back, [`run`](mod@run) is the shell that owns the
 //! shared memory, and `main.rs` only parses arguments. `cairn record` calls [`run()`] too.
 #![warn(missing_docs)]
@@ -74,9 +104,11 @@ pub mod discovery;
 pub mod format;
 pub mod reader;
 pub mod run;
+pub mod viewer;
 pub mod writer;
 
-pub use config::RecorderConfig;
+pub use config::{FoxgloveConfig, RecorderConfig};
 pub use reader::{parse_recording, read_recording, read_recording_with, ReadOptions, RecordingParseError, RecordedChannel, RecordedMessage, Recording, RecordingEnd, RecordingReadError};
-pub use run::{run, RecordOptions, RecordSummary, RecorderRunError, UnrecordedService};
-pub use writer::{ChannelCounts, RecordedChannelInfo, RecordingWriteError, RecordingWriter, WriterSettings, FLUSH_HEADROOM_NS};
+pub use run::{run, RecordOptions, RecordSummary, RecorderRunError, UnrecordedService, ViewerSummary};
+pub use viewer::{Source, Viewer, ViewerCounts, ViewerMessage, ViewerSettings, ViewerSkip, ViewerTopic};
+pub use writer::{ChannelCounts, RecordedChannelInfo, RecordingWriteError, RecordingWriter, ViewerWriteCounts, WriterSettings, FLUSH_HEADROOM_NS};

@@ -18,9 +18,14 @@ struct Args {
     /// MCAP file to write (replaced if it exists); overrides `output_path` of the config.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
-    /// TOML config (flush, discovery and stats periods, compression); defaults if absent.
+    /// TOML config (flush, discovery and stats periods, compression, `[foxglove]`); defaults
+    /// if absent.
     #[arg(short, long, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// Robot config (e.g. `robots/llama/llama.toml`) for the viewer's link frames; overrides
+    /// `foxglove.robot_config` of the config.
+    #[arg(long, value_name = "FILE")]
+    robot: Option<PathBuf>,
 }
 
 /// Why the recorder process stopped with an error.
@@ -57,11 +62,14 @@ fn main() -> ExitCode {
 
 fn run(args: Args) -> Result<(), RecorderProcessError> {
     let mut config = match &args.config {
-        Some(path) => cairn_runtime::config::load::<RecorderConfig>(path)?,
+        Some(path) => RecorderConfig::load(path)?,
         None => RecorderConfig::default(),
     };
     if let Some(output) = args.output {
         config.output_path = output;
+    }
+    if let Some(robot) = args.robot {
+        config.foxglove.robot_config = Some(robot);
     }
     let deployment = Deployment::from_env()?;
     let shutdown = Shutdown::install().map_err(RecorderProcessError::Signals)?;

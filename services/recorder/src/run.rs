@@ -24,7 +24,8 @@ use shared_types::{channels, ChannelSpec, Header};
 
 use crate::discovery::{self, Plan, ServicesListError};
 use crate::format::ChannelSource;
-use crate::writer::{ChannelCounts, RecordedChannelInfo, RecordingWriteError, RecordingWriter, WriterSettings};
+use crate::viewer::{topics, RobotFramesError, Source, Viewer, ViewerCounts, ViewerSettings};
+use crate::writer::{ChannelCounts, RecordedChannelInfo, RecordingWriteError, RecordingWriter, ViewerWriteCounts, WriterSettings};
 use crate::RecorderConfig;
 
 /// How often a progress line is logged, ns.
@@ -79,6 +80,17 @@ pub struct RecordSummary {
     pub flushes: u64,
     /// Length of the run, s.
     pub duration_s: f64,
+    /// What the viewer channels got, when they were on.
+    pub viewer: Option<ViewerSummary>,
+}
+
+/// What the viewer channels of a run got.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ViewerSummary {
+    /// Per source: converted, decimated, skipped.
+    pub counts: ViewerCounts,
+    /// Messages written and failed.
+    pub written: ViewerWriteCounts,
 }
 
 impl RecordSummary {
@@ -95,6 +107,12 @@ pub enum RecorderRunError {
     /// The node could not join the deployment.
     #[error(transparent)]
     Runtime(#[from] RuntimeInitError),
+    /// `foxglove.robot_config` (or `--robot`) names no loadable robot.
+    #[error("cannot load the robot for the viewer channels: {0}")]
+    Robot(#[from] cairn_robots::config::RobotLoadError),
+    /// The robot's config and model disagree on a joint.
+    #[error("cannot use the robot for the viewer channels: {0}")]
+    RobotFrames(#[from] RobotFramesError),
     /// The output file could not be created.
     #[error("cannot create {path}: {source}")]
     CreateFile {
@@ -154,6 +172,8 @@ impl ClassifyExit for RecorderRunError {
             // `output_path` names a file that cannot be created (a missing directory, no
             // permission): the configuration's to fix.
             Self::CreateFile { .. } => ExitClass::Config,
+            // A robot path or robot files that do not load: also the configuration's to fix.
+            Self::Robot(_) | Self::RobotFrames(_) => ExitClass::Config,
             _ => ExitClass::Runtime,
         }
     }
@@ -202,7 +222,7 @@ fn unix_now_ns() -> u128 {
 /// until `shutdown` is requested or `options.duration` has passed, then finishes the file.
 pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary, RecorderRunError> {
     let mut rec = Recording::start(options)?;
-    let mut subs: Vec<Box<dyn AnySubscriber>> = Vec::new();
+    let mut subs = Subscribers::default();
     let mut to_open: Vec<(ChannelSpec, ChannelSource)> = Vec::new();
     loop {
         // Channels found by the last scan join before the next WaitSet is built.
@@ -216,6 +236,25 @@ pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary
         }
     }
     rec.finish(subs)
+}
+
+/// Channel metadata by viewer topic.
+type TopicMetadata = BTreeMap<&'static str, BTreeMap<String, String>>;
+
+/// The open subscribers, and the viewer source of each (index for index).
+#[derive(Default)]
+struct Subscribers {
+    subs: Vec<Box<dyn AnySubscriber>>,
+    sources: Vec<Option<Source>>,
+}
+
+/// What the loop has already said once, so a full disk or a stream of bad samples does not
+/// flood the log.
+#[derive(Default)]
+struct Warned {
+    write: bool,
+    viewer_write: bool,
+    skipped: BTreeSet<Source>,
 }
 
 /// Why [`Recording::record_until_rescan`] returned.
@@ -241,7 +280,12 @@ struct Recording<'a> {
     start_ns: u64,
     found: Found,
     sched: Schedule,
-    warned_write: bool,
+    /// The Foxglove converter, when `[foxglove] enabled`.
+    viewer: Option<Viewer>,
+    /// The channel metadata of each viewer topic, computed once (the writer needs it while
+    /// the viewer is busy converting).
+    viewer_meta: TopicMetadata,
+    warned: Warned,
     // Under systemd with `WatchdogSec=` the loop pings the watchdog; elsewhere a no-op.
     systemd: Systemd,
     // Last, so that it is dropped after the publisher and the subscribers it opened.
@@ -259,6 +303,8 @@ impl<'a> Recording<'a> {
         let start_ns = monotonic_ns();
         let writer = RecordingWriter::create(BufWriter::new(file), settings, start_ns, unix_now_ns()).map_err(write_error(&path))?;
         let stats_pub = if options.publish_stats { Some(runtime.publisher(&channels::RECORDER_STATS)?) } else { None };
+        let viewer = start_viewer(cfg)?;
+        let viewer_meta = viewer.as_ref().map(|v| topics::ALL.iter().map(|t| (t.topic, v.metadata(t))).collect()).unwrap_or_default();
         tracing::info!(path = %path.display(), deployment = options.deployment.name(), "recording");
         let found = Found { handled: BTreeSet::new(), failed: BTreeMap::new(), unknown: Vec::new() };
         let sched = Schedule {
@@ -267,12 +313,12 @@ impl<'a> Recording<'a> {
             next_progress_ns: start_ns + PROGRESS_PERIOD_NS,
             stop_ns: options.duration.map(|d| start_ns + d.as_nanos() as u64),
         };
-        Ok(Self { cfg, path, writer, stats_pub, start_ns, found, sched, warned_write: false, systemd: Systemd::from_env(), runtime })
+        Ok(Self { cfg, path, writer, stats_pub, start_ns, found, sched, viewer, viewer_meta, warned: Warned::default(), systemd: Systemd::from_env(), runtime })
     }
 
     /// Sleeps in a `WaitSet` on the listeners of `subs` and the discovery interval, recording
     /// what each wake brings, until the run ends or discovery finds channels to open.
-    fn record_until_rescan(&mut self, subs: &[Box<dyn AnySubscriber>], shutdown: &Shutdown) -> Result<LoopExit, RecorderRunError> {
+    fn record_until_rescan(&mut self, subs: &Subscribers, shutdown: &Shutdown) -> Result<LoopExit, RecorderRunError> {
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
@@ -281,6 +327,7 @@ impl<'a> Recording<'a> {
             .attach_interval(Duration::from_nanos(self.cfg.discovery_period_ns()))
             .map_err(|source| RecorderRunError::WaitSetAttach { what: "the discovery interval", source })?;
         let guards = subs
+            .subs
             .iter()
             .map(|s| {
                 let channel = s.spec().name;
@@ -302,9 +349,9 @@ impl<'a> Recording<'a> {
             woke.map_err(RecorderRunError::Wait)?;
             // An unconsumed wake-up would leave its listener readable and the WaitSet spinning.
             for &i in &fired {
-                subs[i].drain_wakeups();
+                subs.subs[i].drain_wakeups();
             }
-            drain_all(subs, &mut self.writer, &mut self.warned_write);
+            self.drain_all(subs);
             if let Some(exit) = self.run_due_tasks(monotonic_ns(), shutdown)? {
                 return Ok(exit);
             }
@@ -345,8 +392,9 @@ impl<'a> Recording<'a> {
 
     /// Records what arrived since the last wake-up, writes the summary and footer, syncs the
     /// file and logs what the run recorded.
-    fn finish(mut self, subs: Vec<Box<dyn AnySubscriber>>) -> Result<RecordSummary, RecorderRunError> {
-        drain_all(&subs, &mut self.writer, &mut self.warned_write);
+    fn finish(mut self, subs: Subscribers) -> Result<RecordSummary, RecorderRunError> {
+        self.drain_all(&subs);
+        let viewer = self.viewer.as_ref().map(|v| ViewerSummary { counts: v.counts().clone(), written: self.writer.viewer_counts() });
         let path = self.path;
         let channels = self.writer.channels().to_vec();
         let flushes = self.writer.flushes();
@@ -356,7 +404,7 @@ impl<'a> Recording<'a> {
         let bytes_written = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         let mut unrecorded = self.found.unknown;
         unrecorded.extend(self.found.failed.into_values().map(|(_, _, u)| u));
-        let summary = RecordSummary { path, channels, unrecorded, bytes_written, flushes, duration_s: (monotonic_ns() - self.start_ns) as f64 / 1e9 };
+        let summary = RecordSummary { path, channels, unrecorded, bytes_written, flushes, duration_s: (monotonic_ns() - self.start_ns) as f64 / 1e9, viewer };
         tracing::info!(
             path = %summary.path.display(),
             channels = summary.channels.len(),
@@ -366,28 +414,71 @@ impl<'a> Recording<'a> {
             bytes = summary.bytes_written,
             "recording finished"
         );
+        if let Some(v) = &summary.viewer {
+            tracing::info!(messages = v.written.written, bytes = v.written.bytes, failed = v.written.failed, skipped = v.counts.skipped(), "viewer channels");
+        }
         // The subscribers go before the node that opened them.
         drop(subs);
         Ok(summary)
     }
 }
 
-/// Drains every subscriber into the writer and refreshes its loss counts.
-fn drain_all(subs: &[Box<dyn AnySubscriber>], writer: &mut RecordingWriter<BufWriter<File>>, warned: &mut bool) {
-    for (i, sub) in subs.iter().enumerate() {
-        let mut sink = |header: &Header, bytes: &[u8]| {
-            if let Err(e) = writer.record(i, header, bytes, monotonic_ns()) {
-                // Counted per sample; said once, or a full disk would flood the log.
-                if !std::mem::replace(warned, true) {
-                    tracing::error!("writing a sample failed, further failures are only counted: {e}");
+impl Recording<'_> {
+    /// Drains every subscriber into the writer, each raw sample first and then what the viewer
+    /// makes of it, and refreshes the loss counts.
+    fn drain_all(&mut self, subs: &Subscribers) {
+        let (writer, warned, meta) = (&mut self.writer, &mut self.warned, &self.viewer_meta);
+        for (i, (sub, source)) in subs.subs.iter().zip(&subs.sources).enumerate() {
+            let mut viewer = self.viewer.as_mut().zip(*source);
+            let mut sink = |header: &Header, bytes: &[u8]| {
+                let now = monotonic_ns();
+                if let Err(e) = writer.record(i, header, bytes, now) {
+                    // Counted per sample; said once, or a full disk would flood the log.
+                    if !std::mem::replace(&mut warned.write, true) {
+                        tracing::error!("writing a sample failed, further failures are only counted: {e}");
+                    }
                 }
-            }
-        };
-        while sub.receive_raw(&mut sink) {}
-        // Sequence jumps of a writer, and samples refused by `validate()`.
-        let stats = sub.stats();
-        writer.set_lost_before_receive(i, stats.gaps + stats.invalid);
+                if let Some((viewer, source)) = viewer.as_mut() {
+                    convert(viewer, *source, writer, warned, meta, bytes, now);
+                }
+            };
+            while sub.receive_raw(&mut sink) {}
+            // Sequence jumps of a writer, and samples refused by `validate()`.
+            let stats = sub.stats();
+            writer.set_lost_before_receive(i, stats.gaps + stats.invalid);
+        }
     }
+}
+
+/// Hands one raw sample of `source` to the viewer and writes what it makes.
+fn convert(viewer: &mut Viewer, source: Source, writer: &mut RecordingWriter<BufWriter<File>>, warned: &mut Warned, meta: &TopicMetadata, bytes: &[u8], now: u64) {
+    let mut out = |msg: &crate::viewer::ViewerMessage<'_>| {
+        if let Err(e) = writer.record_viewer(msg, |t| meta.get(t.topic).cloned().unwrap_or_default()) {
+            if !std::mem::replace(&mut warned.viewer_write, true) {
+                tracing::error!("writing a viewer message failed, further failures are only counted: {e}");
+            }
+        }
+    };
+    if let Err(e) = viewer.convert(source, bytes, now, &mut out) {
+        if warned.skipped.insert(source) {
+            tracing::warn!(channel = source.channel().name, "a sample gave no viewer message, further ones are only counted: {e}");
+        }
+    }
+}
+
+/// Loads the robot named by `[foxglove] robot_config` and builds the viewer, when enabled.
+fn start_viewer(cfg: &RecorderConfig) -> Result<Option<Viewer>, RecorderRunError> {
+    let fx = &cfg.foxglove;
+    if !fx.enabled {
+        return Ok(None);
+    }
+    let robot = fx.robot_config.as_deref().map(|p| cairn_robots::config::load_robot(p, None)).transpose()?;
+    let viewer = Viewer::new(ViewerSettings::from(fx), robot.as_ref())?;
+    match viewer.robot() {
+        Some(r) => tracing::info!(robot = r.robot_name(), links = r.link_names().count(), rate_hz = fx.rate_hz, "viewer channels on"),
+        None => tracing::info!(rate_hz = fx.rate_hz, "viewer channels on, without a robot: no link frames"),
+    }
+    Ok(Some(viewer))
 }
 
 /// Lists the services and returns those to open now; unknown types are reported once.
@@ -433,7 +524,7 @@ fn open_channels(
     runtime: &Runtime,
     writer: &mut RecordingWriter<BufWriter<File>>,
     found: &mut Found,
-    subs: &mut Vec<Box<dyn AnySubscriber>>,
+    subs: &mut Subscribers,
     plans: impl Iterator<Item = (ChannelSpec, ChannelSource)>,
     now_ns: u64,
 ) -> Result<bool, RecordingWriteError> {
@@ -442,7 +533,8 @@ fn open_channels(
         match runtime.any_subscriber(spec, spec.buffer) {
             Ok(sub) => {
                 writer.add_channel(&spec, source)?;
-                subs.push(sub);
+                subs.subs.push(sub);
+                subs.sources.push(Source::of(&spec));
                 found.failed.remove(spec.name);
                 added = true;
                 tracing::info!(channel = spec.name, type_name = spec.type_name, source = source.as_str(), buffer = spec.buffer, "recording channel");

@@ -5,7 +5,7 @@
 //! header with the receive time, asks it when the open chunk is due to be closed, and publishes
 //! the counts it fills into `RecorderStats`. Tests drive it over an in-memory buffer.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::io::{Seek, Write};
 
 use mcap::records::{MessageHeader, Metadata};
@@ -13,6 +13,7 @@ use mcap::{Compression, WriteOptions};
 use shared_types::{ChannelSpec, Header, RecorderStats};
 
 use crate::format::{self, ChannelSource};
+use crate::viewer::{ViewerMessage, ViewerTopic};
 
 /// How far ahead of its flush period the open chunk is closed, ns (at most a quarter of the
 /// period): the margin for a late wake-up, so that a sample is on disk within the flush period
@@ -112,6 +113,20 @@ pub struct RecordingWriter<W: Write + Seek> {
     last_flush_ns: u64,
     flushes: u64,
     first_write_error: Option<String>,
+    /// Viewer topics added so far: MCAP channel id and the next sequence number.
+    viewer_channels: HashMap<&'static str, (u16, u32)>,
+    viewer_counts: ViewerWriteCounts,
+}
+
+/// What happened to the viewer messages handed to the writer.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ViewerWriteCounts {
+    /// Messages written.
+    pub written: u64,
+    /// Messages the MCAP writer refused (their topic could not be added, or the write failed).
+    pub failed: u64,
+    /// Bytes of the messages written (before compression).
+    pub bytes: u64,
 }
 
 /// Index of a channel within a [`RecordingWriter`].
@@ -142,7 +157,59 @@ impl<W: Write + Seek> RecordingWriter<W> {
             last_flush_ns: now_ns,
             flushes: 0,
             first_write_error: None,
+            viewer_channels: HashMap::new(),
+            viewer_counts: ViewerWriteCounts::default(),
         })
+    }
+
+    /// Writes one viewer message, adding its topic (schema and channel, with `metadata`) to the
+    /// file before its first message. A failure is counted in [`Self::viewer_counts`] and
+    /// returned; it never touches the raw channels' counts.
+    pub fn record_viewer(&mut self, msg: &ViewerMessage<'_>, metadata: impl FnOnce(&ViewerTopic) -> BTreeMap<String, String>) -> Result<(), RecordingWriteError> {
+        let result = self.write_viewer(msg, metadata);
+        match &result {
+            Ok(()) => {
+                self.viewer_counts.written += 1;
+                self.viewer_counts.bytes += msg.data.len() as u64;
+                self.oldest_unflushed_ns.get_or_insert(msg.log_time_ns);
+            }
+            Err(e) => {
+                self.viewer_counts.failed += 1;
+                self.first_write_error.get_or_insert_with(|| e.to_string());
+            }
+        }
+        result
+    }
+
+    fn write_viewer(&mut self, msg: &ViewerMessage<'_>, metadata: impl FnOnce(&ViewerTopic) -> BTreeMap<String, String>) -> Result<(), RecordingWriteError> {
+        let topic = msg.topic;
+        let (channel_id, sequence) = match self.viewer_channels.get_mut(topic.topic) {
+            Some((id, seq)) => {
+                *seq = seq.wrapping_add(1);
+                (*id, *seq)
+            }
+            None => {
+                let schema = topic.schema();
+                let schema_id = match self.schema_ids.get(&schema.name) {
+                    Some(&id) => id,
+                    None => {
+                        let id = self.mcap.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(mcap_err("schema"))?;
+                        self.schema_ids.insert(schema.name.clone(), id);
+                        id
+                    }
+                };
+                let id = self.mcap.add_channel(schema_id, topic.topic, topic.message_encoding, &metadata(topic)).map_err(mcap_err("channel"))?;
+                self.viewer_channels.insert(topic.topic, (id, 1));
+                (id, 1)
+            }
+        };
+        let header = MessageHeader { channel_id, sequence, log_time: msg.log_time_ns, publish_time: msg.publish_time_ns };
+        self.mcap.write_to_known_channel(&header, msg.data).map_err(mcap_err("message"))
+    }
+
+    /// The viewer messages' counts so far.
+    pub fn viewer_counts(&self) -> ViewerWriteCounts {
+        self.viewer_counts
     }
 
     /// Adds the channel `spec` with its type's schema (written once per type).
@@ -324,6 +391,31 @@ mod tests {
         assert_eq!((f.received, f.written, f.dropped), (3, 3, 0));
         let s = stats.channel("test/pulse_slow").unwrap();
         assert_eq!((s.received, s.written, s.dropped), (0, 0, 2));
+    }
+
+    #[test]
+    fn a_viewer_topic_joins_the_file_with_its_first_message_and_reads_back_beside_the_raw_channels() {
+        use crate::viewer::topics::{PLOT_JOINTS, TF_BASE};
+        let mut w = RecordingWriter::create(Cursor::new(Vec::new()), SETTINGS, 0, 0).unwrap();
+        let raw = w.add_channel(&PULSE_FAST.spec, ChannelSource::Registry).unwrap();
+        let p = pulse(1);
+        w.record(raw, &p.header, bytemuck::bytes_of(&p), 10).unwrap();
+        for (topic, data, t) in [(&TF_BASE, &b"\x0a\x00"[..], 11), (&TF_BASE, &b"\x0a\x00"[..], 12), (&PLOT_JOINTS, &b"{}"[..], 13)] {
+            let msg = ViewerMessage { topic, log_time_ns: t, publish_time_ns: t - 1, data };
+            w.record_viewer(&msg, |t| BTreeMap::from([("source_channel".to_string(), t.source_channel.to_string())])).unwrap();
+        }
+        assert_eq!(w.viewer_counts(), ViewerWriteCounts { written: 3, failed: 0, bytes: 6 });
+        assert_eq!(w.channels().len(), 1, "the raw channels' list and counts stay the raw ones");
+        assert_eq!(w.channels()[0].counts.written, 1);
+        let bytes = w.finish().unwrap().into_inner();
+        let rec = crate::reader::parse_recording(&bytes, crate::ReadOptions::default()).unwrap();
+        let tf = &rec.channels["/tf/base"];
+        assert_eq!((tf.type_name.as_str(), tf.schema_encoding.as_str(), tf.message_encoding.as_str()), ("foxglove.FrameTransforms", "protobuf", "protobuf"));
+        assert_eq!(tf.messages.iter().map(|m| (m.sequence, m.log_time_ns, m.publish_time_ns)).collect::<Vec<_>>(), [(1, 11, 10), (2, 12, 11)]);
+        assert!(!tf.layout_matches && tf.messages[0].decoded.is_none());
+        assert_eq!(tf.metadata["source_channel"], "controller/estimator_state");
+        assert_eq!(rec.channels["/plot/joints"].schema_encoding, "jsonschema");
+        assert_eq!(rec.channels["test/pulse_fast"].messages.len(), 1);
     }
 
     #[test]

@@ -11,7 +11,8 @@ yielded, and the cut shows as an exception (`EndOfFile` when a record is cut sho
 `RecordLengthLimitExceeded` when the cut falls in a chunk whose length the writer had not filled
 in yet), reported here as the end. The sequence number of each message is decoded from its raw
 bytes with the channel's `cairn-layout+json` schema, as any replay tool would, so this also
-checks that the schema is enough to find a field.
+checks that the schema is enough to find a field. The viewer channels beside the raw ones
+(protobuf and JSON, see the crate docs) are counted, with no seqs.
 """
 
 import json
@@ -20,6 +21,9 @@ import sys
 
 from mcap.records import Channel, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
+
+# The viewer channels (foxglove_check.py checks them): counted here, their seqs left empty.
+VIEWER_SCHEMA_ENCODINGS = {"protobuf", "jsonschema"}
 
 PRIMS = {"u8": "<B", "u16": "<H", "u32": "<I", "u64": "<Q", "i32": "<i", "i64": "<q", "f32": "<f", "f64": "<d"}
 
@@ -47,6 +51,9 @@ def main(path):
         try:
             for record in StreamReader(f).records:
                 if isinstance(record, Schema):
+                    if record.encoding in VIEWER_SCHEMA_ENCODINGS:
+                        seq_field[record.id] = None
+                        continue
                     if record.encoding != "cairn-layout+json":
                         raise ValueError(f"schema {record.name}: unexpected encoding {record.encoding}")
                     seq_field[record.id] = field_offset(json.loads(record.data), ["header", "seq"])
@@ -55,9 +62,11 @@ def main(path):
                     topics.setdefault(record.topic, {"count": 0, "seqs": []})
                 elif isinstance(record, Message):
                     topic, schema_id = topic_of[record.channel_id]
+                    topics[topic]["count"] += 1
+                    if seq_field[schema_id] is None:  # a viewer channel: no Cairn header
+                        continue
                     offset, fmt = seq_field[schema_id]
                     (seq,) = struct.unpack_from(fmt, record.data, offset)
-                    topics[topic]["count"] += 1
                     topics[topic]["seqs"].append(seq)
                 elif isinstance(record, Footer):
                     end = "complete"

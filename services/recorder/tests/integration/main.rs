@@ -6,4 +6,5 @@
 //! in parallel in this process.
 
 mod cli;
+mod viewer;
 mod recording;

@@ -26,9 +26,9 @@ const PULSES: [Channel<Pulse>; 3] = [PULSE_FAST, PULSE_MEDIUM, PULSE_SLOW];
 type Sent = Vec<(u64, u64)>;
 
 /// A deployment with a recorder child and publisher threads, torn down whatever happens.
-struct Fixture {
-    deployment: Deployment,
-    output: PathBuf,
+pub(crate) struct Fixture {
+    pub(crate) deployment: Deployment,
+    pub(crate) output: PathBuf,
     log: PathBuf,
     recorder: Option<Child>,
     /// Set to make publisher threads stop publishing.
@@ -61,7 +61,7 @@ impl Publishers {
 }
 
 impl Fixture {
-    fn new(test: &str) -> Self {
+    pub(crate) fn new(test: &str) -> Self {
         let name = format!("rec-{test}-{}", std::process::id());
         let deployment = Deployment::new(&name).unwrap();
         // A previous run killed before its clean-up must not leak into this one.
@@ -79,7 +79,13 @@ impl Fixture {
     }
 
     fn start_recorder(&mut self) {
+        self.start_recorder_with(&[]);
+    }
+
+    /// Starts the recorder with `args` added to `--output`.
+    pub(crate) fn start_recorder_with(&mut self, args: &[&std::ffi::OsStr]) {
         let child = Command::new(env!("CARGO_BIN_EXE_cairn-recorder"))
+            .args(args)
             .arg("--output")
             .arg(&self.output)
             .env("CAIRN_DEPLOYMENT", self.deployment.name())
@@ -132,7 +138,7 @@ impl Fixture {
 
     /// Stops the recorder with SIGTERM, as systemd or the supervisor would, and checks that it
     /// exits with success.
-    fn terminate_recorder(&mut self) {
+    pub(crate) fn terminate_recorder(&mut self) {
         let pid = self.recorder.as_ref().unwrap().id() as i32;
         // SAFETY: sending a signal to our own child process.
         assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
@@ -161,7 +167,7 @@ impl Fixture {
         }
     }
 
-    fn recorder_log(&self) -> String {
+    pub(crate) fn recorder_log(&self) -> String {
         std::fs::read_to_string(&self.log).unwrap_or_default()
     }
 }
@@ -184,7 +190,7 @@ impl Drop for Fixture {
 }
 
 /// Waits until `pred` holds for the newest recorder stats, or `timeout` passes.
-fn wait_stats(stats: &Subscriber<RecorderStats>, timeout: Duration, mut pred: impl FnMut(&RecorderStats) -> bool) -> Option<RecorderStats> {
+pub(crate) fn wait_stats(stats: &Subscriber<RecorderStats>, timeout: Duration, mut pred: impl FnMut(&RecorderStats) -> bool) -> Option<RecorderStats> {
     let deadline = Instant::now() + timeout;
     let mut last = None;
     while Instant::now() < deadline {
@@ -219,25 +225,29 @@ fn start(fx: &mut Fixture, stats: &Subscriber<RecorderStats>, duration: Option<D
     publishers
 }
 
+/// Whether python3 can import `modules`, after `pip install`ing `packages` when it cannot.
+/// `Err` says why not (no python3, or pip failed: the registry may be out of reach).
+pub(crate) fn python_with(modules: &str, packages: &[&str]) -> Result<(), String> {
+    let has = |args: &[&str]| Command::new("python3").args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success());
+    if !has(&["--version"]) {
+        return Err("python3 is not installed".to_string());
+    }
+    let import = format!("import {modules}");
+    if has(&["-c", &import]) {
+        return Ok(());
+    }
+    let out = Command::new("python3").args(["-m", "pip", "install", "--quiet"]).args(packages).output().map_err(|e| format!("cannot run pip: {e}"))?;
+    if out.status.success() && has(&["-c", &import]) {
+        Ok(())
+    } else {
+        Err(format!("`python3 -m pip install {}` failed (is the package registry reachable?): {}", packages.join(" "), String::from_utf8_lossy(&out.stderr).trim()))
+    }
+}
+
 /// The official Python reader's view of `path`, or why it cannot be had here.
 fn python_counts(path: &Path) -> Result<serde_json::Value, String> {
     static READY: OnceLock<Result<(), String>> = OnceLock::new();
-    READY.get_or_init(|| {
-        let has = |args: &[&str]| Command::new("python3").args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success());
-        if !has(&["--version"]) {
-            return Err("python3 is not installed".to_string());
-        }
-        if has(&["-c", "import mcap"]) {
-            return Ok(());
-        }
-        let out = Command::new("python3").args(["-m", "pip", "install", "--quiet", "mcap"]).output().map_err(|e| format!("cannot run pip: {e}"))?;
-        if out.status.success() && has(&["-c", "import mcap"]) {
-            Ok(())
-        } else {
-            Err(format!("`python3 -m pip install mcap` failed (is the package registry reachable?): {}", String::from_utf8_lossy(&out.stderr).trim()))
-        }
-    })
-    .clone()?;
+    READY.get_or_init(|| python_with("mcap", &["mcap"])).clone()?;
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mcap_counts.py");
     let out = Command::new("python3").arg(script).arg(path).output().map_err(|e| format!("cannot run python3: {e}"))?;
     assert!(out.status.success(), "mcap_counts.py failed: {}", String::from_utf8_lossy(&out.stderr));

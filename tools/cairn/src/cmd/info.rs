@@ -24,6 +24,9 @@ struct ChannelInfo<'a> {
     duration_s: f64,
     rate_hz: f64,
     layout_matches: bool,
+    /// `cairn-layout+json` for a raw channel; `protobuf` or `jsonschema` for the recorder's
+    /// Foxglove viewer channels, which have no Cairn layout to match.
+    schema_encoding: &'a str,
 }
 
 /// Runs `cairn info`.
@@ -42,7 +45,7 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
             }
             let duration_s = if c.messages.len() > 1 { (b - a) as f64 * 1e-9 } else { 0.0 };
             let rate_hz = if duration_s > 0.0 { (c.messages.len() - 1) as f64 / duration_s } else { 0.0 };
-            ChannelInfo { topic: &c.topic, type_name: &c.type_name, messages: c.messages.len(), duration_s, rate_hz, layout_matches: c.layout_matches }
+            ChannelInfo { topic: &c.topic, type_name: &c.type_name, messages: c.messages.len(), duration_s, rate_hz, layout_matches: c.layout_matches, schema_encoding: &c.schema_encoding }
         })
         .collect();
     let duration_s = if last > first { (last - first) as f64 * 1e-9 } else { 0.0 };
@@ -62,7 +65,8 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
     println!("end:       {end}");
     println!("{:<30} {:<30} {:>10} {:>10}", "channel", "type", "messages", "rate Hz");
     for c in &channels {
-        let note = if c.layout_matches { "" } else { "  (layout differs from this build)" };
+        let raw = c.schema_encoding == cairn_recorder::format::SCHEMA_ENCODING;
+        let note = if c.layout_matches || !raw { "" } else { "  (layout differs from this build)" };
         println!("{:<30} {:<30} {:>10} {:>10.1}{note}", c.topic, c.type_name, c.messages, c.rate_hz);
     }
     Ok(())

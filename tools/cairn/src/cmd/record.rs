@@ -23,8 +23,9 @@ pub struct RecordArgs {
 
 /// Runs `cairn record`.
 pub fn run(args: RecordArgs, deployment: Option<&str>) -> anyhow::Result<()> {
-    let mut config: RecorderConfig = match &args.config {
-        Some(p) => cairn_runtime::config::load(p)?,
+    let mut config = match &args.config {
+        // `load` resolves `[foxglove] robot_config` against the config file, as the service does.
+        Some(p) => RecorderConfig::load(p)?,
         None => RecorderConfig::default(),
     };
     config.output_path = args.output;
