@@ -54,8 +54,10 @@ pub struct RecorderConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FoxgloveConfig {
-    /// Write the viewer channels. Default true: they cost about 1 % of a core (see the crate
-    /// README's figures) and make a recording viewable as it is.
+    /// Write the viewer channels. Default true: they make a recording viewable as it is, for
+    /// about 0.2 % of a core and a quarter more file in the demo deployment with perception
+    /// (measured 2026-12-17; `viewer::tests::per_sample_conversion_cost_is_printed` gives the
+    /// cost per sample).
     pub enabled: bool,
     /// The robot config (`robots/<name>/<name>.toml`), relative to the recorder's config file
     /// (or, given with `--robot`, to the working directory), as the controller's

@@ -4,7 +4,11 @@
 //! plus an interval at the discovery period, and wakes for whichever comes first: a sample, the
 //! open chunk's flush deadline, the stats period, a discovery scan, the end of the run. Each
 //! wake drains every subscriber (so a channel whose publisher never notifies is still read at
-//! the discovery period) and stamps each sample with its receive time.
+//! the discovery period) and stamps each sample with its receive time. Each sample is written
+//! raw first; then, for a viewer source, the [`Viewer`] converts it and its messages are
+//! written beside it, in the same wake (the conversion costs microseconds for the 1 kHz
+//! sources, under a millisecond for a sweep, a map or the regions, as
+//! `viewer::tests::per_sample_conversion_cost_is_printed` measures).
 //!
 //! The `WaitSet` borrows the subscribers whose listeners it watches (they are read through
 //! `&self`), so a new channel cannot be added while it waits: discovery only decides what to

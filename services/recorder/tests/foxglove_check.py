@@ -123,6 +123,13 @@ def check_tf(topic, msg, links, metadata, fail):
             fail(f"{topic}: {t.child_frame_id} rotation is not a unit quaternion")
 
 
+# Scene topics whose message counts one thing per element of the raw sample's `len`.
+COUNTED = {
+    "/scene/regions": ("perception/planar_regions", "entities", lambda m: len(m.entities)),
+    "/scene/footsteps": ("planner/footstep_plan", "spheres", lambda m: sum(len(e.spheres) for e in m.entities)),
+}
+
+
 def check_content(topic, msg, stamp, raw, fail):
     """Compares a scene or cloud message with the raw sample of the same stamp."""
     if topic == "/lidar":
@@ -136,21 +143,14 @@ def check_content(topic, msg, stamp, raw, fail):
         base = raw.array_offset("sensors/point_cloud", "points_sensor")
         if n and msg.data[:12] != sweep[base : base + 12]:
             fail(f"/lidar at {stamp}: the first point differs from the raw sweep")
-    elif topic == "/scene/regions":
-        sample = raw.by_stamp["perception/planar_regions"].get(stamp)
+    elif topic in COUNTED:
+        channel, what, count = COUNTED[topic]
+        sample = raw.by_stamp[channel].get(stamp)
         if sample is None:
-            return fail(f"/scene/regions at {stamp}: no raw regions with that stamp")
-        n = raw.field("perception/planar_regions", sample, ["len"])
-        if len(msg.entities) != n:
-            fail(f"/scene/regions at {stamp}: {len(msg.entities)} entities for {n} regions")
-    elif topic == "/scene/footsteps":
-        sample = raw.by_stamp["planner/footstep_plan"].get(stamp)
-        if sample is None:
-            return fail(f"/scene/footsteps at {stamp}: no raw plan with that stamp")
-        n = raw.field("planner/footstep_plan", sample, ["len"])
-        spheres = sum(len(e.spheres) for e in msg.entities)
-        if spheres != n:
-            fail(f"/scene/footsteps at {stamp}: {spheres} spheres for {n} steps")
+            return fail(f"{topic} at {stamp}: no raw {channel} sample with that stamp")
+        n = raw.field(channel, sample, ["len"])
+        if count(msg) != n:
+            fail(f"{topic} at {stamp}: {count(msg)} {what} for {n} in the raw sample")
     elif topic == "/scene/controller":
         spheres = sum(len(e.spheres) for e in msg.entities)
         if spheres != 12:

@@ -7,7 +7,9 @@
 //! raw one, and the [`RecordingWriter`](crate::RecordingWriter) adds each topic to the file when
 //! its first message comes. A sample that fails its type's validation (NaN, a length over
 //! capacity) or does not fit the robot is skipped and counted ([`SourceCounts::skipped`]),
-//! never written; the raw sample is in the file regardless.
+//! never written; the raw sample is in the file regardless. (The recorder's subscribers already
+//! refuse invalid samples; the viewer validates again because it takes any bytes, e.g. a file
+//! read back.)
 //!
 //! The 1 kHz sources ([`Source::decimated`]) are converted at `rate_hz` by their sample stamps;
 //! every sample of the others is converted. Frames: `world` (fixed), the robot's base link
@@ -245,18 +247,19 @@ impl Viewer {
         if !source.decimated() {
             return true;
         }
+        // A rate of 0 or NaN (refused by the config, but this is a library) converts one sample.
         let period = (1e9 / self.settings.rate_hz) as u64;
         let next = &mut self.next_due_ns[source.index()];
         match *next {
             // A stamp far behind the schedule is a restarted writer (or another clock): start over.
             Some(due) if stamp_ns < due && due - stamp_ns <= period => false,
             Some(due) if stamp_ns >= due => {
-                let n = due + period;
-                *next = Some(if n <= stamp_ns { stamp_ns + period } else { n });
+                let n = due.saturating_add(period);
+                *next = Some(if n <= stamp_ns { stamp_ns.saturating_add(period) } else { n });
                 true
             }
             _ => {
-                *next = Some(stamp_ns + period);
+                *next = Some(stamp_ns.saturating_add(period));
                 true
             }
         }

@@ -32,6 +32,9 @@ pub enum ViewerSkip {
         /// The sample's `len`.
         got: usize,
     },
+    /// The robot model refused the configuration.
+    #[error("forward kinematics refused the joint angles: {0}")]
+    Kinematics(String),
 }
 
 /// A sample borrowed from the received bytes, or copied when they were not aligned.

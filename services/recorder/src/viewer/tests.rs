@@ -46,6 +46,12 @@ fn a_1_khz_source_is_decimated_to_the_rate_by_its_stamps_and_a_restart_starts_ov
     assert_eq!((c.received, c.converted, c.decimated, c.skipped, c.messages), (1000, 50, 950, 0, 100));
     // A writer restarted with an earlier clock is converted at once.
     assert_eq!(run(&mut v, Source::EstimatorState, bytemuck::bytes_of(&estimator(5_000_000))).1.len(), 2);
+    // No usable rate: nothing overflows.
+    for rate_hz in [0.0, f64::NAN] {
+        let mut v = Viewer::new(ViewerSettings { rate_hz, height_map_stride: 1 }, None).unwrap();
+        let n: usize = (0..3).map(|k| run(&mut v, Source::EstimatorState, bytemuck::bytes_of(&estimator(u64::MAX - 2 + k))).1.len()).sum();
+        assert!(n >= 2, "rate {rate_hz}: {n}");
+    }
 }
 
 #[test]

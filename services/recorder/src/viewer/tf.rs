@@ -111,7 +111,7 @@ impl RobotFrames {
         self.links.iter().map(|l| l.name.as_str())
     }
 
-    /// Movable joint names in bus order (the joint state's order).
+    /// Movable joints: the `len` a joint state of this robot has.
     pub fn joint_count(&self) -> usize {
         self.q_of_bus.len()
     }
@@ -125,10 +125,8 @@ impl RobotFrames {
         for (&iq, &angle) in self.q_of_bus.iter().zip(&js.q_rad[..n]) {
             self.q[iq] = angle;
         }
-        // q has the model's length by construction, so this cannot fail; a failure would skip.
-        if forward_kinematics(&self.model, &mut self.data, &self.q).is_err() {
-            return Err(ViewerSkip::JointCount { expected: self.model.nq - 7, got: n });
-        }
+        // q has the model's length by construction; a refusal would still only skip the sample.
+        forward_kinematics(&self.model, &mut self.data, &self.q).map_err(|e| ViewerSkip::Kinematics(e.to_string()))?;
         let stamp = super::timestamp(js.header.stamp_ns);
         out.transforms.clear();
         for l in &self.links {

@@ -51,6 +51,10 @@ pub struct SchemaParts {
 }
 
 impl ViewerTopic {
+    const fn new(topic: &'static str, source_channel: &'static str, message_encoding: &'static str, description: &'static str, schema: fn() -> SchemaParts) -> Self {
+        Self { topic, source_channel, message_encoding, description, schema }
+    }
+
     /// The schema written for this topic.
     pub fn schema(&self) -> SchemaParts {
         (self.schema)()
@@ -73,102 +77,30 @@ fn json(name: &'static str, schema: &'static str) -> SchemaParts {
 
 /// `/tf`: parent link to child link for every link of the robot but the base, from forward
 /// kinematics of the joint angles (needs the robot).
-pub static TF_LINKS: ViewerTopic = ViewerTopic {
-    topic: "/tf",
-    source_channel: "driver/joint_state",
-    message_encoding: PROTOBUF,
-    description: "parent link to child link, every link but the base, from forward kinematics of the joint angles",
-    schema: proto::<FrameTransforms>,
-};
+pub static TF_LINKS: ViewerTopic = ViewerTopic::new("/tf", "driver/joint_state", PROTOBUF, "parent link to child link, every link but the base, from forward kinematics of the joint angles", proto::<FrameTransforms>);
 /// `/tf/base`: `world` to the base link, the estimator's pose.
-pub static TF_BASE: ViewerTopic = ViewerTopic {
-    topic: "/tf/base",
-    source_channel: "controller/estimator_state",
-    message_encoding: PROTOBUF,
-    description: "world to the base link: the state estimator's base pose",
-    schema: proto::<FrameTransforms>,
-};
+pub static TF_BASE: ViewerTopic = ViewerTopic::new("/tf/base", "controller/estimator_state", PROTOBUF, "world to the base link: the state estimator's base pose", proto::<FrameTransforms>);
 /// `/tf/truth`: `world` to `base_truth`, the simulator's true base pose.
-pub static TF_TRUTH: ViewerTopic = ViewerTopic {
-    topic: "/tf/truth",
-    source_channel: "sim/ground_truth",
-    message_encoding: PROTOBUF,
-    description: "world to base_truth: the simulator's true base pose",
-    schema: proto::<FrameTransforms>,
-};
+pub static TF_TRUTH: ViewerTopic = ViewerTopic::new("/tf/truth", "sim/ground_truth", PROTOBUF, "world to base_truth: the simulator's true base pose", proto::<FrameTransforms>);
 /// `/scene/robot`: the robot as lines between joints and spheres at the feet, each entity
 /// locked to its link frame (needs the robot).
-pub static SCENE_ROBOT: ViewerTopic = ViewerTopic {
-    topic: "/scene/robot",
-    source_channel: "driver/joint_state",
-    message_encoding: PROTOBUF,
-    description: "the robot's skeleton: a line from each link to its children, a sphere per foot, locked to the link frames",
-    schema: proto::<SceneUpdate>,
-};
+pub static SCENE_ROBOT: ViewerTopic = ViewerTopic::new("/scene/robot", "driver/joint_state", PROTOBUF, "the robot's skeleton: a line from each link to its children, a sphere per foot, locked to the link frames", proto::<SceneUpdate>);
 /// `/scene/regions`: the planar regions.
-pub static SCENE_REGIONS: ViewerTopic = ViewerTopic {
-    topic: "/scene/regions",
-    source_channel: "perception/planar_regions",
-    message_encoding: PROTOBUF,
-    description: "planar regions: convex polygons as triangles, the concave hull as a line loop, in each region's frame",
-    schema: proto::<SceneUpdate>,
-};
+pub static SCENE_REGIONS: ViewerTopic = ViewerTopic::new("/scene/regions", "perception/planar_regions", PROTOBUF, "planar regions: convex polygons as triangles, the concave hull as a line loop, in each region's frame", proto::<SceneUpdate>);
 /// `/scene/terrain`: the height map as a mesh coloured by foothold score.
-pub static SCENE_TERRAIN: ViewerTopic = ViewerTopic {
-    topic: "/scene/terrain",
-    source_channel: "perception/height_map",
-    message_encoding: PROTOBUF,
-    description: "the height map as a triangle mesh over the known cells, red (unusable) to green (ideal foothold)",
-    schema: proto::<SceneUpdate>,
-};
+pub static SCENE_TERRAIN: ViewerTopic = ViewerTopic::new("/scene/terrain", "perception/height_map", PROTOBUF, "the height map as a triangle mesh over the known cells, red (unusable) to green (ideal foothold)", proto::<SceneUpdate>);
 /// `/scene/footsteps`: the planned footsteps.
-pub static SCENE_FOOTSTEPS: ViewerTopic = ViewerTopic {
-    topic: "/scene/footsteps",
-    source_channel: "planner/footstep_plan",
-    message_encoding: PROTOBUF,
-    description: "the footstep plan: a sphere per touchdown coloured by leg, and each leg's steps joined in order",
-    schema: proto::<SceneUpdate>,
-};
+pub static SCENE_FOOTSTEPS: ViewerTopic = ViewerTopic::new("/scene/footsteps", "planner/footstep_plan", PROTOBUF, "the footstep plan: a sphere per touchdown coloured by leg, and each leg's steps joined in order", proto::<SceneUpdate>);
 /// `/scene/controller`: planned and adjusted footholds, DCM reference and estimate, CoM, VRP.
-pub static SCENE_CONTROLLER: ViewerTopic = ViewerTopic {
-    topic: "/scene/controller",
-    source_channel: "controller/status",
-    message_encoding: PROTOBUF,
-    description: "planned (white) and adjusted (orange) footholds, DCM reference (blue) and estimate (cyan), CoM (yellow), VRP (magenta)",
-    schema: proto::<SceneUpdate>,
-};
+pub static SCENE_CONTROLLER: ViewerTopic = ViewerTopic::new("/scene/controller", "controller/status", PROTOBUF, "planned (white) and adjusted (orange) footholds, DCM reference (blue) and estimate (cyan), CoM (yellow), VRP (magenta)", proto::<SceneUpdate>);
 /// `/lidar`: the LIDAR sweep, points in the sensor frame placed at the sensor's world pose.
-pub static LIDAR: ViewerTopic = ViewerTopic {
-    topic: "/lidar",
-    source_channel: "sensors/point_cloud",
-    message_encoding: PROTOBUF,
-    description: "the LIDAR sweep: x, y, z, intensity per point, in the sensor frame at the sensor's world pose",
-    schema: proto::<PointCloud>,
-};
+pub static LIDAR: ViewerTopic = ViewerTopic::new("/lidar", "sensors/point_cloud", PROTOBUF, "the LIDAR sweep: x, y, z, intensity per point, in the sensor frame at the sensor's world pose", proto::<PointCloud>);
 /// `/plot/controller`: the controller's numbers for the Plot panel.
-pub static PLOT_CONTROLLER: ViewerTopic = ViewerTopic {
-    topic: "/plot/controller",
-    source_channel: "controller/status",
-    message_encoding: JSON,
-    description: "DCM, CoM, VRP, tick compute time and period, QP, contacts",
-    schema: || json("cairn.plot.Controller", plot::CONTROLLER_SCHEMA),
-};
+pub static PLOT_CONTROLLER: ViewerTopic = ViewerTopic::new("/plot/controller", "controller/status", JSON, "DCM, CoM, VRP, tick compute time and period, QP, contacts", || json("cairn.plot.Controller", plot::CONTROLLER_SCHEMA));
 /// `/plot/estimator`: the estimator's numbers for the Plot panel.
-pub static PLOT_ESTIMATOR: ViewerTopic = ViewerTopic {
-    topic: "/plot/estimator",
-    source_channel: "controller/estimator_state",
-    message_encoding: JSON,
-    description: "base position and height, base velocities, contacts",
-    schema: || json("cairn.plot.Estimator", plot::ESTIMATOR_SCHEMA),
-};
+pub static PLOT_ESTIMATOR: ViewerTopic = ViewerTopic::new("/plot/estimator", "controller/estimator_state", JSON, "base position and height, base velocities, contacts", || json("cairn.plot.Estimator", plot::ESTIMATOR_SCHEMA));
 /// `/plot/joints`: joint angles, speeds and torques by joint name.
-pub static PLOT_JOINTS: ViewerTopic = ViewerTopic {
-    topic: "/plot/joints",
-    source_channel: "driver/joint_state",
-    message_encoding: JSON,
-    description: "joint angles, speeds and sensed torques by joint name (j0, j1, ... without a robot)",
-    schema: || json("cairn.plot.Joints", plot::JOINTS_SCHEMA),
-};
+pub static PLOT_JOINTS: ViewerTopic = ViewerTopic::new("/plot/joints", "driver/joint_state", JSON, "joint angles, speeds and sensed torques by joint name (j0, j1, ... without a robot)", || json("cairn.plot.Joints", plot::JOINTS_SCHEMA));
 
 /// Every viewer topic, in the order the crate docs list them.
 pub static ALL: [&ViewerTopic; 12] = [

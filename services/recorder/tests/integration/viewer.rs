@@ -34,18 +34,22 @@ fn foxglove_check(path: &Path, args: &[String]) -> Result<(bool, serde_json::Val
     Ok((out.status.success(), json, String::from_utf8_lossy(&out.stderr).into_owned()))
 }
 
+/// An L-shaped region: a six-vertex hull in two convex rectangles.
 fn region(id: u32, z: f64) -> shared_types::PlanarRegion {
     let mut r: shared_types::PlanarRegion = bytemuck::Zeroable::zeroed();
     r.id = id;
     r.world_pose_region = Pose { position_m: [id as f64, 0.0, z], ..Pose::IDENTITY };
-    let square = [[0.0, 0.0], [0.8, 0.0], [0.8, 0.6], [0.0, 0.6]];
-    r.hull_len = 4;
-    r.hull_region_m[..4].copy_from_slice(&square);
-    r.polygon_count = 1;
-    let mut p: ConvexPolygon = bytemuck::Zeroable::zeroed();
-    p.len = 4;
-    p.vertices_region_m[..4].copy_from_slice(&square);
-    r.polygons[0] = p;
+    let hull = [[0.0, 0.0], [0.8, 0.0], [0.8, 0.3], [0.3, 0.3], [0.3, 0.6], [0.0, 0.6]];
+    r.hull_len = hull.len() as u32;
+    r.hull_region_m[..hull.len()].copy_from_slice(&hull);
+    let rects: [[[f32; 2]; 4]; 2] = [[[0.0, 0.0], [0.8, 0.0], [0.8, 0.3], [0.0, 0.3]], [[0.0, 0.3], [0.3, 0.3], [0.3, 0.6], [0.0, 0.6]]];
+    r.polygon_count = rects.len() as u32;
+    for (slot, rect) in r.polygons.iter_mut().zip(rects) {
+        let mut p: ConvexPolygon = bytemuck::Zeroable::zeroed();
+        p.len = 4;
+        p.vertices_region_m[..4].copy_from_slice(&rect);
+        *slot = p;
+    }
     r
 }
 
