@@ -1,7 +1,9 @@
 //! The main job end to end (issue 16): `cairn demo` on the default course runs the whole stack
 //! under the supervisor, stands the robot up and walks it; its run folder holds the configs,
 //! the outcome and an MCAP recording that the official Python `mcap` package reads, with every
-//! channel of the stack's process graph present and no sample missing.
+//! channel of the stack's process graph present and no sample missing, and whose Foxglove
+//! channels decode against the published Foxglove schemas (`foxglove-schemas-protobuf`,
+//! through the recorder crate's `foxglove_check.py`).
 //!
 //! Whether a walk reaches the goal is the closed loop's to say, not this test's: the planner
 //! and the perception run on the wall clock beside the lockstep loop, so one run on a loaded CI
@@ -54,6 +56,26 @@ fn the_demo_stands_the_robot_up_walks_it_and_records_every_channel_whole() {
         // One writer per channel here but the supervisor's request and reply channels (none).
         assert_eq!(gaps, 0, "{topic}: {gaps} samples missing between the first and the last recorded");
     }
+    foxglove_check(recording);
+}
+
+/// The recorder crate's `foxglove_check.py` on `path`: every viewer message decodes against the
+/// published schemas, LLAMA's 16 links per `/tf`, the robot, regions, footsteps and LIDAR there.
+fn foxglove_check(path: &str) {
+    let import = "import mcap_protobuf, foxglove_schemas_protobuf";
+    let has = || Command::new("python3").args(["-c", import]).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success());
+    if !has() {
+        let ok = Command::new("python3").args(["-m", "pip", "install", "--quiet", "mcap-protobuf-support", "foxglove-schemas-protobuf"]).status().is_ok_and(|s| s.success());
+        assert!(ok && has(), "`python3 -m pip install mcap-protobuf-support foxglove-schemas-protobuf` failed");
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../services/recorder/tests/foxglove_check.py");
+    let mut cmd = Command::new("python3");
+    cmd.arg(script).arg(path).args(["--links", "16", "--rate-hz", "50"]);
+    for topic in ["/tf", "/tf/base", "/tf/truth", "/scene/robot", "/scene/regions", "/scene/terrain", "/scene/footsteps", "/scene/controller", "/lidar", "/plot/controller"] {
+        cmd.args(["--require", topic]);
+    }
+    let out = cmd.output().expect("python3 runs");
+    assert!(out.status.success(), "foxglove_check.py failed: {}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
 }
 
 /// The recorder crate's check script (`mcap_counts.py`) on `path`, installing `mcap` with pip
