@@ -60,7 +60,7 @@ pub const IMU: Channel<Imu> = Channel::new("driver/imu", 1000.0, 2 * MS, 0, 256,
 /// Joint commands from the controller, 1 kHz.
 pub const JOINT_COMMAND: Channel<JointCommand> = Channel::new("controller/joint_command", 1000.0, 2 * MS, 0, 256, "controller: impedance set points and feed-forward torques");
 /// Controller status, 1 kHz.
-pub const CONTROLLER_STATUS: Channel<ControllerStatus> = Channel::new("controller/status", 1000.0, 2 * MS, 0, 256, "controller: DCM, CoM, VRP, contacts, step adjustments, tick timing");
+pub const CONTROLLER_STATUS: Channel<ControllerStatus> = Channel::new("controller/status", 1000.0, 2 * MS, 0, 256, "controller: DCM, CoM, VRP, contacts, step adjustments, tick timing, the inputs each tick applied");
 /// State estimate, 1 kHz.
 pub const ESTIMATOR_STATE: Channel<EstimatorState> = Channel::new("controller/estimator_state", 1000.0, 2 * MS, 0, 256, "controller: base pose and twist, feet, contacts");
 /// CAN frames to the motors.

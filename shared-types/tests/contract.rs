@@ -45,7 +45,7 @@ fn layouts_are_pinned_and_fully_described() {
         GoalPose: 24 + 48, 8;
         OperatorMode: 24 + 8, 8;
         EstimatorState: 24 + 56 + 48 + 96 + 8, 8;
-        ControllerStatus: 24 + 96 + 192 + 32 + 32 + 8 + 8, 8;
+        ControllerStatus: 24 + 96 + 192 + 32 + 32 + 7 * 24 + 8 + 8, 8;
         GroundTruth: 24 + 16 + 56 + 48 + 256 + 192, 8;
         SupervisorHealth: 24 + 16 + 16 * 64 + 32 * 112, 8;
         EStop: 24 + 72, 8;

@@ -193,6 +193,12 @@ impl ControllerConfig {
     pub fn period_s(&self) -> f64 {
         1.0 / self.control_rate_hz
     }
+
+    /// The control period, whole ns (truncated): the step of `clock = "ticks"` and the
+    /// overrun limit of the tick timing.
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.control_rate_hz) as u64
+    }
 }
 
 fn positive(key: &str, v: f64) -> Result<(), ConfigValueError> {

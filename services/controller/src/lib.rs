@@ -27,8 +27,10 @@
 //! body yaw the footholds turn to), [`ground_plane`] (the terrain's slope under the feet, which
 //! the body's orientation and height follow), [`dcm_planner`]
 //! (contact sequence, CoP waypoints and DCM plan from the steps ahead) and the functions of
-//! [`balance`] between them. The process in `main.rs` and [`run`] only connects that tick to the
-//! channels and the clock.
+//! [`balance`] between them. [`tick_core`] is what one tick does with the samples it is handed
+//! (mode requests, regions, health, plans, the plans' clock), shared by the process (`main.rs`
+//! and [`run`], which only connect it to the channels) and [`replay`] (which feeds it a
+//! recording's inputs and compares the commands).
 #![warn(missing_docs)]
 
 pub mod balance;
@@ -55,6 +57,8 @@ pub mod plan_source;
 pub mod momentum;
 pub mod polygon;
 pub mod privileged_configuration;
+pub mod replay;
 pub mod run;
 pub mod step_adjustment;
 pub mod swing;
+pub mod tick_core;

@@ -2,15 +2,18 @@
 //! [`Controller::tick`] once per joint-state sample, which paces it (the motor-driver's 1 kHz on
 //! the robot, the simulator's lockstep in tests).
 //!
-//! Each tick reads the newest IMU sample, every operator-mode request and the newest footstep
-//! plan, ticks, and publishes the joint command, the status and the estimate. The plans' clock
+//! Each tick reads the newest IMU sample, the next operator-mode request, the newest planar
+//! regions, supervisor health and footstep plan, hands them to [`TickCore::tick`] (the steps
+//! shared with replay, [`crate::replay`]), and publishes the joint command, the status (naming
+//! every sample applied and the command published) and the estimate. The plans' clock
 //! is the joint-state sample's stamp (`CLOCK_MONOTONIC`, as `FootstepPlan::start_ns`), or with
 //! `clock = "ticks"` one period per sample from the first stamp (lockstep simulation). A refused
 //! plan is logged and counted, never executed; so is a plan of a planner the supervisor's health
 //! lists as inactive ([`crate::plan_source`]: during a hot-swap only the active planner moves
 //! the robot). The newest planar regions are kept (copied once into a buffer allocated at
 //! start), handed over with each plan and, when a new sample arrives, given to the running
-//! plan, so that adjusted steps stay on the regions they were planned on as now perceived. Without an IMU sample no command is published:
+//! plan, so that adjusted steps stay on the regions they were planned on as now perceived.
+//! Without an IMU sample no command is published:
 //! the driver's command timeout then damps, as it must with a controller that cannot see.
 
 use std::path::Path;
@@ -23,12 +26,12 @@ use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
 use cairn_runtime::stats::{TickStats, TickSummary};
 use cairn_runtime::{Publisher, PublisherOpenError, Received, Runtime, RuntimeInitError, Subscriber, SubscriberOpenError, Wake};
 use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, IMU, JOINT_COMMAND, JOINT_STATE, OPERATOR_MODE, PLANAR_REGIONS, SUPERVISOR_HEALTH};
-use shared_types::{ControllerStatus, EstimatorState, FootstepPlan, Imu, JointCommand, JointState, OperatorMode, OperatorModeKind, PlanarRegions, SupervisorHealth};
+use shared_types::{ControllerStatus, EstimatorState, FootstepPlan, Imu, JointCommand, JointState, OperatorMode, PlanarRegions, SupervisorHealth};
 use tracing::{info, warn};
 
-use crate::config::{ClockSource, ControllerConfig, StartMode};
-use crate::controller::{Controller, ControllerCreateError, ControllerInput, ControllerOutput};
-use crate::plan_source::plan_allowed;
+use crate::config::ControllerConfig;
+use crate::controller::{Controller, ControllerCreateError, ControllerOutput};
+use crate::tick_core::{PlanOutcome, TickCore, TickEvents, TickInputs};
 
 /// Why the controller process stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -150,128 +153,88 @@ impl Channels {
 
 /// What the loop carries from one tick to the next, all allocated before the first.
 struct LoopState {
-    // About 0.8 MB: allocated here, never in the loop.
-    regions: Box<PlanarRegions>,
-    have_regions: bool,
-    /// The newest supervisor health: which planner is active.
-    health: Box<SupervisorHealth>,
-    have_health: bool,
+    /// The inputs carried between ticks and the tick's steps (shared with replay).
+    core: TickCore,
     plans_ignored: u64,
     period_ns: u64,
     stats: TickStats,
     out: ControllerOutput,
-    /// The newest IMU sample so far.
-    imu: Option<Imu>,
-    /// A stand-up is still to be requested, on the first tick.
-    pending_start: bool,
-    clock: ClockSource,
-    first_stamp_ns: Option<u64>,
-    ticks: u64,
     plans_refused: u64,
     publish_errors: u64,
 }
 
 impl LoopState {
     fn new(config: &ControllerConfig) -> Self {
-        let period_ns = (1e9 / config.control_rate_hz) as u64;
+        let period_ns = config.period_ns();
         Self {
-            regions: bytemuck::zeroed_box(),
-            have_regions: false,
-            health: bytemuck::zeroed_box(),
-            have_health: false,
+            core: TickCore::new(config),
             plans_ignored: 0,
             period_ns,
             stats: TickStats::new(period_ns, 4096),
             out: ControllerOutput::default(),
-            imu: None,
-            pending_start: config.start_mode == StartMode::StandUp,
-            clock: config.clock,
-            first_stamp_ns: None,
-            ticks: 0,
             plans_refused: 0,
             publish_errors: 0,
         }
     }
 
     /// One tick on `joint_state`: reads the other inputs, ticks the controller into `self.out`
-    /// and times it. Returns the tick's end time, or `None` (nothing to publish) while no IMU
-    /// sample has arrived.
+    /// ([`TickCore::tick`]) and times it. Returns the tick's end time, or `None` (nothing to
+    /// publish) while no IMU sample has arrived.
     fn tick(&mut self, controller: &mut Controller, channels: &Channels, joint_state: Received<JointState>) -> Option<u64> {
         let start_ns = monotonic_ns();
-        if let Some(i) = channels.imus.latest() {
-            self.imu = Some(*i);
+        if !self.core.take_imu(channels.imus.latest().as_deref()) {
+            return None;
         }
-        let imu_now = self.imu?;
-        let now_ns = self.plan_clock_ns(joint_state.header.stamp_ns);
-        let input = ControllerInput { now_ns, joint_state: &joint_state, imu: &imu_now };
-        self.apply_requests(controller, channels, &input);
-        controller.tick(&input, &mut self.out);
-        drop(joint_state);
+        let mode = channels.modes.receive();
+        let regions = channels.region_samples.latest();
+        let health = channels.health.latest();
+        let plan = channels.plans.latest();
+        let inputs = TickInputs { mode: mode.as_deref(), regions: regions.as_deref(), health: health.as_deref(), plan: plan.as_deref() };
+        let events = self.core.tick(controller, &joint_state, inputs, &mut self.out)?;
+        drop((joint_state, mode, regions, health, plan));
         let end_ns = monotonic_ns();
         self.stats.record(start_ns, end_ns);
         self.out.status.tick_compute_ns = end_ns - start_ns;
         self.out.status.tick_period_ns = self.period_ns;
         self.out.status.overruns = self.stats.overruns();
+        self.log(events);
         Some(end_ns)
     }
 
-    /// The plans' clock at a joint-state sample stamped `stamp_ns`; counts the tick.
-    fn plan_clock_ns(&mut self, stamp_ns: u64) -> u64 {
-        let origin = *self.first_stamp_ns.get_or_insert(stamp_ns);
-        let now_ns = match self.clock {
-            ClockSource::Stamp => stamp_ns,
-            ClockSource::Ticks => origin + self.ticks * self.period_ns,
-        };
-        self.ticks += 1;
-        now_ns
-    }
-
-    /// Hands the controller what arrived since the last tick: the start-up stand-up, operator
-    /// modes, the newest regions and plan.
-    fn apply_requests(&mut self, controller: &mut Controller, channels: &Channels, input: &ControllerInput) {
-        let now_ns = input.now_ns;
-        if self.pending_start {
-            // The first tick reads the posture the stand-up blends from.
-            self.pending_start = false;
-            controller.tick(input, &mut self.out);
-            controller.request_mode(OperatorModeKind::StandUp, now_ns);
+    /// Logs a mode change and counts the plans ignored and refused (logged at powers of two
+    /// for ignored ones).
+    fn log(&mut self, events: TickEvents) {
+        if let Some((kind, mode)) = events.mode {
+            info!("operator asked for {kind:?}: now {mode:?}");
         }
-        while let Some(m) = channels.modes.receive() {
-            if let Some(kind) = OperatorModeKind::from_code(m.mode) {
-                let mode = controller.request_mode(kind, now_ns);
-                info!("operator asked for {kind:?}: now {mode:?}");
-            }
-        }
-        if let Some(r) = channels.region_samples.latest() {
-            // A byte copy: no 0.8 MB temporary on the stack.
-            bytemuck::bytes_of_mut(&mut *self.regions).copy_from_slice(bytemuck::bytes_of(&*r));
-            self.have_regions = true;
-            controller.set_regions(&self.regions);
-        }
-        if let Some(h) = channels.health.latest() {
-            bytemuck::bytes_of_mut(&mut *self.health).copy_from_slice(bytemuck::bytes_of(&*h));
-            self.have_health = true;
-        }
-        if let Some(plan) = channels.plans.latest() {
-            if !plan_allowed(self.have_health.then_some(&*self.health), plan.header.writer_id) {
+        match events.plan {
+            PlanOutcome::None | PlanOutcome::Executed => {}
+            PlanOutcome::Ignored { writer_id } => {
                 self.plans_ignored += 1;
                 if self.plans_ignored.is_power_of_two() {
-                    info!("ignored a plan of planner pid {} (not the active one; {} so far)", cairn_runtime::writer_pid(plan.header.writer_id), self.plans_ignored);
+                    info!("ignored a plan of planner pid {} (not the active one; {} so far)", cairn_runtime::writer_pid(writer_id), self.plans_ignored);
                 }
-            } else if let Err(e) = controller.set_plan(&plan, self.have_regions.then_some(&*self.regions), now_ns) {
+            }
+            PlanOutcome::Refused(e) => {
                 self.plans_refused += 1;
                 warn!("{e}");
             }
         }
     }
 
-    /// Publishes the last tick's command, status and estimate; failures are counted and logged
-    /// at powers of two.
+    /// Publishes the last tick's command, status (naming the command published) and estimate;
+    /// failures are counted and logged at powers of two.
     fn publish(&mut self, channels: &mut Channels) {
         let out = &self.out;
+        let command = channels.command_pub.publish(|c| *c = out.command);
+        let command_header = command.as_ref().copied().unwrap_or_default();
         let results = [
-            channels.command_pub.publish(|c| *c = out.command).err(),
-            channels.status_pub.publish(|s| *s = out.status).err(),
+            command.err(),
+            channels.status_pub.publish(|s| {
+                *s = out.status;
+                s.command = command_header;
+            })
+            .err(),
             channels.estimate_pub.publish(|e| *e = out.estimate).err(),
         ];
         for e in results.into_iter().flatten() {

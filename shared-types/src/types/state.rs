@@ -51,9 +51,13 @@ impl Validate for EstimatorState {
 }
 
 /// The controller's status, published every tick.
+///
+/// v2 added the `input_*` headers and `command`: which samples the tick applied and which
+/// command it published, so that `cairn replay` can feed a recording's inputs to another build
+/// tick by tick (a recording's log times cannot say which IMU or plan sample a tick took).
 #[derive(Debug, Clone, Copy, Pod, Zeroable, ZeroCopySend)]
 #[repr(C)]
-#[type_name("cairn/ControllerStatus/v1")]
+#[type_name("cairn/ControllerStatus/v2")]
 pub struct ControllerStatus {
     /// Sample header.
     pub header: Header,
@@ -79,6 +83,23 @@ pub struct ControllerStatus {
     pub overruns: u64,
     /// Step adjustments applied since start.
     pub step_adjustments: u64,
+    /// Header of the joint-state sample this tick ran on.
+    pub input_joint_state: Header,
+    /// Header of the IMU sample this tick used (the newest so far).
+    pub input_imu: Header,
+    /// Header of the last operator-mode request taken, this tick or before; zero before the
+    /// first. A tick takes at most one.
+    pub input_mode: Header,
+    /// Header of the newest footstep plan taken (executed, ignored or refused), this tick or
+    /// before; zero before the first.
+    pub input_plan: Header,
+    /// Header of the newest planar-regions sample taken; zero before the first.
+    pub input_regions: Header,
+    /// Header of the newest supervisor-health sample taken; zero before the first.
+    pub input_health: Header,
+    /// Header of the joint command this tick published (written by the process after the
+    /// command went out; zero if publishing it failed).
+    pub command: Header,
     /// Iterations of the last QP solve.
     pub qp_iterations: u32,
     /// Solver status code of the last QP solve: 0 not solved this tick, 1 solved, 2 almost
@@ -94,9 +115,10 @@ pub struct ControllerStatus {
 crate::describe_struct!(ControllerStatus {
     header, dcm_reference_world_m, dcm_estimate_world_m, com_world_m, vrp_world_m, planned_foothold_world_m,
     adjusted_foothold_world_m, touchdown_error_s, tick_compute_ns, tick_period_ns, overruns, step_adjustments,
+    input_joint_state, input_imu, input_mode, input_plan, input_regions, input_health, command,
     qp_iterations, qp_status, mode, contact, _pad
 });
-crate::impl_sample!(ControllerStatus, "cairn/ControllerStatus/v1");
+crate::impl_sample!(ControllerStatus, "cairn/ControllerStatus/v2");
 
 impl Validate for ControllerStatus {
     fn validate(&self) -> Result<(), SampleValidateError> {
