@@ -123,6 +123,22 @@ pub fn binary_path(name: &str) -> PathBuf {
     p
 }
 
+/// The last `lines` lines of each log file `names` in `dir`, headed by its name: for a failed
+/// test's message (a missing file shows as empty).
+pub fn log_tails(dir: &Path, names: &[&str], lines: usize) -> String {
+    let mut out = String::new();
+    for name in names {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(lines).collect();
+        out += &format!("--- {name} (last lines)\n");
+        for l in tail.into_iter().rev() {
+            out += l;
+            out.push('\n');
+        }
+    }
+    out
+}
+
 /// Polls `f` every millisecond until it returns `Some` or `timeout` passes.
 pub fn poll<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     let end = Instant::now() + timeout;

@@ -246,17 +246,7 @@ impl Watch {
 }
 
 fn dump_logs(dir: &Path) -> String {
-    let mut out = String::new();
-    for name in ["sim.log", "driver.log", "controller-1.log", "controller-2.log"] {
-        let text = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
-        let tail: Vec<&str> = text.lines().rev().take(30).collect();
-        out += &format!("--- {name} (last lines)\n");
-        for l in tail.into_iter().rev() {
-            out += l;
-            out.push('\n');
-        }
-    }
-    out
+    cairn_tests::log_tails(dir, &["sim.log", "driver.log", "controller-1.log", "controller-2.log"], 30)
 }
 
 fn spawn_controller(scope: &mut Scope, config: &Path, log: &str) -> u32 {

@@ -1,6 +1,7 @@
 //! The process-level tests of Cairn: real `cairn-*` binaries over real shared memory (the
 //! shell every process shares, the supervisor's restarts, deadlines and hot-swaps, the
-//! controller's restart under the motor-driver, the planner processes), one module per topic in one test binary (each
+//! controller's restart under the motor-driver, the planner processes, `cairn replay` of a recorded
+//! stand-up), one module per topic in one test binary (each
 //! test binary links its own copy of the dependencies). Run one topic with
 //! `cargo test -p cairn-tests --test processes supervisor::`.
 
@@ -8,6 +9,7 @@ mod controller_restart;
 mod perception_process;
 mod planner_process;
 mod process_shell;
+mod replay;
 mod supervisor;
 
 /// The tests that pace real processes by the wall clock share two cores: they take this lock

@@ -37,6 +37,14 @@ enum Command {
     Record(cmd::record::RecordArgs),
     /// Summarise an MCAP recording: channels, counts, duration.
     Info(cmd::info::InfoArgs),
+    /// Replay a recording's controller inputs through this build's controller and compare its
+    /// joint commands with the recorded ones bit for bit; exits 1 when one differs.
+    ///
+    /// Reports the ticks replayed and identical, the first difference (controller instance,
+    /// tick, joint, field, recorded and replayed value) and the largest difference per field.
+    /// Exits 2 when the recording cannot be replayed (truncated, a channel missing or of another
+    /// layout, statuses with a gap, a status naming a sample not recorded).
+    Replay(cmd::replay::ReplayArgs),
     /// Benchmarks.
     Bench(cmd::bench::BenchArgs),
     /// The simulator's courses: `cairn sim show COURSE` renders one from above.
@@ -75,6 +83,7 @@ fn main() -> ExitCode {
         Command::Hz(a) => cmd::hz::run(a, deployment),
         Command::Record(a) => cmd::record::run(a, deployment),
         Command::Info(a) => cmd::info::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Sim(a) => cmd::sim::run(a),
         Command::Trial(a) => cmd::trial::run(a),
@@ -121,6 +130,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<PublishError>()
         || cause.is::<cmd::SupervisorSilentError>()
         || cause.is::<cmd::trial::TrialsFailedError>()
+        || cause.is::<cmd::replay::ReplayDiffersError>()
         || cause.is::<cmd::echo::NoSampleError>()
         || cause.is::<cmd::plan::NoPlanError>()
         || cause.is::<cmd::segment::SegmentPngError>()

@@ -22,6 +22,9 @@ args = ["--channel", "test/pulse_slow"]
 channel = "test/pulse_slow"
 "#;
 
+/// The demo's controller config, `cairn replay`'s default (relative to the workspace root).
+const DEMO_CONTROLLER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../deploy/demo-controller.toml");
+
 fn cairn(scope: &Scope, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_cairn")).arg("--deployment").arg(scope.deployment.name()).args(args).output().unwrap()
 }
@@ -66,6 +69,10 @@ fn the_cli_runs_a_deployment_and_looks_inside_it() {
     assert_eq!(info["end"], "complete");
     let medium = info["channels"].as_array().unwrap().iter().find(|c| c["topic"] == "test/pulse_medium").expect("recorded");
     assert!(medium["messages"].as_u64().unwrap() > 100, "{medium}");
+    // A recording without a controller cannot be replayed: exit 2, naming the channel.
+    let o = cairn(&scope, &["replay", recording.to_str().unwrap(), "--config", DEMO_CONTROLLER]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("the recording has no `controller/status` channel"), "{}", String::from_utf8_lossy(&o.stderr));
 
     let stop = cairn(&scope, &["request", "stop", "slow"]);
     assert!(stop.status.success(), "{}", String::from_utf8_lossy(&stop.stderr));
@@ -94,6 +101,9 @@ fn unknown_channels_and_missing_files_are_refused_clearly() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("`no/such/channel` is not a registered channel"));
     let o = cairn(&scope, &["info", "/nonexistent/file.mcap"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/file.mcap"));
+    let o = cairn(&scope, &["replay", "/nonexistent/file.mcap", "--config", DEMO_CONTROLLER]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/file.mcap"));
     // No supervisor answering is a failure of the run, not of the arguments.

@@ -14,7 +14,9 @@
 //! the commands to agree). Replay refuses, naming what is missing: a truncated file, a missing
 //! channel, a channel of another layout (an older build's recording), a status sequence that
 //! does not start at the instance's first tick or has a gap, and a status naming a sample that
-//! is not in the recording.
+//! is not in the recording, except for an instance's last status: a recorder stopped while the
+//! controller ran may hold the last status but not its command, and that tick is counted as
+//! cut ([`ReplayReport::ticks_cut_at_end`]).
 
 pub mod compare;
 mod recorded;
@@ -227,41 +229,60 @@ fn instances(mut all: Vec<ControllerStatus>) -> Result<Vec<Vec<ControllerStatus>
     Ok(out)
 }
 
-/// Replays the ticks of one controller instance with a fresh controller.
+/// One controller instance being replayed: a fresh controller and the inputs taken so far.
+struct Instance<'a> {
+    index: &'a Index<'a>,
+    controller: Controller,
+    core: TickCore,
+    out: ControllerOutput,
+    writer_id: u64,
+    before: AppliedInputs,
+}
+
+/// Replays the ticks of one controller instance with a fresh controller. A status at the end
+/// whose samples the recording lacks (the recorder stopped between them) is counted as cut.
 fn replay_instance(index: &Index, robot: &Robot, config: &ControllerConfig, statuses: &[ControllerStatus], report: &mut ReplayReport) -> Result<(), ReplayError> {
-    let mut controller = Controller::new(robot, config.clone())?;
-    let mut core = TickCore::new(config);
-    let mut out = ControllerOutput::default();
     let writer_id = statuses[0].header.writer_id;
+    let mut instance = Instance { index, controller: Controller::new(robot, config.clone())?, core: TickCore::new(config), out: ControllerOutput::default(), writer_id, before: AppliedInputs::default() };
     report.start_segment(writer_id);
-    let mut before = AppliedInputs::default();
-    for st in statuses {
-        let tick = st.header.seq;
+    for (k, st) in statuses.iter().enumerate() {
+        match instance.tick(st, report) {
+            Err(ReplayError::MissingSample { .. }) if k + 1 == statuses.len() => report.cut_at_end(),
+            r => r?,
+        }
+    }
+    Ok(())
+}
+
+impl Instance<'_> {
+    /// Replays the tick of status `st` and compares its command.
+    fn tick(&mut self, st: &ControllerStatus, report: &mut ReplayReport) -> Result<(), ReplayError> {
+        let (index, writer_id, tick) = (self.index, self.writer_id, st.header.seq);
         let want = AppliedInputs::of_status(st);
+        let before = &self.before;
         let joint_state = index.joint_states.get::<JointState>(&want.joint_state, writer_id, tick)?;
         let imu = index.imus.new_since::<Imu>(&want.imu, &before.imu, writer_id, tick)?;
         let mode = index.modes.new_since::<OperatorMode>(&want.mode, &before.mode, writer_id, tick)?;
         let regions = index.regions.new_since::<PlanarRegions>(&want.regions, &before.regions, writer_id, tick)?;
         let health = index.health.new_since::<SupervisorHealth>(&want.health, &before.health, writer_id, tick)?;
         let plan = index.plans.new_since::<FootstepPlan>(&want.plan, &before.plan, writer_id, tick)?;
+        let recorded = if st.command == Header::default() { None } else { Some(index.commands.get::<JointCommand>(&st.command, writer_id, tick)?) };
         report.count_inputs(mode.is_some(), plan.is_some(), regions.is_some(), health.is_some());
-        if !core.take_imu(imu.as_deref()) {
+        if !self.core.take_imu(imu.as_deref()) {
             return Err(ReplayError::NoImu { writer_id, tick });
         }
         let inputs = TickInputs { mode: mode.as_deref(), regions: regions.as_deref(), health: health.as_deref(), plan: plan.as_deref() };
-        if core.tick(&mut controller, &joint_state, inputs, &mut out).is_none() {
+        if self.core.tick(&mut self.controller, &joint_state, inputs, &mut self.out).is_none() {
             return Err(ReplayError::NoImu { writer_id, tick });
         }
-        before = want;
-        if st.command == Header::default() {
+        self.before = want;
+        match recorded {
+            Some(recorded) => report.add_tick(tick, joint_state.header.stamp_ns, &compare::compare_commands(&recorded, &self.out.command)),
             // The process could not publish this tick's command: nothing to compare.
-            report.no_command();
-            continue;
+            None => report.no_command(),
         }
-        let recorded = index.commands.get::<JointCommand>(&st.command, writer_id, tick)?;
-        report.add_tick(tick, joint_state.header.stamp_ns, &compare::compare_commands(&recorded, &out.command));
+        Ok(())
     }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -69,6 +69,9 @@ pub struct ReplayReport {
     pub ticks_identical: u64,
     /// Ticks replayed whose command the recorded process could not publish (not compared).
     pub ticks_without_command: u64,
+    /// Last ticks of a controller instance not replayed because the recording ends before
+    /// their samples (command or input) were recorded.
+    pub ticks_cut_at_end: u64,
     /// Per controller instance, in the order they started.
     pub segments: Vec<SegmentReport>,
     /// The first value that differed, `None` when every command was identical.
@@ -88,6 +91,7 @@ impl ReplayReport {
             ticks_replayed: 0,
             ticks_identical: 0,
             ticks_without_command: 0,
+            ticks_cut_at_end: 0,
             segments: Vec::new(),
             first_difference: None,
             max_abs_difference: CommandField::ALL.iter().map(|&field| FieldMaximum { field, ticks_differing: 0, largest: None }).collect(),
@@ -113,6 +117,11 @@ impl ReplayReport {
         if let Some(s) = self.segments.last_mut() {
             s.ticks_replayed += 1;
         }
+    }
+
+    /// Counts the last tick of an instance whose samples the recording lacks.
+    pub fn cut_at_end(&mut self) {
+        self.ticks_cut_at_end += 1;
     }
 
     /// Counts the new inputs of a tick.

@@ -169,6 +169,23 @@ fn a_status_naming_a_sample_not_recorded_is_refused_with_the_channel_and_tick() 
 }
 
 #[test]
+fn the_last_tick_of_an_instance_without_its_command_is_cut_not_refused() {
+    let robot = llama();
+    let mut rec = record_run(&robot, &config(), 30, &[]);
+    let commands = &mut rec.channels.get_mut(JOINT_COMMAND.spec.name).unwrap().messages;
+    let last = commands.pop().unwrap();
+    let r = replay(&rec, &robot, &config()).expect("replays");
+    assert_eq!((r.ticks_replayed, r.ticks_identical, r.ticks_cut_at_end), (27, 27, 1));
+    assert!(r.identical());
+    // Anywhere else a missing command is an error.
+    let commands = &mut rec.channels.get_mut(JOINT_COMMAND.spec.name).unwrap().messages;
+    commands.push(last);
+    commands.remove(5);
+    let e = replay(&rec, &robot, &config()).unwrap_err();
+    assert!(matches!(e, ReplayError::MissingSample { topic: "controller/joint_command", tick: 6, .. }), "{e:?}");
+}
+
+#[test]
 fn missing_channels_gaps_other_layouts_and_truncation_are_refused() {
     let robot = llama();
     let rec = record_run(&robot, &config(), 30, &[]);

@@ -9,6 +9,7 @@ pub mod info;
 pub mod plan;
 pub mod plan_draw;
 pub mod record;
+pub mod replay;
 pub mod request;
 pub mod segment;
 pub mod sim;
