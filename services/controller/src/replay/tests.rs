@@ -69,6 +69,35 @@ fn imu(seq: u64) -> Imu {
     i
 }
 
+/// The health, regions and plan a tick takes, if any.
+type Others = (Option<Box<SupervisorHealth>>, Option<Box<PlanarRegions>>, Option<Box<FootstepPlan>>);
+
+/// The supervisor health at tick 20, empty planar regions at tick 25 and a one-step plan at
+/// tick 50 (refused or not, it is handed over and named in the status).
+fn others(tick: u64, stamp_ns: u64) -> Others {
+    let header = |writer: u64| Header { stamp_ns, seq: 1, writer_id: writer << 32 };
+    let health = (tick == 20).then(|| {
+        let mut h: Box<SupervisorHealth> = bytemuck::zeroed_box();
+        h.header = header(0x14);
+        h
+    });
+    let regions = (tick == 25).then(|| {
+        let mut r: Box<PlanarRegions> = bytemuck::zeroed_box();
+        r.header = header(0x15);
+        r
+    });
+    let plan = (tick == 50).then(|| {
+        let mut p: Box<FootstepPlan> = bytemuck::zeroed_box();
+        p.header = header(0x16);
+        p.len = 1;
+        p.steps[0].start_time_s = 0.2;
+        p.steps[0].end_time_s = 0.5;
+        p.steps[0].surface_normal_world = [0.0, 0.0, 1.0];
+        p
+    });
+    (health, regions, plan)
+}
+
 /// Runs `ticks` joint states through controller instances, as the process would with the IMU
 /// publishing every other tick and a damp request at tick 40; a new instance (writer) starts at
 /// each tick of `restarts`.
@@ -98,10 +127,21 @@ fn record_run(robot: &Robot, config: &ControllerConfig, ticks: u64, restarts: &[
         if let Some(m) = &mode {
             rec.record(OPERATOR_MODE.spec.name, m);
         }
+        let (health, regions, plan) = others(tick, js.header.stamp_ns);
+        if let Some(h) = &health {
+            rec.record(SUPERVISOR_HEALTH.spec.name, &**h);
+        }
+        if let Some(r) = &regions {
+            rec.record(PLANAR_REGIONS.spec.name, &**r);
+        }
+        if let Some(p) = &plan {
+            rec.record(FOOTSTEP_PLAN.spec.name, &**p);
+        }
         if !core.take_imu(imu_sample.as_ref()) {
             continue;
         }
-        core.tick(&mut controller, &js, TickInputs { mode: mode.as_ref(), ..TickInputs::default() }, &mut out).expect("an IMU sample was taken");
+        let inputs = TickInputs { mode: mode.as_ref(), health: health.as_deref(), regions: regions.as_deref(), plan: plan.as_deref() };
+        core.tick(&mut controller, &js, inputs, &mut out).expect("an IMU sample was taken");
         seq += 1;
         out.command.header = Header { stamp_ns: js.header.stamp_ns, seq, writer_id: writer };
         rec.record(JOINT_COMMAND.spec.name, &out.command);
@@ -121,7 +161,7 @@ fn the_same_config_reproduces_every_command_bit_for_bit() {
     // Ticks 1 and 2 had no IMU sample: 118 ticks ran.
     assert_eq!((r.ticks_replayed, r.ticks_identical), (118, 118));
     assert!(r.identical() && r.first_difference.is_none());
-    assert_eq!(r.inputs_fed.modes, 1, "the damp request at tick 40");
+    assert_eq!(r.inputs_fed, InputsFed { modes: 1, plans: 1, regions: 1, health: 1 }, "the damp request at tick 40, a plan, regions and health");
     assert!(r.max_abs_difference.iter().all(|m| m.largest.is_none()));
 }
 
@@ -188,7 +228,7 @@ fn the_last_tick_of_an_instance_without_its_command_is_cut_not_refused() {
 #[test]
 fn missing_channels_gaps_other_layouts_and_truncation_are_refused() {
     let robot = llama();
-    let rec = record_run(&robot, &config(), 30, &[]);
+    let rec = record_run(&robot, &config(), 60, &[]);
     let mut no_commands = rec.clone();
     no_commands.channels.remove(JOINT_COMMAND.spec.name);
     assert!(matches!(replay(&no_commands, &robot, &config()), Err(ReplayError::MissingChannel { topic: "controller/joint_command" })));
@@ -209,6 +249,12 @@ fn missing_channels_gaps_other_layouts_and_truncation_are_refused() {
     let mut short = rec.clone();
     short.channels.get_mut(JOINT_STATE.spec.name).unwrap().messages[3].data.truncate(100);
     assert!(matches!(replay(&short, &robot, &config()), Err(ReplayError::BadSample { topic: "driver/joint_state", index: 3, len: 100, .. })));
+
+    let mut no_plan = rec.clone();
+    no_plan.channels.remove(FOOTSTEP_PLAN.spec.name);
+    // The plan of joint-state tick 50 is the controller's tick 48.
+    let e = replay(&no_plan, &robot, &config()).unwrap_err();
+    assert!(matches!(e, ReplayError::MissingSample { topic: "planner/footstep_plan", tick: 48, .. }), "{e:?}");
 
     let mut cut = rec;
     cut.end = RecordingEnd::Truncated { reason: "unexpected end of file".into() };
