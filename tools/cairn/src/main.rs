@@ -37,6 +37,10 @@ enum Command {
     Record(cmd::record::RecordArgs),
     /// Summarise an MCAP recording: channels, counts, duration.
     Info(cmd::info::InfoArgs),
+    /// The run report of a recording: distance, steps, DCM tracking, drift, tick timing, health, outcome.
+    Report(cmd::report::ReportArgs),
+    /// The PNG plots of a recording: top view, gait timing, DCM/CoM and base height.
+    Plot(cmd::plot::PlotArgs),
     /// Benchmarks.
     Bench(cmd::bench::BenchArgs),
     /// The simulator's courses: `cairn sim show COURSE` renders one from above.
@@ -75,6 +79,8 @@ fn main() -> ExitCode {
         Command::Hz(a) => cmd::hz::run(a, deployment),
         Command::Record(a) => cmd::record::run(a, deployment),
         Command::Info(a) => cmd::info::run(a),
+        Command::Report(a) => cmd::report::run(a),
+        Command::Plot(a) => cmd::plot::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Sim(a) => cmd::sim::run(a),
         Command::Trial(a) => cmd::trial::run(a),
@@ -121,6 +127,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<PublishError>()
         || cause.is::<cmd::SupervisorSilentError>()
         || cause.is::<cmd::trial::TrialsFailedError>()
+        || cause.is::<cmd::report::GoalNotReachedError>()
         || cause.is::<cmd::echo::NoSampleError>()
         || cause.is::<cmd::plan::NoPlanError>()
         || cause.is::<cmd::segment::SegmentPngError>()

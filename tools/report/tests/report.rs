@@ -191,3 +191,14 @@ fn the_table_and_the_json_carry_the_figures() {
     let cols: std::collections::BTreeSet<usize> = text.lines().map(|l| l.find("  ").unwrap() + l[l.find("  ").unwrap()..].chars().take_while(|c| *c == ' ').count()).collect();
     assert_eq!(cols.len(), 1, "{text}");
 }
+
+#[test]
+fn a_recording_file_is_read_without_decoding_and_a_missing_one_is_refused() {
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cairn-report-synthetic.mcap");
+    std::fs::write(&path, bytes(&Synthetic::default())).unwrap();
+    let rec = cairn_report::read(&path).unwrap();
+    let status = &rec.channels["controller/status"];
+    assert_eq!(status.messages.len(), TICKS as usize);
+    assert!(status.messages.iter().all(|m| m.decoded.is_none()), "no JSON per sample");
+    assert!(cairn_report::read(std::path::Path::new("/nonexistent/run.mcap")).is_err());
+}

@@ -68,14 +68,7 @@ pub fn draw(data: &RunData, config: &ReportConfig, buf: &mut [u8]) -> Result<boo
             .label(label)
             .legend(move |(x, y)| EmptyElement::at((x + 10, y)) + Polygon::new(vec![(-6, -5), (6, -5), (0, 5)], color.filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FAMILY, 15))
-        .draw()
-        .map_err(draw_err(PLOT))?;
+    style::legend(&mut chart, SeriesLabelPosition::UpperRight, 15, PLOT)?;
     root.present().map_err(draw_err(PLOT))?;
     Ok(true)
 }

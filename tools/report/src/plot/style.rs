@@ -2,9 +2,11 @@
 
 use std::sync::OnceLock;
 
-use plotters::style::{FontStyle, RGBColor};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
 
-use super::PlotError;
+use super::{draw_err, PlotError};
 
 /// DejaVu Sans (Bitstream Vera licence, `fonts/LICENSE`).
 static FONT: &[u8] = include_bytes!("../../fonts/DejaVuSans.ttf");
@@ -39,6 +41,11 @@ pub const BASE: RGBColor = RGBColor(120, 120, 120);
 pub const LATE: RGBColor = RGBColor(200, 0, 0);
 /// Early touchdowns.
 pub const EARLY: RGBColor = RGBColor(0, 0, 200);
+
+/// Draws the legend of `chart`'s labelled series at `position`, in text of `size` px.
+pub fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, position: SeriesLabelPosition, size: u32, plot: &'static str) -> Result<(), PlotError> {
+    chart.configure_series_labels().position(position).background_style(WHITE.mix(0.85)).border_style(BLACK).label_font((FAMILY, size)).draw().map_err(draw_err(plot))
+}
 
 /// `[min, max]` of `values` padded by `pad` of the span (at least `min_span` wide); `None`
 /// when there is no finite value.

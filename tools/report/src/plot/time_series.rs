@@ -42,14 +42,7 @@ fn panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, title: &str, y_desc: &str
             .label(*label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FAMILY, 14))
-        .draw()
-        .map_err(draw_err(PLOT))
+    style::legend(&mut chart, SeriesLabelPosition::UpperRight, 14, PLOT)
 }
 
 /// Draws the three panels; `false` without status or base positions.

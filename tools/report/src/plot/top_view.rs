@@ -167,12 +167,5 @@ fn draw_chart(root: &DrawingArea<BitMapBackend<'_>, Shift>, feet: &Footholds, l:
             }
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FAMILY, 15))
-        .draw()
-        .map_err(draw_err(PLOT))
+    style::legend(&mut chart, SeriesLabelPosition::UpperLeft, 15, PLOT)
 }

@@ -14,8 +14,8 @@ impl Rows {
     }
 }
 
-fn ms(s: &Option<Spread>) -> String {
-    s.map_or("-".to_string(), |s| format!("median {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} ticks)", s.median_s * 1e3, s.p99_s * 1e3, s.max_s * 1e3, s.count))
+fn ms(s: &Option<Spread>, what: &str) -> String {
+    s.map_or("-".to_string(), |s| format!("median {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} {what})", s.median_s * 1e3, s.p99_s * 1e3, s.max_s * 1e3, s.count))
 }
 
 fn opt_s(v: Option<f64>) -> String {
@@ -79,8 +79,8 @@ fn timing_rows(r: &RunReport, rows: &mut Rows) {
         rows.add("tick timing", "- (no controller status)");
         return;
     };
-    rows.add("tick compute", ms(&t.compute));
-    rows.add("tick period", ms(&t.period));
+    rows.add("tick compute", ms(&t.compute, "ticks"));
+    rows.add("tick period", ms(&t.period, "periods"));
     rows.add("overruns", t.overruns.to_string());
     rows.add("QP failures", t.qp_failures.to_string());
 }
