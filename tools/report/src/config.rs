@@ -17,8 +17,10 @@ pub struct ReportConfig {
     /// the shortest stance.
     pub touchdown_error_window_ticks: usize,
     /// The base has collapsed when its height above the mean of its feet falls below this
-    /// fraction of that height when it first balanced. Default 0.5: a body at half its standing
-    /// height is lying on its legs (the controller never crouches that far).
+    /// fraction of that height when it first balanced. Default 0.7: LLAMA stands 0.55 m above
+    /// its feet and lies on its knees at 0.34 m (0.62; measured in the demo, where 0.5 missed
+    /// it), while a step up a 0.15 m riser lowers the height over the mean foot by 0.075 m only
+    /// (0.86).
     pub collapse_fraction: f64,
     /// Horizontal path length is summed over base positions this far apart in time, s, so the
     /// sway within a step does not add to the distance. Default 0.1 (a fifth of a trot step).
@@ -36,7 +38,7 @@ impl Default for ReportConfig {
         Self {
             late_touchdown_threshold_s: 0.05,
             touchdown_error_window_ticks: 5,
-            collapse_fraction: 0.5,
+            collapse_fraction: 0.7,
             path_sample_period_s: 0.1,
             pairing_tolerance_s: 0.005,
             critical_processes: vec!["motor-driver".to_string(), "controller".to_string()],

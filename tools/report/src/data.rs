@@ -75,7 +75,8 @@ impl TruthPoint {
 pub struct RunData {
     /// `controller/status`.
     pub status: Vec<Stamped<ControllerStatus>>,
-    /// `controller/estimator_state`.
+    /// `controller/estimator_state`, less the samples without an estimate (base and feet all
+    /// exactly zero).
     pub estimate: Vec<Stamped<EstimatorState>>,
     /// `sim/ground_truth` (empty on a robot).
     pub truth: Vec<Stamped<TruthPoint>>,
@@ -129,6 +130,12 @@ fn samples<T: Sample, U>(rec: &Recording, channel: &'static str, undecodable: &m
     Ok(Some(out))
 }
 
+/// Whether an estimator sample carries an estimate: without one (before the first IMU sample,
+/// or while damped after an e-stop) the controller publishes the base and feet at exactly zero.
+fn has_estimate(e: &EstimatorState) -> bool {
+    e.world_pose_base.position_m != [0.0; 3] || e.foot_pos_world_m.iter().any(|f| *f != [0.0; 3])
+}
+
 /// `samples` placed on `clock`.
 fn stamped<T>(clock: &TickClock, samples: Option<Vec<(u64, T)>>) -> Vec<Stamped<T>> {
     samples.unwrap_or_default().into_iter().map(|(stamp_ns, sample)| Stamped { t_s: clock.at(stamp_ns), stamp_ns, sample }).collect()
@@ -140,7 +147,7 @@ impl RunData {
         let mut d = RunData::default();
         let u = &mut d.undecodable;
         let status = samples(rec, CONTROLLER_STATUS.spec.name, u, |s: &ControllerStatus| *s)?;
-        let estimate = samples(rec, ESTIMATOR_STATE.spec.name, u, |s: &EstimatorState| *s)?;
+        let estimate = samples(rec, ESTIMATOR_STATE.spec.name, u, |s: &EstimatorState| *s)?.map(|v| v.into_iter().filter(|(_, e)| has_estimate(e)).collect());
         let truth = samples(rec, GROUND_TRUTH.spec.name, u, TruthPoint::of)?;
         let health = samples(rec, SUPERVISOR_HEALTH.spec.name, u, |s: &SupervisorHealth| Box::new(*s))?;
         let estop = samples(rec, ESTOP.spec.name, u, |s: &EStop| *s)?;
@@ -178,14 +185,20 @@ impl RunData {
         self.first_walking().or(self.status.first()).map_or(0.0, |s| s.t_s)
     }
 
-    /// (tick time, estimated base, true base) of each estimate from the walk's start
-    /// ([`Self::walk_start_s`]) paired with the ground-truth sample nearest its header stamp,
+    /// Time drift is measured from: the first walking tick, else the first balancing one (before
+    /// the stand-up ends the estimate may not be set), else the first status sample; else 0.
+    pub fn drift_start_s(&self) -> f64 {
+        let balancing = [shared_types::OperatorModeKind::Stand.code(), shared_types::OperatorModeKind::Walk.code()];
+        self.first_walking().or_else(|| self.status.iter().find(|s| balancing.contains(&s.sample.mode))).or(self.status.first()).map_or(0.0, |s| s.t_s)
+    }
+
+    /// (tick time, estimated base, true base) of each estimate from [`Self::drift_start_s`] paired with the ground-truth sample nearest its header stamp,
     /// when within `tolerance_s`; in estimate order.
     pub fn pairs(&self, tolerance_s: f64) -> Vec<(f64, [f64; 3], [f64; 3])> {
         let mut truth: Vec<(u64, [f64; 3])> = self.truth.iter().map(|s| (s.stamp_ns, s.sample.base_world_m)).collect();
         truth.sort_by_key(|t| t.0);
         let tolerance_ns = (tolerance_s * 1e9) as u64;
-        let start_s = self.walk_start_s();
+        let start_s = self.drift_start_s();
         let mut out = Vec::new();
         for e in self.estimate.iter().filter(|e| e.t_s >= start_s) {
             let i = truth.partition_point(|t| t.0 < e.stamp_ns);
@@ -203,5 +216,21 @@ impl RunData {
         let (_, e, t) = *self.pairs(tolerance_s).first()?;
         let d: [f64; 3] = std::array::from_fn(|k| e[k] - t[k]);
         d.iter().all(|v| v.is_finite()).then_some(d)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_with_base_and_feet_at_exactly_zero_has_no_estimate() {
+        let mut e: EstimatorState = bytemuck::Zeroable::zeroed();
+        assert!(!has_estimate(&e));
+        e.foot_pos_world_m[2][0] = 1e-9;
+        assert!(has_estimate(&e));
+        e.foot_pos_world_m[2][0] = 0.0;
+        e.world_pose_base.position_m[2] = 0.55;
+        assert!(has_estimate(&e));
     }
 }

@@ -119,6 +119,17 @@ fn outcomes_follow_the_goal_falls_estops_and_plans() {
 }
 
 #[test]
+fn a_detector_tripped_during_the_stand_up_is_ignored_and_one_tripped_after_is_a_fall() {
+    let during = Synthetic { stand_up_ticks: 300, detector_at: Some(100), ..Synthetic::default() };
+    let f = report(&during, None).fall.unwrap();
+    assert!(!f.fallen && f.detector_fired_before_balancing, "{f:?}");
+    let after = Synthetic { stand_up_ticks: 300, detector_at: Some(1200), ..Synthetic::default() };
+    let f = report(&after, None).fall.unwrap();
+    assert_eq!((f.fallen, f.cause, f.detector_fired_before_balancing), (true, Some(FallCause::SimulatorDetector), false));
+    assert!(close(f.at_s.unwrap(), 1.2, 1e-9));
+}
+
+#[test]
 fn without_ground_truth_the_estimate_measures_and_a_collapse_is_a_fall() {
     let spec = Synthetic { ground_truth: false, fall_at: Some(2000), ..Synthetic::default() };
     let r = report(&spec, None);

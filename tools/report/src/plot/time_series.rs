@@ -64,7 +64,7 @@ pub fn draw(data: &RunData, config: &ReportConfig, buf: &mut [u8]) -> Result<boo
     // The true height moved into the estimator's frame as at the walk's start: vertical drift
     // shows as the two lines parting.
     let (dz, true_label) = match data.truth_to_estimate_offset(config.pairing_tolerance_s) {
-        Some(d) => (d[2], "base z (true, aligned at walk start)"),
+        Some(d) => (d[2], "base z (true, aligned to the estimate)"),
         None => (0.0, "base z (true, simulator frame)"),
     };
     let height: [Line; 2] = [

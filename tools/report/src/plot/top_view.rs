@@ -53,7 +53,7 @@ fn lines(data: &RunData, config: &ReportConfig) -> Lines {
         // The other lines are in the estimator's frame: the true path is moved there as it was
         // at the walk's start, so that the estimate's drift shows as the lines parting.
         let (offset, label) = match data.truth_to_estimate_offset(config.pairing_tolerance_s) {
-            Some(d) => (d, "base (true, aligned at walk start)"),
+            Some(d) => (d, "base (true, aligned to the estimate)"),
             None => ([0.0; 3], "base (true, simulator frame)"),
         };
         (thin(&data.truth).iter().map(|s| (s.sample.base_world_m[0] + offset[0], s.sample.base_world_m[1] + offset[1])).collect(), label)

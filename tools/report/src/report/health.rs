@@ -1,9 +1,11 @@
 //! The deployment's health (the supervisor's last sample, and the e-stop) and whether the robot
 //! fell.
 //!
-//! A fall is the simulator's fall detector (`GroundTruth::fallen`) or a collapse of the base: its
-//! height above the mean of its feet (true when recorded, else estimated) below
-//! `collapse_fraction` of that height over the first second the controller balanced.
+//! A fall is the simulator's fall detector (`GroundTruth::fallen`) firing after the controller
+//! first balanced (the detector latches, and a robot that starts lying on its knees, as the demo
+//! does, trips it during the stand-up: fired before, it says nothing and is ignored), or a
+//! collapse of the base: its height above the mean of its feet (true when recorded, else
+//! estimated) below `collapse_fraction` of that height over the first second it balanced.
 
 use std::collections::BTreeMap;
 
@@ -108,6 +110,9 @@ pub struct Fall {
     pub height_source: Option<PositionSource>,
     /// Base height above its feet over the first balancing second (median), m.
     pub standing_height_m: Option<f64>,
+    /// The simulator's detector had already fired when the controller first balanced, so it
+    /// was not used.
+    pub detector_fired_before_balancing: bool,
 }
 
 /// (tick time, base height above the mean of the feet) of the best source.
@@ -138,7 +143,11 @@ pub(crate) fn fall(data: &RunData, config: &ReportConfig) -> Option<Fall> {
     if data.truth.is_empty() && data.estimate.is_empty() && data.status.is_empty() {
         return None;
     }
-    let detector = data.truth.iter().find(|s| s.sample.fallen).map(|s| s.t_s);
+    let balancing = [OperatorModeKind::Stand.code(), OperatorModeKind::Walk.code()];
+    let t_bal = data.status.iter().find(|s| balancing.contains(&s.sample.mode)).map(|s| s.t_s);
+    let fired = data.truth.iter().find(|s| s.sample.fallen).map(|s| s.t_s);
+    let early = matches!((fired, t_bal), (Some(f), Some(b)) if f < b);
+    let detector = fired.filter(|_| !early);
     let c = collapse(data, config);
     let collapsed = c.and_then(|c| c.0);
     let (cause, at_s) = match (detector, collapsed) {
@@ -147,5 +156,5 @@ pub(crate) fn fall(data: &RunData, config: &ReportConfig) -> Option<Fall> {
         (None, Some(k)) => (Some(FallCause::BaseCollapse), Some(k)),
         (None, None) => (None, None),
     };
-    Some(Fall { fallen: cause.is_some(), cause, at_s, height_source: c.map(|c| c.1), standing_height_m: c.map(|c| c.2) })
+    Some(Fall { fallen: cause.is_some(), cause, at_s, height_source: c.map(|c| c.1), standing_height_m: c.map(|c| c.2), detector_fired_before_balancing: early })
 }

@@ -5,7 +5,7 @@
 //! ticks the controller balances (mode stand or walk: before, the reference is not driven).
 //!
 //! Drift: each estimate is paired with the ground-truth sample nearest its header stamp (within
-//! `pairing_tolerance_s`), from the first walking tick on (the first status sample when it never
+//! `pairing_tolerance_s`), from the first walking tick on (the first balancing tick when it never
 //! walked). Drift at a pair is the change of (estimate minus truth) since the first pair, so a
 //! constant offset between the estimator's and the simulator's world frames is not drift (a yaw
 //! between the frames is not removed: it would show as drift growing with distance).

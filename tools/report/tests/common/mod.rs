@@ -53,11 +53,15 @@ pub struct Synthetic {
     pub fall_at: Option<u64>,
     /// The supervisor's health engages the e-stop from this tick.
     pub estop_at: Option<u64>,
+    /// The controller stands up (mode stand-up) over the first ticks, balancing after.
+    pub stand_up_ticks: u64,
+    /// The simulator's fall detector fires (latched) at this tick, the base staying up.
+    pub detector_at: Option<u64>,
 }
 
 impl Default for Synthetic {
     fn default() -> Self {
-        Self { ground_truth: true, status: true, plan: true, restart: false, fall_at: None, estop_at: None }
+        Self { ground_truth: true, status: true, plan: true, restart: false, fall_at: None, estop_at: None, stand_up_ticks: 0, detector_at: None }
     }
 }
 
@@ -129,7 +133,11 @@ fn status(i: u64, spec: &Synthetic) -> ControllerStatus {
     s.dcm_estimate_world_m = est;
     s.dcm_reference_world_m = [est[0] + DCM_OFFSET_M[0], est[1] + DCM_OFFSET_M[1], est[2]];
     s.com_world_m = est;
-    s.mode = if i >= WALK_FROM { OperatorModeKind::Walk.code() } else { OperatorModeKind::Stand.code() };
+    s.mode = match i {
+        _ if i >= WALK_FROM => OperatorModeKind::Walk.code(),
+        _ if i >= spec.stand_up_ticks => OperatorModeKind::Stand.code(),
+        _ => OperatorModeKind::StandUp.code(),
+    };
     for leg in 0..4 {
         s.contact[leg] = u8::from(contact(leg, i));
         s.touchdown_error_s[leg] = touchdown_error(leg, i);
@@ -165,7 +173,7 @@ fn truth(i: u64, spec: &Synthetic) -> GroundTruth {
     g.sim_time_ns = i * 1_000_000;
     g.world_pose_base.position_m = true_base(i, spec);
     g.world_pose_base.orientation_xyzw = [0.0, 0.0, 0.0, 1.0];
-    g.fallen = u8::from(spec.fall_at.is_some_and(|f| i >= f));
+    g.fallen = u8::from(spec.fall_at.or(spec.detector_at).is_some_and(|f| i >= f));
     g
 }
 
