@@ -1,8 +1,9 @@
 //! Touchdowns and stance intervals, from the controller's detected contacts: what the step
 //! counts of the report and the gait-timing plot share.
 //!
-//! A touchdown is a 0 -> 1 transition of `ControllerStatus::contact[leg]` (the first status
-//! sample's contacts are not touchdowns). Its timing error is the controller's
+//! A touchdown is a 0 -> 1 transition of `ControllerStatus::contact[leg]` between two balancing
+//! ticks (mode stand or walk: the controller reports no contact otherwise, so the switch into
+//! balancing is not a landing; nor are the first status sample's contacts). Its timing error is the controller's
 //! `touchdown_error_s[leg]` `touchdown_error_window_ticks - 1` ticks after the transition, or
 //! at the stance's last tick if it is shorter (the controller sets the error in the tick it
 //! declares the landing, the transition's or the next, and keeps it until that leg's next
@@ -43,9 +44,13 @@ pub struct Stance {
 /// The touchdowns of `status`, in time order.
 pub fn touchdowns(status: &[Stamped<ControllerStatus>], window_ticks: usize) -> Vec<Touchdown> {
     let walk = OperatorModeKind::Walk.code();
+    let balancing = [OperatorModeKind::Stand.code(), walk];
     let mut out = Vec::new();
     for (i, pair) in status.windows(2).enumerate() {
         let (before, now) = (&pair[0].sample, &pair[1]);
+        if !(balancing.contains(&before.mode) && balancing.contains(&now.sample.mode)) {
+            continue;
+        }
         for leg in 0..LEGS {
             if before.contact[leg] != 0 || now.sample.contact[leg] == 0 {
                 continue;
@@ -108,12 +113,16 @@ mod tests {
             status(0.007, [1, 1, 1, 1], [0.0, 0.0, 9.0, 0.07]), // leg 2 lands standing
         ];
         s[7].sample.mode = OperatorModeKind::Stand.code();
+        let mut rising = status(0.008, [0, 0, 0, 0], e);
+        rising.sample.mode = OperatorModeKind::StandUp.code();
+        s.push(rising);
+        s.push(status(0.009, [1, 1, 1, 1], e)); // into balancing: no landing
         let t = touchdowns(&s, 2);
         let got: Vec<(usize, f64, usize, Option<f64>)> = t.iter().map(|t| (t.leg, t.t_s, t.status_index, t.error_s)).collect();
         assert_eq!(got, vec![(3, 0.001, 1, Some(0.07)), (0, 0.004, 4, Some(0.0)), (2, 0.007, 7, None)]);
         let st = stances(&s);
-        assert_eq!(st.iter().filter(|x| x.leg == 0).map(|x| (x.start_s, x.end_s)).collect::<Vec<_>>(), vec![(0.0, 0.003), (0.004, 0.007)]);
-        assert_eq!(st.iter().find(|x| x.leg == 3).map(|x| (x.start_s, x.end_s)), Some((0.001, 0.007)));
+        assert_eq!(st.iter().filter(|x| x.leg == 0).map(|x| (x.start_s, x.end_s)).collect::<Vec<_>>(), vec![(0.0, 0.003), (0.004, 0.008), (0.009, 0.009)]);
+        assert_eq!(st.iter().find(|x| x.leg == 3).map(|x| (x.start_s, x.end_s)), Some((0.001, 0.008)));
         assert!(touchdowns(&[], 5).is_empty() && stances(&[]).is_empty());
     }
 }
