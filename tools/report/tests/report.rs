@@ -114,6 +114,10 @@ fn outcomes_follow_the_goal_falls_estops_and_plans() {
         Outcome::Failure(FailureReason::ProcessFault { estop: true, at_s, .. }) => assert!(close(at_s.unwrap(), 1.599, 1e-9)),
         o => panic!("{o:?}"),
     }
+    let estop_then_fall = Synthetic { estop_at: Some(1500), fall_at: Some(2000), ..Synthetic::default() };
+    assert!(matches!(report(&estop_then_fall, Some(&far)).outcome, Some(Outcome::Failure(FailureReason::ProcessFault { estop: true, .. }))), "the e-stop came first");
+    let fall_then_estop = Synthetic { estop_at: Some(2100), fall_at: Some(2000), ..Synthetic::default() };
+    assert_eq!(report(&fall_then_estop, Some(&far)).outcome, Some(Outcome::Failure(FailureReason::Fall { at_s: Some(2.0) })));
     let no_plan = Synthetic { plan: false, ..Synthetic::default() };
     assert_eq!(report(&no_plan, Some(&far)).outcome, Some(Outcome::Failure(FailureReason::NoPlan)));
 }

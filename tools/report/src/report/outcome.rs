@@ -1,9 +1,10 @@
 //! The run judged against a [`RunGoal`]: success when the base (true, else estimated) comes
 //! within `tolerance_m` of the goal, horizontally, within `timeout_s` of the first walking tick
 //! (the first status sample when it never walked), before any fall or process fault. Otherwise
-//! the first reason that applies, in this order: a fall, a process fault (the e-stop engaged, or
-//! a critical process restarted), no footstep plan ever recorded, and a timeout (also when the
-//! recording ends before the timeout without the goal reached).
+//! a fall or a process fault (the e-stop engaged, or a critical process restarted), whichever
+//! came first (an e-stop damps the robot, which then collapses: the fault is the cause); else no
+//! footstep plan ever recorded; else a timeout (also when the recording ends before the timeout
+//! without the goal reached).
 
 use serde::Serialize;
 
@@ -79,7 +80,8 @@ pub(crate) fn outcome(data: &RunData, goal: &RunGoal, fall: Option<&Fall>, healt
             return Outcome::Success { time_to_goal_s: t - start_s, source: *source };
         }
     }
-    let reason = if fall_s.is_some() {
+    let fault_first = matches!((fault_s, fall_s), (Some(a), Some(b)) if a <= b);
+    let reason = if fall_s.is_some() && !fault_first {
         FailureReason::Fall { at_s: fall.and_then(|f| f.at_s) }
     } else if let (Some(_), Some(h)) = (fault_s, health) {
         let at_s = [h.estop_first_s, h.critical_restart_first_s].into_iter().flatten().min_by(f64::total_cmp);
