@@ -51,6 +51,10 @@ enum Command {
     /// Exits 2 when the recording cannot be replayed (truncated, a channel missing or of another
     /// layout, statuses with a gap, a status naming a sample not recorded).
     Replay(cmd::replay::ReplayArgs),
+    /// The run report of a recording: distance, steps, DCM tracking, drift, tick timing, health, outcome.
+    Report(cmd::report::ReportArgs),
+    /// The PNG plots of a recording: top view, gait timing, DCM/CoM and base height.
+    Plot(cmd::plot::PlotArgs),
     /// Benchmarks.
     Bench(cmd::bench::BenchArgs),
     /// The simulator's courses: `cairn sim show COURSE` renders one from above.
@@ -92,6 +96,8 @@ fn main() -> ExitCode {
         Command::Record(a) => cmd::record::run(a, deployment),
         Command::Info(a) => cmd::info::run(a),
         Command::Replay(a) => cmd::replay::run(a),
+        Command::Report(a) => cmd::report::run(a),
+        Command::Plot(a) => cmd::plot::run(a),
         Command::Bench(a) => cmd::bench::run(a),
         Command::Sim(a) => cmd::sim::run(a),
         Command::Trial(a) => cmd::trial::run(a),
@@ -141,6 +147,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<cmd::demo::DemoFailedError>()
         || cause.is::<cmd::courses::CoursesFailedError>()
         || cause.is::<cmd::replay::ReplayDiffersError>()
+        || cause.is::<cmd::report::GoalNotReachedError>()
         || cause.is::<cmd::echo::NoSampleError>()
         || cause.is::<cmd::plan::NoPlanError>()
         || cause.is::<cmd::segment::SegmentPngError>()
