@@ -41,7 +41,7 @@ fn the_demo_stands_the_robot_up_walks_it_and_records_every_channel_whole() {
     assert!(outcome["distance_m"].as_f64().unwrap() > 1.0, "it walked a metre or more: {outcome}");
     assert!(outcome["plans"].as_u64().unwrap() >= 1 && outcome["sweeps"].as_u64().unwrap() >= 1, "planned on perceived terrain: {outcome}");
     let folder = std::path::PathBuf::from(outcome["folder"].as_str().unwrap());
-    for f in ["outcome.json", "launch.toml", "config/sim.toml", "config/driver.toml", "config/controller.toml", "config/perception.toml", "config/planner-astar.toml"] {
+    for f in ["outcome.json", "report.json", "plots/top_view.png", "plots/gait_timing.png", "plots/dcm_com_height.png", "launch.toml", "config/sim.toml", "config/driver.toml", "config/controller.toml", "config/perception.toml", "config/planner-astar.toml"] {
         assert!(folder.join(f).is_file(), "{f} in the run folder");
     }
     let recording = outcome["recording"].as_str().unwrap();

@@ -3,7 +3,8 @@
 //! walks the course to its goal (A* over the perceived regions, or X-Gait streaming on the
 //! courses the paper walked blind); a live line shows the progress; the run ends in success,
 //! a fall, a timeout, no plan or a process fault; its folder (`runs/<time>-<course>-s<seed>/`)
-//! holds the MCAP recording, the configs that ran, `outcome.json` and the report.
+//! holds the MCAP recording, the configs that ran, `outcome.json`, the run report
+//! (`report.json`, `cairn report`'s) and its plots (`plots/`, `cairn plot`'s).
 //!
 //! Lockstep by default: the simulator steps once per command batch and the driver once per
 //! controller command, so the loop runs as fast as the machine allows and simulated time
@@ -150,15 +151,31 @@ pub struct DemoOutcome {
 pub fn run(args: DemoArgs, deployment: Option<&str>) -> anyhow::Result<()> {
     let outcome = run_demo(&args, deployment)?;
     std::fs::write(outcome.folder.join("outcome.json"), serde_json::to_string_pretty(&outcome)?).context("writing outcome.json")?;
+    let report = write_report(&outcome);
     if args.json {
         println!("{}", serde_json::to_string(&outcome)?);
     } else {
         print!("{}", summary_table(&outcome));
+        match &report {
+            Ok((r, plots)) => println!("\n{r}\nplots: {}", plots.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
+            Err(e) => eprintln!("cairn demo: no report: {e:#}"),
+        }
     }
     match outcome.failure {
         None => Ok(()),
         Some(failure) => Err(DemoFailedError { failure, folder: outcome.folder }.into()),
     }
+}
+
+/// The run report of `outcome`'s recording (`cairn report`'s) into `report.json` and its plots
+/// into `plots/` of the run folder. The outcome is the judge's (`outcome.json`), so the report
+/// is made without a goal of its own.
+fn write_report(outcome: &DemoOutcome) -> anyhow::Result<(cairn_report::RunReport, Vec<PathBuf>)> {
+    let rec = cairn_report::read(&outcome.recording)?;
+    let report = cairn_report::RunReport::from_recording(&rec, &cairn_report::ReportConfig::default(), None)?;
+    std::fs::write(outcome.folder.join("report.json"), serde_json::to_string_pretty(&report)?).context("writing report.json")?;
+    let plots = cairn_report::write_plots(&rec, &outcome.folder.join("plots"))?;
+    Ok((report, plots))
 }
 
 /// Runs one demo (the module docs), returning its outcome; errors are a run that could not
