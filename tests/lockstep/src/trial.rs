@@ -237,6 +237,17 @@ fn named_rock_field() -> Result<Course, CourseLoadError> {
     Course::find("rock-field")
 }
 
+/// The blind rocks (paper section 6, Figure 23: a blind amble at 12 cm/s over 8-15 cm rocks).
+fn named_blind_rocks() -> Result<Course, CourseLoadError> {
+    Course::find("blind-rocks")
+}
+
+/// The blind rocks' walk: the course's hints (amble at 0.12 m/s, the slope amble's 1.2 s cycle
+/// and 0.3 s swings) for the 4 m to its goal, `footholds` where the steps go.
+fn blind_rocks_amble(footholds: Footholds) -> Drive {
+    Drive { footholds, ..with_distance(straight(Gait::Amble, 1.2, 0.3, 0.12), 4.0) }
+}
+
 /// The gym platform's gait: amble, 0.4 s swings.
 const AMBLE_0_4: GoalGait = GoalGait { gait: Gait::Amble, swing_s: 0.4, double_support_s: 0.1, step_adjustment: true };
 
@@ -307,6 +318,8 @@ pub const TRIALS: &[Trial] = &[
     Trial { name: "course-stepping-stones", about: "the stepping-stones course: amble to its goal with A* plans, step adjustment kept on the stones", terrain: Terrain::Course(named_stepping_stones), walk: Walk::Goal(AMBLE_0_5), push: None },
     Trial { name: "course-gym-platform", about: "the gym-platform course: amble onto the 28 cm platform with A* plans", terrain: Terrain::Course(named_gym_platform), walk: Walk::Goal(AMBLE_0_4), push: None },
     Trial { name: "course-rock-field", about: "the rock-field course: amble over the rocks and the curb to its goal with A* plans", terrain: Terrain::Course(named_rock_field), walk: Walk::Goal(AMBLE_0_4), push: None },
+    Trial { name: "course-blind-rocks", about: "the blind-rocks course: stream a 0.12 m/s amble blind over the rocks to its goal 4 m ahead", terrain: Terrain::Course(named_blind_rocks), walk: Walk::Stream(|| blind_rocks_amble(Footholds::Blind)), push: None },
+    Trial { name: "regions-blind-rocks", about: "course-blind-rocks with the steps on the course's terrain truth (planar regions) instead of blind", terrain: Terrain::Course(named_blind_rocks), walk: Walk::Stream(|| blind_rocks_amble(Footholds::Regions)), push: None },
     Trial { name: "perceived-gym-platform", about: "the gym-platform course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_gym_platform), walk: Walk::PerceivedGoal(AMBLE_0_4, Placement::Estimate), push: None },
     Trial { name: "perceived-rock-field", about: "the rock-field course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_rock_field), walk: Walk::PerceivedGoal(AMBLE_0_4, Placement::Estimate), push: None },
     Trial { name: "perceived-stepping-stones", about: "the stepping-stones course with A* plans on perceived regions only (LIDAR on)", terrain: Terrain::Course(named_stepping_stones), walk: Walk::PerceivedGoal(AMBLE_0_5, Placement::Estimate), push: None },
