@@ -189,11 +189,18 @@ pub fn walk_with(l: &mut ClosedLoop, source: &mut impl StepSource, mut during: i
     let mut tally = Tally { last_yaw: yaw_of(l.truth().world_pose_base.orientation_xyzw), ..Tally::default() };
     let mut end_s = t0 + MAX_WALK_S;
     let mut done_s = None;
+    let mut fell_s = None;
     while l.now_s() < end_s {
         l.step();
         source.step(l);
         if source.done(l.now_s()) && done_s.is_none() {
             done_s = Some(l.now_s());
+            end_s = end_s.min(l.now_s() + 2.0);
+        }
+        // A robot that fell walks no further (the stream would run on to MAX_WALK_S): 2 s
+        // more, as after a finished plan, to report where it ended.
+        if l.fell() && fell_s.is_none() {
+            fell_s = Some(l.now_s());
             end_s = end_s.min(l.now_s() + 2.0);
         }
         if l.now_s() > t0 {
