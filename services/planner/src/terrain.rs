@@ -112,9 +112,10 @@ pub fn gym_steps() -> TerrainBuilder {
         .with(box_top(3, [3.2, 0.0, 0.14], [1.0, 1.6, 0.28], [0.0; 3]))
 }
 
-/// The simulator's `rock-field` course (services/sim/courses/rock-field.toml, without its
-/// random jitter): ten turned and tilted concrete pieces 13-18 cm high on the floor, a 15 cm
-/// curb 0.3 m deep at x = 2.75, then an 8 deg slope rising from x = 2.9.
+/// The simulator's `rock-field` course as it was built of boxes (services/sim/courses/
+/// rock-field.toml until its rocks became seeded convex hulls, `[[rock_fields]]`; this crate
+/// reads no course files): ten turned and tilted concrete pieces 13-18 cm high on the floor, a
+/// 15 cm curb 0.3 m deep at x = 2.75, then an 8 deg slope rising from x = 2.9.
 pub fn rock_field() -> TerrainBuilder {
     let rocks: [([f64; 3], [f64; 3], [f64; 3]); 10] = [
         ([0.900, -0.350, 0.065], [0.450, 0.350, 0.130], [0.0349, -0.0524, 0.1745]),

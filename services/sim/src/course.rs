@@ -32,6 +32,18 @@
 //! cell_m = 0.1
 //! heights_m = [[0.0, 0.1], [0.05, 0.0]]
 //!
+//! [[rock_fields]]  # irregular rocks (convex hulls of seeded points), one per cell (crate::rocks)
+//! area_min_m = [0.7, -0.8]
+//! area_max_m = [2.5, 0.8]
+//! count = 11                       # rocks, placed at random without overlap
+//! min_gap_m = 0.0                  # between two rocks' footprints
+//! height_range_m = [0.13, 0.18]
+//! footprint_range_m = [0.30, 0.45]
+//! points = 16                      # points per rock
+//! top_fraction = 0.7               # flat top against the footprint
+//! top_tilt_max_deg = 5.0
+//! seed = 1                         # the nominal layout; a variant draws a new one
+//!
 //! [random]         # ranges of the seeded variants (uniform, +- each value)
 //! height_jitter_m = 0.01
 //! position_jitter_m = 0.02
@@ -45,6 +57,12 @@ use std::path::Path;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
+
+use crate::rocks::RockField;
+
+/// Seeds a variant draws for a rock field before keeping the file's (module docs of
+/// [`crate::rocks`]: a crowded field's layout can leave a rock no room).
+pub const RESEED_TRIES: usize = 16;
 
 /// A course file.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -74,6 +92,9 @@ pub struct Course {
     /// Height grids (broken concrete, rocks).
     #[serde(default)]
     pub height_fields: Vec<HeightField>,
+    /// Fields of irregular rocks.
+    #[serde(default)]
+    pub rock_fields: Vec<RockField>,
     /// Ranges of the randomised variants.
     #[serde(default)]
     pub random: Randomization,
@@ -229,11 +250,14 @@ pub enum CourseLoadError {
         source: std::io::Error,
     },
     /// Not TOML of this format (unknown keys are refused here).
-    #[error("course {path}: {}", source.message())]
+    #[error("course {path}: {}{}", source.message(), if line.is_empty() { String::new() } else { format!(" (at `{line}`)") })]
     Parse {
         /// The file.
         path: String,
-        /// The parser's error; its message names the key.
+        /// The line the parser stopped on, trimmed (empty when it names none): a value of the
+        /// wrong type is told by its key there.
+        line: String,
+        /// The parser's error; its message names an unknown key.
         source: toml::de::Error,
     },
     /// A value does not make a course.
@@ -256,13 +280,20 @@ pub enum CourseLoadError {
     },
 }
 
+/// The line of `text` holding byte `span.start`, trimmed; empty without a span.
+fn line_at(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    let Some(before) = span.and_then(|r| text.get(..r.start)) else { return String::new() };
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    text[start..].lines().next().unwrap_or("").trim().to_string()
+}
+
 /// The six courses of DESIGN.md section 4, by file stem under `services/sim/courses/`.
 pub const NAMED_COURSES: [&str; 6] = ["stepping-stones", "slope-trot", "gym-platform", "rock-field", "blind-rocks", "flat-trot"];
 
 impl Course {
     /// Parses a course from TOML text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Self, CourseLoadError> {
-        let c: Course = toml::from_str(text).map_err(|e| CourseLoadError::Parse { path: source.to_string(), source: e })?;
+        let c: Course = toml::from_str(text).map_err(|e| CourseLoadError::Parse { path: source.to_string(), line: line_at(text, e.span()), source: e })?;
         c.validate().map_err(|(key, message)| CourseLoadError::Invalid { path: source.to_string(), key, message })?;
         Ok(c)
     }
@@ -297,6 +328,7 @@ impl Course {
             boxes: Vec::new(),
             ramps: Vec::new(),
             height_fields: Vec::new(),
+            rock_fields: Vec::new(),
             random: Randomization::default(),
         }
     }
@@ -344,6 +376,15 @@ impl Course {
                 return bad(format!("height_fields[{i}].friction"), "must be zero or positive");
             }
         }
+        for (i, f) in self.rock_fields.iter().enumerate() {
+            // Generating the rocks checks the values and that every rock has a hull.
+            if let Err(e) = f.rocks() {
+                return match e {
+                    crate::rocks::RockFieldError::Invalid { key, message } => Err((format!("rock_fields[{i}].{key}"), message)),
+                    hull => Err((format!("rock_fields[{i}]"), hull.to_string())),
+                };
+            }
+        }
         let r = &self.random;
         if ![r.height_jitter_m, r.position_jitter_m, r.yaw_jitter_deg, r.tilt_jitter_deg].iter().all(|v| v.is_finite() && *v >= 0.0) {
             return bad("random".into(), "jitters must be zero or positive");
@@ -358,7 +399,9 @@ impl Course {
 
     /// The variant of this course for `seed`: every randomised element redrawn within the
     /// ranges of `[random]`. The same seed gives the same variant; elements are drawn in file
-    /// order (boxes, ramps, height fields), each with its own fixed number of draws.
+    /// order (boxes, ramps, height fields, rock fields), each with its own fixed number of
+    /// draws but the rock fields. A rock field gets a new seed (a new layout and new rocks
+    /// within its own ranges): the first of [`RESEED_TRIES`] draws whose rocks all fit.
     pub fn randomized(&self, seed: u64) -> Course {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let r = self.random.clone();
@@ -387,6 +430,20 @@ impl Course {
             }
             frictions.push(u(0.5) + 0.5);
         }
+        for f in out.rock_fields.iter_mut().filter(|x| x.randomized) {
+            // The first of a few seeds whose rocks all find room (a crowded field refuses some
+            // layouts), else the file's. Two uniform draws make one 64-bit seed.
+            let nominal = f.seed;
+            let found = (0..RESEED_TRIES).any(|_| {
+                let (hi, lo) = (u(0.5) + 0.5, u(0.5) + 0.5);
+                f.seed = (((hi * f64::from(u32::MAX)) as u64) << 32) | (lo * f64::from(u32::MAX)) as u64;
+                f.rocks().is_ok()
+            });
+            if !found {
+                f.seed = nominal;
+            }
+            frictions.push(u(0.5) + 0.5);
+        }
         let ground_draw = u(0.5) + 0.5;
         if let Some([lo, hi]) = r.friction_range {
             if let Some(g) = &mut out.ground {
@@ -399,7 +456,8 @@ impl Course {
                 .filter(|b| b.randomized)
                 .map(|b| &mut b.friction)
                 .chain(out.ramps.iter_mut().filter(|x| x.randomized).map(|x| &mut x.friction))
-                .chain(out.height_fields.iter_mut().filter(|x| x.randomized).map(|x| &mut x.friction));
+                .chain(out.height_fields.iter_mut().filter(|x| x.randomized).map(|x| &mut x.friction))
+                .chain(out.rock_fields.iter_mut().filter(|x| x.randomized).map(|x| &mut x.friction));
             for (slot, v) in targets.zip(&mut f) {
                 *slot = v;
             }
@@ -435,6 +493,11 @@ impl Course {
             add(h.origin_m[0], h.origin_m[1]);
             add(h.origin_m[0] + (h.heights_m.len() - 1) as f64 * h.cell_m, h.origin_m[1] + (h.heights_m[0].len() - 1) as f64 * h.cell_m);
         }
+        for f in &self.rock_fields {
+            let [x0, y0, x1, y1] = f.extent_xy();
+            add(x0, y0);
+            add(x1, y1);
+        }
         e
     }
 }
@@ -455,5 +518,53 @@ mod tests {
         let text = "name = 'x'\nstart = { xy_m = [0.0, 0.0] }\ngoal = { xy_m = [1.0, 0.0] }\n[[height_fields]]\norigin_m = [0.0, 0.0, 0.0]\ncell_m = 0.1\nheights_m = [[0.0, 0.1], [0.0]]\n";
         let e = Course::from_toml_str(text, "t.toml").unwrap_err().to_string();
         assert!(e.contains("height_fields[0].heights_m"), "{e}");
+    }
+
+    const ROCKS: &str = "name = 'x'\nstart = { xy_m = [0.0, 0.0] }\ngoal = { xy_m = [3.0, 0.0] }\n[[rock_fields]]\narea_min_m = [0.7, -0.8]\narea_max_m = [2.5, 0.8]\n";
+
+    #[test]
+    fn bad_rock_field_values_are_refused_with_their_key() {
+        assert_eq!(Course::from_toml_str(&format!("{ROCKS}count = 9\n"), "t.toml").unwrap().rock_fields[0].rocks().unwrap().len(), 9);
+        assert!(Course::from_toml_str(ROCKS, "t.toml").unwrap_err().to_string().contains("count"), "count is required");
+        for (line, key) in [
+            ("height_range_m = [0.18, 0.13]", "rock_fields[0].height_range_m"),
+            ("points = 3", "rock_fields[0].points"),
+            ("count = 60", "rock_fields[0].count"),
+            ("count = 200", "rock_fields[0].count"),
+            ("min_gap_m = -0.1", "rock_fields[0].min_gap_m"),
+            ("top_tilt_max_deg = nan", "rock_fields[0].top_tilt_max_deg"),
+            ("footprint_range_m = [0.3, -0.4]", "rock_fields[0].footprint_range_m"),
+            ("pointz = 16", "pointz"),
+            ("points = -1", "points"),
+        ] {
+            let count = if line.starts_with("count") { "" } else { "count = 9\n" };
+            let e = Course::from_toml_str(&format!("{ROCKS}{count}{line}\n"), "t.toml").unwrap_err().to_string();
+            assert!(e.contains(key), "{line}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_variant_redraws_the_rocks_within_the_files_ranges() {
+        let c = Course::from_toml_str(&format!("{ROCKS}count = 9\nseed = 4\n[random]\nfriction_range = [0.6, 0.9]\n"), "t.toml").unwrap();
+        let nominal = c.rock_fields[0].rocks().unwrap();
+        assert_eq!(nominal, c.rock_fields[0].rocks().unwrap(), "the file's seed is the nominal layout");
+        for seed in 1..=5 {
+            let v = c.randomized(seed);
+            assert_eq!(v, c.randomized(seed), "a variant is a function of its seed");
+            let f = &v.rock_fields[0];
+            assert_ne!(f.seed, c.rock_fields[0].seed, "@{seed}: a new layout seed");
+            assert!((0.6..=0.9).contains(&f.friction), "@{seed}: friction {}", f.friction);
+            let rocks = f.rocks().unwrap();
+            assert_eq!(rocks.len(), nominal.len(), "@{seed}: as many rocks");
+            assert_ne!(rocks, nominal, "@{seed}: other rocks");
+            for r in &rocks {
+                assert!((0.13..=0.18).contains(&r.height_m) && r.footprint_m[0] <= 0.45 && r.footprint_m[1] >= 0.30, "@{seed}: {} m high, {:?}", r.height_m, r.footprint_m);
+                let [x0, y0, x1, y1] = f.extent_xy();
+                assert!(r.vertices_m.iter().all(|p| p.x >= x0 && p.x <= x1 && p.y >= y0 && p.y <= y1), "@{seed}: within the area");
+            }
+        }
+        let mut fixed = c.clone();
+        fixed.rock_fields[0].randomized = false;
+        assert_eq!(fixed.randomized(2).rock_fields, fixed.rock_fields, "randomized = false keeps the field");
     }
 }

@@ -26,14 +26,22 @@
 //!   the plane is off the triangulated surface by at most a quarter of its corners' twist
 //!   `|h00 - h10 - h01 + h11|`; a twisted cell (that quarter over the tolerance) never merges.
 //!
+//! - every rock's upward faces (after the height fields; fields in file order, rocks in their
+//!   field's order, faces in hull order): each planar hull face ([`crate::rocks::RockFace`])
+//!   whose outward normal is within [`CourseRegionsConfig::rock_face_max_tilt_deg`] of +z and
+//!   whose area is at least [`CourseRegionsConfig::rock_face_min_area_m2`], its polygon the
+//!   face itself; frame on the face's centroid, z along its normal, x along world x laid into
+//!   the face. As for a tilted box, the planners judge the steepness they stand on.
+//!
 //! A course with more surfaces than [`MAX_REGIONS`] is refused with the count
 //! ([`CourseRegionsError::TooManyRegions`]). The header is left zeroed for the caller to stamp.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
-use shared_types::{PlanarRegion, PlanarRegions, Pose, SampleValidateError, Validate, MAX_REGIONS};
+use shared_types::{PlanarRegion, PlanarRegions, Pose, SampleValidateError, Validate, MAX_POLYGON_VERTICES, MAX_REGIONS};
 
 use crate::course::{BoxElement, Course, HeightField, Ramp};
+use crate::rocks::{RockFace, RockFieldError};
 
 /// How course geometry becomes regions (`[course_regions]`).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -45,11 +53,18 @@ pub struct CourseRegionsConfig {
     /// Largest distance of a height-field corner from the plane of the region it merges into,
     /// m. Default 0.002: well under the 1 cm the courses treat as level (stone heights).
     pub height_field_tolerance_m: f64,
+    /// Steepest rock face that becomes a region, deg from level. Default 45: IHMC's walkable
+    /// limit, the tilt the perception evaluation keeps (`WALKABLE_TILT_DEG` in the lockstep
+    /// crate); the A* planner stands on 26 deg at most (`astar.max_surface_incline_rad`).
+    pub rock_face_max_tilt_deg: f64,
+    /// Smallest rock face that becomes a region, m^2. Default 1e-4 (1 x 1 cm): slivers where
+    /// two faces nearly meet, far under a 5 cm foot.
+    pub rock_face_min_area_m2: f64,
 }
 
 impl Default for CourseRegionsConfig {
     fn default() -> Self {
-        Self { ground_margin_m: 3.0, height_field_tolerance_m: 0.002 }
+        Self { ground_margin_m: 3.0, height_field_tolerance_m: 0.002, rock_face_max_tilt_deg: 45.0, rock_face_min_area_m2: 1e-4 }
     }
 }
 
@@ -59,15 +74,21 @@ pub enum CourseRegionsConfigError {
     /// A value that must be zero or positive is not.
     #[error("course_regions.{0} must be a finite number, zero or positive")]
     Negative(&'static str),
+    /// The rock faces' tilt limit is not an angle from level to vertical.
+    #[error("course_regions.rock_face_max_tilt_deg must be 0 to 90")]
+    RockTilt,
 }
 
 impl CourseRegionsConfig {
     /// Checks every key.
     pub fn validate(&self) -> Result<(), CourseRegionsConfigError> {
-        for (key, v) in [("ground_margin_m", self.ground_margin_m), ("height_field_tolerance_m", self.height_field_tolerance_m)] {
+        for (key, v) in [("ground_margin_m", self.ground_margin_m), ("height_field_tolerance_m", self.height_field_tolerance_m), ("rock_face_min_area_m2", self.rock_face_min_area_m2)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(CourseRegionsConfigError::Negative(key));
             }
+        }
+        if !(0.0..=90.0).contains(&self.rock_face_max_tilt_deg) {
+            return Err(CourseRegionsConfigError::RockTilt);
         }
         Ok(())
     }
@@ -97,6 +118,29 @@ pub enum CourseRegionsError {
         /// Index in the course.
         index: usize,
     },
+    /// A rock field whose rocks could not be made (a course built in code, past the file's
+    /// checks).
+    #[error("course {course}: rock_fields[{index}]: {source}")]
+    BadRockField {
+        /// The course.
+        course: String,
+        /// Index in the course.
+        index: usize,
+        /// Why.
+        source: RockFieldError,
+    },
+    /// A rock face with more corners than a region polygon carries.
+    #[error("course {course}: rock_fields[{index}]: a face with {corners} corners, a region polygon carries at most {max}")]
+    RockFaceTooLarge {
+        /// The course.
+        course: String,
+        /// The field's index in the course.
+        index: usize,
+        /// The face's corners.
+        corners: usize,
+        /// [`MAX_POLYGON_VERTICES`].
+        max: usize,
+    },
     /// The regions fail the sample's own checks (non-finite or out-of-world geometry).
     #[error("course {course}: {source}")]
     Invalid {
@@ -122,7 +166,8 @@ pub fn course_planar_regions_with(course: &Course, config: &CourseRegionsConfig)
         }
         patches.extend(height_field_patches(h, config.height_field_tolerance_m));
     }
-    let count = usize::from(course.ground.is_some()) + course.boxes.len() + course.ramps.len() + patches.len();
+    let rock_faces = rock_surfaces(course, config)?;
+    let count = usize::from(course.ground.is_some()) + course.boxes.len() + course.ramps.len() + patches.len() + rock_faces.len();
     if count > MAX_REGIONS {
         return Err(CourseRegionsError::TooManyRegions { course: course.name.clone(), count, max: MAX_REGIONS });
     }
@@ -149,18 +194,22 @@ pub fn course_planar_regions_with(course: &Course, config: &CourseRegionsConfig)
         push(Surface { id, ..p.surface() });
         id += 1;
     }
+    for f in rock_faces {
+        push(Surface { id, ..f });
+        id += 1;
+    }
     out.validate().map_err(|source| CourseRegionsError::Invalid { course: course.name.clone(), source })?;
     Ok(out)
 }
 
-/// A planar quadrilateral in the world: its frame (columns: in-plane x, in-plane y, normal)
-/// and its corners, counter-clockwise about the normal.
-#[derive(Debug, Clone, Copy)]
+/// A planar convex polygon in the world: its frame (columns: in-plane x, in-plane y, normal)
+/// and its corners (3 to [`MAX_POLYGON_VERTICES`]), counter-clockwise about the normal.
+#[derive(Debug, Clone)]
 struct Surface {
     id: u32,
     origin_world: Vector3<f64>,
     rotation_world: Rotation3<f64>,
-    corners_world: [Vector3<f64>; 4],
+    corners_world: Vec<Vector3<f64>>,
 }
 
 impl Surface {
@@ -168,7 +217,7 @@ impl Surface {
     /// y_i y` for the rectangle of half sides `hx`, `hy`.
     fn rectangle(origin: Vector3<f64>, axes: [Vector3<f64>; 3], hx: f64, hy: f64) -> Self {
         let [x, y, _] = axes;
-        let corners_world = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| origin + x * (sx * hx) + y * (sy * hy));
+        let corners_world = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| origin + x * (sx * hx) + y * (sy * hy)).to_vec();
         Self { id: 0, origin_world: origin, rotation_world: Rotation3::from_matrix_unchecked(Matrix3::from_columns(&axes)), corners_world }
     }
 
@@ -179,25 +228,33 @@ impl Surface {
         let o = self.origin_world;
         r.world_pose_region = Pose { position_m: [o.x, o.y, o.z], orientation_xyzw: [q.i, q.j, q.k, q.w] };
         let inverse = self.rotation_world.inverse();
-        let mut points = self.corners_world.map(|c| {
-            let p = inverse * (c - o);
-            [p.x as f32, p.y as f32]
-        });
+        // At most a polygon's vertices (the rock faces are checked when they are made).
+        let mut points: Vec<[f32; 2]> = self
+            .corners_world
+            .iter()
+            .take(MAX_POLYGON_VERTICES)
+            .map(|c| {
+                let p = inverse * (c - o);
+                [p.x as f32, p.y as f32]
+            })
+            .collect();
         // Counter-clockwise by construction; a degenerate frame (NaN) is caught by validate.
         if signed_area(&points) < 0.0 {
             points.reverse();
         }
-        r.hull_len = 4;
-        r.hull_region_m[..4].copy_from_slice(&points);
+        let n = points.len();
+        r.hull_len = n as u32;
+        r.hull_region_m[..n].copy_from_slice(&points);
         r.polygon_count = 1;
-        r.polygons[0].len = 4;
-        r.polygons[0].vertices_region_m[..4].copy_from_slice(&points);
+        r.polygons[0].len = n as u32;
+        r.polygons[0].vertices_region_m[..n].copy_from_slice(&points);
         r
     }
 }
 
-fn signed_area(p: &[[f32; 2]; 4]) -> f64 {
-    (0..4).map(|i| f64::from(p[i][0]) * f64::from(p[(i + 1) % 4][1]) - f64::from(p[(i + 1) % 4][0]) * f64::from(p[i][1])).sum::<f64>() * 0.5
+fn signed_area(p: &[[f32; 2]]) -> f64 {
+    let n = p.len();
+    (0..n).map(|i| f64::from(p[i][0]) * f64::from(p[(i + 1) % n][1]) - f64::from(p[(i + 1) % n][0]) * f64::from(p[i][1])).sum::<f64>() * 0.5
 }
 
 fn ground_surface(extent: [f64; 4], height_m: f64, margin_m: f64) -> Surface {
@@ -244,6 +301,36 @@ fn ramp_top(r: &Ramp) -> Surface {
     Surface::rectangle(origin, axes, 0.5 * slope_len, 0.5 * r.width_m)
 }
 
+/// The rocks' upward faces as surfaces (module docs), in order.
+fn rock_surfaces(course: &Course, config: &CourseRegionsConfig) -> Result<Vec<Surface>, CourseRegionsError> {
+    let min_up = config.rock_face_max_tilt_deg.to_radians().cos();
+    let mut out = Vec::new();
+    for (index, field) in course.rock_fields.iter().enumerate() {
+        let rocks = field.rocks().map_err(|source| CourseRegionsError::BadRockField { course: course.name.clone(), index, source })?;
+        for face in rocks.iter().flat_map(|r| &r.faces) {
+            if face.normal.z < min_up || face.area_m2 < config.rock_face_min_area_m2 {
+                continue;
+            }
+            if face.vertices_m.len() > MAX_POLYGON_VERTICES {
+                return Err(CourseRegionsError::RockFaceTooLarge { course: course.name.clone(), index, corners: face.vertices_m.len(), max: MAX_POLYGON_VERTICES });
+            }
+            out.push(rock_face(face));
+        }
+    }
+    Ok(out)
+}
+
+/// A rock face as a surface: frame on its centroid, z its normal, x world x laid into it.
+fn rock_face(face: &RockFace) -> Surface {
+    let n = face.normal;
+    let origin = face.vertices_m.iter().sum::<Vector3<f64>>() / face.vertices_m.len() as f64;
+    // World y for a face turned nearly to x (a tilt limit near 90 deg).
+    let along = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let x = (along - n * n.dot(&along)).normalize();
+    let y = n.cross(&x);
+    Surface { id: 0, origin_world: origin, rotation_world: Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, n])), corners_world: face.vertices_m.clone() }
+}
+
 fn is_grid(h: &HeightField) -> bool {
     let cols = h.heights_m.first().map_or(0, Vec::len);
     h.heights_m.len() >= 2 && cols >= 2 && h.heights_m.iter().all(|r| r.len() == cols) && h.cell_m.is_finite() && h.cell_m > 0.0
@@ -280,7 +367,7 @@ impl HeightPatch {
         let x = Vector3::new(1.0, 0.0, p.slope_x).normalize();
         let normal = Vector3::new(-p.slope_x, -p.slope_y, 1.0).normalize();
         let y = normal.cross(&x);
-        let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)].map(|(a, b)| Vector3::new(a, b, p.z_at(a, b)));
+        let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)].map(|(a, b)| Vector3::new(a, b, p.z_at(a, b))).to_vec();
         Surface { id: 0, origin_world: origin, rotation_world: Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, normal])), corners_world: corners }
     }
 }

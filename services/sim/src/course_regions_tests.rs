@@ -204,9 +204,10 @@ fn every_named_course_and_its_seeded_variants_lie_on_the_simulated_terrain() {
         for seed in 1..=5 {
             let v = c.randomized(seed);
             let r = regions_of(&v);
-            assert_eq!(r.len, base.len, "{name}@{seed}: the same surfaces");
-            if v.boxes != c.boxes {
-                assert!(valid(&r) != valid(&base), "{name}@{seed}: moved boxes move their regions");
+            // A variant's rocks are new rocks, with as many upward faces as they happen to have.
+            assert_eq!(r.len as usize - rock_faces(&v).len(), base.len as usize - rock_faces(&c).len(), "{name}@{seed}: the same surfaces but the rocks'");
+            if v.boxes != c.boxes || v.rock_fields != c.rock_fields {
+                assert!(valid(&r) != valid(&base), "{name}@{seed}: moved boxes and new rocks move their regions");
             }
             assert_regions_on_terrain(&v);
         }
@@ -304,4 +305,40 @@ fn bad_geometry_is_an_error_not_a_panic() {
     assert!(e.to_string().contains("ground_margin_m"), "{e}");
     let none = Course { ground: None, ..Course::flat(0.8) };
     assert_eq!(regions_of(&none).len, 0);
+}
+
+/// The course's rock faces that become regions with the default config, in region order.
+fn rock_faces(c: &Course) -> Vec<RockFace> {
+    let config = CourseRegionsConfig::default();
+    let min_up = config.rock_face_max_tilt_deg.to_radians().cos();
+    c.rock_fields.iter().flat_map(|f| f.rocks().unwrap()).flat_map(|r| r.faces).filter(|f| f.normal.z >= min_up && f.area_m2 >= config.rock_face_min_area_m2).collect()
+}
+
+#[test]
+fn rock_regions_are_the_rocks_upward_hull_faces_and_lie_on_them() {
+    for name in ["rock-field", "blind-rocks"] {
+        let c = course(name);
+        assert!(!c.rock_fields.is_empty(), "{name} has rocks");
+        let r = regions_of(&c);
+        let faces = rock_faces(&c);
+        let rocks: Vec<_> = c.rock_fields.iter().flat_map(|f| f.rocks().unwrap()).collect();
+        let first = r.len as usize - faces.len();
+        assert!(rocks.iter().all(|k| k.faces.iter().any(|f| faces.contains(f))), "{name}: every rock has a region");
+        for (region, face) in valid(&r)[first..].iter().zip(&faces) {
+            assert!((normal(region) - face.normal).norm() < 1e-9, "{name}: region {} has its face's normal", region.id);
+            let poly = polygon(region);
+            assert_eq!(poly.len(), face.vertices_m.len(), "{name}: region {}: the face's corners", region.id);
+            assert!((area(poly) - face.area_m2).abs() < 1e-5 * face.area_m2.max(1e-2), "{name}: region {}: area {} vs the face's {}", region.id, area(poly), face.area_m2);
+            let rock = rocks.iter().find(|k| k.faces.contains(face)).expect("a face of one rock");
+            for p in poly {
+                let w = to_world(region, *p);
+                assert!((face.normal.dot(&w) - face.offset_m).abs() < 1e-5, "{name}: region {}: a corner off the face's plane", region.id);
+                let out = rock.faces.iter().map(|f| f.normal.dot(&w) - f.offset_m).fold(f64::NEG_INFINITY, f64::max);
+                assert!(out < 1e-5, "{name}: region {}: a corner {out} m outside the rock", region.id);
+            }
+        }
+        // A steep limit of 0 deg keeps none of them (every top is tilted a little).
+        let level_only = CourseRegionsConfig { rock_face_max_tilt_deg: 0.0, ..Default::default() };
+        assert_eq!(course_planar_regions_with(&c, &level_only).unwrap().len as usize, first, "{name}");
+    }
 }

@@ -12,6 +12,7 @@
 //! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers.
 //! - [`imu`], [`lidar`]: sensors.
 //! - [`course`], [`render`]: course files, their seeded variants, top-view pictures;
+//!   [`rocks`]: the courses' irregular rocks (seeded convex hulls);
 //!   [`scan`]: static LIDAR sweeps of a course's terrain (the clouds perception is measured on);
 //!   [`course_regions`]: a course's walkable surfaces as planar regions (terrain truth).
 //! - [`config`]: `sim.toml`; [`run`]: the process shell (channels and clocks).
@@ -26,6 +27,7 @@ pub mod lidar;
 pub mod motor;
 pub mod render;
 pub mod robot_shapes;
+pub mod rocks;
 pub mod scan;
 pub mod run;
 pub mod sim;

@@ -149,3 +149,67 @@ fn mounts_follow_the_start_goal_line_above_the_terrain() {
     assert_eq!(mounts_along(&scene, [0.5, 0.5], [0.5, 0.5], 0.8, 1.0).unwrap().len(), 1);
 }
 
+
+/// How far `p` is outside rock `r` (negative inside): the largest of its face planes.
+fn outside_rock_m(r: &crate::rocks::Rock, p: [f64; 3]) -> f64 {
+    let p = ::nalgebra::Vector3::from(p);
+    r.faces.iter().map(|f| f.normal.dot(&p) - f.offset_m).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Where the ray `o + t d` enters rock `r`, by clipping it with the faces' half-spaces (not
+/// parry's cast): `None` when it misses.
+fn enters_rock_at(r: &crate::rocks::Rock, o: &::nalgebra::Vector3<f64>, d: &::nalgebra::Vector3<f64>) -> Option<f64> {
+    let (mut enter, mut exit) = (0.0f64, f64::INFINITY);
+    for f in &r.faces {
+        let (along, out) = (f.normal.dot(d), f.normal.dot(o) - f.offset_m);
+        if along.abs() < 1e-15 {
+            if out > 0.0 {
+                return None;
+            }
+        } else if along < 0.0 {
+            enter = enter.max(-out / along);
+        } else {
+            exit = exit.min(-out / along);
+        }
+    }
+    (enter <= exit).then_some(enter)
+}
+
+#[test]
+fn a_ray_cast_on_a_rock_hits_its_hull_and_the_lidar_sees_the_rocks() {
+    let course = Course::find("rock-field").unwrap();
+    let scene = TerrainScene::new(&course).unwrap();
+    let rocks: Vec<_> = course.rock_fields.iter().flat_map(|f| f.rocks().unwrap()).collect();
+    let query = scene.world().query_pipeline_with_filter(crate::world::terrain_only());
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut own, mut rays) = (0, 0);
+    for (k, r) in rocks.iter().enumerate() {
+        let centre = r.vertices_m.iter().sum::<::nalgebra::Vector3<f64>>() / r.vertices_m.len() as f64;
+        for _ in 0..20 {
+            // From 0.3 m away (beyond the rock), aimed at its centroid, from above the ground.
+            let dir = ::nalgebra::Vector3::new(rand::Rng::random_range(&mut rng, -1.0..1.0), rand::Rng::random_range(&mut rng, -1.0..1.0), rand::Rng::random_range(&mut rng, 0.2..1.0)).normalize();
+            let (from, down) = (centre + dir * 0.3, -dir);
+            if from.x > 2.55 {
+                // Over the curb (from x = 2.6), which the clipping below leaves out.
+                continue;
+            }
+            let (_, t) = query.cast_ray(&Ray::new(crate::world::vec3(&from), crate::world::vec3(&down)), 2.0, true).unwrap_or_else(|| panic!("rock {k}: the ray misses"));
+            // The nearest rock the clipped ray enters, or the ground; a neighbour may come first.
+            let ground = -from.z / down.z;
+            let (nearest, which) = rocks.iter().enumerate().filter_map(|(j, o)| enters_rock_at(o, &from, &down).map(|t| (t, j))).fold((ground, usize::MAX), |a, b| if b.0 < a.0 { b } else { a });
+            assert!((t - nearest).abs() < 1e-6, "rock {k}: parry hits at {t:.6} m, the hulls at {nearest:.6} m");
+            let hit = from + down * t;
+            if which == k {
+                assert!(outside_rock_m(r, hit.into()).abs() < 1e-6, "rock {k}: the hit {hit} is off its hull");
+                own += 1;
+            }
+            rays += 1;
+        }
+    }
+    assert!(own * 10 >= rays * 9, "{own} of {rays} rays hit the rock they were aimed at");
+    // The LIDAR at the start, 0.8 m up: returns on the rocks' surfaces (within the noise).
+    let lidar = LidarConfig { mixed_pixel_gap_m: 1.0e3, ..LidarConfig::default() };
+    let sweeps = scene.scan(&lidar, &[start_mount(0.0, 0.8)], 3).unwrap();
+    let on_rocks = world_points(&sweeps[0]).filter(|&p| p[2] > 0.02 && rocks.iter().any(|r| outside_rock_m(r, p).abs() < 5.0 * lidar.range_noise_std_m)).count();
+    assert!(on_rocks > 200, "{on_rocks} returns on the rocks");
+}

@@ -54,6 +54,22 @@ pub enum WorldBuildError {
         /// parry's reason.
         source: parry3d_f64::shape::TriMeshBuilderError,
     },
+    /// A rock field whose rocks could not be made.
+    #[error("rock_fields[{index}]: {source}")]
+    Rocks {
+        /// Index in the course.
+        index: usize,
+        /// Why.
+        source: crate::rocks::RockFieldError,
+    },
+    /// A rock whose hull parry refused as a collider.
+    #[error("rock_fields[{field}]: rock {rock}: no convex collider from its hull")]
+    RockCollider {
+        /// The field's index in the course.
+        field: usize,
+        /// The rock's index in the field.
+        rock: usize,
+    },
     /// More joints or feet than the samples carry.
     #[error("{what}: {got}, at most {max}")]
     TooMany {
@@ -148,6 +164,15 @@ pub fn add_terrain(world: &mut PhysicsWorld, course: &Course) -> Result<Vec<Coll
         }
         let shape = ColliderBuilder::trimesh(vertices, indices).map_err(|source| WorldBuildError::HeightField { index, source })?;
         out.push(world.colliders.insert(terrain(shape, h.friction)));
+    }
+    for (index, f) in course.rock_fields.iter().enumerate() {
+        let rocks = f.rocks().map_err(|source| WorldBuildError::Rocks { index, source })?;
+        for (k, rock) in rocks.iter().enumerate() {
+            // The hull of the hull's vertices: the same polyhedron, as parry's own shape.
+            let points: Vec<Vector> = rock.vertices_m.iter().map(vec3).collect();
+            let shape = ColliderBuilder::convex_hull(&points).ok_or(WorldBuildError::RockCollider { field: index, rock: k })?;
+            out.push(world.colliders.insert(terrain(shape, f.friction)));
+        }
     }
     Ok(out)
 }
