@@ -40,7 +40,7 @@
 //! height_range_m = [0.13, 0.18]
 //! footprint_range_m = [0.30, 0.45]
 //! points = 16                      # points per rock
-//! top_fraction = 0.7               # flat top against the footprint
+//! top_fraction = 0.85              # flat top against the footprint
 //! top_tilt_max_deg = 5.0
 //! seed = 1                         # the nominal layout; a variant draws a new one
 //!

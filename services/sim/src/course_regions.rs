@@ -31,7 +31,9 @@
 //!   whose outward normal is within [`CourseRegionsConfig::rock_face_max_tilt_deg`] of +z and
 //!   whose area is at least [`CourseRegionsConfig::rock_face_min_area_m2`], its polygon the
 //!   face itself; frame on the face's centroid, z along its normal, x along world x laid into
-//!   the face. As for a tilted box, the planners judge the steepness they stand on.
+//!   the face. As for a tilted box, the planners judge the steepness they stand on; the steep
+//!   bevels are left out as a box's sides are (the rocks' flat tops reach within a few cm of
+//!   their feet, `top_fraction`).
 //!
 //! A course with more surfaces than [`MAX_REGIONS`] is refused with the count
 //! ([`CourseRegionsError::TooManyRegions`]). The header is left zeroed for the caller to stamp.
@@ -56,6 +58,10 @@ pub struct CourseRegionsConfig {
     /// Steepest rock face that becomes a region, deg from level. Default 45: IHMC's walkable
     /// limit, the tilt the perception evaluation keeps (`WALKABLE_TILT_DEG` in the lockstep
     /// crate); the A* planner stands on 26 deg at most (`astar.max_surface_incline_rad`).
+    /// Measured on the rock field at 84 (about the planners' limit for a usable region, a
+    /// normal z of 0.1, the bevels in the terrain the riser, cliff and leg checks see): the A*
+    /// search ended every plan at its 5 s limit short of the goal (768-3664 expansions, cliff
+    /// rejections first), against 33 expansions at 45.
     pub rock_face_max_tilt_deg: f64,
     /// Smallest rock face that becomes a region, m^2. Default 1e-4 (1 x 1 cm): slivers where
     /// two faces nearly meet, far under a 5 cm foot.
