@@ -257,8 +257,8 @@ pub enum CourseLoadError {
         /// The line the parser stopped on, trimmed (empty when it names none): a value of the
         /// wrong type is told by its key there.
         line: String,
-        /// The parser's error; its message names an unknown key.
-        source: toml::de::Error,
+        /// The parser's error; its message names an unknown key (boxed: the error stays small).
+        source: Box<toml::de::Error>,
     },
     /// A value does not make a course.
     #[error("course {path}: `{key}`: {message}")]
@@ -293,7 +293,7 @@ pub const NAMED_COURSES: [&str; 6] = ["stepping-stones", "slope-trot", "gym-plat
 impl Course {
     /// Parses a course from TOML text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Self, CourseLoadError> {
-        let c: Course = toml::from_str(text).map_err(|e| CourseLoadError::Parse { path: source.to_string(), line: line_at(text, e.span()), source: e })?;
+        let c: Course = toml::from_str(text).map_err(|e| CourseLoadError::Parse { path: source.to_string(), line: line_at(text, e.span()), source: Box::new(e) })?;
         c.validate().map_err(|(key, message)| CourseLoadError::Invalid { path: source.to_string(), key, message })?;
         Ok(c)
     }

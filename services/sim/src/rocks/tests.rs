@@ -112,9 +112,12 @@ fn footprints_never_overlap_and_keep_the_gap() {
     assert!(matches!(crowded.rocks(), Err(RockFieldError::Invalid { key: "count", .. })), "60 rocks do not fit in 2.9 m^2");
 }
 
+/// A change to a valid field.
+type Change = Box<dyn Fn(&mut RockField)>;
+
 #[test]
 fn bad_values_are_refused_with_their_key() {
-    let cases: Vec<(&str, Box<dyn Fn(&mut RockField)>)> = vec![
+    let cases: Vec<(&str, Change)> = vec![
         ("height_range_m", Box::new(|f| f.height_range_m = [0.2, 0.1])),
         ("height_range_m", Box::new(|f| f.height_range_m = [f64::NAN, 0.1])),
         ("footprint_range_m", Box::new(|f| f.footprint_range_m = [0.0, 0.3])),
