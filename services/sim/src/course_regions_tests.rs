@@ -317,7 +317,7 @@ fn rock_faces(c: &Course) -> Vec<RockFace> {
 #[test]
 fn rock_regions_are_the_rocks_upward_hull_faces_and_lie_on_them() {
     for name in ["rock-field", "blind-rocks"] {
-        let c = course(name);
+        let c = course(&crate::config::courses_dir().join("rocks").join(format!("{name}.toml")).display().to_string());
         assert!(!c.rock_fields.is_empty(), "{name} has rocks");
         let r = regions_of(&c);
         let faces = rock_faces(&c);

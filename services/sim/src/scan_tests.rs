@@ -177,7 +177,7 @@ fn enters_rock_at(r: &crate::rocks::Rock, o: &::nalgebra::Vector3<f64>, d: &::na
 
 #[test]
 fn a_ray_cast_on_a_rock_hits_its_hull_and_the_lidar_sees_the_rocks() {
-    let course = Course::find("rock-field").unwrap();
+    let course = Course::find(&crate::config::courses_dir().join("rocks/rock-field.toml").display().to_string()).unwrap();
     let scene = TerrainScene::new(&course).unwrap();
     let rocks: Vec<_> = course.rock_fields.iter().flat_map(|f| f.rocks().unwrap()).collect();
     let query = scene.world().query_pipeline_with_filter(crate::world::terrain_only());
