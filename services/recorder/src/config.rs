@@ -45,6 +45,13 @@ pub struct RecorderConfig {
     /// Uncompressed size at which a chunk is closed before its flush period ends, bytes. Default
     /// 4 MiB: large enough that only bulky channels (point clouds, maps) reach it.
     pub chunk_size_bytes: u64,
+    /// Subscribe to every registry channel at start (but the tools' synthetic `test/` and
+    /// `bench/` ones), creating those no process has opened yet, so that a process started
+    /// after the recorder finds it listening and no sample of its first ticks is missed (as a
+    /// replay needs); channels never published are in the file, empty. Default false: only
+    /// the channels found by discovery, each from when it was found (up to
+    /// `discovery_period_s` after its first publisher).
+    pub subscribe_registry_at_start: bool,
     /// The Foxglove viewer channels (`[foxglove]`).
     pub foxglove: FoxgloveConfig,
 }
@@ -89,6 +96,7 @@ impl Default for RecorderConfig {
             stats_period_s: 1.0,
             compression_level: 3,
             chunk_size_bytes: 4 * 1024 * 1024,
+            subscribe_registry_at_start: false,
             foxglove: FoxgloveConfig::default(),
         }
     }

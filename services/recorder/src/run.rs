@@ -194,6 +194,15 @@ struct Found {
     unknown: Vec<UnrecordedService>,
 }
 
+impl Found {
+    /// Every registry channel but the synthetic `test/` and `bench/` ones, marked handled (see
+    /// `RecorderConfig::subscribe_registry_at_start`).
+    fn take_registry(&mut self) -> Vec<(ChannelSpec, ChannelSource)> {
+        let specs = shared_types::channels::ALL.iter().filter(|c| !c.name.starts_with("test/") && !c.name.starts_with("bench/"));
+        specs.filter(|c| self.handled.insert(c.name.to_string())).map(|c| (**c, ChannelSource::Registry)).collect()
+    }
+}
+
 /// What the loop does next, with time injected: pure, so the schedule is testable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Schedule {
@@ -227,7 +236,7 @@ fn unix_now_ns() -> u128 {
 pub fn run(options: &RecordOptions, shutdown: &Shutdown) -> Result<RecordSummary, RecorderRunError> {
     let mut rec = Recording::start(options)?;
     let mut subs = Subscribers::default();
-    let mut to_open: Vec<(ChannelSpec, ChannelSource)> = Vec::new();
+    let mut to_open: Vec<(ChannelSpec, ChannelSource)> = if options.config.subscribe_registry_at_start { rec.found.take_registry() } else { Vec::new() };
     loop {
         // Channels found by the last scan join before the next WaitSet is built.
         let added = open_channels(&rec.runtime, &mut rec.writer, &mut rec.found, &mut subs, to_open.drain(..), monotonic_ns()).map_err(write_error(&rec.path))?;

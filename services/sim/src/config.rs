@@ -314,14 +314,16 @@ pub struct FallConfig {
     /// Tilt of the base z axis from vertical beyond this is a fall, rad. Default 0.8 (46 deg).
     pub max_tilt_rad: f64,
     /// The detector arms once the robot has stood (no fall condition) this long without a
-    /// break, s. Default 1.0: a robot that starts lying, or sags while its controller starts
-    /// and stands it up, has not fallen; one that has stood a second and goes down has.
+    /// break, s. Default 0: armed from the first period the robot stands, so a robot that
+    /// starts lying has not fallen and one that starts standing and collapses has. A
+    /// deployment whose controller stands the robot up from the start posture sets more (the
+    /// demo: 1 s), since the robot sags while the controller's gains ramp up.
     pub arm_after_s: f64,
 }
 
 impl Default for FallConfig {
     fn default() -> Self {
-        Self { min_base_height_m: 0.25, max_tilt_rad: 0.8, arm_after_s: 1.0 }
+        Self { min_base_height_m: 0.25, max_tilt_rad: 0.8, arm_after_s: 0.0 }
     }
 }
 

@@ -152,13 +152,15 @@ pub fn run(args: DemoArgs, deployment: Option<&str>) -> anyhow::Result<()> {
     let outcome = run_demo(&args, deployment)?;
     std::fs::write(outcome.folder.join("outcome.json"), serde_json::to_string_pretty(&outcome)?).context("writing outcome.json")?;
     let report = write_report(&outcome);
+    if let Err(e) = &report {
+        eprintln!("cairn demo: no report from {}: {e:#}", outcome.recording.display());
+    }
     if args.json {
         println!("{}", serde_json::to_string(&outcome)?);
     } else {
         print!("{}", summary_table(&outcome));
-        match &report {
-            Ok((r, plots)) => println!("\n{r}\nplots: {}", plots.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
-            Err(e) => eprintln!("cairn demo: no report: {e:#}"),
+        if let Ok((r, plots)) = &report {
+            println!("\n{r}\nplots: {}", plots.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
         }
     }
     match outcome.failure {

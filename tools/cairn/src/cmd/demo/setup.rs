@@ -129,7 +129,13 @@ pub fn prepare(plan: &RunPlan, launch_path: &Path, dir: &Path, deployment: &str,
     for p in &mut file.processes {
         let config = flag_value(&p.args, "--config").map(PathBuf::from);
         match p.name.as_str() {
-            "recorder" => set_flag(&mut p.args, "--output", &recording.display().to_string()),
+            "recorder" => {
+                if config.is_some() {
+                    let out = derive(config.as_deref(), &config_dir.join("recorder.toml"), &[])?;
+                    set_flag(&mut p.args, "--config", &out);
+                }
+                set_flag(&mut p.args, "--output", &recording.display().to_string());
+            }
             "sim" => {
                 let out = derive(config.as_deref(), &config_dir.join("sim.toml"), &sim_edits(plan))?;
                 set_flag(&mut p.args, "--config", &out);
