@@ -9,8 +9,7 @@ use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 use shared_types::PlanarRegion;
 
-use crate::config_check::check_range;
-use crate::config::PerceptionConfigError;
+use crate::config_check::{check_range, PerceptionConfigError};
 
 /// When and how the stance is seeded (`[stance]`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]

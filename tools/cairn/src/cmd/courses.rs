@@ -81,7 +81,7 @@ pub fn run(args: CoursesArgs) -> anyhow::Result<()> {
     for chunk in work.chunks(jobs) {
         let children: Vec<_> = chunk.iter().map(|(course, variant)| (course.clone(), spawn(&exe, course, *variant, &args))).collect();
         for (course, child) in children {
-            let outcome = child.and_then(|c| collect(c));
+            let outcome = child.and_then(collect);
             match &outcome {
                 Ok(o) => eprintln!("  {course}{}: {} in {:.1} s, {:.3} m/s", variant_text(o.variant), o.failure.as_ref().map_or("success".to_string(), |f| f.to_string()), o.walk_s, o.average_speed_m_s),
                 Err(e) => eprintln!("  {course}: the run could not be made: {e}"),
