@@ -44,7 +44,8 @@ pub struct DemoArgs {
     /// Gait (default: the course's).
     #[arg(long, value_enum)]
     pub gait: Option<GaitArg>,
-    /// Speed of the streamed X-Gait, m/s (default: the course's; A* walks at its gait's timing).
+    /// Speed of the streamed X-Gait, m/s (default: the speed that averages the paper's on the
+    /// course, speeding up and slowing down included; A* walks at its gait's timing).
     #[arg(long)]
     pub speed: Option<f64>,
     /// Planner (default: the course's).

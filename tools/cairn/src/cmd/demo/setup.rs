@@ -25,7 +25,8 @@ pub struct RunPlan {
     pub realtime: bool,
     /// The gait.
     pub gait: Gait,
-    /// The commanded speed (the streaming planner's), m/s.
+    /// The commanded speed (the streaming planner's), m/s: by default the one that averages
+    /// the paper's speed over the course ([`command_for_average`]).
     pub speed_m_s: f64,
     /// Swing duration, s.
     pub swing_s: f64,
@@ -60,7 +61,9 @@ impl RunPlan {
         let (swing, ds) = if gait == Gait::Amble { (AMBLE_SWING_S, AMBLE_DOUBLE_SUPPORT_S) } else { (TROT_SWING_S, TROT_DOUBLE_SUPPORT_S) };
         let swing_s = if h.swing_duration_s > 0.0 { h.swing_duration_s } else { swing };
         let double_support_s = if h.double_support_s > 0.0 { h.double_support_s } else { ds };
-        let speed_m_s = speed_m_s.unwrap_or(if h.speed_m_s > 0.0 { h.speed_m_s } else { 0.3 });
+        let length_m = (course.goal.xy_m[0] - course.start.xy_m[0]).hypot(course.goal.xy_m[1] - course.start.xy_m[1]);
+        let paper_m_s = if h.speed_m_s > 0.0 { h.speed_m_s } else { 0.3 };
+        let speed_m_s = speed_m_s.unwrap_or_else(|| command_for_average(length_m, paper_m_s));
         if !(speed_m_s.is_finite() && speed_m_s > 0.0 && speed_m_s <= shared_types::MAX_SPEED_M_S) {
             bail!("--speed must be in (0, {}] m/s, got {speed_m_s}", shared_types::MAX_SPEED_M_S);
         }
@@ -74,6 +77,25 @@ impl RunPlan {
         let variant = self.variant.map(|v| format!("-v{v}")).unwrap_or_default();
         format!("{}-{}{variant}-s{}", utc_stamp(unix_s), self.course.name, self.seed)
     }
+}
+
+/// The streaming planner's acceleration limit (services/planner/planner.toml), m/s^2.
+pub const STREAM_ACCELERATION_M_S2: f64 = 0.25;
+/// The streaming planner's delay before the first step (services/planner/planner.toml), s.
+const STREAM_START_DELAY_S: f64 = 0.5;
+
+/// The commanded speed at which a streamed walk of `length_m` averages `average_m_s` from the
+/// command to the stop: the walk takes `L / v + v / a` (speeding up and slowing down at the
+/// planner's `a`) plus the start delay, so `v` is the smaller root of
+/// `v^2 / a - (L / average - delay) v + L = 0`; the average itself when no command reaches it.
+fn command_for_average(length_m: f64, average_m_s: f64) -> f64 {
+    let a = STREAM_ACCELERATION_M_S2;
+    let b = length_m / average_m_s - STREAM_START_DELAY_S;
+    let disc = b * b - 4.0 * length_m / a;
+    if !(length_m > 0.0 && average_m_s > 0.0 && disc >= 0.0) {
+        return average_m_s;
+    }
+    ((b - disc.sqrt()) * a / 2.0).min(shared_types::MAX_SPEED_M_S)
 }
 
 fn gait_named(name: &str) -> Option<Gait> {
@@ -315,7 +337,10 @@ mod tests {
         assert_eq!((p.swing_s, p.double_support_s), (AMBLE_SWING_S, AMBLE_DOUBLE_SUPPORT_S));
         let s = RunPlan::new("slope-trot", 1, None, false, None, None, None).unwrap();
         assert!(!s.astar && !s.perception && s.gait == Gait::Trot, "the paper trotted the slope blind with streamed steps");
-        assert_eq!((s.swing_s, s.double_support_s, s.speed_m_s), (0.33, 0.1, 0.25));
+        assert_eq!((s.swing_s, s.double_support_s), (0.33, 0.1));
+        // 7 m at 0.25 m/s on average: a little faster while cruising.
+        let t = 7.0 / s.speed_m_s + s.speed_m_s / STREAM_ACCELERATION_M_S2 + STREAM_START_DELAY_S;
+        assert!(s.speed_m_s > 0.25 && (7.0 / t - 0.25).abs() < 1e-9, "{} m/s averages {} m/s", s.speed_m_s, 7.0 / t);
         let x = RunPlan::new("gym-platform", 1, None, false, Some(Gait::Trot), Some(0.2), Some(false)).unwrap();
         assert!(!x.astar && x.gait == Gait::Trot && x.speed_m_s == 0.2);
         assert!(RunPlan::new("gym-platform", 1, None, false, None, Some(f64::NAN), None).is_err());

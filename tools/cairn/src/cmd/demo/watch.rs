@@ -12,15 +12,12 @@ use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, 
 use shared_types::{ControllerStatus, EstimatorState, FootstepPlan, GoalPose, GroundTruth, OperatorMode, OperatorModeKind, PerceptionStatus, SupervisorHealth, VelocityCommand};
 
 use super::judge::{into_estimate_frame, yaw_of, Failure, Judge, JudgeConfig, Observation, Verdict};
-use super::setup::RunPlan;
+use super::setup::{RunPlan, STREAM_ACCELERATION_M_S2};
 
 /// How often the watcher looks, wall time.
 const POLL: Duration = Duration::from_millis(10);
 /// How often velocity commands are repeated (the planner drops them after 0.5 s), s simulated.
 const VELOCITY_PERIOD_S: f64 = 0.1;
-/// The streaming planner's acceleration limit (services/planner/planner.toml), m/s^2: the
-/// velocity command stops this far ahead of the goal, so the robot stops at it.
-const STREAM_ACCELERATION_M_S2: f64 = 0.25;
 
 /// What the watcher saw.
 #[derive(Debug, Clone)]
