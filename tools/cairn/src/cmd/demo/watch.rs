@@ -115,9 +115,9 @@ impl Seen {
     }
 }
 
-/// The true stance centre: the mean of the true feet, x-y.
-fn stance_xy(t: &GroundTruth) -> [f64; 2] {
-    let f = &t.foot_pos_world_m;
+/// The stance centre of `feet_world_m`: the feet's mean, x-y, in their frame.
+fn stance_xy(feet_world_m: &[[f64; 3]; 4]) -> [f64; 2] {
+    let f = feet_world_m;
     [(f[0][0] + f[1][0] + f[2][0] + f[3][0]) / 4.0, (f[0][1] + f[1][1] + f[2][1] + f[3][1]) / 4.0]
 }
 
@@ -141,7 +141,7 @@ pub fn watch(deployment: &str, plan: &RunPlan, config: JudgeConfig, shutdown: &S
         let sim_s = truth.sim_time_ns as f64 * 1e-9;
         let o = Observation {
             sim_s,
-            stance_xy_m: stance_xy(&truth),
+            stance_xy_m: stance_xy(&truth.foot_pos_world_m),
             fallen: truth.fallen != 0,
             balanced: matches!(seen.mode.and_then(OperatorModeKind::from_code), Some(OperatorModeKind::Stand | OperatorModeKind::Walk)),
             terrain_ready: !plan.perception || seen.sweeps > 0,
@@ -169,7 +169,7 @@ pub fn watch(deployment: &str, plan: &RunPlan, config: JudgeConfig, shutdown: &S
     };
     line.finish();
     let truth = seen.truth;
-    let end_xy = truth.as_ref().map(stance_xy);
+    let end_xy = truth.as_ref().map(|t| stance_xy(&t.foot_pos_world_m));
     let sim_s = truth.map_or(0.0, |t| t.sim_time_ns as f64 * 1e-9);
     let distance_m = match (start_xy, end_xy) {
         (Some(a), Some(b)) => (b[0] - a[0]).hypot(b[1] - a[1]),
@@ -197,8 +197,7 @@ fn start_walk(ch: &mut Channels, plan: &RunPlan, seen: &Seen, goal_est: [f64; 2]
         // The course's goal names the stance centre; a goal pose names the base: the offset is
         // the one the robot stands with now, in the estimator's frame.
         let est = seen.estimate.context("no estimate from the controller")?;
-        let feet = &est.foot_pos_world_m;
-        let centre = [(feet[0][0] + feet[1][0] + feet[2][0] + feet[3][0]) / 4.0, (feet[0][1] + feet[1][1] + feet[2][1] + feet[3][1]) / 4.0];
+        let centre = stance_xy(&est.foot_pos_world_m);
         let base = est.world_pose_base.position_m;
         let goal_base = [goal_est[0] - (centre[0] - base[0]), goal_est[1] - (centre[1] - base[1])];
         let yaw = plan.course.goal.yaw_rad;
@@ -221,8 +220,7 @@ fn start_walk(ch: &mut Channels, plan: &RunPlan, seen: &Seen, goal_est: [f64; 2]
 /// the estimated stance is within stopping distance, then zero.
 fn stream(ch: &mut Channels, plan: &RunPlan, seen: &Seen, goal_est: [f64; 2]) -> anyhow::Result<()> {
     let Some(est) = seen.estimate else { return Ok(()) };
-    let f = &est.foot_pos_world_m;
-    let centre = [(f[0][0] + f[1][0] + f[2][0] + f[3][0]) / 4.0, (f[0][1] + f[1][1] + f[2][1] + f[3][1]) / 4.0];
+    let centre = stance_xy(&est.foot_pos_world_m);
     // Straight ahead: what is left along the heading.
     let (sin, cos) = yaw_of(est.world_pose_base.orientation_xyzw).sin_cos();
     let remaining = (goal_est[0] - centre[0]) * cos + (goal_est[1] - centre[1]) * sin;
