@@ -92,8 +92,9 @@ fn the_perception_process_finds_the_floor_and_a_box_and_refuses_bad_sweeps() {
     let s = send(&floor_and_box);
     assert_eq!((s.rejected, s.sweeps_integrated), (0, 1), "{:?}", shared_types::text::as_str(&s.error));
     assert!(s.stage_latency_us.iter().all(|&t| t > 0.0) && s.regions >= 2, "{s:?}");
-    let r = poll(Duration::from_secs(5), || regions.latest().map(|r| *r)).expect("regions published");
-    let tops: Vec<f64> = r.regions[..r.len as usize].iter().map(|g| g.world_pose_region.position_m[2]).collect();
+    // Read in place: a `PlanarRegions` is about 1.6 MB, and copies of it overflow a test
+    // thread's 2 MiB stack in some builds.
+    let tops: Vec<f64> = poll(Duration::from_secs(5), || regions.latest().map(|r| r.regions[..r.len as usize].iter().map(|g| g.world_pose_region.position_m[2]).collect())).expect("regions published");
     assert!(tops.iter().any(|z| z.abs() < 0.01) && tops.iter().any(|z| (z - 0.2).abs() < 0.01), "the floor and the box top: {tops:?}");
     let hm = poll(Duration::from_secs(5), || heights.latest().map(|h| h.known.iter().filter(|&&k| k != 0).count())).expect("a height map");
     assert!(hm > 500, "{hm} cells known");
