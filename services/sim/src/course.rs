@@ -197,6 +197,56 @@ pub struct Ramp {
     pub randomized: bool,
 }
 
+/// How far past a ramp's edge the randomiser looks for the box the ramp joins, m.
+const JOIN_PROBE_M: f64 = 0.02;
+/// How close that box's top must be to the edge's height to join it, m.
+const JOIN_TOLERANCE_M: f64 = 0.01;
+
+impl BoxElement {
+    /// The height of this box's top at world (x, y) when the box is level (no roll or pitch)
+    /// and (x, y) is over it.
+    fn level_top_at(&self, x: f64, y: f64) -> Option<f64> {
+        if self.rpy_rad[0] != 0.0 || self.rpy_rad[1] != 0.0 {
+            return None;
+        }
+        let (s, c) = self.rpy_rad[2].sin_cos();
+        let (dx, dy) = (x - self.center_m[0], y - self.center_m[1]);
+        let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+        (u.abs() <= self.size_m[0] / 2.0 && v.abs() <= self.size_m[1] / 2.0).then_some(self.center_m[2] + self.size_m[2] / 2.0)
+    }
+}
+
+impl Ramp {
+    /// Whether a level box of `boxes` continues the ramp's top face just past its far edge
+    /// (`far`) or just before its start edge: the ramp leads onto (or off) that box.
+    pub fn joins_a_box(&self, boxes: &[BoxElement], far: bool) -> bool {
+        let (s, c) = self.yaw_rad.sin_cos();
+        let [x0, y0, z0] = self.bottom_center_m;
+        let (along, z) = if far { (self.length_m + JOIN_PROBE_M, z0 + self.length_m * self.angle_deg.to_radians().tan()) } else { (-JOIN_PROBE_M, z0) };
+        boxes.iter().any(|b| b.level_top_at(x0 + along * c, y0 + along * s).is_some_and(|top| (top - z).abs() <= JOIN_TOLERANCE_M))
+    }
+
+    /// Tilts the ramp by `d_angle_deg` while its far edge stays where it is, at its height:
+    /// the start edge moves along the ramp's direction and the length changes so the rise is
+    /// kept. A level ramp, or a tilt that would flip the slope's sign, has no rise to keep: it
+    /// turns about its start edge instead.
+    pub fn tilt_keeping_far_edge(&mut self, d_angle_deg: f64) {
+        let new_deg = self.angle_deg + d_angle_deg;
+        if self.angle_deg == 0.0 || new_deg == 0.0 || new_deg.signum() != self.angle_deg.signum() {
+            self.angle_deg = new_deg;
+            return;
+        }
+        let rise = self.length_m * self.angle_deg.to_radians().tan();
+        let new_length = rise / new_deg.to_radians().tan();
+        let shift = self.length_m - new_length;
+        let (s, c) = self.yaw_rad.sin_cos();
+        self.bottom_center_m[0] += shift * c;
+        self.bottom_center_m[1] += shift * s;
+        self.length_m = new_length;
+        self.angle_deg = new_deg;
+    }
+}
+
 /// A height grid: `heights_m[i][j]` is the height at `origin + (i cell, j cell)`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -229,7 +279,9 @@ pub struct Randomization {
     /// Heading change of each block, deg.
     #[serde(default)]
     pub yaw_jitter_deg: f64,
-    /// Roll and pitch change of each block and the angle of each ramp, deg.
+    /// Roll and pitch change of each block and the angle of each ramp, deg. A ramp whose far
+    /// edge meets a box and whose start does not keeps meeting it
+    /// ([`Ramp::tilt_keeping_far_edge`]); any other turns about its start edge.
     #[serde(default)]
     pub tilt_jitter_deg: f64,
     /// Friction drawn in this range for every randomised element and the floor; none keeps
@@ -420,8 +472,15 @@ impl Course {
             b.rpy_rad[2] += u(r.yaw_jitter_deg).to_radians();
             frictions.push(u(0.5) + 0.5);
         }
-        for ramp in out.ramps.iter_mut().filter(|x| x.randomized) {
-            ramp.angle_deg += u(r.tilt_jitter_deg);
+        for (ramp, nominal) in out.ramps.iter_mut().zip(&self.ramps).filter(|(x, _)| x.randomized) {
+            // A ramp onto a box (the slope course's plateau) keeps meeting it; one that starts
+            // from a box (the rock field's curb), or joins nothing, turns about its start edge.
+            let d = u(r.tilt_jitter_deg);
+            if nominal.joins_a_box(&self.boxes, true) && !nominal.joins_a_box(&self.boxes, false) {
+                ramp.tilt_keeping_far_edge(d);
+            } else {
+                ramp.angle_deg += d;
+            }
             frictions.push(u(0.5) + 0.5);
         }
         for h in out.height_fields.iter_mut().filter(|x| x.randomized) {
