@@ -44,6 +44,8 @@ fn the_demo_stands_the_robot_up_walks_it_and_records_every_channel_whole() {
     for f in ["outcome.json", "report.json", "plots/top_view.png", "plots/gait_timing.png", "plots/dcm_com_height.png", "launch.toml", "config/sim.toml", "config/driver.toml", "config/controller.toml", "config/perception.toml", "config/planner-astar.toml"] {
         assert!(folder.join(f).is_file(), "{f} in the run folder");
     }
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(folder.join("report.json")).unwrap()).unwrap();
+    assert_eq!(outcome["touchdowns"], report["steps"]["touchdowns"], "the live line counts touchdowns as the report does");
     let recording = outcome["recording"].as_str().unwrap();
     let counts = python_counts(recording);
     assert_eq!(counts["end"], "complete", "the recording was finished");

@@ -41,20 +41,23 @@ pub struct Stance {
     pub end_s: f64,
 }
 
+/// The legs that touched down between two consecutive status samples (module docs: a 0 -> 1
+/// contact transition between two balancing ticks). The report's step counts and the demo's
+/// live line both count with it.
+pub fn landed_legs(before: &ControllerStatus, now: &ControllerStatus) -> impl Iterator<Item = usize> {
+    let balancing = |mode| mode == OperatorModeKind::Stand.code() || mode == OperatorModeKind::Walk.code();
+    let both = balancing(before.mode) && balancing(now.mode);
+    let (was, is) = (before.contact, now.contact);
+    (0..LEGS).filter(move |&leg| both && was[leg] == 0 && is[leg] != 0)
+}
+
 /// The touchdowns of `status`, in time order.
 pub fn touchdowns(status: &[Stamped<ControllerStatus>], window_ticks: usize) -> Vec<Touchdown> {
     let walk = OperatorModeKind::Walk.code();
-    let balancing = [OperatorModeKind::Stand.code(), walk];
     let mut out = Vec::new();
     for (i, pair) in status.windows(2).enumerate() {
         let (before, now) = (&pair[0].sample, &pair[1]);
-        if !(balancing.contains(&before.mode) && balancing.contains(&now.sample.mode)) {
-            continue;
-        }
-        for leg in 0..LEGS {
-            if before.contact[leg] != 0 || now.sample.contact[leg] == 0 {
-                continue;
-            }
+        for leg in landed_legs(before, &now.sample) {
             let stance = status[i + 1..].iter().take(window_ticks.max(1)).take_while(|s| s.sample.contact[leg] != 0);
             let error_s = stance.last().map(|s| s.sample.touchdown_error_s[leg]).filter(|e| e.is_finite() && now.sample.mode == walk);
             out.push(Touchdown { leg, t_s: now.t_s, status_index: i + 1, error_s });

@@ -23,7 +23,7 @@ use cairn_runtime::{Deployment, Runtime};
 use serde::Serialize;
 
 pub use judge::{Failure, JudgeConfig};
-use setup::RunPlan;
+use setup::{PlannerTiming, RunPlan};
 
 /// Arguments of `cairn demo`.
 #[derive(clap::Args, Debug)]
@@ -132,7 +132,7 @@ pub struct DemoOutcome {
     pub wall_s: f64,
     /// Simulated time of the whole run, s.
     pub sim_s: f64,
-    /// Touchdowns counted from the controller's contact flags.
+    /// Touchdowns counted from the controller's contact flags, as the report counts them.
     pub touchdowns: u64,
     /// Plans received from the planner.
     pub plans: u64,
@@ -190,7 +190,8 @@ pub fn run_demo(args: &DemoArgs, deployment: Option<&str>) -> anyhow::Result<Dem
         GaitArg::Amble => shared_types::Gait::Amble,
         GaitArg::Pace => shared_types::Gait::Pace,
     });
-    let plan = RunPlan::new(&args.course, args.seed, args.variant, args.realtime, gait, args.speed, args.planner.map(|p| p == PlannerArg::Astar))?;
+    let planner = PlannerTiming::of_launch(&args.launch)?;
+    let plan = RunPlan::new(&args.course, args.seed, args.variant, args.realtime, gait, args.speed, args.planner.map(|p| p == PlannerArg::Astar), &planner)?;
     let unix_s = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
     let folder = std::path::absolute(args.runs_dir.join(plan.folder_name(unix_s)))?;
     let deployment = deployment.map_or_else(|| format!("demo-{}", std::process::id()), str::to_string);

@@ -6,6 +6,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use cairn_planner::config::PlannerConfig;
+use cairn_planner::stream::StreamConfig;
+use cairn_planner::xgait::XGaitConfig;
 use cairn_sim::course::Course;
 use cairn_supervisor::launch::{Launch, LaunchFile};
 use shared_types::Gait;
@@ -36,40 +39,41 @@ pub struct RunPlan {
     pub astar: bool,
     /// Run the perception (false on the courses the paper walked blind).
     pub perception: bool,
+    /// The streaming planner's timing as the run's planner config sets it: its start delay
+    /// and acceleration limit decide the command speed and where streaming stops.
+    pub stream: StreamConfig,
 }
 
 /// The paper's swing for an amble (the lockstep trials' gym platform and rock field), s.
 const AMBLE_SWING_S: f64 = 0.4;
 /// The paper's double support for an amble, s.
 const AMBLE_DOUBLE_SUPPORT_S: f64 = 0.1;
-/// The trot the controller is measured on (services/planner/planner.toml), s.
-const TROT_SWING_S: f64 = 0.35;
-/// Its double support, s.
-const TROT_DOUBLE_SUPPORT_S: f64 = 0.05;
 
 impl RunPlan {
     /// The plan for `course`: the given choices, else the course's hints (gait, speed, swing,
-    /// planner, blind), else an amble with A*.
+    /// planner, blind), else an amble with A*; a trot without hints takes the swing and double
+    /// support of `planner`'s `[xgait]`.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(course_arg: &str, seed: u64, variant: Option<u64>, realtime: bool, gait: Option<Gait>, speed_m_s: Option<f64>, astar: Option<bool>) -> anyhow::Result<Self> {
+    pub fn new(course_arg: &str, seed: u64, variant: Option<u64>, realtime: bool, gait: Option<Gait>, speed_m_s: Option<f64>, astar: Option<bool>, planner: &PlannerTiming) -> anyhow::Result<Self> {
         let mut course = Course::find(course_arg)?;
         if let Some(v) = variant {
             course = course.randomized(v);
         }
         let h = &course.hints;
         let gait = gait.or_else(|| gait_named(&h.gait)).unwrap_or(Gait::Amble);
-        let (swing, ds) = if gait == Gait::Amble { (AMBLE_SWING_S, AMBLE_DOUBLE_SUPPORT_S) } else { (TROT_SWING_S, TROT_DOUBLE_SUPPORT_S) };
+        let (swing, ds) = if gait == Gait::Amble { (AMBLE_SWING_S, AMBLE_DOUBLE_SUPPORT_S) } else { (planner.xgait.swing_s, planner.xgait.double_support_s) };
         let swing_s = if h.swing_duration_s > 0.0 { h.swing_duration_s } else { swing };
         let double_support_s = if h.double_support_s > 0.0 { h.double_support_s } else { ds };
         let length_m = (course.goal.xy_m[0] - course.start.xy_m[0]).hypot(course.goal.xy_m[1] - course.start.xy_m[1]);
         let paper_m_s = if h.speed_m_s > 0.0 { h.speed_m_s } else { 0.3 };
-        let speed_m_s = speed_m_s.unwrap_or_else(|| command_for_average(length_m, paper_m_s));
+        let stream = planner.stream;
+        let speed_m_s = speed_m_s.unwrap_or_else(|| command_for_average(length_m, paper_m_s, &stream));
         if !(speed_m_s.is_finite() && speed_m_s > 0.0 && speed_m_s <= shared_types::MAX_SPEED_M_S) {
             bail!("--speed must be in (0, {}] m/s, got {speed_m_s}", shared_types::MAX_SPEED_M_S);
         }
         let astar = astar.unwrap_or(h.planner != "xgait");
         let perception = !h.blind || astar;
-        Ok(Self { course_arg: course_arg.to_string(), course, seed, variant, realtime, gait, speed_m_s, swing_s, double_support_s, astar, perception })
+        Ok(Self { course_arg: course_arg.to_string(), course, seed, variant, realtime, gait, speed_m_s, swing_s, double_support_s, astar, perception, stream })
     }
 
     /// The run folder's name: `<UTC time>-<course>[-v<variant>]-s<seed>`.
@@ -79,18 +83,13 @@ impl RunPlan {
     }
 }
 
-/// The streaming planner's acceleration limit (services/planner/planner.toml), m/s^2.
-pub const STREAM_ACCELERATION_M_S2: f64 = 0.25;
-/// The streaming planner's delay before the first step (services/planner/planner.toml), s.
-const STREAM_START_DELAY_S: f64 = 0.5;
-
 /// The commanded speed at which a streamed walk of `length_m` averages `average_m_s` from the
 /// command to the stop: the walk takes `L / v + v / a` (speeding up and slowing down at the
 /// planner's `a`) plus the start delay, so `v` is the smaller root of
 /// `v^2 / a - (L / average - delay) v + L = 0`; the average itself when no command reaches it.
-fn command_for_average(length_m: f64, average_m_s: f64) -> f64 {
-    let a = STREAM_ACCELERATION_M_S2;
-    let b = length_m / average_m_s - STREAM_START_DELAY_S;
+fn command_for_average(length_m: f64, average_m_s: f64, stream: &StreamConfig) -> f64 {
+    let a = stream.max_linear_acceleration_m_s2;
+    let b = length_m / average_m_s - stream.start_delay_s;
     let disc = b * b - 4.0 * length_m / a;
     if !(length_m > 0.0 && average_m_s > 0.0 && disc >= 0.0) {
         return average_m_s;
@@ -130,6 +129,29 @@ pub fn utc_stamp(unix_s: u64) -> String {
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
     format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", secs / 3600, secs / 60 % 60, secs % 60)
+}
+
+/// What a run plan takes from the streaming planner's config: the trot's timing, and the
+/// start delay and acceleration limit that decide the command speed and where streaming stops.
+#[derive(Debug, Clone, Default)]
+pub struct PlannerTiming {
+    /// `[xgait]`.
+    pub xgait: XGaitConfig,
+    /// `[stream]`.
+    pub stream: StreamConfig,
+}
+
+impl PlannerTiming {
+    /// From the config the launch file's streaming planner (`planner-xgait`) reads, its
+    /// `--config` (relative to the working directory, as the launched processes read it); the
+    /// planner's defaults when it has none.
+    pub fn of_launch(launch_path: &Path) -> anyhow::Result<Self> {
+        let file: LaunchFile = cairn_runtime::config::load(launch_path)?;
+        let config = file.processes.iter().find(|p| p.name == "planner-xgait").and_then(|p| flag_value(&p.args, "--config"));
+        let Some(path) = config else { return Ok(Self::default()) };
+        let c = PlannerConfig::load(Path::new(path)).with_context(|| format!("the streaming planner's config in {}", launch_path.display()))?;
+        Ok(Self { xgait: c.xgait, stream: c.stream })
+    }
 }
 
 /// A run's deployment, ready for the supervisor.
@@ -295,6 +317,31 @@ fn set_dotted(table: &mut toml::Table, key: &str, value: toml::Value) {
 mod tests {
     use super::*;
 
+    fn repo() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    }
+
+    #[test]
+    fn the_timing_is_the_launched_streaming_planners() {
+        let dir = std::env::temp_dir().join(format!("cairn-demo-timing-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let planner = dir.join("planner.toml");
+        std::fs::write(&planner, "robot_config = \"x.toml\"\n[xgait]\nswing_s = 0.3\n[stream]\nstart_delay_s = 1.5\nmax_linear_acceleration_m_s2 = 0.5\n").unwrap();
+        let shipped = std::fs::read_to_string(repo().join("deploy/launch/demo.toml")).unwrap();
+        assert!(shipped.contains("\"services/planner/planner.toml\""));
+        let launch = dir.join("launch.toml");
+        std::fs::write(&launch, shipped.replace("\"services/planner/planner.toml\"", &format!("{:?}", planner.display().to_string()))).unwrap();
+        let t = PlannerTiming::of_launch(&launch).unwrap();
+        assert_eq!((t.xgait.swing_s, t.stream.start_delay_s, t.stream.max_linear_acceleration_m_s2), (0.3, 1.5, 0.5));
+        let p = RunPlan::new("slope-trot", 1, None, false, None, None, None, &t).unwrap();
+        let walk_s = 7.0 / p.speed_m_s + p.speed_m_s / 0.5 + 1.5;
+        assert!((7.0 / walk_s - 0.25).abs() < 1e-9, "the command averages the paper's speed under this planner's timing");
+        std::fs::write(&planner, "robot_config = \"x.toml\"\n[stream]\nstart_delay_s = -1.0\n").unwrap();
+        let e = format!("{:#}", PlannerTiming::of_launch(&launch).unwrap_err());
+        assert!(e.contains("start_delay_s"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn utc_stamps_are_calendar_dates() {
         assert_eq!(utc_stamp(0), "19700101-000000");
@@ -332,18 +379,20 @@ mod tests {
 
     #[test]
     fn the_plan_takes_the_courses_hints_unless_told_otherwise() {
-        let p = RunPlan::new("gym-platform", 1, None, false, None, None, None).unwrap();
+        let shipped = PlannerConfig::load(&repo().join("services/planner/planner.toml")).unwrap();
+        let planner = PlannerTiming { xgait: shipped.xgait, stream: shipped.stream };
+        let p = RunPlan::new("gym-platform", 1, None, false, None, None, None, &planner).unwrap();
         assert!(p.astar && p.perception && p.gait == Gait::Amble);
         assert_eq!((p.swing_s, p.double_support_s), (AMBLE_SWING_S, AMBLE_DOUBLE_SUPPORT_S));
-        let s = RunPlan::new("slope-trot", 1, None, false, None, None, None).unwrap();
+        let s = RunPlan::new("slope-trot", 1, None, false, None, None, None, &planner).unwrap();
         assert!(!s.astar && !s.perception && s.gait == Gait::Trot, "the paper trotted the slope blind with streamed steps");
         assert_eq!((s.swing_s, s.double_support_s), (0.33, 0.1));
         // 7 m at 0.25 m/s on average: a little faster while cruising.
-        let t = 7.0 / s.speed_m_s + s.speed_m_s / STREAM_ACCELERATION_M_S2 + STREAM_START_DELAY_S;
+        let t = 7.0 / s.speed_m_s + s.speed_m_s / s.stream.max_linear_acceleration_m_s2 + s.stream.start_delay_s;
         assert!(s.speed_m_s > 0.25 && (7.0 / t - 0.25).abs() < 1e-9, "{} m/s averages {} m/s", s.speed_m_s, 7.0 / t);
-        let x = RunPlan::new("gym-platform", 1, None, false, Some(Gait::Trot), Some(0.2), Some(false)).unwrap();
+        let x = RunPlan::new("gym-platform", 1, None, false, Some(Gait::Trot), Some(0.2), Some(false), &planner).unwrap();
         assert!(!x.astar && x.gait == Gait::Trot && x.speed_m_s == 0.2);
-        assert!(RunPlan::new("gym-platform", 1, None, false, None, Some(f64::NAN), None).is_err());
-        assert!(RunPlan::new("no-such-course", 1, None, false, None, None, None).is_err());
+        assert!(RunPlan::new("gym-platform", 1, None, false, None, Some(f64::NAN), None, &planner).is_err());
+        assert!(RunPlan::new("no-such-course", 1, None, false, None, None, None, &planner).is_err());
     }
 }

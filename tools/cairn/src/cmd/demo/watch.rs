@@ -6,13 +6,14 @@ use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use cairn_report::gait::landed_legs;
 use cairn_runtime::process::Shutdown;
 use cairn_runtime::{Deployment, Publisher, Runtime, Subscriber, Wake};
 use shared_types::channels::{CONTROLLER_STATUS, ESTIMATOR_STATE, FOOTSTEP_PLAN, GOAL_POSE, GROUND_TRUTH, OPERATOR_MODE, PERCEPTION_STATUS, SUPERVISOR_HEALTH, VELOCITY_COMMAND};
 use shared_types::{ControllerStatus, EstimatorState, FootstepPlan, GoalPose, GroundTruth, OperatorMode, OperatorModeKind, PerceptionStatus, SupervisorHealth, VelocityCommand};
 
 use super::judge::{into_estimate_frame, yaw_of, Failure, Judge, JudgeConfig, Observation, Verdict};
-use super::setup::{RunPlan, STREAM_ACCELERATION_M_S2};
+use super::setup::RunPlan;
 
 /// How often the watcher looks, wall time.
 const POLL: Duration = Duration::from_millis(10);
@@ -32,7 +33,8 @@ pub struct Watched {
     pub distance_m: f64,
     /// Distance of the true stance centre to the goal at the end, m.
     pub goal_error_m: f64,
-    /// Touchdowns (contact rising edges in the controller's status).
+    /// Touchdowns in the controller's status, counted as the report counts them
+    /// (`cairn_report::gait::landed_legs`).
     pub touchdowns: u64,
     /// Plans received.
     pub plans: u64,
@@ -78,7 +80,7 @@ struct Seen {
     truth: Option<GroundTruth>,
     estimate: Option<EstimatorState>,
     mode: Option<u8>,
-    contact: [u8; 4],
+    status: Option<ControllerStatus>,
     touchdowns: u64,
     plans: u64,
     sweeps: u64,
@@ -96,8 +98,10 @@ impl Seen {
             self.estimate = Some(*e);
         }
         while let Some(s) = ch.status.receive() {
-            self.touchdowns += s.contact.iter().zip(self.contact).filter(|(&now, before)| now != 0 && *before == 0).count() as u64;
-            self.contact = s.contact;
+            if let Some(before) = &self.status {
+                self.touchdowns += landed_legs(before, &s).count() as u64;
+            }
+            self.status = Some(*s);
             self.mode = Some(s.mode);
         }
         while ch.plans.receive().is_some() {
@@ -225,7 +229,7 @@ fn stream(ch: &mut Channels, plan: &RunPlan, seen: &Seen, goal_est: [f64; 2]) ->
     let (sin, cos) = yaw_of(est.world_pose_base.orientation_xyzw).sin_cos();
     let remaining = (goal_est[0] - centre[0]) * cos + (goal_est[1] - centre[1]) * sin;
     let v = plan.speed_m_s;
-    let stop_m = v * v / (2.0 * STREAM_ACCELERATION_M_S2);
+    let stop_m = v * v / (2.0 * plan.stream.max_linear_acceleration_m_s2);
     let speed = if remaining > stop_m { v } else { 0.0 };
     let gait = plan.gait as u8;
     ch.velocity
