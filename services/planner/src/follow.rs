@@ -4,10 +4,11 @@
 //!
 //! Owns the goal and the timed steps. [`AstarFollower::plan_to`] plans from the estimated
 //! stance, the first step `start_delay_s` from now. [`AstarFollower::replan`] keeps every
-//! step that has started, plans on from the stance those steps leave (their touchdowns; a
-//! foot that drifted from its touchdown where it stands) with the quadrant that is next in X-Gait order, and times the
-//! new steps on from the last started one: the controller gets a plan that continues the
-//! current one. [`AstarFollower::drifted`] says when a foot in contact stands further than
+//! step that lifts off within `replan_commit_s` (the robot walks on while the search runs),
+//! plans on from the stance those steps leave (their touchdowns; a landed foot that drifted
+//! from its touchdown where it stands) with the quadrant that is next in X-Gait order, in a
+//! search that ends before the first new step, and times the new steps on from the last kept
+//! one: the controller gets a plan that continues the current one. [`AstarFollower::drifted`] says when a foot in contact stands further than
 //! `replan_drift_m` from where the plan put it. The windows ([`AstarFollower::window`]) have
 //! the [`StreamStep`] form of the streaming planner, so both share
 //! [`crate::stream::plan_sample`] and [`crate::stream::needs_resend`].
@@ -40,18 +41,31 @@ pub struct FollowConfig {
     /// its plan, the gym-platform walk with a block revealed mid-walk fell (the adjusted feet
     /// made a stance no step could leave).
     pub trust_estimate_beyond_m: f64,
+    /// A replan keeps every step lifting off within this of its start and plans on from them;
+    /// its search may take `REPLAN_SEARCH_SHARE` of it (and no more than `[astar]
+    /// time_limit_s`), so the new steps reach the controller before the first of them lifts
+    /// off, s. Default 1.0. The robot walks on while the planner searches: planned from the
+    /// steps started when the search began, a 5 s search (the time limit, on a map that does
+    /// not reach the goal yet) sent the stepping-stone walk back to its first stance and every
+    /// walk fell 1 m in. 0: searches take none of the robot's time (a harness that holds the
+    /// simulation while it plans), and a replan keeps only the steps already started.
+    pub replan_commit_s: f64,
 }
+
+/// The share of `replan_commit_s` a replan's search may take.
+pub const REPLAN_SEARCH_SHARE: f64 = 0.8;
 
 impl Default for FollowConfig {
     fn default() -> Self {
-        Self { start_delay_s: 0.5, replan_drift_m: 0.1, window_steps: shared_types::MAX_STEPS, trust_estimate_beyond_m: 0.02 }
+        Self { start_delay_s: 0.5, replan_drift_m: 0.1, window_steps: shared_types::MAX_STEPS, trust_estimate_beyond_m: 0.02, replan_commit_s: 1.0 }
     }
 }
 
 /// Why a [`FollowConfig`] was refused (the key named).
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum FollowConfigError {
-    /// A value is not a positive number (`trust_estimate_beyond_m`: not zero or positive).
+    /// A value is not a positive number (`trust_estimate_beyond_m` and `replan_commit_s`: not
+    /// zero or positive).
     #[error("follow.{0} must be a positive number")]
     NotPositive(&'static str),
     /// The window cannot hold a step, or more than a plan sample holds.
@@ -65,7 +79,7 @@ pub enum FollowConfigError {
 impl FollowConfig {
     /// Checks every key.
     pub fn validate(&self) -> Result<(), FollowConfigError> {
-        for (key, v, zero_ok) in [("start_delay_s", self.start_delay_s, false), ("replan_drift_m", self.replan_drift_m, false), ("trust_estimate_beyond_m", self.trust_estimate_beyond_m, true)] {
+        for (key, v, zero_ok) in [("start_delay_s", self.start_delay_s, false), ("replan_drift_m", self.replan_drift_m, false), ("trust_estimate_beyond_m", self.trust_estimate_beyond_m, true), ("replan_commit_s", self.replan_commit_s, true)] {
             if !(v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0))) {
                 return Err(FollowConfigError::NotPositive(key));
             }
@@ -125,7 +139,7 @@ impl AstarFollower {
     pub fn plan_to(&mut self, now_s: f64, goal: Goal, map: &dyn TerrainModel, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<AstarPlan, AstarPlanError> {
         self.goal = Some(goal);
         let first = self.planner.timing().step_order()[0];
-        let plan = self.search(map, feet_world_m, body_yaw_rad, first)?;
+        let plan = self.search(map, feet_world_m, body_yaw_rad, first, None)?;
         self.steps.clear();
         self.yaws.clear();
         self.append(&plan.steps, now_s + self.config.start_delay_s, first);
@@ -133,14 +147,15 @@ impl AstarFollower {
         Ok(plan)
     }
 
-    /// Replans on `map` from the steps started by `now_s` (module docs); the feet not in the
-    /// air stand at `feet_world_m`. Without a goal nothing is planned; when the search finds no
-    /// plan the current one is kept and the error returned.
+    /// Replans on `map` from the steps lifting off by `now_s + replan_commit_s` (module
+    /// docs); the feet that have landed stand at `feet_world_m`. Without a goal nothing is
+    /// planned; when the search finds no plan the current one is kept and the error returned.
     pub fn replan(&mut self, now_s: f64, map: &dyn TerrainModel, feet_world_m: &[Vector3<f64>; LEGS], body_yaw_rad: f64) -> Result<Option<AstarPlan>, AstarPlanError> {
         let Some(_) = self.goal else { return Ok(None) };
-        let kept = self.steps.iter().take_while(|s| s.lift_off_s < now_s).count();
-        // A foot in the air lands on its planned foothold; a landed one plans on from it too
-        // unless it stands `trust_estimate_beyond_m` off it (the config's docs say why).
+        let commit_s = now_s + self.config.replan_commit_s;
+        let kept = self.steps.iter().take_while(|s| s.lift_off_s < commit_s).count();
+        // A foot not landed yet lands on its planned foothold; a landed one plans on from it
+        // too unless it stands `trust_estimate_beyond_m` off it (the config's docs say why).
         let mut feet = *feet_world_m;
         for s in &self.steps[..kept] {
             let landed = s.touchdown_s <= now_s;
@@ -153,23 +168,25 @@ impl AstarFollower {
         let (first, lift) = match self.steps[..kept].last() {
             Some(s) => {
                 let (next, delay) = timing.next_step(s.quadrant);
-                (next, (s.lift_off_s + delay).max(now_s))
+                (next, (s.lift_off_s + delay).max(commit_s))
             }
-            None => (timing.step_order()[0], now_s + self.config.start_delay_s),
+            None => (timing.step_order()[0], commit_s.max(now_s + self.config.start_delay_s)),
         };
         self.planned_s = now_s;
         // A failed search leaves the plan being walked as it was.
-        let plan = self.search(map, &feet, yaw, first)?;
+        let limit_s = (self.config.replan_commit_s > 0.0).then(|| REPLAN_SEARCH_SHARE * self.config.replan_commit_s);
+        let plan = self.search(map, &feet, yaw, first, limit_s)?;
         self.steps.truncate(kept);
         self.yaws.truncate(kept);
         self.append(&plan.steps, lift, first);
         Ok(Some(plan))
     }
 
-    fn search(&mut self, map: &dyn TerrainModel, feet: &[Vector3<f64>; LEGS], yaw: f64, first: usize) -> Result<AstarPlan, AstarPlanError> {
+    fn search(&mut self, map: &dyn TerrainModel, feet: &[Vector3<f64>; LEGS], yaw: f64, first: usize, time_limit_s: Option<f64>) -> Result<AstarPlan, AstarPlanError> {
         let goal = self.goal.ok_or(AstarPlanError::BadRequest("goal"))?;
         let mut request = AstarRequest::new(*feet, yaw, goal.xy_world_m, goal.yaw_rad);
         request.first_quadrant = first;
+        request.time_limit_s = time_limit_s;
         self.planner.plan(map, &request)
     }
 
@@ -260,15 +277,43 @@ mod tests {
         assert!((s[0].lift_off_s - 10.5).abs() < 1e-12);
         // Amble: a quarter cycle (0.25 s) between lift-offs.
         assert!(s.windows(2).all(|w| (w[1].lift_off_s - w[0].lift_off_s - 0.25).abs() < 1e-9), "{:?}", s.iter().map(|s| s.lift_off_s).collect::<Vec<_>>());
-        let before: Vec<_> = s.iter().filter(|s| s.lift_off_s < 11.3).copied().collect();
+        // The robot walks on while the search runs: the steps lifting off within
+        // `replan_commit_s` are kept, and the replan goes on from where they leave the feet
+        // (the estimate given is the stance before any of them, as a search that began then).
+        let commit_s = 11.3 + f.config().replan_commit_s;
+        let before: Vec<_> = s.iter().filter(|s| s.lift_off_s < commit_s).copied().collect();
+        assert!(before.iter().any(|s| s.lift_off_s >= 11.3), "steps not started yet are kept too");
         f.replan(11.3, &map, &stance(), 0.0).expect("replans");
         let after = f.steps();
-        assert_eq!(&after[..before.len()], &before[..], "started steps are kept as they were");
+        assert_eq!(&after[..before.len()], &before[..], "kept steps are kept as they were");
+        assert!(after[before.len()..].iter().all(|s| s.lift_off_s >= commit_s), "new steps lift off after the commit");
+        for q in 0..LEGS {
+            let kept = before.iter().rev().find(|s| s.quadrant == q).map_or(stance()[q].x, |s| s.touchdown_world_m.x);
+            let new = after[before.len()..].iter().find(|s| s.quadrant == q).expect("every foot steps again");
+            assert!(new.touchdown_world_m.x >= kept - 1e-9, "foot {q} goes on from {kept}, not back to {}", new.touchdown_world_m.x);
+        }
         let next = after[before.len()];
         assert!((next.lift_off_s - before.last().unwrap().lift_off_s - 0.25).abs() < 1e-9, "the new steps continue the clock");
         assert_eq!(next.quadrant, f.planner.timing().next_step(before.last().unwrap().quadrant).0);
         assert!((after.last().unwrap().touchdown_world_m.x - plan.steps.last().unwrap().touchdown_world_m.x).abs() < 0.1, "still to the goal");
         assert!(f.window(11.3).iter().all(|w| w.touchdown_s > 11.3));
+    }
+
+    #[test]
+    fn without_a_commit_a_replan_keeps_only_the_started_steps() {
+        let mut f = follower();
+        f.config.replan_commit_s = 0.0;
+        let map = floor();
+        f.plan_to(10.0, Goal { xy_world_m: Vector2::new(2.0, 0.0), yaw_rad: 0.0 }, &map, &stance(), 0.0).expect("plan");
+        let started = f.steps().iter().filter(|s| s.lift_off_s < 11.3).count();
+        let feet = f.steps()[..started].iter().fold(stance(), |mut feet, s| {
+            feet[s.quadrant] = s.touchdown_world_m;
+            feet
+        });
+        f.replan(11.3, &map, &feet, 0.0).expect("replans");
+        let next = f.steps()[started];
+        assert!(next.lift_off_s >= 11.3 && next.lift_off_s < 11.3 + 0.25 + 1e-9, "the first new step lifts off next: {}", next.lift_off_s);
+        assert_eq!(FollowConfig { replan_commit_s: -1.0, ..Default::default() }.validate(), Err(FollowConfigError::NotPositive("replan_commit_s")));
     }
 
     #[test]

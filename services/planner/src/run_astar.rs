@@ -90,18 +90,22 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         if new_goal.is_some() {
             unplanned = new_goal;
         }
-        let result = search(&mut follower, &mut unplanned, new_goal.is_some(), map_changed, map.model(), &est);
-        // The search took the robot's time too (a lockstep simulation runs on meanwhile): its
-        // steps, timed from when it began, start that much later, counted from the newest
-        // estimate.
+        let searched = search(&mut follower, &mut unplanned, new_goal.is_some(), map_changed, map.model(), &est);
+        // The search took the robot's time too (a lockstep simulation runs on meanwhile). A
+        // first plan, the robot standing, is timed from when the search began: its steps start
+        // that much later, counted from the newest estimate. A replan's new steps follow the
+        // steps it kept, which the search ended before.
         let (mut now_s, mut stamp_ns) = (now_s, est.header.stamp_ns);
-        if matches!(result, Some(Ok(Some(_)))) {
+        if let Some((Ok(Some(_)), fresh)) = &searched {
             if let Some(later) = ch.estimates.latest() {
                 let later_s = later.header.stamp_ns as f64 * 1e-9;
-                follower.delay_from(now_s, later_s - now_s);
+                if *fresh {
+                    follower.delay_from(now_s, later_s - now_s);
+                }
                 (now_s, stamp_ns) = (later_s, later.header.stamp_ns);
             }
         }
+        let result = searched.map(|(r, _)| r);
         match result {
             Some(Ok(Some(plan))) => {
                 summary.plans += 1;
@@ -132,8 +136,9 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
 
 /// Plans to `unplanned` (the newest goal, while it has no plan: the terrain ahead not seen yet)
 /// when it is new or the terrain changed, else replans the plan being walked when the terrain
-/// changed or a foot drifted from its foothold; `None` when nothing was searched.
-fn search(follower: &mut AstarFollower, unplanned: &mut Option<Goal>, new_goal: bool, map_changed: bool, map: &dyn crate::terrain_model::TerrainModel, est: &EstimatorState) -> Option<Result<Option<AstarPlan>, AstarPlanError>> {
+/// changed or a foot drifted from its foothold; `None` when nothing was searched, else the
+/// result and whether it was a first plan (not a replan).
+fn search(follower: &mut AstarFollower, unplanned: &mut Option<Goal>, new_goal: bool, map_changed: bool, map: &dyn crate::terrain_model::TerrainModel, est: &EstimatorState) -> Option<(Result<Option<AstarPlan>, AstarPlanError>, bool)> {
     let now_s = est.header.stamp_ns as f64 * 1e-9;
     let feet = est.foot_pos_world_m.map(Vector3::from);
     let yaw = base_yaw_rad(est);
@@ -142,9 +147,9 @@ fn search(follower: &mut AstarFollower, unplanned: &mut Option<Goal>, new_goal: 
         if r.is_ok() {
             *unplanned = None;
         }
-        Some(r.map(Some))
+        Some((r.map(Some), true))
     } else if !follower.finished(now_s) && (map_changed || follower.drifted(now_s, &feet, est.contact.map(|c| c != 0))) {
-        Some(follower.replan(now_s, map, &feet, yaw))
+        Some((follower.replan(now_s, map, &feet, yaw), false))
     } else {
         None
     }

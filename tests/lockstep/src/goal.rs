@@ -104,7 +104,9 @@ impl GoalWalker {
         let xgait = XGaitConfig { phase_rad: preset_phase_rad(gait.gait), swing_s: gait.swing_s, double_support_s: gait.double_support_s, ..XGaitConfig::default() };
         let model = StepModel::of(&l.robot, &xgait)?;
         let planner = AstarPlanner::new(astar, &xgait, model)?;
-        let follower = AstarFollower::new(FollowConfig::default(), planner);
+        // The loop waits for each search: it takes no simulated time, so a replan need keep
+        // only the steps already started.
+        let follower = AstarFollower::new(FollowConfig { replan_commit_s: 0.0, ..FollowConfig::default() }, planner);
         Ok(Self { follower, gait, goal, outbox: PlanOutbox::default(), next_update_s: l.now_s(), start_s: f64::NAN, start_body: None, regions_fingerprint: 0, plans: 0, last_expanded: 0, partial: false, error: None, plan_errors: Vec::new(), perceive: None, next_perception_s: l.now_s(), reveal: None, perception: None, first_search_s: f64::NAN })
     }
 

@@ -109,13 +109,16 @@ pub struct AstarRequest {
     /// Optional body-path waypoints before the goal, world x-y: the heuristic then follows the
     /// remaining distance along them (the paper's second heuristic).
     pub waypoints_world_m: Vec<Vector2<f64>>,
+    /// A shorter search than `[astar] time_limit_s` (a replan while the robot walks), s;
+    /// `None`: the config's.
+    pub time_limit_s: Option<f64>,
 }
 
 impl AstarRequest {
     /// A request from `feet_world_m` and `body_yaw_rad` to the goal pose, hind left first and
     /// no waypoint.
     pub fn new(feet_world_m: Feet, body_yaw_rad: f64, goal_xy_world_m: Vector2<f64>, goal_yaw_rad: f64) -> Self {
-        Self { feet_world_m, body_yaw_rad, goal_xy_world_m, goal_yaw_rad, first_quadrant: 2, waypoints_world_m: Vec::new() }
+        Self { feet_world_m, body_yaw_rad, goal_xy_world_m, goal_yaw_rad, first_quadrant: 2, waypoints_world_m: Vec::new(), time_limit_s: None }
     }
 }
 

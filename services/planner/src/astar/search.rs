@@ -155,7 +155,7 @@ impl AstarPlanner {
         let yaw_cell = (request.body_yaw_rad / self.config.yaw_cell_rad()).round() as i64;
         let others = self.other_cells(&start_feet, previous);
         let _ = search.add(NodeKey { cell: self.cell_of(start_feet[previous].xy()), yaw_cell, quadrant: previous as u8, others }, Node { feet: start_feet, yaw_rad: request.body_yaw_rad, yaw_cell, moved: previous, step: None, parent: None, g: 0.0, h: 0.0, closed: false });
-        let limit = std::time::Duration::from_secs_f64(self.config.time_limit_s);
+        let limit = std::time::Duration::from_secs_f64(request.time_limit_s.map_or(self.config.time_limit_s, |t| t.clamp(0.0, self.config.time_limit_s)));
         while let Some(entry) = search.open.pop() {
             // The clock is read every 16 expansions, the first after 16: a search always
             // expands that many.
