@@ -59,6 +59,7 @@ pub mod collision;
 pub mod config;
 pub mod crba;
 pub mod data;
+pub mod foot_sphere;
 pub mod forward_kinematics;
 pub mod ground_fit;
 pub mod ik;

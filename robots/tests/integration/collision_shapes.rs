@@ -71,7 +71,11 @@ fn a_negative_radius_or_a_nan_size_is_refused_naming_the_link() {
 }
 
 fn llama_toml_with(section: &str) -> Result<RobotConfig, RobotConfigLoadError> {
-    let text = std::fs::read_to_string(robots_dir().join("llama/llama.toml")).unwrap() + section;
+    // LLAMA's own `[collision]` (its foot radius) is replaced by the test's.
+    let shipped = std::fs::read_to_string(robots_dir().join("llama/llama.toml")).unwrap();
+    let mut table: toml::Table = shipped.parse().unwrap();
+    table.remove("collision");
+    let text = toml::to_string(&table).unwrap() + section;
     let cfg = RobotConfig::from_toml_str(&text, "test.toml")?;
     cfg.validate(&llama())?;
     Ok(cfg)

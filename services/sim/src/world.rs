@@ -20,7 +20,7 @@ use rapier3d_f64::math::{Mat3, Pose, Rotation, Vector};
 
 use crate::config::{PhysicsConfig, ShapesConfig};
 use crate::course::Course;
-use crate::robot_shapes::{body_shapes, foot_sphere, FootPlacement};
+use crate::robot_shapes::{body_shapes, foot_sphere};
 
 /// Collision group of terrain colliders.
 pub const TERRAIN: Group = Group::GROUP_1;
@@ -597,12 +597,8 @@ fn insert_leg_colliders(world: &mut PhysicsWorld, robot: &Robot, shapes: &Shapes
     let thigh = model.bodies[shin].parent.filter(|&t| t != 0).ok_or_else(|| WorldBuildError::FootNotOnLeg { foot: frame.name.clone() })?;
     let foot = vec3(&frame.body_X_frame.translation);
     let up = if foot.length() > 0.0 { -foot.normalize() } else { Vector::Z };
-    let placement = foot_sphere(robot, shapes, shin, &frame.body_X_frame.translation);
-    let r = placement.radius_m();
-    let centre = match placement {
-        FootPlacement::BelowFrame { .. } => foot + up * r,
-        FootPlacement::Urdf(f) => vec3(&f.centre_shin_m),
-    };
+    let sphere = foot_sphere(robot, shapes, k);
+    let (r, centre) = (sphere.radius_m, vec3(&sphere.centre_body_m));
     let foot_c = world.colliders.insert_with_parent(robot_collider(shapes, ColliderBuilder::ball(r)).translation(centre), bodies[shin], &mut world.bodies);
     // The shin capsule stops two foot radii above the sole, so only the foot touches
     // level ground.
