@@ -275,6 +275,7 @@ impl ValidateConfig for ControllerConfig {
         non_negative("estimator.anchor_settle_s", self.estimator.anchor_settle_s)?;
         unit("estimator.plan_height_weight", self.estimator.plan_height_weight)?;
         positive("estimator.velocity_load_floor_n", self.estimator.velocity_load_floor_n)?;
+        non_negative("estimator.velocity_outlier_scale_m_s", self.estimator.velocity_outlier_scale_m_s)?;
         if !self.estimator.start_position_world_m.iter().all(|v| v.is_finite() && v.abs() <= shared_types::MAX_WORLD_COORD_M) {
             return Err(ConfigValueError::new("estimator.start_position_world_m", format!("must be finite and within +-{} m", shared_types::MAX_WORLD_COORD_M)));
         }

@@ -36,7 +36,7 @@ use crate::config::ControllerConfig;
 use crate::contact::{ContactSequenceError, LEGS};
 use crate::contact_detection::ContactDetector;
 use crate::dcm_planner::DcmPlanner;
-use crate::estimator::{Estimator, EstimatorInput, EstimatorState};
+use crate::estimator::{Estimator, EstimatorInput, EstimatorState, RollingFoot};
 use crate::gait_schedule::{plan_steps, GaitSchedule};
 use crate::ground_plane::GroundPlane;
 use crate::heading::{Heading, HeadingReference};
@@ -275,7 +275,7 @@ impl Controller {
         Ok(Self {
             dt_s: config.period_s(),
             mass_kg: model.total_mass(),
-            estimator: Estimator::new(&model, feet),
+            estimator: Estimator::new(&model, feet, RollingFoot::of_robot(robot)),
             leaky: LeakyIntegrator::new(n),
             kinematics,
             data,
