@@ -57,7 +57,7 @@ pub const REPLAN_SEARCH_SHARE: f64 = 0.8;
 
 impl Default for FollowConfig {
     fn default() -> Self {
-        Self { start_delay_s: 0.5, replan_drift_m: 0.1, window_steps: shared_types::MAX_STEPS, trust_estimate_beyond_m: 0.02, replan_commit_s: 1.0 }
+        Self { start_delay_s: 0.5, replan_drift_m: 0.1, window_steps: shared_types::MAX_STEPS, trust_estimate_beyond_m: 0.02, replan_commit_s: 0.3 }
     }
 }
 
@@ -174,7 +174,7 @@ impl AstarFollower {
         };
         self.planned_s = now_s;
         // A failed search leaves the plan being walked as it was.
-        let limit_s = (self.config.replan_commit_s > 0.0).then(|| REPLAN_SEARCH_SHARE * self.config.replan_commit_s);
+        let limit_s = (self.config.replan_commit_s > 0.0).then_some(REPLAN_SEARCH_SHARE * self.config.replan_commit_s);
         let plan = self.search(map, &feet, yaw, first, limit_s)?;
         self.steps.truncate(kept);
         self.yaws.truncate(kept);
