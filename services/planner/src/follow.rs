@@ -8,7 +8,8 @@
 //! plans on from the stance those steps leave (their touchdowns; a landed foot that drifted
 //! from its touchdown where it stands) with the quadrant that is next in X-Gait order, in a
 //! search that ends before the first new step, and times the new steps on from the last kept
-//! one: the controller gets a plan that continues the current one. [`AstarFollower::drifted`] says when a foot in contact stands further than
+//! one: the controller gets a plan that continues the current one.
+//! [`AstarFollower::drifted`] says when a foot in contact stands further than
 //! `replan_drift_m` from where the plan put it. The windows ([`AstarFollower::window`]) have
 //! the [`StreamStep`] form of the streaming planner, so both share
 //! [`crate::stream::plan_sample`] and [`crate::stream::needs_resend`].
@@ -44,11 +45,14 @@ pub struct FollowConfig {
     /// A replan keeps every step lifting off within this of its start and plans on from them;
     /// its search may take `REPLAN_SEARCH_SHARE` of it (and no more than `[astar]
     /// time_limit_s`), so the new steps reach the controller before the first of them lifts
-    /// off, s. Default 1.0. The robot walks on while the planner searches: planned from the
+    /// off, s. Default 0.3. The robot walks on while the planner searches: planned from the
     /// steps started when the search began, a 5 s search (the time limit, on a map that does
     /// not reach the goal yet) sent the stepping-stone walk back to its first stance and every
-    /// walk fell 1 m in. 0: searches take none of the robot's time (a harness that holds the
-    /// simulation while it plans), and a replan keeps only the steps already started.
+    /// walk fell 1 m in. Measured through the process chain: with 1 s the gym-platform demo
+    /// reached the goal 5 of 10 times (replans on refined block edges came a second late), with
+    /// 0.3 s 19 of 20; the stepping stones crossed either way. 0: searches take none of the
+    /// robot's time (a harness that holds the simulation while it plans), and a replan keeps
+    /// only the steps already started.
     pub replan_commit_s: f64,
 }
 

@@ -321,10 +321,16 @@ mod tests {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
     }
 
+    /// A fresh scratch folder of this test process, `tag` naming the test.
+    fn scratch(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("cairn-demo-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
     #[test]
     fn the_timing_is_the_launched_streaming_planners() {
-        let dir = std::env::temp_dir().join(format!("cairn-demo-timing-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("timing");
         let planner = dir.join("planner.toml");
         std::fs::write(&planner, "robot_config = \"x.toml\"\n[xgait]\nswing_s = 0.3\n[stream]\nstart_delay_s = 1.5\nmax_linear_acceleration_m_s2 = 0.5\n").unwrap();
         let shipped = std::fs::read_to_string(repo().join("deploy/launch/demo.toml")).unwrap();
@@ -362,8 +368,7 @@ mod tests {
 
     #[test]
     fn dotted_edits_reach_nested_tables_and_the_robot_path_becomes_absolute() {
-        let dir = std::env::temp_dir().join(format!("cairn-demo-setup-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("setup");
         let base = dir.join("base.toml");
         std::fs::write(&base, "robot_config = \"../robots/x.toml\"\n[clock]\nmode = \"lockstep\"\nlockstep_timeout_ms = 5\n").unwrap();
         let out = dir.join("out.toml");
