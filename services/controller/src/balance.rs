@@ -17,6 +17,7 @@ use crate::gait_schedule::{GaitSchedule, Leg, Swing};
 use crate::inverse_dynamics_qp::{FootInput, InverseDynamicsQpOutput};
 use crate::joint_impedance::JointCommand;
 use crate::kinematics::FootMeasurements;
+use crate::leg_reach::StanceLeg;
 use crate::step_adjustment::{step_offset, swing_speedup_s, StepAdjustmentConfig};
 use crate::swing::{swing_step, SwingConfig};
 
@@ -86,6 +87,16 @@ pub fn support_height_m(contacts: &[bool; LEGS], feet_world: &[Vector3<f64>; LEG
     } else {
         feet_world.iter().map(|p| p.z).sum::<f64>() / LEGS as f64
     }
+}
+
+/// Each leg standing in `contacts` with a planned lift-off in `schedule` (walking): where its
+/// foot is and how long until it lifts, for the legs' reach.
+pub fn stance_legs(schedule: &GaitSchedule, contacts: &[bool; LEGS], feet_world: &[Vector3<f64>; LEGS], now_s: f64, walking: bool) -> [Option<StanceLeg>; LEGS] {
+    std::array::from_fn(|leg| {
+        let standing = contacts[leg] && schedule.legs()[leg].swing.is_none();
+        let (lift_off_s, _) = schedule.planned_swing_s(leg, walking).filter(|_| standing)?;
+        Some(StanceLeg { foot_world_m: feet_world[leg], lift_off_in_s: lift_off_s - now_s })
+    })
 }
 
 /// Each leg's foothold for the ground plane: where a swinging foot will land (its adjusted

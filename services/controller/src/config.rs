@@ -19,6 +19,7 @@ use crate::ground_plane::GroundPlaneConfig;
 use crate::inverse_dynamics_qp::InverseDynamicsQpConfig;
 use crate::joint_impedance::JointImpedanceConfig;
 use crate::leaky_integration::LeakyIntegrationConfig;
+use crate::leg_reach::LegReachConfig;
 use crate::modes::ModeConfig;
 use crate::momentum::MomentumConfig;
 use crate::step_adjustment::StepAdjustmentConfig;
@@ -113,6 +114,8 @@ pub struct ControllerConfig {
     pub dcm: DcmConfig,
     /// Momentum control (eqs 9-14).
     pub momentum: MomentumConfig,
+    /// The legs' reach, which sinks the CoM height reference when steps need it.
+    pub leg_reach: LegReachConfig,
     /// Step adjustment and swing speed-up (eqs 15-18).
     pub step_adjustment: StepAdjustmentConfig,
     /// Whole-body QP (eqs 19-27).
@@ -170,6 +173,7 @@ impl Default for ControllerConfig {
             cop: CopConfig::default(),
             dcm: DcmConfig::default(),
             momentum: MomentumConfig::default(),
+            leg_reach: LegReachConfig::default(),
             step_adjustment: StepAdjustmentConfig::default(),
             inverse_dynamics_qp: InverseDynamicsQpConfig::default(),
             leaky_integration: LeakyIntegrationConfig::default(),
@@ -299,6 +303,15 @@ impl ValidateConfig for ControllerConfig {
         }
         non_negative("momentum.height_kp", m.height_kp)?;
         non_negative("momentum.height_kd", m.height_kd)?;
+        if !(self.leg_reach.max_extension > 0.0 && self.leg_reach.max_extension <= 1.0) {
+            return Err(ConfigValueError::new("leg_reach.max_extension", format!("must lie in (0, 1], got {}", self.leg_reach.max_extension)));
+        }
+        non_negative("leg_reach.max_lowering_m", self.leg_reach.max_lowering_m)?;
+        positive("leg_reach.time_constant_s", self.leg_reach.time_constant_s)?;
+        let [from, full] = self.leg_reach.speed_range_m_s;
+        if !(from.is_finite() && full.is_finite() && from >= 0.0 && full > from) {
+            return Err(ConfigValueError::new("leg_reach.speed_range_m_s", format!("must be [from, full] with 0 <= from < full, got [{from}, {full}]")));
+        }
         if !(m.weight_compensation_alpha.is_finite() && (0.0..1.0).contains(&m.weight_compensation_alpha)) {
             return Err(ConfigValueError::new("momentum.weight_compensation_alpha", "must lie in [0, 1)"));
         }
@@ -341,5 +354,9 @@ mod tests {
         assert!(e.contains("control_rate_hz"), "{e}");
         let e = parse("[contact_detection]\nforce_threshold_n = 80.0\nforce_certain_n = 60.0\n").unwrap_err();
         assert!(e.contains("contact_detection.force_certain_n"), "{e}");
+        for bad in ["max_extension = 0.0", "max_extension = 1.2", "time_constant_s = 0.0", "max_lowering_m = -0.1", "speed_range_m_s = [1.0, 0.5]"] {
+            let e = parse(&format!("[leg_reach]\n{bad}\n")).unwrap_err();
+            assert!(e.contains(&format!("leg_reach.{}", bad.split(' ').next().unwrap_or_default())), "{bad}: {e}");
+        }
     }
 }

@@ -31,7 +31,7 @@ use cairn_robots::{Data, DynamicsInputError, Model};
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, PlanarRegions, SampleValidateError, MAX_JOINTS};
 
-use crate::balance::{adjust_step, blend_command, detect_contacts, fill_balance_status, fill_estimate, footholds, hand_over_fraction, qp_feet, support_height_m, track_swings, DcmState};
+use crate::balance::{adjust_step, blend_command, detect_contacts, fill_balance_status, fill_estimate, footholds, hand_over_fraction, qp_feet, stance_legs, support_height_m, track_swings, DcmState};
 use crate::config::ControllerConfig;
 use crate::contact::{ContactSequenceError, LEGS};
 use crate::contact_detection::ContactDetector;
@@ -44,6 +44,7 @@ use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynami
 use crate::joint_impedance::{joint_impedance_command, JointCommand};
 use crate::kinematics::RobotKinematics;
 use crate::leaky_integration::LeakyIntegrator;
+use crate::leg_reach::{LegReach, LegReachCreateError};
 use crate::modes::{Mode, ModeMachine, ModeRequest};
 use crate::momentum::{momentum_rate, MomentumInput, MomentumOutput};
 
@@ -74,6 +75,9 @@ pub enum ControllerCreateError {
     /// The QP refused its config or the model.
     #[error(transparent)]
     Qp(#[from] InverseDynamicsQpCreateError),
+    /// A foot's leg has no hip and knee to measure its reach by.
+    #[error(transparent)]
+    LegReach(#[from] LegReachCreateError),
 }
 
 /// Why [`Controller::set_plan`] refused a footstep plan (the active plan stays).
@@ -170,6 +174,8 @@ pub struct Controller {
     sitting: [f64; MAX_JOINTS],
     /// Desired CoM height above the stance feet, m (the nominal stance's).
     com_height_m: f64,
+    /// The legs' reach, which sinks the body below that height when steps need it.
+    leg_reach: LegReach,
     modes: ModeMachine<MAX_JOINTS>,
     posture_target: [f64; MAX_JOINTS],
     estimator: Estimator,
@@ -272,6 +278,7 @@ impl Controller {
         let zero = Vector3::zeros();
         kinematics.set(&zero, &UnitQuaternion::identity(), &zero, &zero, &stance[..n], &vec![0.0; n]);
         let com_height_m = kinematics.com_height_over_feet_m(&model, &mut data, &feet).map_err(ControllerCreateError::StanceCenterOfMass)?;
+        let leg_reach = LegReach::of_stance(&model, &data, &feet)?;
         Ok(Self {
             dt_s: config.period_s(),
             mass_kg: model.total_mass(),
@@ -292,6 +299,7 @@ impl Controller {
             stance,
             sitting,
             com_height_m,
+            leg_reach,
             modes: ModeMachine::new(),
             posture_target: stance,
             detector: ContactDetector::default(),
@@ -468,6 +476,7 @@ impl Controller {
         }
         self.schedule.reset();
         self.ground.reset();
+        self.leg_reach.reset();
         self.balance_start_s = now_s;
         self.start_yaw_rad = yaw_of(&quaternion_xyzw(imu.orientation_world_xyzw));
         self.heading = Heading::default();
@@ -540,7 +549,10 @@ impl Controller {
         let (reference, replan_error) = self.dcm_planner.plan(&self.config, &self.schedule, now_s, dt, heading.yaw_rad, &est.foot_position_world_m);
         self.counters.plan_errors += u64::from(replan_error.is_some());
         let dcm = DcmState { omega, dcm_world: com + vcom / omega, reference };
-        let m = self.momentum(&com, &vcom, &dcm, support_height_m(&contacts, &est.foot_position_world_m), self.ground.rise_rate_m_s(&vcom));
+        let stance = stance_legs(&self.schedule, &contacts, &est.foot_position_world_m, now_s, walking);
+        let target = self.ground.body_orientation(&self.config.ground_plane, heading.yaw_rad);
+        let lowering_m = self.leg_reach.lowering_m(&self.config.leg_reach, dt, &self.data, &stance, &vcom, &target);
+        let m = self.momentum(&com, &vcom, &dcm, support_height_m(&contacts, &est.foot_position_world_m), self.ground.rise_rate_m_s(&vcom), lowering_m);
         // Step adjustment and speed-up, then the swing references.
         if self.config.balance.step_adjustment && self.schedule.allows_adjustment() {
             let mut adjusted_any = false;
@@ -565,9 +577,9 @@ impl Controller {
     }
 
     /// Momentum-rate control (eqs 9-14) of the CoM at `com_world` moving at `com_velocity_world`
-    /// towards the DCM reference, at the nominal height over the support at `support_height_m`,
-    /// which rises at `support_rate_m_s` under the moving CoM.
-    fn momentum(&self, com_world: &Vector3<f64>, com_velocity_world: &Vector3<f64>, dcm: &DcmState, support_height_m: f64, support_rate_m_s: f64) -> MomentumOutput {
+    /// towards the DCM reference, at the nominal height less `lowering_m` (the legs' reach) over
+    /// the support at `support_height_m`, which rises at `support_rate_m_s` under the moving CoM.
+    fn momentum(&self, com_world: &Vector3<f64>, com_velocity_world: &Vector3<f64>, dcm: &DcmState, support_height_m: f64, support_rate_m_s: f64, lowering_m: f64) -> MomentumOutput {
         let input = MomentumInput {
             mass_kg: self.mass_kg,
             omega: dcm.omega,
@@ -576,7 +588,7 @@ impl Controller {
             dcm_world: dcm.dcm_world,
             dcm_reference_world: dcm.reference.dcm_world,
             vrp_reference_world: dcm.reference.vrp_world,
-            height_desired_m: self.com_height_m,
+            height_desired_m: self.com_height_m - lowering_m,
             height_m: com_world.z - support_height_m,
             height_rate_desired_m_s: support_rate_m_s,
             height_rate_m_s: com_velocity_world.z,

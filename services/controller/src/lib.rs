@@ -52,6 +52,7 @@ pub mod inverse_dynamics_qp;
 pub mod joint_impedance;
 pub mod kinematics;
 pub mod leaky_integration;
+pub mod leg_reach;
 pub mod modes;
 pub mod plan_source;
 pub mod momentum;

@@ -13,10 +13,12 @@
 //! the slow trot's cycle is kept.
 //!
 //! **What the defaults rest on** (lockstep harness, flat ground, straight trots; `cairn
-//! trial flat-trot-0.8 flat-trot-1.0 flat-trot-1.2 flat-trot-1.35 flat-trot-1.5`): these
-//! defaults hold 0.8, 1.0, 1.2 and 1.35 m/s on seeds 1-5 and fall at 1.5 m/s on every seed.
+//! trial flat-trot-0.8 flat-trot-1.0 flat-trot-1.2 flat-trot-1.35 flat-trot-1.5`): with the
+//! controller's leg-reach rule (`cairn_controller::leg_reach`, which sinks the body when the
+//! stance legs would lift off nearly straight) these defaults hold 0.8, 1.0, 1.2 and 1.5 m/s on
+//! seeds 1-5, and 1.35 m/s on 4 of 5; without it they fell at 1.35 and 1.5 m/s on every seed.
 //! The stance length is bounded by the legs' reach and the swing duration by the knee
-//! actuators' speed:
+//! actuators' speed (measured before the leg-reach rule):
 //! - Reach. The stance is centred 0.11-0.12 m behind the hip at every speed measured (0.45 to
 //!   1.5 m/s; the base runs ahead of its feet by about the DCM plan's forward CoP shift, which
 //!   saturates at `cop.max_cop_shift_m` = 0.1 m), so at 1.5 m/s the foot lifts off 0.30-0.32 m
@@ -41,8 +43,8 @@
 //!   (20.05-20.06 m, DCM RMS 14.2-17.1 mm, touchdowns -9 to -13 ms mean, 20-131 ms max, no QP
 //!   failure), but the 600 N forward push at 0.45 m/s then falls on seeds 1-2 (with the shipped
 //!   gains it stands, 0.84 m off the plan's end), and so do 300/35 and 400/28 (which hold 1.5
-//!   m/s on 3 of 5 seeds): it is not shipped. A height reference or gain that follows the leg's
-//!   reach, rather than one stiffness for pushes and speed alike, is the open fix.
+//!   m/s on 3 of 5 seeds): it is not shipped. The controller's height reference follows the
+//!   legs' reach instead.
 
 use serde::Deserialize;
 

@@ -39,3 +39,13 @@ fn a_450_n_lateral_push_at_0_45_m_s_is_recovered() {
     let o = run("push-lateral-0.45-450");
     assert!(o.success, "{}", o.report);
 }
+
+#[test]
+fn trots_twenty_metres_at_one_and_a_half_metres_a_second() {
+    // The body sinks as far as the legs' reach at lift-off needs (`cairn_controller::
+    // leg_reach`): at the nominal height the feet lift off behind the hips with the knees nearly
+    // straight, drag, and the trot falls within 8 m.
+    let o = run("flat-trot-1.5");
+    assert!(o.success, "{}", o.report);
+    assert!(o.report.distance_m > 19.5, "{}", o.report);
+}
