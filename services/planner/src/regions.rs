@@ -174,10 +174,14 @@ fn signed_area(v: &[Vector2<f64>]) -> f64 {
 }
 
 fn segment_distance(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    (p - closest_on_segment(p, a, b)).norm()
+}
+
+fn closest_on_segment(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> Vector2<f64> {
     let e = b - a;
     let l2 = e.norm_squared();
     let t = if l2 > 0.0 { ((p - a).dot(&e) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + e * t)).norm()
+    a + e * t
 }
 
 /// The polygon index: a uniform x-y grid listing the polygons whose bounding box touches each
@@ -423,6 +427,45 @@ impl RegionMap {
         None
     }
 
+    /// `p` moved horizontally away from every riser near it, a polygon not containing it whose
+    /// plane stands more than `rise_m` above it, until it is `clearance_m` from each (a foot's
+    /// radius and margin off the riser's wall), then projected again; `p` itself when no riser
+    /// is that near or the move would take more than `max_shift_m` or leave its surface.
+    pub fn away_from_risers(&self, p: Projection, clearance_m: f64, rise_m: f64, max_shift_m: f64) -> Projection {
+        let start = p.point_world_m.xy();
+        let mut xy = start;
+        let mut near = Vec::new();
+        for _ in 0..SHIFT_ITERATIONS {
+            near.clear();
+            let r = Vector2::repeat(clearance_m);
+            self.grid.in_box(xy - r, xy + r, &mut near);
+            let mut pushed = false;
+            for &i in &near {
+                let poly = &self.polygons[i as usize];
+                if poly.contains(xy) {
+                    continue;
+                }
+                let Some(c) = poly.edges().map(|(a, b)| closest_on_segment(xy, a, b)).min_by(|a, b| (a - xy).norm_squared().total_cmp(&(b - xy).norm_squared())) else { continue };
+                let d = (xy - c).norm();
+                // The riser's top where it is nearest, not its plane over the step.
+                if d < clearance_m && d > 1e-9 && self.planes[poly.plane].height_at(c) > p.point_world_m.z + rise_m {
+                    xy += (xy - c) / d * (clearance_m - d + 1e-7);
+                    pushed = true;
+                }
+            }
+            if !pushed {
+                break;
+            }
+        }
+        if (xy - start).norm() <= 1e-12 || (xy - start).norm() > max_shift_m {
+            return p;
+        }
+        match self.project(xy) {
+            Some(q) if (q.point_world_m.z - p.point_world_m.z).abs() <= rise_m => q,
+            _ => p,
+        }
+    }
+
     /// The height of the highest region at `xy`, m (the terrain height field).
     pub fn height_at(&self, xy: Vector2<f64>) -> Option<f64> {
         if !(xy.x.is_finite() && xy.y.is_finite()) {
@@ -520,6 +563,24 @@ mod tests {
         assert!(map.project_inside(Vector2::new(2.05, 0.0), 0.02, 0.03).is_none());
         // Deep inside: untouched.
         assert_eq!(map.project_inside(Vector2::new(1.0, 0.0), 0.02, 0.03), map.project(Vector2::new(1.0, 0.0)));
+    }
+
+    #[test]
+    fn a_step_beside_a_riser_is_moved_off_its_wall() {
+        let map = two_levels();
+        // On the ground 0.0025 m short of the block's -x wall (x = 0.5): moved back to 0.05.
+        let p = map.project(Vector2::new(0.4975, 0.0)).expect("on the ground");
+        let q = map.away_from_risers(p, 0.05, 0.03, 0.1);
+        assert_eq!(q.region_id, 1);
+        assert!((q.point_world_m.x - 0.45).abs() < 1e-5 && q.point_world_m.y.abs() < 1e-9, "{:?}", q.point_world_m);
+        // Far from the wall, on the block itself, or needing more than the largest move: kept.
+        let far = map.project(Vector2::new(0.3, 0.0)).expect("ground");
+        assert_eq!(map.away_from_risers(far, 0.05, 0.03, 0.1), far);
+        let top = map.project(Vector2::new(0.51, 0.0)).expect("block");
+        assert_eq!(map.away_from_risers(top, 0.05, 0.03, 0.1), top);
+        assert_eq!(map.away_from_risers(p, 0.05, 0.03, 0.01), p);
+        // A rise below the riser height is no riser.
+        assert_eq!(map.away_from_risers(p, 0.05, 0.3, 0.1), p);
     }
 
     #[test]

@@ -64,6 +64,15 @@ pub struct StreamConfig {
     /// How far a step may be moved to get inside a region by the margin, m. Default 0.03
     /// (IHMC's wiggle); a step that cannot is put on the ground plane.
     pub region_max_shift_m: f64,
+    /// On planar regions, how far a step must stay from a riser (the edge of a region rising
+    /// more than `riser_height_m` beside it), m. Default 0.05: LLAMA's 0.025 m foot radius and
+    /// as much again. Measured on the steps trials: a step 2.5 mm short of a 14 cm riser put
+    /// the foot against its wall and the shin on its edge, and every walk fell there.
+    pub riser_clearance_m: f64,
+    /// A region this much higher than a step is a riser to it, m. Default 0.03.
+    pub riser_height_m: f64,
+    /// How far a step may be moved off a riser, m; a step that would need more stays. Default 0.1.
+    pub riser_max_shift_m: f64,
 }
 
 impl Default for StreamConfig {
@@ -79,6 +88,9 @@ impl Default for StreamConfig {
             integration_step_s: 0.01,
             region_margin_m: 0.02,
             region_max_shift_m: 0.03,
+            riser_clearance_m: 0.05,
+            riser_height_m: 0.03,
+            riser_max_shift_m: 0.1,
         }
     }
 }
@@ -116,7 +128,7 @@ impl StreamConfig {
             ("square_up_tolerance_m", self.square_up_tolerance_m),
             ("integration_step_s", self.integration_step_s),
         ];
-        for (key, v) in [("region_margin_m", self.region_margin_m), ("region_max_shift_m", self.region_max_shift_m)] {
+        for (key, v) in [("region_margin_m", self.region_margin_m), ("region_max_shift_m", self.region_max_shift_m), ("riser_clearance_m", self.riser_clearance_m), ("riser_height_m", self.riser_height_m), ("riser_max_shift_m", self.riser_max_shift_m)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(StreamConfigError::Negative(key));
             }
@@ -201,18 +213,22 @@ pub struct OnRegions<'a> {
     pub min_inside_m: f64,
     /// Largest move, m.
     pub max_shift_m: f64,
+    /// Riser clearance, height and largest move, m (`StreamConfig::riser_*`).
+    pub riser: (f64, f64, f64),
 }
 
 impl<'a> OnRegions<'a> {
     /// `map` with the margins of `config`.
     pub fn new(map: &'a RegionMap, config: &StreamConfig) -> Self {
-        Self { map, min_inside_m: config.region_margin_m, max_shift_m: config.region_max_shift_m }
+        Self { map, min_inside_m: config.region_margin_m, max_shift_m: config.region_max_shift_m, riser: (config.riser_clearance_m, config.riser_height_m, config.riser_max_shift_m) }
     }
 }
 
 impl StepSurface for OnRegions<'_> {
     fn project(&self, xy_world_m: Vector2<f64>) -> Option<SurfacePoint> {
         let p = self.map.project_inside(xy_world_m, self.min_inside_m, self.max_shift_m)?;
+        let (clearance, rise, shift) = self.riser;
+        let p = self.map.away_from_risers(p, clearance, rise, shift);
         Some(SurfacePoint { point_world_m: p.point_world_m, normal_world: p.normal_world, region_id: p.region_id })
     }
 }
