@@ -563,7 +563,7 @@ impl Controller {
         }
         track_swings(&self.config.swing, self.schedule.legs_mut(), now_s, dt);
         // Whole-body QP, leaky integration and the joint command.
-        self.solve_qp(&qp_feet(self.schedule.legs(), &contacts, &est.foot_position_world_m), m.linear_momentum_rate_world_n, &heading);
+        self.solve_qp(&qp_feet(self.schedule.legs(), &contacts, &est.foot_position_world_m), m.linear_momentum_rate_world_n, &heading, target);
         if self.leaky.step(&self.config.leaky_integration, dt, &self.q_joints, &self.qdd_joints).is_err() {
             self.counters.integration_errors += 1;
         }
@@ -597,17 +597,18 @@ impl Controller {
     }
 
     /// The whole-body QP at the kinematics' `q`, `v` with the foot tasks `feet`, the desired
-    /// linear momentum rate and the body at the `heading` yaw, tilted with the ground plane: its
-    /// torques become the feed-forward and its joint accelerations leaky integration's input. When it fails, the last torques are held and the integration
-    /// stops.
-    fn solve_qp(&mut self, feet: &[FootInput; LEGS], linear_momentum_rate_world_n: Vector3<f64>, heading: &HeadingReference) {
+    /// linear momentum rate and the body oriented `target_world` (the `heading` yaw tilted with
+    /// the ground plane), turning at the heading's rate: its torques become the feed-forward and
+    /// its joint accelerations leaky integration's input. When it fails, the last torques are
+    /// held and the integration stops.
+    fn solve_qp(&mut self, feet: &[FootInput; LEGS], linear_momentum_rate_world_n: Vector3<f64>, heading: &HeadingReference, target_world: UnitQuaternion<f64>) {
         let qp_in = InverseDynamicsQpInput {
             q: self.kinematics.q(),
             v: self.kinematics.v(),
             feet,
             linear_momentum_rate_world_n,
             body_orientation: BodyOrientationTarget {
-                world_R_base: self.ground.body_orientation(&self.config.ground_plane, heading.yaw_rad),
+                world_R_base: target_world,
                 angular_velocity_world: Vector3::new(0.0, 0.0, heading.yaw_rate_rad_s),
                 angular_acceleration_world: Vector3::zeros(),
             },
