@@ -65,9 +65,13 @@ pub struct StreamConfig {
     /// (IHMC's wiggle); a step that cannot is put on the ground plane.
     pub region_max_shift_m: f64,
     /// On planar regions, how far a step must stay from a riser (the edge of a region rising
-    /// more than `riser_height_m` beside it), m. Default 0.05: LLAMA's 0.025 m foot radius and
-    /// as much again. Measured on the steps trials: a step 2.5 mm short of a 14 cm riser put
-    /// the foot against its wall and the shin on its edge, and every walk fell there.
+    /// more than `riser_height_m` beside it), m. Default 0.07: LLAMA's shin is a 0.03 m
+    /// capsule, wider than its 0.025 m foot, and leans a few degrees at stance. Measured on the
+    /// steps trials: a step 2.5 mm short of a 14 cm riser put the foot against its wall and the
+    /// shin on its edge, and every walk fell there; at 0.05 a foot 3.2-3.7 cm past a 14 cm
+    /// step-down (5 cm planned, less after step adjustment) had its shin on the edge above it
+    /// (seeds 2-3 of 5 on course a); 0.07 took the steps trials from 4 to 11 of 15 with the
+    /// controller's own riser clearance (`step_adjustment.riser_clearance_m`).
     pub riser_clearance_m: f64,
     /// A region this much higher than a step is a riser to it, m. Default 0.03.
     pub riser_height_m: f64,
@@ -88,7 +92,7 @@ impl Default for StreamConfig {
             integration_step_s: 0.01,
             region_margin_m: 0.02,
             region_max_shift_m: 0.03,
-            riser_clearance_m: 0.05,
+            riser_clearance_m: 0.07,
             riser_height_m: 0.03,
             riser_max_shift_m: 0.1,
         }
@@ -419,12 +423,18 @@ impl StreamPlanner {
             let xy = trajectory.xy_world_m + Rotation2::new(trajectory.yaw_rad) * self.rectangle.vertex_body(q);
             let at = surface.project(xy).unwrap_or_else(|| self.on_ground_plane(xy));
             let stopped = self.command.is_zero() && !self.config.step_in_place && trajectory.velocity_body_m_s.norm() < 1e-6 && trajectory.yaw_rate_rad_s.abs() < 1e-6;
+            let (next, delay) = timing.next_step(q);
             if stopped && (feet[q].xy() - at.point_world_m.xy()).norm() <= self.config.square_up_tolerance_m {
                 resting += 1;
                 if resting >= LEGS {
                     self.rested = true;
                     break;
                 }
+                // A foot that stays takes no time: were its slot kept, a replan would put the
+                // next foot's square-up a slot later every time, and it would never lift
+                // (measured: a trot stopped with two feet squared stepped in place for minutes).
+                q = next;
+                continue;
             } else {
                 resting = 0;
                 feet[q] = at.point_world_m;
@@ -432,7 +442,6 @@ impl StreamPlanner {
                 self.steps.push(step);
                 planned += 1;
             }
-            let (next, delay) = timing.next_step(q);
             q = next;
             lift += delay;
         }

@@ -135,6 +135,22 @@ fn a_yaw_rate_turns_the_body_and_the_stance() {
     assert!((yaw_of_fl - nominal).rem_euclid(std::f64::consts::TAU) > 1.0, "the feet turned with the body");
 }
 
+/// Holds a zero command from `t_s` (the window `window` just planned), updating every 0.1 s
+/// with the feet where their started steps landed, until the stream ends or 20 s: the last
+/// window and its time.
+fn stop(p: &mut StreamPlanner, feet: &mut Stance, started: &mut Vec<StreamStep>, mut window: Vec<StreamStep>, mut t: f64) -> (Vec<StreamStep>, f64) {
+    while !window.is_empty() && t < 20.0 {
+        t += 0.1;
+        let new: Vec<_> = window.iter().filter(|w| w.lift_off_s < t && !started.contains(w)).copied().collect();
+        started.extend(new);
+        for s in started.iter().filter(|s| s.touchdown_s <= t) {
+            feet.feet_world_m[s.quadrant] = s.touchdown_world_m;
+        }
+        window = p.update(t, StreamCommand::default(), feet, &Blind);
+    }
+    (window, t)
+}
+
 #[test]
 fn a_zero_command_squares_up_and_ends_the_stream() {
     let mut p = planner(StreamConfig::default());
@@ -143,17 +159,8 @@ fn a_zero_command_squares_up_and_ends_the_stream() {
     for s in &started {
         feet.feet_world_m[s.quadrant] = s.touchdown_world_m;
     }
-    let mut t = 4.1;
-    let mut window = p.update(t, StreamCommand::default(), &feet, &Blind);
-    while !window.is_empty() && t < 20.0 {
-        t += 0.1;
-        let new: Vec<_> = window.iter().filter(|w| w.lift_off_s < t && !started.contains(w)).copied().collect();
-        started.extend(new);
-        for s in started.iter().filter(|s| s.touchdown_s <= t) {
-            feet.feet_world_m[s.quadrant] = s.touchdown_world_m;
-        }
-        window = p.update(t, StreamCommand::default(), &feet, &Blind);
-    }
+    let window = p.update(4.1, StreamCommand::default(), &feet, &Blind);
+    let (window, t) = stop(&mut p, &mut feet, &mut started, window, 4.1);
     assert!(window.is_empty() && t < 10.0, "the stream ends after the stop ({t} s)");
     for s in &started {
         feet.feet_world_m[s.quadrant] = s.touchdown_world_m;
@@ -163,6 +170,26 @@ fn a_zero_command_squares_up_and_ends_the_stream() {
     // And restarts from the stance on the next command.
     let again = p.update(t + 1.0, forward(0.3), &feet, &Blind);
     assert!((again[0].lift_off_s - (t + 1.5)).abs() < 1e-9);
+}
+
+#[test]
+fn a_stop_with_the_first_pair_squared_steps_the_other_pair_and_ends() {
+    // HL and FR (the trot's first pair) on the rectangle already, FL 5 cm ahead and HR 5 cm
+    // back: only FL and HR must step, and they must lift (a squared foot's slot taking time
+    // put their lift-off a slot later at every replan, so it never came).
+    let mut p = planner(StreamConfig::default());
+    let mut feet = stance(Vector2::zeros(), 0.0, 0.0);
+    feet.feet_world_m[0].x += 0.05;
+    feet.feet_world_m[3].x -= 0.05;
+    let window = p.update(0.0, forward(0.3), &feet, &Blind);
+    let mut started: Vec<StreamStep> = Vec::new();
+    let (window, t) = stop(&mut p, &mut feet, &mut started, window, 0.0);
+    assert!(window.is_empty() && t < 3.0, "the stream ends after the square-up ({t} s)");
+    let mut legs: Vec<usize> = started.iter().map(|s| s.quadrant).collect();
+    legs.sort_unstable();
+    assert_eq!(legs, [0, 3], "{started:?}");
+    let square = stance(Vector2::zeros(), 0.0, 0.0).feet_world_m;
+    assert!((0..LEGS).all(|q| (feet.feet_world_m[q] - square[q]).norm() < 1e-9), "{:?}", feet.feet_world_m);
 }
 
 #[test]
