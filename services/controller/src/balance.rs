@@ -123,7 +123,8 @@ pub fn adjust_step(config: &StepAdjustmentConfig, sw: &mut Swing, dcm: &DcmState
     let remaining = sw.touchdown_s - now_s;
     let offset = step_offset(config, dcm.omega, remaining, &dcm.dcm_world, &dcm.reference.dcm_world);
     let region = sw.planned.region.as_ref().filter(|_| config.constrain_to_region);
-    sw.target_world = sw.adjuster.update(config, dt_s, offset, &sw.planned.step.touchdown_world, region);
+    let walls = Some(&sw.planned.walls).filter(|_| config.constrain_to_region);
+    sw.target_world = sw.adjuster.update(config, dt_s, offset, &sw.planned.step.touchdown_world, region, walls);
     let earlier = swing_speedup_s(config, dcm.omega, heading_rad, remaining, &dcm.dcm_world, &dcm.reference.dcm_world, &dcm.reference.vrp_world);
     sw.touchdown_s = sw.touchdown_s.min(sw.planned.step.end_s - earlier);
     (sw.target_world - sw.planned.step.touchdown_world).norm() > 1e-4

@@ -38,6 +38,7 @@ use crate::contact_detection::ContactDetector;
 use crate::dcm_planner::DcmPlanner;
 use crate::estimator::{Estimator, EstimatorInput, EstimatorState, RollingFoot};
 use crate::gait_schedule::{plan_steps, GaitSchedule};
+use crate::step_adjustment::wall_query;
 use crate::ground_plane::GroundPlane;
 use crate::heading::{Heading, HeadingReference};
 use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpCreateError, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
@@ -394,7 +395,7 @@ impl Controller {
     pub fn set_plan(&mut self, plan: &FootstepPlan, regions: Option<&PlanarRegions>, now_ns: u64) -> Result<(), PlanSetError> {
         use shared_types::Validate;
         plan.validate()?;
-        let (steps, n) = plan_steps(plan, regions);
+        let (steps, n) = plan_steps(plan, regions, &wall_query(&self.config.step_adjustment));
         let now_s = now_ns as f64 * 1e-9;
         self.dcm_planner.check_steps(now_s, &steps[..n])?;
         self.schedule.replace_plan(&steps[..n], plan.step_adjustment != 0, now_s, self.modes.mode() == Mode::Walk);
@@ -404,7 +405,7 @@ impl Controller {
     /// Hands over a new planar-regions sample: the active plan's steps are resolved on it
     /// again (the regions they name, as now perceived, bound their adjustment).
     pub fn set_regions(&mut self, regions: &PlanarRegions) {
-        self.schedule.resolve_regions(regions);
+        self.schedule.resolve_regions(regions, &wall_query(&self.config.step_adjustment));
     }
 
     /// Runs one tick.

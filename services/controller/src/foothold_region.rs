@@ -6,10 +6,16 @@
 //! controller adjusts touchdowns horizontally, so the polygon that matters is the convex piece
 //! under the planned touchdown, its vertices taken to world and projected on the ground plane
 //! (a convex polygon stays convex under that affine map). Resolved once per plan, not per tick.
+//!
+//! Also the walls near a footstep: the convex pieces of other regions standing a riser's
+//! height above it, which an adjusted touchdown must keep off (a shin is wider than the foot,
+//! and a swing that starts against a wall catches its edge). The terrain's regions overlap
+//! where a surface runs on under a higher one (the ground under a box), so a riser need not
+//! be an edge of the step's own region: the wall is the higher region's polygon.
 
 use cairn_robots::model::quaternion_xyzw;
 use nalgebra::{Vector2, Vector3};
-use shared_types::PlanarRegions;
+use shared_types::{PlanarRegion, PlanarRegions};
 
 use crate::polygon::{ConvexPolygon, MAX_VERTICES};
 
@@ -17,23 +23,10 @@ use crate::polygon::{ConvexPolygon, MAX_VERTICES};
 /// nearest it when the touchdown lies in none, as a planner's rounding can leave it a hair
 /// outside); `None` when `regions` has no such region or it has no polygon.
 pub fn region_polygon_world(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>) -> Option<ConvexPolygon> {
-    let region = regions.regions[..(regions.len as usize).min(regions.regions.len())].iter().find(|r| r.id == region_id)?;
-    let pose = &region.world_pose_region;
-    let rotation = quaternion_xyzw(pose.orientation_xyzw);
-    let origin = Vector3::from(pose.position_m);
+    let region = live(regions).iter().find(|r| r.id == region_id)?;
     let target = touchdown_world.xy();
-    let count = (region.polygon_count as usize).min(region.polygons.len());
     let mut best: Option<(f64, ConvexPolygon)> = None;
-    for polygon in &region.polygons[..count] {
-        let n = (polygon.len as usize).min(polygon.vertices_region_m.len()).min(MAX_VERTICES);
-        if n == 0 {
-            continue;
-        }
-        let mut points = [Vector2::zeros(); MAX_VERTICES];
-        for (p, v) in points.iter_mut().zip(&polygon.vertices_region_m[..n]) {
-            *p = (origin + rotation * Vector3::new(f64::from(v[0]), f64::from(v[1]), 0.0)).xy();
-        }
-        let world = ConvexPolygon::hull(&points[..n]);
+    for world in world_polygons(region) {
         // Inside a polygon of area the inner distance is positive; a degenerate one only
         // counts as its distance to the target.
         let score = if world.area() > 0.0 { world.inner_distance(target) } else { -(world.project_inside(target, 0.0) - target).norm() };
@@ -42,6 +35,83 @@ pub fn region_polygon_world(regions: &PlanarRegions, region_id: u32, touchdown_w
         }
     }
     best.map(|(_, p)| p)
+}
+
+/// The most walls a step keeps ([`walls_near`]).
+pub const MAX_WALLS: usize = 2;
+
+/// A step's walls, nearest first.
+pub type Walls = [Option<ConvexPolygon>; MAX_WALLS];
+
+/// No walls.
+pub const NO_WALLS: Walls = [None; MAX_WALLS];
+
+/// Which walls a step keeps: those within `reach_m` of its touchdown (in x-y, the polygon's
+/// edge lines: a little nearer than the true distance at a corner) whose plane stands more
+/// than `rise_m` above it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallQuery {
+    /// How far from the touchdown a wall may be, m.
+    pub reach_m: f64,
+    /// How much higher than the touchdown a surface must be to be a wall, m.
+    pub rise_m: f64,
+}
+
+/// The world-x-y convex pieces of the regions other than `region_id` that are walls for a
+/// touchdown at `touchdown_world` (`query`), the nearest [`MAX_WALLS`] of them. A piece over
+/// the touchdown is none (the planner put the foot under it: the regions disagree, and the
+/// step's own region decides).
+pub fn walls_near(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>, query: &WallQuery) -> Walls {
+    let target = touchdown_world.xy();
+    let mut walls = NO_WALLS;
+    let mut distances = [f64::INFINITY; MAX_WALLS];
+    for region in live(regions).iter().filter(|r| r.id != region_id) {
+        let rotation = quaternion_xyzw(region.world_pose_region.orientation_xyzw);
+        let normal = rotation * Vector3::z();
+        if normal.z < 0.1 {
+            continue;
+        }
+        // The plane's height over the touchdown (level tops: the same all over).
+        let origin = Vector3::from(region.world_pose_region.position_m);
+        let height = origin.z - (normal.x * (target.x - origin.x) + normal.y * (target.y - origin.y)) / normal.z;
+        if height <= touchdown_world.z + query.rise_m {
+            continue;
+        }
+        for world in world_polygons(region) {
+            let d = -world.inner_distance(target);
+            if world.area() <= 0.0 || d <= 0.0 || d > query.reach_m {
+                continue;
+            }
+            if let Some(k) = distances.iter().position(|&e| d < e) {
+                distances.copy_within(k..MAX_WALLS - 1, k + 1);
+                walls.copy_within(k..MAX_WALLS - 1, k + 1);
+                distances[k] = d;
+                walls[k] = Some(world);
+            }
+        }
+    }
+    walls
+}
+
+/// The regions `regions` holds.
+fn live(regions: &PlanarRegions) -> &[PlanarRegion] {
+    &regions.regions[..(regions.len as usize).min(regions.regions.len())]
+}
+
+/// Each convex polygon of `region` with a vertex, in world x-y.
+fn world_polygons(region: &PlanarRegion) -> impl Iterator<Item = ConvexPolygon> + '_ {
+    let pose = &region.world_pose_region;
+    let rotation = quaternion_xyzw(pose.orientation_xyzw);
+    let origin = Vector3::from(pose.position_m);
+    let count = (region.polygon_count as usize).min(region.polygons.len());
+    region.polygons[..count].iter().filter(|p| p.len > 0).map(move |polygon| {
+        let n = (polygon.len as usize).min(polygon.vertices_region_m.len()).min(MAX_VERTICES);
+        let mut points = [Vector2::zeros(); MAX_VERTICES];
+        for (p, v) in points.iter_mut().zip(&polygon.vertices_region_m[..n]) {
+            *p = (origin + rotation * Vector3::new(f64::from(v[0]), f64::from(v[1]), 0.0)).xy();
+        }
+        ConvexPolygon::hull(&points[..n])
+    })
 }
 
 #[cfg(test)]
@@ -91,5 +161,37 @@ mod tests {
         let p = region_polygon_world(&r, 7, &Vector3::new(0.5, 4.01, 0.3)).unwrap();
         assert!(p.inner_distance(Vector2::new(0.5, 3.9)) > 0.0, "the second square, nearest the point");
         assert!(region_polygon_world(&r, 8, &Vector3::new(0.5, 3.5, 0.3)).is_none());
+    }
+
+    #[test]
+    fn the_walls_of_a_step_are_the_higher_regions_within_reach_nearest_first() {
+        let mut r = regions();
+        // Region 7 is 0.3 m high; add the ground under it (id 1, 0 m) and a ledge 0.32 m high
+        // (id 9), each a square of 1 m from (x0, y0) in world x-y.
+        let square = |id: u32, x0: f32, y0: f32, z: f64| {
+            let mut region = PlanarRegion::zeroed();
+            region.id = id;
+            region.world_pose_region = Pose { position_m: [0.0, 0.0, z], orientation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+            region.polygon_count = 1;
+            region.polygons[0].len = 4;
+            region.polygons[0].vertices_region_m[..4].copy_from_slice(&[[x0, y0], [x0 + 1.0, y0], [x0 + 1.0, y0 + 1.0], [x0, y0 + 1.0]]);
+            region
+        };
+        r.regions[1] = square(1, -3.0, -3.0, 0.0);
+        r.regions[2] = square(9, 1.05, 3.0, 0.32);
+        r.len = 3;
+        let query = WallQuery { reach_m: 0.27, rise_m: 0.03 };
+        // On the ground 5 cm short of region 7's second square (world x from 0 to 1, y 3 to
+        // 4; the first square y 2 to 3, 0.2 m off by its edge lines): both of its squares are
+        // walls, nearest first; the ledge 1.1 m off is out of reach, the ground is lower.
+        let ground = Vector3::new(-0.05, 3.2, 0.0);
+        let walls = walls_near(&r, 1, &ground, &query);
+        let d: Vec<f64> = walls.iter().map(|w| -w.as_ref().expect("two walls").inner_distance(ground.xy())).collect();
+        assert!((d[0] - 0.05).abs() < 1e-6 && (d[1] - 0.2).abs() < 1e-6, "{d:?}");
+        // On region 7 itself nothing near is higher by a riser: the ledge stands 2 cm above it.
+        let top = Vector3::new(-0.5, 3.5, 0.3);
+        assert_eq!(walls_near(&r, 7, &top, &query), NO_WALLS);
+        let low = WallQuery { rise_m: 0.01, reach_m: 2.0 };
+        assert!(walls_near(&r, 7, &top, &low)[0].is_some(), "a lower riser height makes the ledge one");
     }
 }

@@ -18,7 +18,7 @@ use shared_types::{FootstepPlan, PlanarRegions, MAX_STEPS, NO_REGION};
 
 use crate::contact::{Step, LEGS};
 use crate::contact_detection::Touchdown;
-use crate::foothold_region::region_polygon_world;
+use crate::foothold_region::{region_polygon_world, walls_near, WallQuery, Walls, NO_WALLS};
 use crate::polygon::ConvexPolygon;
 use crate::step_adjustment::StepAdjuster;
 use crate::swing::FootState;
@@ -35,15 +35,18 @@ pub struct PlanStep {
     pub region: Option<ConvexPolygon>,
     /// The planar region the plan names for it, or `NO_REGION`.
     pub region_id: u32,
+    /// The walls near it an adjusted touchdown keeps off (risers of higher regions), when
+    /// regions were given with the plan.
+    pub walls: Walls,
 }
 
 /// The steps of `plan` (validated) in absolute time, and how many there are: a surface normal
 /// too short to be one is taken as flat ground; a step's region is looked up in `regions` when
-/// the plan names one.
-pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>) -> ([PlanStep; MAX_STEPS], usize) {
+/// the plan names one, and its walls (`walls`) in them.
+pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>, walls: &WallQuery) -> ([PlanStep; MAX_STEPS], usize) {
     let start_s = plan.start_ns as f64 * 1e-9;
     let n = (plan.len as usize).min(MAX_STEPS);
-    let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None, region_id: NO_REGION }; MAX_STEPS];
+    let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None, region_id: NO_REGION, walls: NO_WALLS }; MAX_STEPS];
     for (k, s) in plan.steps[..n].iter().enumerate() {
         let normal = Vector3::from(s.surface_normal_world);
         let touchdown_world = Vector3::from(s.touchdown_world_m);
@@ -52,6 +55,7 @@ pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>) -> ([Pla
             normal: if normal.norm() > 0.5 { normal.normalize() } else { Vector3::z() },
             region: regions.and_then(|r| step_region(r, s.region_id, &touchdown_world)),
             region_id: s.region_id,
+            walls: regions.map_or(NO_WALLS, |r| walls_near(r, s.region_id, &touchdown_world, walls)),
         };
     }
     // Steps that lift off together are taken in leg order, whatever order the plan lists them
@@ -216,12 +220,11 @@ impl GaitSchedule {
     /// Resolves every planned step's region again in `regions` (a new map while a plan runs:
     /// adjusted steps then stay on the regions as now perceived; a region the new map lacks
     /// leaves the step free).
-    pub fn resolve_regions(&mut self, regions: &PlanarRegions) {
-        for p in &mut self.plan {
+    pub fn resolve_regions(&mut self, regions: &PlanarRegions, walls: &WallQuery) {
+        let planned = self.plan.iter_mut().chain(self.legs.iter_mut().filter_map(|l| l.swing.as_mut()).map(|sw| &mut sw.planned));
+        for p in planned {
             p.region = step_region(regions, p.region_id, &p.step.touchdown_world);
-        }
-        for sw in self.legs.iter_mut().filter_map(|l| l.swing.as_mut()) {
-            sw.planned.region = step_region(regions, sw.planned.region_id, &sw.planned.step.touchdown_world);
+            p.walls = walls_near(regions, p.region_id, &p.step.touchdown_world, walls);
         }
     }
 
@@ -345,7 +348,7 @@ mod tests {
     const DT: f64 = 0.001;
 
     fn step(leg: usize, start_s: f64, end_s: f64) -> PlanStep {
-        PlanStep { step: Step { leg, start_s, end_s, touchdown_world: Vector3::new(0.1 * leg as f64, 0.0, 0.02) }, normal: Vector3::z(), region: None, region_id: NO_REGION }
+        PlanStep { step: Step { leg, start_s, end_s, touchdown_world: Vector3::new(0.1 * leg as f64, 0.0, 0.02) }, normal: Vector3::z(), region: None, region_id: NO_REGION, walls: NO_WALLS }
     }
 
     /// A trot: legs 0 and 3 at 0.2-0.5 s, legs 1 and 2 at 0.6-0.9 s, legs 0 and 3 again at
@@ -368,6 +371,9 @@ mod tests {
         Some(Touchdown { leg, time_s, error_s: 0.0, assumed: false })
     }
 
+    /// Walls within the default adjustment's reach.
+    const QUERY: WallQuery = WallQuery { reach_m: 0.27, rise_m: 0.03 };
+
     /// One square region `id` of half-width `half_m` centred on (x, y) at height 0.
     fn square(id: u32, x: f64, y: f64, half_m: f32) -> Box<PlanarRegions> {
         let mut r: Box<PlanarRegions> = bytemuck::zeroed_box();
@@ -387,7 +393,7 @@ mod tests {
             plan.steps[k] = shared_types::Footstep { quadrant: leg, _pad: [0; 3], region_id: NO_REGION, start_time_s: start, end_time_s: start + 0.3, touchdown_world_m: [0.0; 3], surface_normal_world: [0.0, 0.0, 1.0] };
         }
         plan.len = 4;
-        let (steps, n) = plan_steps(&plan, None);
+        let (steps, n) = plan_steps(&plan, None, &QUERY);
         assert_eq!(steps[..n].iter().map(|p| p.step.leg).collect::<Vec<_>>(), [1, 2, 0, 3]);
     }
 
@@ -398,9 +404,9 @@ mod tests {
         planned[4].step.touchdown_world = Vector3::new(1.0, 0.0, 0.0);
         let mut s = walking(&planned, 0.0);
         assert!(s.plan[4].region.is_none(), "no map yet");
-        s.resolve_regions(&square(7, 1.0, 0.0, 0.1));
+        s.resolve_regions(&square(7, 1.0, 0.0, 0.1), &QUERY);
         assert!(s.plan[4].region.is_some(), "the region the step names, now on the map");
-        s.resolve_regions(&square(8, 1.0, 0.0, 0.1));
+        s.resolve_regions(&square(8, 1.0, 0.0, 0.1), &QUERY);
         assert!(s.plan[4].region.is_none(), "a map without it leaves the step free");
     }
 

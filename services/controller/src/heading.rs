@@ -125,7 +125,7 @@ mod tests {
     fn swinging(from: Vector3<f64>, to: Vector3<f64>, start_s: f64, end_s: f64) -> Swing {
         let at_rest = FootState { position_world_m: from, velocity_world_m_s: Vector3::zeros(), acceleration_world_m_s2: Vector3::zeros() };
         Swing {
-            planned: PlanStep { step: Step { leg: 0, start_s, end_s, touchdown_world: to }, normal: Vector3::z(), region: None, region_id: shared_types::NO_REGION },
+            planned: PlanStep { step: Step { leg: 0, start_s, end_s, touchdown_world: to }, normal: Vector3::z(), region: None, region_id: shared_types::NO_REGION, walls: crate::foothold_region::NO_WALLS },
             touchdown_s: end_s,
             lift_off_world: from,
             lift_off_surface_z_m: from.z,

@@ -10,6 +10,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::Deserialize;
 
+use crate::foothold_region::{WallQuery, Walls};
 use crate::polygon::ConvexPolygon;
 
 /// Step-adjustment parameters (`[step_adjustment]` of the controller config).
@@ -26,6 +27,17 @@ pub struct StepAdjustmentConfig {
     pub constrain_to_region: bool,
     /// Margin kept inside the step's planar region when constrained, m.
     pub region_margin_m: f64,
+    /// When constrained, an adjusted touchdown keeps this far (x-y) from every wall near its
+    /// step, the polygon of a region standing more than `riser_height_m` above it, or as far
+    /// as the planned touchdown was when that is nearer, m. Default 0.07, the streaming
+    /// planner's `riser_clearance_m`. Measured on the steps trials without it: step adjustment
+    /// moved footholds planned 5-6 cm off a riser 1.8-3.3 cm towards it; a stance shin (0.03
+    /// m radius, wider than the 0.025 m foot) then touched the riser's edge, or the next swing
+    /// caught it.
+    pub riser_clearance_m: f64,
+    /// A region this much higher than a step's touchdown is a wall for it, m. Default 0.03, the
+    /// streaming planner's `riser_height_m` (below it, the swing's ordinary apex clears it).
+    pub riser_height_m: f64,
     /// Swing speed-up starts when the DCM error exceeds these, forward and lateral, m. IHMC
     /// defaults 0.08 and 0.06.
     pub speedup_error_threshold_m: [f64; 2],
@@ -52,7 +64,7 @@ pub struct StepAdjustmentConfig {
 
 impl Default for StepAdjustmentConfig {
     fn default() -> Self {
-        Self { gain: 1.0, rate_limit_m_s: 5.0, constrain_to_region: true, region_margin_m: 0.02, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
+        Self { gain: 1.0, rate_limit_m_s: 5.0, constrain_to_region: true, region_margin_m: 0.02, riser_clearance_m: 0.07, riser_height_m: 0.03, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
     }
 }
 
@@ -87,7 +99,8 @@ impl StepAdjuster {
 
     /// The adjusted touchdown after a tick of `dt_s`: the planned one moved towards the eq 18
     /// offset at most `rate_limit_m_s * dt_s`, kept inside `region` (region-frame-free: the
-    /// region's convex polygon in world x, y) when given. The height stays the planned one.
+    /// region's convex polygon in world x, y) and off `walls` when given. The height stays the
+    /// planned one.
     pub fn update(
         &mut self,
         config: &StepAdjustmentConfig,
@@ -95,6 +108,7 @@ impl StepAdjuster {
         target_offset: Vector2<f64>,
         planned_world: &Vector3<f64>,
         region: Option<&ConvexPolygon>,
+        walls: Option<&Walls>,
     ) -> Vector3<f64> {
         let n = target_offset.norm();
         let target_offset = if n > config.max_adjustment_m { target_offset * (config.max_adjustment_m / n) } else { target_offset };
@@ -105,10 +119,43 @@ impl StepAdjuster {
         let mut xy = planned_world.xy() + self.offset;
         if let Some(r) = region {
             xy = r.project_inside(xy, config.region_margin_m);
-            self.offset = xy - planned_world.xy();
         }
+        if let Some(walls) = walls {
+            xy = off_walls(config, walls, planned_world.xy(), xy);
+        }
+        self.offset = xy - planned_world.xy();
         Vector3::new(xy.x, xy.y, planned_world.z)
     }
+}
+
+/// The wall query of `config`: walls within the largest adjustment plus the clearance.
+pub fn wall_query(config: &StepAdjustmentConfig) -> WallQuery {
+    WallQuery { reach_m: config.max_adjustment_m + config.riser_clearance_m, rise_m: config.riser_height_m }
+}
+
+/// Bisection steps of [`off_walls`]: the kept offset to 1/1000 of its length.
+const WALL_BISECTIONS: usize = 10;
+
+/// `adjusted` pulled back towards `planned` until it is clear of every wall (each kept
+/// `riser_clearance_m` off, or as far as `planned` was if nearer): the largest such fraction
+/// of the adjustment, found by bisection (the planned touchdown itself is clear).
+fn off_walls(config: &StepAdjustmentConfig, walls: &Walls, planned: Vector2<f64>, adjusted: Vector2<f64>) -> Vector2<f64> {
+    let clear = |p: Vector2<f64>| {
+        walls.iter().flatten().all(|w| -w.inner_distance(p) >= (-w.inner_distance(planned)).min(config.riser_clearance_m) - 1e-9)
+    };
+    if clear(adjusted) {
+        return adjusted;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..WALL_BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if clear(planned + (adjusted - planned) * mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    planned + (adjusted - planned) * lo
 }
 
 /// How much earlier to land, s: the time the measured DCM is ahead of the reference along the
@@ -169,14 +216,44 @@ mod tests {
         let cfg = StepAdjustmentConfig::default();
         let mut adj = StepAdjuster::default();
         let planned = Vector3::new(1.0, 0.0, 0.1);
-        let p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, None);
+        let p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, None, None);
         assert!((p - Vector3::new(1.005, 0.0, 0.1)).norm() < 1e-12, "5 m/s for 1 ms: 5 mm");
         for _ in 0..100 {
-            adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, None);
+            adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, None, None);
         }
         let region = ConvexPolygon::hull(&[Vector2::new(0.9, -0.1), Vector2::new(1.05, -0.1), Vector2::new(1.05, 0.1), Vector2::new(0.9, 0.1)]);
-        let p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, Some(&region));
+        let p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &planned, Some(&region), None);
         assert!((p.x - 1.03).abs() < 1e-12, "kept 2 cm inside the block: {p}");
+    }
+
+    #[test]
+    fn an_adjustment_keeps_off_a_wall_as_far_as_the_clearance_or_the_plan() {
+        let cfg = StepAdjustmentConfig::default();
+        // A step up 8 cm ahead of the planned touchdown, across the whole way.
+        let wall = ConvexPolygon::hull(&[Vector2::new(1.08, -1.0), Vector2::new(2.0, -1.0), Vector2::new(2.0, 1.0), Vector2::new(1.08, 1.0)]);
+        let walls = [Some(wall), None];
+        let planned = Vector3::new(1.0, 0.0, 0.0);
+        let mut adj = StepAdjuster::default();
+        let mut p = planned;
+        for _ in 0..200 {
+            p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.05), &planned, None, Some(&walls));
+        }
+        // Towards the wall only to 7 cm from it, along the adjustment's own direction.
+        assert!((p.x - (1.08 - cfg.riser_clearance_m)).abs() < 1e-3, "{p}");
+        assert!((p.y - 0.5 * (p.x - 1.0)).abs() < 1e-9, "pulled back along the offset: {p}");
+        // Away from it the adjustment is free.
+        let mut adj = StepAdjuster::default();
+        for _ in 0..200 {
+            p = adj.update(&cfg, 0.001, Vector2::new(-0.1, 0.0), &planned, None, Some(&walls));
+        }
+        assert!((p.x - 0.9).abs() < 1e-12, "{p}");
+        // A touchdown planned nearer than the clearance keeps its own distance.
+        let near = Vector3::new(1.05, 0.0, 0.0);
+        let mut adj = StepAdjuster::default();
+        for _ in 0..200 {
+            p = adj.update(&cfg, 0.001, Vector2::new(0.1, 0.0), &near, None, Some(&walls));
+        }
+        assert!((p.x - 1.05).abs() < 1e-3, "{p}");
     }
 
     #[test]
