@@ -11,10 +11,11 @@
 //! end are not in a URDF without collision shapes; [`LegShapes`] gives them (defaults: the
 //! simulator's shapes for a robot that describes none).
 //!
-//! [`terrain_gap_m`] measures a capsule against a height field: the smallest vertical distance
-//! from the capsule's underside to the terrain below it, negative where the capsule is inside
-//! the terrain. A vertical gap is what matters at a riser: a shin leaning over a step's edge
-//! has the edge under it.
+//! [`terrain_gap_m`] measures a capsule against a height field: the smallest distance from the
+//! capsule's surface to the solid under the terrain surface, negative where the capsule is in
+//! it. Not only what lies under the capsule: a shin beside a riser's wall is as near the wall
+//! as a shin over its edge is to the edge. (Measured vertically, a shin 1 mm from the edge of a
+//! 14 cm riser beside it read 23 mm, the capsule's height over the wall's top.)
 //!
 //! Not for the control loop: a query allocates a little and samples the terrain a few
 //! thousand times.
@@ -171,7 +172,8 @@ impl LegClearance {
     }
 
     /// The smaller of the thigh's and the shin's [`terrain_gap_m`] for leg `leg` standing on
-    /// `foot_world_m` with the base as given, sampled every `resolution_m`.
+    /// `foot_world_m` with the base as given, sampled every `resolution_m`, exact up to
+    /// `within_m`.
     #[allow(clippy::too_many_arguments)]
     pub fn foothold_gap_m(
         &mut self,
@@ -181,39 +183,62 @@ impl LegClearance {
         base_orientation_world: &UnitQuaternion<f64>,
         terrain_height_m: &impl Fn(f64, f64) -> f64,
         resolution_m: f64,
+        within_m: f64,
     ) -> Result<f64, LegCapsulesError> {
         let c = self.capsules_for_foothold(leg, foot_world_m, base_position_world_m, base_orientation_world)?;
-        Ok(terrain_gap_m(&c.thigh, terrain_height_m, resolution_m).min(terrain_gap_m(&c.shin, terrain_height_m, resolution_m)))
+        Ok(terrain_gap_m(&c.thigh, terrain_height_m, resolution_m, within_m).min(terrain_gap_m(&c.shin, terrain_height_m, resolution_m, within_m)))
     }
 }
 
-/// The smallest vertical distance from the underside of `capsule` to the terrain below it
-/// (`terrain_height_m(x, y)`, world), negative where the capsule dips into the terrain: the
-/// capsule is a swept sphere, so at each axis point (every `resolution_m`) and each point of
-/// the disk under it (a grid of `resolution_m`) the sphere's lower surface is compared with
-/// the terrain there.
-pub fn terrain_gap_m(capsule: &Capsule, terrain_height_m: &impl Fn(f64, f64) -> f64, resolution_m: f64) -> f64 {
+/// The smallest distance from the surface of `capsule` to the terrain solid (everything under
+/// `terrain_height_m(x, y)`, world), m; negative where the capsule is in it, down to minus its
+/// radius (the axis inside). The terrain is its heights at the grid points of `resolution_m`
+/// (world-aligned), each the top of a vertical column: the distance from the capsule's axis to
+/// each column near it is found exactly (the squared distance is convex along the axis), so the
+/// result is off by at most the grid's half-diagonal. Exact up to `within_m`: columns farther
+/// from the axis than the radius and `within_m` are not visited, and a larger gap comes back as
+/// at least `within_m`.
+pub fn terrain_gap_m(capsule: &Capsule, terrain_height_m: &impl Fn(f64, f64) -> f64, resolution_m: f64, within_m: f64) -> f64 {
     let r = capsule.radius_m;
     let h = resolution_m.max(1e-4);
-    let axis = capsule.b_world_m - capsule.a_world_m;
-    let n_axis = (axis.norm() / h).ceil().max(1.0) as usize;
-    let n_disk = (r / h).ceil() as i64;
+    let reach = r + within_m.max(0.0);
+    let (a, b) = (capsule.a_world_m, capsule.b_world_m);
+    let (lo, hi) = (a.xy().inf(&b.xy()).add_scalar(-reach), a.xy().sup(&b.xy()).add_scalar(reach));
+    let (i0, i1) = ((lo.x / h).floor() as i64, (hi.x / h).ceil() as i64);
+    let (j0, j1) = ((lo.y / h).floor() as i64, (hi.y / h).ceil() as i64);
     let mut gap = f64::INFINITY;
-    for k in 0..=n_axis {
-        let p = capsule.a_world_m + axis * (k as f64 / n_axis as f64);
-        for i in -n_disk..=n_disk {
-            for j in -n_disk..=n_disk {
-                let (dx, dy) = ((i as f64 * h).clamp(-r, r), (j as f64 * h).clamp(-r, r));
-                let rho2 = dx * dx + dy * dy;
-                if rho2 > r * r {
-                    continue;
-                }
-                let underside = p.z - (r * r - rho2).sqrt();
-                gap = gap.min(underside - terrain_height_m(p.x + dx, p.y + dy));
-            }
+    for i in i0..=i1 {
+        for j in j0..=j1 {
+            let (x, y) = (i as f64 * h, j as f64 * h);
+            gap = gap.min(axis_to_column_m(&a, &b, x, y, terrain_height_m(x, y)) - r);
         }
     }
     gap
+}
+
+/// The distance from the segment `a`-`b` to the vertical column at (`x`, `y`) topped at `top`
+/// (the half-line below it), m. Along the segment, `t` in [0, 1], the squared distance is the
+/// horizontal part plus the height over the top where positive: convex, so its least value is
+/// at a stationary point of either part, where the segment crosses the top's height, or an end.
+fn axis_to_column_m(a: &Vector3<f64>, b: &Vector3<f64>, x: f64, y: f64, top: f64) -> f64 {
+    if !top.is_finite() {
+        return if top > 0.0 { f64::NEG_INFINITY } else { f64::INFINITY };
+    }
+    let (d0, u) = (nalgebra::Vector2::new(a.x - x, a.y - y), (b - a).xy());
+    let (c, w) = (a.z - top, b.z - a.z);
+    let f = |t: f64| {
+        let above = (c + w * t).max(0.0);
+        (d0 + u * t).norm_squared() + above * above
+    };
+    let uu = u.norm_squared();
+    let candidates = [
+        0.0,
+        1.0,
+        if uu > 0.0 { -d0.dot(&u) / uu } else { 0.0 },
+        if uu + w * w > 0.0 { -(d0.dot(&u) + c * w) / (uu + w * w) } else { 0.0 },
+        if w != 0.0 { -c / w } else { 0.0 },
+    ];
+    candidates.iter().map(|&t| f(t.clamp(0.0, 1.0))).fold(f64::INFINITY, f64::min).sqrt()
 }
 
 #[cfg(test)]
@@ -233,7 +258,7 @@ mod tests {
         let mut rule = llama();
         let foot = Vector3::new(foot_x, 0.275, 0.0);
         let base = Vector3::new(foot_x + 0.52 - 0.045, 0.0, base_height_m);
-        rule.foothold_gap_m(2, &foot, &base, &UnitQuaternion::identity(), &|x, _| if x < riser_x { height_m } else { 0.0 }, 0.002).expect("reachable")
+        rule.foothold_gap_m(2, &foot, &base, &UnitQuaternion::identity(), &|x, _| if x < riser_x { height_m } else { 0.0 }, 0.002, 0.1).expect("reachable")
     }
 
     #[test]
@@ -270,7 +295,7 @@ mod tests {
         let mut rule = llama();
         let foot = Vector3::new(0.01, 0.275, 0.08);
         let base = Vector3::new(0.01 + 0.475, 0.0, 0.08 + 0.5942);
-        let gap = rule.foothold_gap_m(2, &foot, &base, &UnitQuaternion::identity(), &|x, _| if x < 0.0 { 0.0 } else { 0.08 }, 0.002).expect("reachable");
+        let gap = rule.foothold_gap_m(2, &foot, &base, &UnitQuaternion::identity(), &|x, _| if x < 0.0 { 0.0 } else { 0.08 }, 0.002, 0.1).expect("reachable");
         assert!(gap > 0.02, "gap {gap}");
     }
 
@@ -291,7 +316,21 @@ mod tests {
     fn a_capsule_lying_on_a_step_edge_has_a_negative_gap() {
         let c = Capsule { a_world_m: Vector3::new(-0.1, 0.0, 0.1), b_world_m: Vector3::new(0.1, 0.0, 0.1), radius_m: 0.03 };
         let step = |x: f64, _| if x < 0.0 { 0.08 } else { 0.0 };
-        assert!((terrain_gap_m(&c, &step, 0.001) - (-0.01)).abs() < 1e-6);
-        assert!((terrain_gap_m(&c, &|_, _| 0.0, 0.001) - 0.07).abs() < 1e-6);
+        assert!((terrain_gap_m(&c, &step, 0.001, 0.1) - (-0.01)).abs() < 1e-6);
+        assert!((terrain_gap_m(&c, &|_, _| 0.0, 0.001, 0.1) - 0.07).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_capsule_beside_a_wall_is_as_near_it_as_its_side_is() {
+        // An upright shin 1 cm from a 14 cm riser's wall (x = 0), its lower end 8 cm up: the
+        // gap is to the wall beside it, not to the wall's top 5 cm below the capsule's top.
+        let c = Capsule { a_world_m: Vector3::new(-0.04, 0.0, 0.4), b_world_m: Vector3::new(-0.04, 0.0, 0.08), radius_m: 0.03 };
+        let riser = |x: f64, _| if x < 0.0 { 0.0 } else { 0.14 };
+        let gap = terrain_gap_m(&c, &riser, 0.001, 0.05);
+        assert!((gap - 0.01).abs() < 1.5e-3, "gap {gap}");
+        // Out of `within_m`, at least `within_m`; the ground under it is 5 cm below the sole.
+        assert!(terrain_gap_m(&c, &riser, 0.001, 0.005) >= 0.005);
+        let far = Capsule { a_world_m: Vector3::new(-0.5, 0.0, 0.4), b_world_m: Vector3::new(-0.5, 0.0, 0.08), radius_m: 0.03 };
+        assert!((terrain_gap_m(&far, &riser, 0.001, 0.1) - 0.05).abs() < 1e-9);
     }
 }

@@ -33,6 +33,10 @@ const GAP_PERIOD_NS: u64 = 10_000_000;
 /// Grid of the gap's terrain samples, m.
 const GAP_RESOLUTION_M: f64 = 0.004;
 
+/// Gaps are measured exactly up to this, m (the report's smallest gaps; larger ones read as at
+/// least this).
+const GAP_WITHIN_M: f64 = 0.1;
+
 /// A rule gap below this with no simulator touch is a contact the simulator missed, m (the
 /// rule's grid is 4 mm).
 const HIDDEN_BELOW_M: f64 = -0.003;
@@ -234,7 +238,7 @@ impl StepsProbe {
         self.report.gap_samples += 1;
         for leg in 0..4 {
             let Ok(c) = self.rule.capsules_at(&self.q, leg) else { continue };
-            let gaps = [terrain_gap_m(&c.shin, &terrain, GAP_RESOLUTION_M), terrain_gap_m(&c.thigh, &terrain, GAP_RESOLUTION_M)];
+            let gaps = [terrain_gap_m(&c.shin, &terrain, GAP_RESOLUTION_M, GAP_WITHIN_M), terrain_gap_m(&c.thigh, &terrain, GAP_RESOLUTION_M, GAP_WITHIN_M)];
             let touched = [touching.shins & (1 << leg) != 0, touching.thighs & (1 << leg) != 0];
             let near = [near.shins & (1 << leg) != 0, near.thighs & (1 << leg) != 0];
             self.report.shin_gap_min_m[leg] = self.report.shin_gap_min_m[leg].min(gaps[0]);

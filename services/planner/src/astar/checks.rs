@@ -209,7 +209,7 @@ fn legs_clear(config: &AstarConfig, map: &dyn TerrainModel, model: &mut StepMode
             for k in 0..pieces {
                 let at = |t: f64| c.a_world_m + (c.b_world_m - c.a_world_m) * t;
                 let piece = Capsule { a_world_m: at(k as f64 / pieces as f64), b_world_m: at((k + 1) as f64 / pieces as f64), radius_m: c.radius_m };
-                if capsule_may_touch(map, &piece, config.min_leg_clearance_m) && terrain_gap_m(&piece, &terrain, config.leg_clearance_resolution_m) < config.min_leg_clearance_m {
+                if capsule_may_touch(map, &piece, config.min_leg_clearance_m) && terrain_gap_m(&piece, &terrain, config.leg_clearance_resolution_m, config.min_leg_clearance_m) < config.min_leg_clearance_m {
                     return Err(StepCheck::LegCollision);
                 }
             }
@@ -218,11 +218,11 @@ fn legs_clear(config: &AstarConfig, map: &dyn TerrainModel, model: &mut StepMode
     Ok(())
 }
 
-/// Whether the terrain under `c`'s x-y bounding box may come within `margin_m` of its
-/// underside (false: certainly clear, the sampled test is skipped).
+/// Whether the terrain within `margin_m` of `c`'s x-y bounding box may come within `margin_m`
+/// of its underside (false: certainly clear, the sampled test is skipped).
 fn capsule_may_touch(map: &dyn TerrainModel, c: &Capsule, margin_m: f64) -> bool {
-    let lo = c.a_world_m.inf(&c.b_world_m).xy() - Vector2::repeat(c.radius_m);
-    let hi = c.a_world_m.sup(&c.b_world_m).xy() + Vector2::repeat(c.radius_m);
+    let lo = c.a_world_m.inf(&c.b_world_m).xy() - Vector2::repeat(c.radius_m + margin_m);
+    let hi = c.a_world_m.sup(&c.b_world_m).xy() + Vector2::repeat(c.radius_m + margin_m);
     let lowest = c.a_world_m.z.min(c.b_world_m.z) - c.radius_m;
     map.max_height_in_box(lo, hi).is_some_and(|h| h > lowest - margin_m)
 }

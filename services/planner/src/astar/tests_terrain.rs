@@ -80,7 +80,7 @@ fn smallest_leg_gap(p: &mut AstarPlanner, map: &RegionMap, plan: &AstarPlan) -> 
         feet[s.quadrant] = s.touchdown_world_m;
         let (base, orientation) = p.model_ref().body_pose(&feet, s.body_yaw_rad);
         for (k, foot) in feet.iter().enumerate() {
-            let gap = p.model_mut().legs.foothold_gap_m(k, foot, &base, &orientation, &terrain, 0.002).expect("reachable");
+            let gap = p.model_mut().legs.foothold_gap_m(k, foot, &base, &orientation, &terrain, 0.002, 0.1).expect("reachable");
             if gap < worst.0 {
                 worst = (gap, i);
             }
@@ -131,7 +131,7 @@ fn a_hind_foothold_at_the_foot_of_a_14_cm_riser() {
     let mut gap = |d: f64, ahead: f64| {
         let feet = stance(d, ahead);
         let (base, o) = p.model_ref().body_pose(&feet, 0.0);
-        p.model_mut().legs.foothold_gap_m(2, &feet[2], &base, &o, &terrain, 0.002).expect("reachable")
+        p.model_mut().legs.foothold_gap_m(2, &feet[2], &base, &o, &terrain, 0.002, 0.1).expect("reachable")
     };
     let figures: Vec<(f64, f64, f64)> = [0.01, 0.015, 0.02, 0.04, 0.15].iter().map(|&d| (d, gap(d, 0.0), gap(d, 0.15))).collect();
     eprintln!("hind left before a 14 cm riser (distance, leg gap at touchdown, 0.15 m on): {figures:?}");
