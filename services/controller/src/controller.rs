@@ -38,7 +38,6 @@ use crate::contact_detection::ContactDetector;
 use crate::dcm_planner::DcmPlanner;
 use crate::estimator::{Estimator, EstimatorInput, EstimatorState, RollingFoot};
 use crate::gait_schedule::{plan_steps, GaitSchedule};
-use crate::step_adjustment::wall_query;
 use crate::ground_plane::GroundPlane;
 use crate::heading::{Heading, HeadingReference};
 use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpCreateError, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
@@ -48,6 +47,7 @@ use crate::leaky_integration::LeakyIntegrator;
 use crate::leg_reach::{LegReach, LegReachCreateError};
 use crate::modes::{Mode, ModeMachine, ModeRequest};
 use crate::momentum::{momentum_rate, MomentumInput, MomentumOutput};
+use crate::step_adjustment::wall_query;
 
 /// Why a controller could not be built for a robot.
 #[derive(Debug, thiserror::Error)]

@@ -15,7 +15,7 @@
 
 use cairn_robots::model::quaternion_xyzw;
 use nalgebra::{Vector2, Vector3};
-use shared_types::{PlanarRegion, PlanarRegions};
+use shared_types::{PlanarRegion, PlanarRegions, MAX_REGIONS};
 
 use crate::polygon::{ConvexPolygon, MAX_VERTICES};
 
@@ -57,27 +57,63 @@ pub struct WallQuery {
     pub rise_m: f64,
 }
 
+/// Each region's plane and the radius of its polygons about its origin, found once for all
+/// the steps of a plan: [`walls_near`] then passes over the regions too far or too low for a
+/// step without transforming a vertex (a plan's 64 steps against 256 regions, in the tick that
+/// takes the plan).
+pub struct RegionBounds {
+    bounds: [RegionBound; MAX_REGIONS],
+    len: usize,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct RegionBound {
+    index: usize,
+    id: u32,
+    origin_world_m: Vector3<f64>,
+    normal_world: Vector3<f64>,
+    radius_m: f64,
+}
+
+impl RegionBounds {
+    /// The bounds of every region of `regions` that faces up (a normal within 84 deg of +z).
+    pub fn of(regions: &PlanarRegions) -> Self {
+        let empty = RegionBound { index: 0, id: 0, origin_world_m: Vector3::zeros(), normal_world: Vector3::z(), radius_m: 0.0 };
+        let mut out = Self { bounds: [empty; MAX_REGIONS], len: 0 };
+        for (index, region) in live(regions).iter().enumerate() {
+            let normal_world = quaternion_xyzw(region.world_pose_region.orientation_xyzw) * Vector3::z();
+            if normal_world.z < 0.1 {
+                continue;
+            }
+            let count = (region.polygon_count as usize).min(region.polygons.len());
+            let radius_m = region.polygons[..count]
+                .iter()
+                .flat_map(|p| &p.vertices_region_m[..(p.len as usize).min(p.vertices_region_m.len())])
+                .map(|v| f64::from(v[0]).hypot(f64::from(v[1])))
+                .fold(0.0, f64::max);
+            out.bounds[out.len] = RegionBound { index, id: region.id, origin_world_m: Vector3::from(region.world_pose_region.position_m), normal_world, radius_m };
+            out.len += 1;
+        }
+        out
+    }
+}
+
 /// The world-x-y convex pieces of the regions other than `region_id` that are walls for a
-/// touchdown at `touchdown_world` (`query`), the nearest [`MAX_WALLS`] of them. A piece over
-/// the touchdown is none (the planner put the foot under it: the regions disagree, and the
-/// step's own region decides).
-pub fn walls_near(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>, query: &WallQuery) -> Walls {
+/// touchdown at `touchdown_world` (`query`), the nearest [`MAX_WALLS`] of them; `bounds` are
+/// `regions`' ([`RegionBounds::of`]). A piece over the touchdown is none (the planner put the
+/// foot under it: the regions disagree, and the step's own region decides).
+pub fn walls_near(regions: &PlanarRegions, bounds: &RegionBounds, region_id: u32, touchdown_world: &Vector3<f64>, query: &WallQuery) -> Walls {
     let target = touchdown_world.xy();
     let mut walls = NO_WALLS;
     let mut distances = [f64::INFINITY; MAX_WALLS];
-    for region in live(regions).iter().filter(|r| r.id != region_id) {
-        let rotation = quaternion_xyzw(region.world_pose_region.orientation_xyzw);
-        let normal = rotation * Vector3::z();
-        if normal.z < 0.1 {
-            continue;
-        }
+    for b in bounds.bounds[..bounds.len].iter().filter(|b| b.id != region_id) {
         // The plane's height over the touchdown (level tops: the same all over).
-        let origin = Vector3::from(region.world_pose_region.position_m);
-        let height = origin.z - (normal.x * (target.x - origin.x) + normal.y * (target.y - origin.y)) / normal.z;
-        if height <= touchdown_world.z + query.rise_m {
+        let (o, n) = (&b.origin_world_m, &b.normal_world);
+        let height = o.z - (n.x * (target.x - o.x) + n.y * (target.y - o.y)) / n.z;
+        if height <= touchdown_world.z + query.rise_m || (o.xy() - target).norm() - b.radius_m > query.reach_m {
             continue;
         }
-        for world in world_polygons(region) {
+        for world in world_polygons(&regions.regions[b.index]) {
             let d = -world.inner_distance(target);
             if world.area() <= 0.0 || d <= 0.0 || d > query.reach_m {
                 continue;
@@ -185,13 +221,14 @@ mod tests {
         // 4; the first square y 2 to 3, 0.2 m off by its edge lines): both of its squares are
         // walls, nearest first; the ledge 1.1 m off is out of reach, the ground is lower.
         let ground = Vector3::new(-0.05, 3.2, 0.0);
-        let walls = walls_near(&r, 1, &ground, &query);
+        let bounds = RegionBounds::of(&r);
+        let walls = walls_near(&r, &bounds, 1, &ground, &query);
         let d: Vec<f64> = walls.iter().map(|w| -w.as_ref().expect("two walls").inner_distance(ground.xy())).collect();
         assert!((d[0] - 0.05).abs() < 1e-6 && (d[1] - 0.2).abs() < 1e-6, "{d:?}");
         // On region 7 itself nothing near is higher by a riser: the ledge stands 2 cm above it.
         let top = Vector3::new(-0.5, 3.5, 0.3);
-        assert_eq!(walls_near(&r, 7, &top, &query), NO_WALLS);
+        assert_eq!(walls_near(&r, &bounds, 7, &top, &query), NO_WALLS);
         let low = WallQuery { rise_m: 0.01, reach_m: 2.0 };
-        assert!(walls_near(&r, 7, &top, &low)[0].is_some(), "a lower riser height makes the ledge one");
+        assert!(walls_near(&r, &bounds, 7, &top, &low)[0].is_some(), "a lower riser height makes the ledge one");
     }
 }

@@ -18,7 +18,7 @@ use shared_types::{FootstepPlan, PlanarRegions, MAX_STEPS, NO_REGION};
 
 use crate::contact::{Step, LEGS};
 use crate::contact_detection::Touchdown;
-use crate::foothold_region::{region_polygon_world, walls_near, WallQuery, Walls, NO_WALLS};
+use crate::foothold_region::{region_polygon_world, walls_near, RegionBounds, WallQuery, Walls, NO_WALLS};
 use crate::polygon::ConvexPolygon;
 use crate::step_adjustment::StepAdjuster;
 use crate::swing::FootState;
@@ -47,6 +47,7 @@ pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>, walls: &
     let start_s = plan.start_ns as f64 * 1e-9;
     let n = (plan.len as usize).min(MAX_STEPS);
     let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None, region_id: NO_REGION, walls: NO_WALLS }; MAX_STEPS];
+    let bounds = regions.map(RegionBounds::of);
     for (k, s) in plan.steps[..n].iter().enumerate() {
         let normal = Vector3::from(s.surface_normal_world);
         let touchdown_world = Vector3::from(s.touchdown_world_m);
@@ -55,7 +56,7 @@ pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>, walls: &
             normal: if normal.norm() > 0.5 { normal.normalize() } else { Vector3::z() },
             region: regions.and_then(|r| step_region(r, s.region_id, &touchdown_world)),
             region_id: s.region_id,
-            walls: regions.map_or(NO_WALLS, |r| walls_near(r, s.region_id, &touchdown_world, walls)),
+            walls: regions.zip(bounds.as_ref()).map_or(NO_WALLS, |(r, b)| walls_near(r, b, s.region_id, &touchdown_world, walls)),
         };
     }
     // Steps that lift off together are taken in leg order, whatever order the plan lists them
@@ -221,10 +222,11 @@ impl GaitSchedule {
     /// adjusted steps then stay on the regions as now perceived; a region the new map lacks
     /// leaves the step free).
     pub fn resolve_regions(&mut self, regions: &PlanarRegions, walls: &WallQuery) {
+        let bounds = RegionBounds::of(regions);
         let planned = self.plan.iter_mut().chain(self.legs.iter_mut().filter_map(|l| l.swing.as_mut()).map(|sw| &mut sw.planned));
         for p in planned {
             p.region = step_region(regions, p.region_id, &p.step.touchdown_world);
-            p.walls = walls_near(regions, p.region_id, &p.step.touchdown_world, walls);
+            p.walls = walls_near(regions, &bounds, p.region_id, &p.step.touchdown_world, walls);
         }
     }
 

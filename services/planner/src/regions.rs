@@ -256,6 +256,18 @@ impl Grid {
     }
 }
 
+/// Which surfaces are risers to a step and how far it keeps off them
+/// ([`RegionMap::away_from_risers`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Risers {
+    /// Distance a step keeps from a riser's top edge, x-y, m.
+    pub clearance_m: f64,
+    /// A region this much higher than the step is a riser to it, m.
+    pub height_m: f64,
+    /// Largest move off the risers, m; a step that would need more stays.
+    pub max_shift_m: f64,
+}
+
 /// The planar regions, ready for vertical projection (module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RegionMap {
@@ -428,10 +440,12 @@ impl RegionMap {
     }
 
     /// `p` moved horizontally away from every riser near it, a polygon not containing it whose
-    /// plane stands more than `rise_m` above it, until it is `clearance_m` from each (a foot's
-    /// radius and margin off the riser's wall), then projected again; `p` itself when no riser
-    /// is that near or the move would take more than `max_shift_m` or leave its surface.
-    pub fn away_from_risers(&self, p: Projection, clearance_m: f64, rise_m: f64, max_shift_m: f64) -> Projection {
+    /// plane stands more than `risers.height_m` above it, until it is `risers.clearance_m`
+    /// from each (the leg's width and a margin off the riser's wall), then projected again; `p`
+    /// itself when no riser is that near or the move would take more than
+    /// `risers.max_shift_m` or leave its surface.
+    pub fn away_from_risers(&self, p: Projection, risers: &Risers) -> Projection {
+        let Risers { clearance_m, height_m: rise_m, max_shift_m } = *risers;
         let start = p.point_world_m.xy();
         let mut xy = start;
         let mut near = Vec::new();
@@ -570,17 +584,18 @@ mod tests {
         let map = two_levels();
         // On the ground 0.0025 m short of the block's -x wall (x = 0.5): moved back to 0.05.
         let p = map.project(Vector2::new(0.4975, 0.0)).expect("on the ground");
-        let q = map.away_from_risers(p, 0.05, 0.03, 0.1);
+        let risers = |clearance_m, height_m, max_shift_m| Risers { clearance_m, height_m, max_shift_m };
+        let q = map.away_from_risers(p, &risers(0.05, 0.03, 0.1));
         assert_eq!(q.region_id, 1);
         assert!((q.point_world_m.x - 0.45).abs() < 1e-5 && q.point_world_m.y.abs() < 1e-9, "{:?}", q.point_world_m);
         // Far from the wall, on the block itself, or needing more than the largest move: kept.
         let far = map.project(Vector2::new(0.3, 0.0)).expect("ground");
-        assert_eq!(map.away_from_risers(far, 0.05, 0.03, 0.1), far);
+        assert_eq!(map.away_from_risers(far, &risers(0.05, 0.03, 0.1)), far);
         let top = map.project(Vector2::new(0.51, 0.0)).expect("block");
-        assert_eq!(map.away_from_risers(top, 0.05, 0.03, 0.1), top);
-        assert_eq!(map.away_from_risers(p, 0.05, 0.03, 0.01), p);
+        assert_eq!(map.away_from_risers(top, &risers(0.05, 0.03, 0.1)), top);
+        assert_eq!(map.away_from_risers(p, &risers(0.05, 0.03, 0.01)), p);
         // A rise below the riser height is no riser.
-        assert_eq!(map.away_from_risers(p, 0.05, 0.3, 0.1), p);
+        assert_eq!(map.away_from_risers(p, &risers(0.05, 0.3, 0.1)), p);
     }
 
     #[test]

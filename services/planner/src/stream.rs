@@ -26,7 +26,7 @@ use nalgebra::{Rotation2, Vector2, Vector3};
 use serde::Deserialize;
 use shared_types::{Footstep, FootstepPlan, NO_REGION};
 
-use crate::regions::RegionMap;
+use crate::regions::{RegionMap, Risers};
 use crate::trot_timing::{trot_timing, TrotTimingConfig};
 use crate::xgait::{XGaitRectangle, XGaitTiming, LEGS};
 
@@ -217,22 +217,21 @@ pub struct OnRegions<'a> {
     pub min_inside_m: f64,
     /// Largest move, m.
     pub max_shift_m: f64,
-    /// Riser clearance, height and largest move, m (`StreamConfig::riser_*`).
-    pub riser: (f64, f64, f64),
+    /// The risers steps keep off (`StreamConfig::riser_*`).
+    pub risers: Risers,
 }
 
 impl<'a> OnRegions<'a> {
     /// `map` with the margins of `config`.
     pub fn new(map: &'a RegionMap, config: &StreamConfig) -> Self {
-        Self { map, min_inside_m: config.region_margin_m, max_shift_m: config.region_max_shift_m, riser: (config.riser_clearance_m, config.riser_height_m, config.riser_max_shift_m) }
+        Self { map, min_inside_m: config.region_margin_m, max_shift_m: config.region_max_shift_m, risers: Risers { clearance_m: config.riser_clearance_m, height_m: config.riser_height_m, max_shift_m: config.riser_max_shift_m } }
     }
 }
 
 impl StepSurface for OnRegions<'_> {
     fn project(&self, xy_world_m: Vector2<f64>) -> Option<SurfacePoint> {
         let p = self.map.project_inside(xy_world_m, self.min_inside_m, self.max_shift_m)?;
-        let (clearance, rise, shift) = self.riser;
-        let p = self.map.away_from_risers(p, clearance, rise, shift);
+        let p = self.map.away_from_risers(p, &self.risers);
         Some(SurfacePoint { point_world_m: p.point_world_m, normal_world: p.normal_world, region_id: p.region_id })
     }
 }

@@ -15,8 +15,8 @@
 //! **What the defaults rest on** (lockstep harness, flat ground, straight trots; `cairn
 //! trial flat-trot-0.8 flat-trot-1.0 flat-trot-1.2 flat-trot-1.35 flat-trot-1.5`): with the
 //! controller's leg-reach rule (`cairn_controller::leg_reach`, which sinks the body when the
-//! stance legs would lift off nearly straight) these defaults hold 0.8, 1.0, 1.2 and 1.5 m/s on
-//! seeds 1-5, and 1.35 m/s on 4 of 5; without it they fell at 1.35 and 1.5 m/s on every seed.
+//! stance legs would lift off nearly straight) these defaults hold 0.8, 1.0, 1.2, 1.35 and 1.5
+//! m/s on seeds 1-5; without it they fell at 1.35 and 1.5 m/s on every seed.
 //! The stance length is bounded by the legs' reach and the swing duration by the knee
 //! actuators' speed (measured before the leg-reach rule):
 //! - Reach. The stance is centred 0.11-0.12 m behind the hip at every speed measured (0.45 to
