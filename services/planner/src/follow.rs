@@ -279,8 +279,12 @@ mod tests {
         assert!(!plan.partial && f.steps().len() == plan.steps.len());
         let s = f.steps();
         assert!((s[0].lift_off_s - 10.5).abs() < 1e-12);
-        // Amble: a quarter cycle (0.25 s) between lift-offs.
-        assert!(s.windows(2).all(|w| (w[1].lift_off_s - w[0].lift_off_s - 0.25).abs() < 1e-9), "{:?}", s.iter().map(|s| s.lift_off_s).collect::<Vec<_>>());
+        // Amble: a quarter cycle (0.25 s) between lift-offs; in the final square-up a foot
+        // already on its vertex keeps its slot empty.
+        let gaps: Vec<f64> = s.windows(2).map(|w| (w[1].lift_off_s - w[0].lift_off_s) / 0.25).collect();
+        let lift_offs = s.iter().map(|s| s.lift_off_s).collect::<Vec<_>>();
+        assert!(gaps.iter().all(|g| g.round() >= 1.0 && (g - g.round()).abs() < 1e-9), "{lift_offs:?}");
+        assert!(gaps[..gaps.len() - LEGS].iter().all(|g| (g - 1.0).abs() < 1e-9), "{lift_offs:?}");
         // The robot walks on while the search runs: the steps lifting off within
         // `replan_commit_s` are kept, and the replan goes on from where they leave the feet
         // (the estimate given is the stance before any of them, as a search that began then).

@@ -115,6 +115,13 @@ pub struct AstarConfig {
     pub goal_distance_tolerance_m: f64,
     /// Body yaw error that counts as arrived, rad; absent: one yaw cell.
     pub goal_yaw_tolerance_rad: Option<f64>,
+    /// A foot this close to its vertex of the rectangle at the goal is left where it is by the
+    /// final square-up, m. Default 0.05. Step adjustment leaves the ambles' feet 3-4 cm off
+    /// their planned footholds; with half a lattice cell (3 cm) a replan after the plan had
+    /// stopped re-stepped such a foot, restarting the gait 0.3 s before the next lift-off:
+    /// the DCM reference moved 16 cm sideways in a tick and course-stepping-stones fell
+    /// (seed 1, `cairn trial`). 0.05 and 0.08 both held seeds 1-10.
+    pub square_up_tolerance_m: f64,
     /// Wall-clock limit of a search, s. Default 5.
     pub time_limit_s: f64,
 }
@@ -165,6 +172,7 @@ impl Default for AstarConfig {
             heuristic_inflation: 1.75,
             goal_distance_tolerance_m: 0.15,
             goal_yaw_tolerance_rad: None,
+            square_up_tolerance_m: 0.05,
             time_limit_s: 5.0,
         }
     }
@@ -205,6 +213,7 @@ impl AstarConfig {
             ("leg_clearance_resolution_m", self.leg_clearance_resolution_m),
             ("heuristic_inflation", self.heuristic_inflation),
             ("goal_distance_tolerance_m", self.goal_distance_tolerance_m),
+            ("square_up_tolerance_m", self.square_up_tolerance_m),
             ("time_limit_s", self.time_limit_s),
         ];
         let non_negative = [

@@ -295,8 +295,9 @@ impl AstarPlanner {
         }
     }
 
-    /// Appends the steps that put each foot on its vertex of the rectangle at the goal pose,
-    /// in step order from the last one, for at most two rounds; a step failing `safeStep` or
+    /// Appends the steps that put each foot on its vertex of the rectangle at the goal pose
+    /// (those within `square_up_tolerance_m` of it stay), in step order from the last one, for
+    /// at most two rounds; a step failing `safeStep` or
     /// taking the centre out of the goal tolerance goes part of the way (3/4, 1/2, 1/4) or is
     /// left out.
     fn square_up(&mut self, map: &dyn TerrainModel, request: &AstarRequest, last: &Node, steps: &mut Vec<PlannedStep>) {
@@ -306,7 +307,7 @@ impl AstarPlanner {
         for _ in 0..2 * LEGS {
             q = self.timing.next_step(q).0;
             let target = self.model.vertex_world(request.goal_xy_world_m, request.goal_yaw_rad, q);
-            if (feet[q].xy() - target).norm() < 0.5 * self.config.lattice_m {
+            if (feet[q].xy() - target).norm() < self.config.square_up_tolerance_m {
                 continue;
             }
             for fraction in [1.0, 0.75, 0.5, 0.25] {
