@@ -1,6 +1,6 @@
 //! The stages of the balance tick (stand and walk) that sit between the algorithm modules, each
-//! a function of what it is given: contact detection against the gait schedule, the support
-//! height, step adjustment and speed-up, the swing references, the QP's foot tasks, the
+//! a function of what it is given: contact detection against the gait schedule, the
+//! footholds, step adjustment and speed-up, the swing references, the QP's foot tasks, the
 //! hand-over blend of the joint command, and the status and estimate samples.
 //! [`crate::controller::Controller`] chains them with the estimator, the DCM planner, momentum
 //! control, the whole-body QP and leaky integration.
@@ -77,16 +77,6 @@ pub fn edge_descent_s(config: &SwingConfig, sw: &Swing) -> f64 {
 fn crosses_edge(config: &SwingConfig, sw: &Swing) -> bool {
     let lift_off = Vector3::new(sw.lift_off_world.x, sw.lift_off_world.y, sw.lift_off_surface_z_m);
     config.crosses_edge(&lift_off, &sw.planned.step.touchdown_world, &sw.planned.normal)
-}
-
-/// The height of the support: the mean of the feet in `contacts` (of all feet when none is).
-pub fn support_height_m(contacts: &[bool; LEGS], feet_world: &[Vector3<f64>; LEGS]) -> f64 {
-    let stance = contacts.iter().filter(|&&c| c).count();
-    if stance > 0 {
-        (0..LEGS).filter(|&l| contacts[l]).map(|l| feet_world[l].z).sum::<f64>() / stance as f64
-    } else {
-        feet_world.iter().map(|p| p.z).sum::<f64>() / LEGS as f64
-    }
 }
 
 /// Each leg standing in `contacts` with a planned lift-off in `schedule` (walking): where its

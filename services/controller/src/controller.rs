@@ -31,7 +31,7 @@ use cairn_robots::{Data, DynamicsInputError, Model};
 use nalgebra::{UnitQuaternion, Vector3};
 use shared_types::{joint_status, ControllerStatus, FootstepPlan, Imu, JointCommand as JointCommandSample, JointMode, JointState, OperatorModeKind, PlanarRegions, SampleValidateError, MAX_JOINTS};
 
-use crate::balance::{adjust_step, blend_command, detect_contacts, fill_balance_status, fill_estimate, footholds, hand_over_fraction, qp_feet, stance_legs, support_height_m, track_swings, DcmState};
+use crate::balance::{adjust_step, blend_command, detect_contacts, fill_balance_status, fill_estimate, footholds, hand_over_fraction, qp_feet, stance_legs, track_swings, DcmState};
 use crate::config::ControllerConfig;
 use crate::contact::{ContactSequenceError, LEGS};
 use crate::contact_detection::ContactDetector;
@@ -543,7 +543,8 @@ impl Controller {
             self.heading.reset(self.start_yaw_rad, &est.foot_position_world_m);
         }
         let heading = self.heading.update(self.schedule.legs(), now_s, dt);
-        self.ground.update(&self.config.ground_plane, dt, &footholds(self.schedule.legs(), &est.foot_position_world_m));
+        let holds = footholds(self.schedule.legs(), &est.foot_position_world_m);
+        self.ground.update(&self.config.ground_plane, dt, &holds);
         // CoM, DCM and the DCM plan from now.
         let Ok((com, vcom)) = self.kinematics.center_of_mass(&self.model, &mut self.data) else { return false };
         let omega = self.config.dcm.omega();
@@ -553,7 +554,7 @@ impl Controller {
         let stance = stance_legs(&self.schedule, &contacts, &est.foot_position_world_m, now_s, walking);
         let target = self.ground.body_orientation(&self.config.ground_plane, heading.yaw_rad);
         let lowering_m = self.leg_reach.lowering_m(&self.config.leg_reach, dt, &self.data, &stance, &vcom, &target);
-        let m = self.momentum(&com, &vcom, &dcm, support_height_m(&contacts, &est.foot_position_world_m), self.ground.rise_rate_m_s(&vcom), lowering_m);
+        let m = self.momentum(&com, &vcom, &dcm, self.ground.height_under_m(&holds, &com), self.ground.rise_rate_m_s(&vcom), lowering_m);
         // Step adjustment and speed-up, then the swing references.
         if self.config.balance.step_adjustment && self.schedule.allows_adjustment() {
             let mut adjusted_any = false;
@@ -579,7 +580,8 @@ impl Controller {
 
     /// Momentum-rate control (eqs 9-14) of the CoM at `com_world` moving at `com_velocity_world`
     /// towards the DCM reference, at the nominal height less `lowering_m` (the legs' reach) over
-    /// the support at `support_height_m`, which rises at `support_rate_m_s` under the moving CoM.
+    /// the support at `support_height_m` (the ground plane under the CoM), which rises at
+    /// `support_rate_m_s` under the moving CoM.
     fn momentum(&self, com_world: &Vector3<f64>, com_velocity_world: &Vector3<f64>, dcm: &DcmState, support_height_m: f64, support_rate_m_s: f64, lowering_m: f64) -> MomentumOutput {
         let input = MomentumInput {
             mass_kg: self.mass_kg,

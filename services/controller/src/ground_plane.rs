@@ -8,7 +8,16 @@
 //! it will land at every lift-off. The body's orientation target is the heading tilted by
 //! `body_tilt_fraction` of that slope: on a ramp the legs then keep their nominal lengths
 //! instead of the front legs folding and the hind legs straightening. The slope also gives the
-//! rate at which the ground under a moving CoM rises, the body-height rate to track.
+//! rate at which the ground under a moving CoM rises, the body-height rate to track, and the
+//! plane's height under the CoM, the support the body height is measured from.
+//!
+//! **Why the plane and not the stance feet.** The plane runs through the swinging feet's
+//! landings, so the body starts to descend at the lift-off of a foot stepping down, not after
+//! its touchdown. Measured on the steps trials (`cairn trial steps-trot-0.15-a/b/c`, seeds
+//! 1-5) with the height over the mean of the stance feet: a hind leg stepping down 14 cm, the
+//! front feet already down, found the body still 3-4 cm above its reference (which had only
+//! dropped at the front feet's touchdowns), reached straight, and hung 3-4 cm over the lower
+//! level past its touchdown time; 4 runs of 15 fell. With the plane, 15 of 15 hold.
 
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use serde::Deserialize;
@@ -79,6 +88,13 @@ impl GroundPlane {
         UnitQuaternion::from_euler_angles((k * left).atan(), -(k * ahead).atan(), heading_rad)
     }
 
+    /// The height under `point_world` of the plane through the mean of `footholds` (world) with
+    /// the filtered slope.
+    pub fn height_under_m(&self, footholds: &[Vector3<f64>; LEGS], point_world: &Vector3<f64>) -> f64 {
+        let mean = footholds.iter().sum::<Vector3<f64>>() / LEGS as f64;
+        mean.z + self.slope.dot(&(point_world.xy() - mean.xy()))
+    }
+
     /// How fast the ground under a point moving at `velocity_world` rises, m/s.
     pub fn rise_rate_m_s(&self, velocity_world: &Vector3<f64>) -> f64 {
         self.slope.dot(&velocity_world.xy())
@@ -120,6 +136,27 @@ mod tests {
         let body_y = g.body_orientation(&config, std::f64::consts::FRAC_PI_2) * Vector3::y();
         assert!((body_y.z + 8f64.to_radians().sin()).abs() < 1e-4 && body_y.x < -0.9, "right side up: {body_y}");
         assert!((g.rise_rate_m_s(&Vector3::new(0.25, 0.0, 0.0)) - 0.25 * tan8).abs() < 1e-4);
+    }
+
+    #[test]
+    fn the_support_under_the_com_drops_with_a_landing_below_the_stance() {
+        let config = GroundPlaneConfig::default();
+        let mut g = GroundPlane::default();
+        let mut feet = stance_on(0.0, 0.0);
+        g.update(&config, 0.001, &feet);
+        let com = Vector3::new(1.9, 0.0, 1.0);
+        assert!((g.height_under_m(&feet, &com) - 0.3).abs() < 1e-12);
+        // A hind foot's landing 14 cm down lowers the support by a quarter of it at once.
+        feet[3].z -= 0.14;
+        assert!((g.height_under_m(&feet, &com) - (0.3 - 0.035)).abs() < 1e-12);
+        // On a ramp the support follows the slope to under the CoM, ahead of the feet's mean.
+        let tan8 = 8f64.to_radians().tan();
+        for _ in 0..10_000 {
+            g.update(&config, 0.001, &stance_on(tan8, 0.0));
+        }
+        let ramp = stance_on(tan8, 0.0);
+        let under = 0.3 + tan8 * com.x;
+        assert!((g.height_under_m(&ramp, &com) - under).abs() < 1e-9, "{} against {under}", g.height_under_m(&ramp, &com));
     }
 
     #[test]
