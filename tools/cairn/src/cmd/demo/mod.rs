@@ -203,7 +203,7 @@ pub fn run_demo(args: &DemoArgs, deployment: Option<&str>) -> anyhow::Result<Dem
     let launch = run.launch;
     let supervisor_stop = shutdown.clone();
     let supervisor = std::thread::spawn(move || cairn_supervisor::run(&launch, &runtime, &supervisor_stop, &mut |_| {}));
-    let watched = watch::watch(&deployment, &plan, judge_config(&plan, args.timeout_s), &shutdown, !args.quiet);
+    let watched = watch::watch(&deployment, &plan, judge_config(&plan, args.timeout_s), &shutdown, !args.quiet, &|| supervisor.is_finished());
     shutdown.request();
     let stopped = supervisor.join().map_err(|_| anyhow::anyhow!("the supervisor thread panicked"))?;
     let w = watched?;

@@ -33,8 +33,8 @@ pub struct Watched {
     pub distance_m: f64,
     /// Distance of the true stance centre to the goal at the end, m.
     pub goal_error_m: f64,
-    /// Touchdowns in the controller's status, counted as the report counts them
-    /// (`cairn_report::gait::landed_legs`).
+    /// Touchdowns in the controller's status to its last sample before the processes stopped,
+    /// counted as the report counts them (`cairn_report::gait::landed_legs`).
     pub touchdowns: u64,
     /// Plans received.
     pub plans: u64,
@@ -90,13 +90,8 @@ struct Seen {
 }
 
 impl Seen {
-    fn drain(&mut self, ch: &Channels) {
-        if let Some(t) = ch.truth.latest() {
-            self.truth = Some(*t);
-        }
-        if let Some(e) = ch.estimate.latest() {
-            self.estimate = Some(*e);
-        }
+    /// Every status sample waiting, counting the touchdowns between them.
+    fn drain_status(&mut self, ch: &Channels) {
         while let Some(s) = ch.status.receive() {
             if let Some(before) = &self.status {
                 self.touchdowns += landed_legs(before, &s).count() as u64;
@@ -104,6 +99,16 @@ impl Seen {
             self.status = Some(*s);
             self.mode = Some(s.mode);
         }
+    }
+
+    fn drain(&mut self, ch: &Channels) {
+        if let Some(t) = ch.truth.latest() {
+            self.truth = Some(*t);
+        }
+        if let Some(e) = ch.estimate.latest() {
+            self.estimate = Some(*e);
+        }
+        self.drain_status(ch);
         while ch.plans.receive().is_some() {
             self.plans += 1;
         }
@@ -125,8 +130,10 @@ fn stance_xy(feet_world_m: &[[f64; 3]; 4]) -> [f64; 2] {
     [(f[0][0] + f[1][0] + f[2][0] + f[3][0]) / 4.0, (f[0][1] + f[1][1] + f[2][1] + f[3][1]) / 4.0]
 }
 
-/// Watches the run on `deployment` until the judge ends it or `shutdown`.
-pub fn watch(deployment: &str, plan: &RunPlan, config: JudgeConfig, shutdown: &Shutdown, progress: bool) -> anyhow::Result<Watched> {
+/// Watches the run on `deployment` until the judge ends it or `shutdown`, then requests the
+/// shutdown and goes on counting touchdowns until `stopped` says the processes are down: the
+/// recording runs on until then, and the report counts its touchdowns to the last sample.
+pub fn watch(deployment: &str, plan: &RunPlan, config: JudgeConfig, shutdown: &Shutdown, progress: bool, stopped: &dyn Fn() -> bool) -> anyhow::Result<Watched> {
     let runtime = Runtime::new(Deployment::new(deployment)?, "demo-operator").context("joining the run's deployment")?;
     let mut ch = Channels::open(&runtime)?;
     let mut judge = Judge::new(config);
@@ -172,6 +179,12 @@ pub fn watch(deployment: &str, plan: &RunPlan, config: JudgeConfig, shutdown: &S
         line.show(&judge, &o, &seen, start_xy);
     };
     line.finish();
+    shutdown.request();
+    while !stopped() {
+        std::thread::sleep(POLL);
+        seen.drain_status(&ch);
+    }
+    seen.drain_status(&ch);
     let truth = seen.truth;
     let end_xy = truth.as_ref().map(|t| stance_xy(&t.foot_pos_world_m));
     let sim_s = truth.map_or(0.0, |t| t.sim_time_ns as f64 * 1e-9);
