@@ -543,8 +543,7 @@ impl Controller {
             self.heading.reset(self.start_yaw_rad, &est.foot_position_world_m);
         }
         let heading = self.heading.update(self.schedule.legs(), now_s, dt);
-        let holds = footholds(self.schedule.legs(), &est.foot_position_world_m);
-        self.ground.update(&self.config.ground_plane, dt, &holds);
+        self.ground.update(&self.config.ground_plane, dt, &footholds(self.schedule.legs(), &est.foot_position_world_m));
         // CoM, DCM and the DCM plan from now.
         let Ok((com, vcom)) = self.kinematics.center_of_mass(&self.model, &mut self.data) else { return false };
         let omega = self.config.dcm.omega();
@@ -554,7 +553,7 @@ impl Controller {
         let stance = stance_legs(&self.schedule, &contacts, &est.foot_position_world_m, now_s, walking);
         let target = self.ground.body_orientation(&self.config.ground_plane, heading.yaw_rad);
         let lowering_m = self.leg_reach.lowering_m(&self.config.leg_reach, dt, &self.data, &stance, &vcom, &target);
-        let m = self.momentum(&com, &vcom, &dcm, self.ground.height_under_m(&holds, &com), self.ground.rise_rate_m_s(&vcom), lowering_m);
+        let m = self.momentum(&com, &vcom, &dcm, self.ground.height_under_m(&com), self.ground.rise_rate_m_s(&vcom), lowering_m);
         // Step adjustment and speed-up, then the swing references.
         if self.config.balance.step_adjustment && self.schedule.allows_adjustment() {
             let mut adjusted_any = false;

@@ -51,10 +51,11 @@ pub fn fit_slope(points: &[Vector3<f64>; LEGS]) -> Option<Vector2<f64>> {
     cairn_robots::ground_fit::fit_plane(points).map(|(_, slope)| slope)
 }
 
-/// The filtered ground slope.
+/// The filtered ground slope, and the footholds' centre of the last update.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GroundPlane {
     slope: Vector2<f64>,
+    centre_world_m: Vector3<f64>,
 }
 
 impl GroundPlane {
@@ -68,8 +69,10 @@ impl GroundPlane {
         self.slope
     }
 
-    /// One tick of `dt_s` towards the plane through `footholds` (kept when they span none).
+    /// One tick of `dt_s` towards the plane through `footholds` (the slope kept when they span
+    /// none); their centre is taken as it is.
     pub fn update(&mut self, config: &GroundPlaneConfig, dt_s: f64, footholds: &[Vector3<f64>; LEGS]) {
+        self.centre_world_m = footholds.iter().sum::<Vector3<f64>>() / LEGS as f64;
         if let Some(s) = fit_slope(footholds) {
             let gain = 1.0 - (-dt_s / config.time_constant_s.max(1e-9)).exp();
             self.slope += (s - self.slope) * gain;
@@ -88,11 +91,11 @@ impl GroundPlane {
         UnitQuaternion::from_euler_angles((k * left).atan(), -(k * ahead).atan(), heading_rad)
     }
 
-    /// The height under `point_world` of the plane through the mean of `footholds` (world) with
-    /// the filtered slope.
-    pub fn height_under_m(&self, footholds: &[Vector3<f64>; LEGS], point_world: &Vector3<f64>) -> f64 {
-        let mean = footholds.iter().sum::<Vector3<f64>>() / LEGS as f64;
-        mean.z + self.slope.dot(&(point_world.xy() - mean.xy()))
+    /// The height under `point_world` of the plane through the last update's footholds' centre
+    /// with the filtered slope, world.
+    pub fn height_under_m(&self, point_world: &Vector3<f64>) -> f64 {
+        let c = &self.centre_world_m;
+        c.z + self.slope.dot(&(point_world.xy() - c.xy()))
     }
 
     /// How fast the ground under a point moving at `velocity_world` rises, m/s.
@@ -145,18 +148,19 @@ mod tests {
         let mut feet = stance_on(0.0, 0.0);
         g.update(&config, 0.001, &feet);
         let com = Vector3::new(1.9, 0.0, 1.0);
-        assert!((g.height_under_m(&feet, &com) - 0.3).abs() < 1e-12);
-        // A hind foot's landing 14 cm down lowers the support by a quarter of it at once.
+        assert!((g.height_under_m(&com) - 0.3).abs() < 1e-12);
+        // A hind foot's landing 14 cm down lowers the support by a quarter of it at once (no
+        // time passing, the slope stays level).
         feet[3].z -= 0.14;
-        assert!((g.height_under_m(&feet, &com) - (0.3 - 0.035)).abs() < 1e-12);
+        g.update(&config, 0.0, &feet);
+        assert!((g.height_under_m(&com) - (0.3 - 0.035)).abs() < 1e-12);
         // On a ramp the support follows the slope to under the CoM, ahead of the feet's mean.
         let tan8 = 8f64.to_radians().tan();
         for _ in 0..10_000 {
             g.update(&config, 0.001, &stance_on(tan8, 0.0));
         }
-        let ramp = stance_on(tan8, 0.0);
         let under = 0.3 + tan8 * com.x;
-        assert!((g.height_under_m(&ramp, &com) - under).abs() < 1e-9, "{} against {under}", g.height_under_m(&ramp, &com));
+        assert!((g.height_under_m(&com) - under).abs() < 1e-9, "{} against {under}", g.height_under_m(&com));
     }
 
     #[test]
