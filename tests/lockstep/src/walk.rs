@@ -2,7 +2,9 @@
 //! ([`crate::drive`]), and report what ground truth and the controller's status show (distance, turn, DCM
 //! error, touchdown timing, QP failures, contacts of parts other than feet, falls).
 //!
-//! `CAIRN_TRACE_WALK=1` prints the base, DCM error, contacts, touchdown errors, QP status and
+//! `CAIRN_TRACE_WALK=1` prints the base, DCM error, contacts, the estimated feet's heights, the
+//! true feet (position and the terrain's vertical force on each: a foot the controller holds in
+//! contact with no force under it is in the air or slipping off), touchdown errors, QP status and
 //! the parts other than feet touching the terrain every 0.1 s of a walk
 //! and whenever those parts change (for finding out why one fails).
 
@@ -152,11 +154,13 @@ impl Tally {
 fn trace(l: &ClosedLoop, t: f64) {
     let (gt, s) = (l.truth(), &l.out.status);
     eprintln!(
-        "t {t:.2} base {:.3?} dcm-err {:.3?} contact {:?} est feet z {:.3?} td {:.3?} qp {} touching {:?}",
+        "t {t:.2} base {:.3?} dcm-err {:.3?} contact {:?} est feet z {:.3?} true feet xyz {:.3?} force z {:.0?} td {:.3?} qp {} touching {:?}",
         gt.world_pose_base.position_m,
         [s.dcm_estimate_world_m[0] - s.dcm_reference_world_m[0], s.dcm_estimate_world_m[1] - s.dcm_reference_world_m[1]],
         s.contact,
         l.out.estimate.foot_pos_world_m.map(|f| f[2]),
+        gt.foot_pos_world_m,
+        gt.foot_force_world_n.map(|f| f[2]),
         s.touchdown_error_s,
         s.qp_status,
         l.sim.touching_parts()
