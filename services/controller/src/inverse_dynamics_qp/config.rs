@@ -70,7 +70,10 @@ pub struct InverseDynamicsQpConfig {
     pub rho_weight: f64,
     /// Rate weight `lambda_rho_prev` of eq 27, 1/N^2. Cairn: 1e-6.
     pub rho_rate_weight: f64,
-    /// Lower bound of every basis magnitude, N. Cairn: 0 (a contact cannot pull).
+    /// Lower bound of every basis magnitude, N (eq 27's `rho_min`; the paper gives no value).
+    /// Cairn: 2.5, so a foot in contact pushes at least about 8 N along its normal (four basis
+    /// vectors at 0.7 friction) until it lifts: with 0, a foot about to lift was unloaded to
+    /// nothing and had no friction left (measured: the controller README).
     pub rho_min_n: f64,
     /// Upper bound of every basis magnitude, N. Cairn: 1000, above the 706 N a trotting foot
     /// pushes (robots/llama/llama.toml) even if one basis vector carried it alone.
@@ -176,7 +179,7 @@ impl Default for InverseDynamicsQpConfig {
             joint_acceleration_rate_weight: 1e-4,
             rho_weight: 1e-5,
             rho_rate_weight: 1e-6,
-            rho_min_n: 0.0,
+            rho_min_n: 2.5,
             rho_max_n: 1000.0,
             friction_coefficient: 0.7,
             basis_vectors_per_contact: 4,

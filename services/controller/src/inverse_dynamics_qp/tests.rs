@@ -416,15 +416,17 @@ fn the_dense_solver_gives_clarabels_solution_with_and_without_active_bounds() {
         let df = (0..4).map(|f| (clarabel.out.contact_forces_world_n[f] - dense.out.contact_forces_world_n[f]).norm()).fold(0.0, f64::max);
         let dtau = (&clarabel.out.joint_torques_nm - &dense.out.joint_torques_nm).amax();
         let dqdd = (&clarabel.out.qdd - &dense.out.qdd).amax();
-        let zero_rho = dense.out.rho_n.iter().filter(|r| **r == 0.0).count();
+        // An active bound holds its magnitude at the bound exactly.
+        let rho_min = InverseDynamicsQpConfig::default().rho_min_n;
+        let on_bound = dense.out.rho_n.iter().filter(|r| **r == rho_min).count();
         eprintln!(
-            "case {case}: dense {} iterations, clarabel {}; force difference {df:.1e} N, torque {dtau:.1e} N m, qdd {dqdd:.1e}; {zero_rho} basis magnitudes exactly 0",
+            "case {case}: dense {} iterations, clarabel {}; force difference {df:.1e} N, torque {dtau:.1e} N m, qdd {dqdd:.1e}; {on_bound} basis magnitudes on their lower bound",
             dense.out.iterations, clarabel.out.iterations
         );
         assert!(df < 1e-6 * w && dtau < 1e-4 && dqdd < 1e-5, "case {case}: forces {df}, torques {dtau}, qdd {dqdd}");
         assert!(dense.dynamics_residual() < 1e-6);
         if case == 3 {
-            assert!(zero_rho > 0, "beyond friction some basis magnitudes sit on their bound");
+            assert!(on_bound > 0, "beyond friction some basis magnitudes sit on their bound");
         }
     }
 }
