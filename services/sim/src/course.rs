@@ -13,6 +13,7 @@
 //! start = { xy_m = [0.0, 0.0], yaw_rad = 0.0 }  # base above the terrain at the nominal height
 //! goal = { xy_m = [3.0, 0.0], yaw_rad = 0.0 }
 //! hints = { gait = "amble", speed_m_s = 0.125, swing_duration_s = 0.5, planner = "xgait", blind = false }
+//! # hints.contact_friction = 0.55: the controller's friction on this ground (default its own)
 //!
 //! [[boxes]]        # a block, pallet, curb or tilted block; rpy tilts it about its centre
 //! center_m = [1.0, 0.0, 0.1]
@@ -153,6 +154,11 @@ pub struct Hints {
     /// True when the paper walked it without perception.
     #[serde(default)]
     pub blind: bool,
+    /// Friction coefficient the controller's contact cones assume here (0: the controller's
+    /// own), as an operator sets it for the ground (sand, wet concrete): friction is not
+    /// perceived. Below the ground's true friction, since a friction pyramid's edges reach it.
+    #[serde(default)]
+    pub contact_friction: f64,
 }
 
 /// A box.
@@ -396,6 +402,10 @@ impl Course {
                 return bad("ground".into(), "height must be finite and friction zero or positive");
             }
         }
+        let f = self.hints.contact_friction;
+        if !(f.is_finite() && (f == 0.0 || (0.1..=2.0).contains(&f))) {
+            return bad("hints.contact_friction".into(), "must be 0 (the controller's own) or 0.1-2");
+        }
         if !finite(&self.start.xy_m) || !finite(&self.goal.xy_m) || !self.start.yaw_rad.is_finite() || !self.goal.yaw_rad.is_finite() {
             return bad("start".into(), "start and goal must be finite");
         }
@@ -577,6 +587,18 @@ mod tests {
         let text = "name = 'x'\nstart = { xy_m = [0.0, 0.0] }\ngoal = { xy_m = [1.0, 0.0] }\n[[height_fields]]\norigin_m = [0.0, 0.0, 0.0]\ncell_m = 0.1\nheights_m = [[0.0, 0.1], [0.0]]\n";
         let e = Course::from_toml_str(text, "t.toml").unwrap_err().to_string();
         assert!(e.contains("height_fields[0].heights_m"), "{e}");
+    }
+
+    #[test]
+    fn the_contact_friction_hint_is_zero_unless_set_and_refused_out_of_range() {
+        let base = "name = 'x'\nstart = { xy_m = [0.0, 0.0] }\ngoal = { xy_m = [1.0, 0.0] }\n";
+        assert_eq!(Course::from_toml_str(base, "t.toml").unwrap().hints.contact_friction, 0.0);
+        let set = Course::from_toml_str(&format!("{base}hints = {{ contact_friction = 0.55 }}\n"), "t.toml").unwrap();
+        assert_eq!(set.hints.contact_friction, 0.55);
+        for bad in ["-0.5", "nan", "0.05", "3.0"] {
+            let e = Course::from_toml_str(&format!("{base}hints = {{ contact_friction = {bad} }}\n"), "t.toml").unwrap_err().to_string();
+            assert!(e.contains("hints.contact_friction"), "{bad}: {e}");
+        }
     }
 
     const ROCKS: &str = "name = 'x'\nstart = { xy_m = [0.0, 0.0] }\ngoal = { xy_m = [3.0, 0.0] }\n[[rock_fields]]\narea_min_m = [0.7, -0.8]\narea_max_m = [2.5, 0.8]\n";

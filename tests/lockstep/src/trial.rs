@@ -229,10 +229,11 @@ fn named_gym_platform() -> Result<Course, CourseLoadError> {
     Course::find("gym-platform")
 }
 
-/// The rock field (the gym platform's gait). Measured on seeds 1-5 on the terrain truth
-/// (`course-rock-field`): 1 of 5 reached the goal (seed 3, 0.342 m/s), the others fell on the
-/// rocks 1.3-3.4 m in, after searches that found no plan from the stance the slipping feet left;
-/// with 0.5 s swings 2 of 5.
+/// The rock field (the gym platform's gait). Its sand (friction 0.6) reaches the controller as
+/// the course's `hints.contact_friction` (0.55), as every course's hint does ([`Trial::run`]):
+/// with the controller's default 0.7, 4 of 10 walks on the terrain truth reached the goal, the
+/// others fell after stance feet slid on the sand and the searches from where they slid found no
+/// plan; with 0.55, 10 of 10 (controller README).
 fn named_rock_field() -> Result<Course, CourseLoadError> {
     Course::find("rock-field")
 }
@@ -402,7 +403,11 @@ impl Trial {
             _ => None,
         };
         let perceived = placement.is_some();
-        let mut l = ClosedLoop::new(&course, if perceived { sim_config_with_lidar(seed) } else { sim_config(seed) }, controller_config());
+        let mut controller = controller_config();
+        if course.hints.contact_friction > 0.0 {
+            controller.inverse_dynamics_qp.friction_coefficient = course.hints.contact_friction;
+        }
+        let mut l = ClosedLoop::new(&course, if perceived { sim_config_with_lidar(seed) } else { sim_config(seed) }, controller);
         stand_up(&mut l);
         let mut perception = if perceived { Some(LoopPerception::new(&perception_config()).map_err(|source| TrialRunError::Perception { name: self.name, source })?) } else { None };
         if let Some(p) = &mut perception {

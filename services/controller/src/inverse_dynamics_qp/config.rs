@@ -79,7 +79,10 @@ pub struct InverseDynamicsQpConfig {
     /// pushes (robots/llama/llama.toml) even if one basis vector carried it alone.
     pub rho_max_n: f64,
     /// Coulomb friction coefficient of the contact cones. Cairn: 0.7 (dry rubber on concrete or
-    /// wood, the lab and field surfaces of the paper's experiments).
+    /// wood, the lab and field surfaces of the paper's experiments). Set it below the friction
+    /// of the ground walked: a pyramid's edges reach the full coefficient. A course names its
+    /// ground's (`hints.contact_friction`, the rock field's sand 0.55), and the demo and the
+    /// trials set it from there (measured: the controller README).
     pub friction_coefficient: f64,
     /// Basis vectors per contact point (`m` of eq 23), at least 3. IHMC: 4.
     pub basis_vectors_per_contact: usize,

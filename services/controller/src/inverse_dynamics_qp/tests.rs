@@ -32,18 +32,21 @@ struct Rig {
     v: Vec<f64>,
     feet: Vec<FootInput>,
     privileged: Vec<f64>,
+    /// The QP's friction coefficient.
+    mu: f64,
 }
 
 impl Rig {
     fn new(config: InverseDynamicsQpConfig) -> Self {
         let robot = llama();
+        let mu = config.friction_coefficient;
         let qp = InverseDynamicsQp::new(&robot.model, &robot.foot_frames, config).unwrap();
         let out = qp.new_output();
         let q = nominal_q(&robot);
         let v = vec![0.0; robot.model.nv];
         let feet = vec![FootInput::in_contact_flat(); robot.foot_frames.len()];
         let privileged = q[7..].to_vec();
-        Self { robot, qp, out, q, v, feet, privileged }
+        Self { robot, qp, out, q, v, feet, privileged, mu }
     }
 
     fn weight(&self) -> f64 {
@@ -93,7 +96,8 @@ impl Rig {
         self.out.contact_forces_world_n.iter().sum()
     }
 
-    fn assert_forces_in_friction_cones(&self, mu: f64) {
+    fn assert_forces_in_friction_cones(&self) {
+        let mu = self.mu;
         for (i, f) in self.out.contact_forces_world_n.iter().enumerate() {
             let tangential = (f.x * f.x + f.y * f.y).sqrt();
             assert!(f.z >= -1e-6, "foot {i} pulls: {f:?}");
@@ -115,7 +119,7 @@ fn standing_with_the_weight_requested_carries_exactly_the_weight_without_moving(
         rig.out.iterations
     );
     assert!((sum - Vector3::new(0.0, 0.0, w)).norm() < 1e-3 * w, "forces sum to the weight: {sum:?}");
-    rig.assert_forces_in_friction_cones(0.7);
+    rig.assert_forces_in_friction_cones();
     for (i, f) in rig.out.contact_forces_world_n.iter().enumerate() {
         assert!(f.z > 0.1 * w / 4.0, "every foot carries part of the weight: foot {i} {f:?}");
     }
@@ -173,7 +177,7 @@ fn a_lateral_request_within_friction_produces_that_net_force() {
     let sum = rig.force_sum();
     eprintln!("lateral: wanted {wanted:?}, got {sum:?}");
     assert!((sum - wanted).norm() < 1e-3 * w, "{sum:?} vs {wanted:?}");
-    rig.assert_forces_in_friction_cones(0.7);
+    rig.assert_forces_in_friction_cones();
     assert!(rig.dynamics_residual() < 1e-6);
 }
 
@@ -181,15 +185,15 @@ fn a_lateral_request_within_friction_produces_that_net_force() {
 fn a_request_beyond_friction_is_solved_saturated_and_reported() {
     let mut rig = Rig::new(InverseDynamicsQpConfig::default());
     let w = rig.weight();
-    // 1.5 g sideways on mu = 0.7: impossible; the QP trades it off and says by how much.
+    // 1.5 g sideways: impossible at any shipped friction; the QP trades it off and says by how much.
     let wanted = Vector3::new(0.0, 1.5 * w, w);
     rig.solve(wanted).unwrap();
     assert!(rig.out.status.is_usable(), "{:?}", rig.out.status);
     let sum = rig.force_sum();
     eprintln!("beyond friction: wanted {wanted:?}, got {sum:?}, error {:?}", rig.out.linear_momentum_error_n);
     assert!(rig.out.qdd.iter().chain(rig.out.joint_torques_nm.iter()).all(|x| x.is_finite()));
-    rig.assert_forces_in_friction_cones(0.7);
-    assert!(sum.y <= 0.7 * sum.z + 1e-6, "net force inside the aggregate cone");
+    rig.assert_forces_in_friction_cones();
+    assert!(sum.y <= rig.mu * sum.z + 1e-6, "net force inside the aggregate cone");
     // The shortfall is reported as it is (the vertical force grows too: the cost trades the
     // weighted errors, y weighing twice z).
     assert!((rig.out.linear_momentum_error_n - (wanted - sum)).norm() < 1e-9 * w);

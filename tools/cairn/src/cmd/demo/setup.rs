@@ -194,7 +194,8 @@ pub fn prepare(plan: &RunPlan, launch_path: &Path, dir: &Path, deployment: &str,
                 set_flag(&mut p.args, "--config", &out);
             }
             "controller" | "perception" => {
-                let out = derive(config.as_deref(), &config_dir.join(format!("{}.toml", p.name)), &[])?;
+                let edits = if p.name == "controller" { controller_edits(plan) } else { Vec::new() };
+                let out = derive(config.as_deref(), &config_dir.join(format!("{}.toml", p.name)), &edits)?;
                 set_flag(&mut p.args, "--config", &out);
                 if p.name == "perception" {
                     p.autostart = plan.perception;
@@ -249,6 +250,16 @@ fn driver_edits(plan: &RunPlan) -> Vec<Edit> {
         vec![("pacing", "timer".into()), ("reply_timeout_us", 800.into())]
     } else {
         vec![("pacing", "lockstep".into())]
+    }
+}
+
+/// The course's ground friction for the contact cones, if it names one.
+fn controller_edits(plan: &RunPlan) -> Vec<Edit> {
+    let f = plan.course.hints.contact_friction;
+    if f > 0.0 {
+        vec![("inverse_dynamics_qp.friction_coefficient", f.into())]
+    } else {
+        Vec::new()
     }
 }
 
@@ -399,5 +410,9 @@ mod tests {
         assert!(!x.astar && x.gait == Gait::Trot && x.speed_m_s == 0.2);
         assert!(RunPlan::new("gym-platform", 1, None, false, None, Some(f64::NAN), None, &planner).is_err());
         assert!(RunPlan::new("no-such-course", 1, None, false, None, None, None, &planner).is_err());
+        // The rock field's sand reaches the controller's friction cones; the gym keeps its own.
+        let r = RunPlan::new("rock-field", 1, None, false, None, None, None, &planner).unwrap();
+        assert_eq!(controller_edits(&r), vec![("inverse_dynamics_qp.friction_coefficient", toml::Value::from(0.55))]);
+        assert!(controller_edits(&p).is_empty());
     }
 }
