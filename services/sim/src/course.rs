@@ -13,7 +13,7 @@
 //! start = { xy_m = [0.0, 0.0], yaw_rad = 0.0 }  # base above the terrain at the nominal height
 //! goal = { xy_m = [3.0, 0.0], yaw_rad = 0.0 }
 //! hints = { gait = "amble", speed_m_s = 0.125, swing_duration_s = 0.5, planner = "xgait", blind = false }
-//! # hints.contact_friction = 0.55: the controller's friction on this ground (default its own)
+//! # hints.contact_friction = 0.55: the controller's friction on this ground (absent: its own)
 //!
 //! [[boxes]]        # a block, pallet, curb or tilted block; rpy tilts it about its centre
 //! center_m = [1.0, 0.0, 0.1]
@@ -154,11 +154,12 @@ pub struct Hints {
     /// True when the paper walked it without perception.
     #[serde(default)]
     pub blind: bool,
-    /// Friction coefficient the controller's contact cones assume here (0: the controller's
-    /// own), as an operator sets it for the ground (sand, wet concrete): friction is not
-    /// perceived. Below the ground's true friction, since a friction pyramid's edges reach it.
+    /// Friction coefficient the controller's contact cones assume here (absent: the
+    /// controller's own), as an operator sets it for the ground (sand, wet concrete): friction
+    /// is not perceived. Below the ground's true friction, since a friction pyramid's edges
+    /// reach it.
     #[serde(default)]
-    pub contact_friction: f64,
+    pub contact_friction: Option<f64>,
 }
 
 /// A box.
@@ -402,9 +403,8 @@ impl Course {
                 return bad("ground".into(), "height must be finite and friction zero or positive");
             }
         }
-        let f = self.hints.contact_friction;
-        if !(f.is_finite() && (f == 0.0 || (0.1..=2.0).contains(&f))) {
-            return bad("hints.contact_friction".into(), "must be 0 (the controller's own) or 0.1-2");
+        if self.hints.contact_friction.is_some_and(|f| !(0.1..=2.0).contains(&f)) {
+            return bad("hints.contact_friction".into(), "must be 0.1-2 (omit it for the controller's own)");
         }
         if !finite(&self.start.xy_m) || !finite(&self.goal.xy_m) || !self.start.yaw_rad.is_finite() || !self.goal.yaw_rad.is_finite() {
             return bad("start".into(), "start and goal must be finite");
@@ -590,12 +590,12 @@ mod tests {
     }
 
     #[test]
-    fn the_contact_friction_hint_is_zero_unless_set_and_refused_out_of_range() {
+    fn the_contact_friction_hint_is_absent_unless_set_and_refused_out_of_range() {
         let base = "name = 'x'\nstart = { xy_m = [0.0, 0.0] }\ngoal = { xy_m = [1.0, 0.0] }\n";
-        assert_eq!(Course::from_toml_str(base, "t.toml").unwrap().hints.contact_friction, 0.0);
+        assert_eq!(Course::from_toml_str(base, "t.toml").unwrap().hints.contact_friction, None);
         let set = Course::from_toml_str(&format!("{base}hints = {{ contact_friction = 0.55 }}\n"), "t.toml").unwrap();
-        assert_eq!(set.hints.contact_friction, 0.55);
-        for bad in ["-0.5", "nan", "0.05", "3.0"] {
+        assert_eq!(set.hints.contact_friction, Some(0.55));
+        for bad in ["-0.5", "nan", "0.0", "0.05", "3.0", "inf"] {
             let e = Course::from_toml_str(&format!("{base}hints = {{ contact_friction = {bad} }}\n"), "t.toml").unwrap_err().to_string();
             assert!(e.contains("hints.contact_friction"), "{bad}: {e}");
         }

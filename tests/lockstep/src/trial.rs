@@ -404,8 +404,8 @@ impl Trial {
         };
         let perceived = placement.is_some();
         let mut controller = controller_config();
-        if course.hints.contact_friction > 0.0 {
-            controller.inverse_dynamics_qp.friction_coefficient = course.hints.contact_friction;
+        if let Some(mu) = course.hints.contact_friction {
+            controller.inverse_dynamics_qp.friction_coefficient = mu;
         }
         let mut l = ClosedLoop::new(&course, if perceived { sim_config_with_lidar(seed) } else { sim_config(seed) }, controller);
         stand_up(&mut l);

@@ -255,12 +255,7 @@ fn driver_edits(plan: &RunPlan) -> Vec<Edit> {
 
 /// The course's ground friction for the contact cones, if it names one.
 fn controller_edits(plan: &RunPlan) -> Vec<Edit> {
-    let f = plan.course.hints.contact_friction;
-    if f > 0.0 {
-        vec![("inverse_dynamics_qp.friction_coefficient", f.into())]
-    } else {
-        Vec::new()
-    }
+    plan.course.hints.contact_friction.map(|mu| ("inverse_dynamics_qp.friction_coefficient", mu.into())).into_iter().collect()
 }
 
 fn planner_edits(plan: &RunPlan) -> Vec<Edit> {
