@@ -82,7 +82,7 @@ pub const PLANAR_REGIONS: Channel<PlanarRegions> = Channel::new("perception/plan
 /// Height map.
 pub const HEIGHT_MAP: Channel<HeightMap> = Channel::new("perception/height_map", 2.0, 0, 1, 4, "perception: height grid with foothold scores");
 /// Perception status.
-pub const PERCEPTION_STATUS: Channel<PerceptionStatus> = Channel::new("perception/status", 1.0, 0, 1, 16, "perception: sweeps integrated and rejected, rate, per-stage latency, why a sweep was rejected");
+pub const PERCEPTION_STATUS: Channel<PerceptionStatus> = Channel::new("perception/status", 1.0, 0, 1, 16, "perception: sweeps integrated and rejected, rate, per-stage latency, the registration's map offset, why a sweep was rejected");
 /// Footstep plans.
 pub const FOOTSTEP_PLAN: Channel<FootstepPlan> = Channel::new("planner/footstep_plan", 0.0, 0, 1, 16, "planner (xgait or astar): timed footsteps");
 /// Velocity commands.

@@ -39,7 +39,7 @@ fn layouts_are_pinned_and_fully_described() {
         PointCloud: 24 + 8 + 56 + 65_536 * 16, 8;
         PlanarRegions: 24 + 8 + 256 * (16 + 56 + 128 * 8 + 16 * 136), 8;
         HeightMap: 24 + 24 + 128 * 128 * 9, 8;
-        PerceptionStatus: 24 + 4 * 8 + 7 * 8 + 8 * 4 + 96, 8;
+        PerceptionStatus: 24 + 4 * 8 + 7 * 8 + 3 * 8 + 10 * 4 + 96, 8;
         FootstepPlan: 24 + 24 + 64 * 72, 8;
         VelocityCommand: 24 + 32, 8;
         GoalPose: 24 + 48, 8;

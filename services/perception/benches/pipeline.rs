@@ -29,7 +29,7 @@ fn sweeps(scans_per_s: f64, count: usize) -> Vec<SimSweep> {
 
 fn process(p: &mut Perception, s: &SimSweep) -> SweepReport {
     let pose = isometry_of(&s.world_pose_sensor).expect("a valid pose");
-    p.process(&Sweep { points_sensor: &s.points_sensor, ordered: true, world_pose_sensor: pose, body: None }).expect("a valid sweep")
+    p.process(&Sweep { points_sensor: &s.points_sensor, ordered: true, world_pose_sensor: pose, body: None, register: true }).expect("a valid sweep")
 }
 
 fn print_stages(name: &str, reports: &[SweepReport]) {

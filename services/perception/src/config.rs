@@ -36,6 +36,8 @@ pub struct PerceptionConfig {
     pub sensor: SensorConfig,
     /// The stance region seeded from the estimated feet (the process's).
     pub stance: crate::stance::StanceConfig,
+    /// Registration of each sweep with the map.
+    pub localise: crate::localise::LocaliseConfig,
 }
 
 /// How a sweep is placed in the world (`[sensor]`).
@@ -103,7 +105,8 @@ impl PerceptionConfig {
         self.polygon.validate().map_err(|e| PerceptionConfigError::Section { section: "polygon", message: e.to_string() })?;
         self.height_map.validate()?;
         self.sensor.validate()?;
-        self.stance.validate()
+        self.stance.validate()?;
+        self.localise.validate()
     }
 
     /// Parses and validates TOML text; `source` names it in errors.

@@ -54,8 +54,9 @@ impl HeightMapConfig {
 }
 
 /// Fills `out` (heights, scores, known) for a grid centred at `center_world_m` (snapped to
-/// the grid so cells do not shimmer as the robot moves). Leaves the header to the caller.
-pub fn build_height_map(map: &CellMap, center_world_m: [f64; 2], config: &HeightMapConfig, out: &mut HeightMap) {
+/// the grid so cells do not shimmer as the robot moves), each cell of `map` moved by `shift_m`
+/// first (the map's frame into the estimator's). Leaves the header to the caller.
+pub fn build_height_map(map: &CellMap, center_world_m: [f64; 2], shift_m: &Vector3<f64>, config: &HeightMapConfig, out: &mut HeightMap) {
     let res = config.resolution_m;
     let center = center_world_m.map(|c| (c / res).round() * res);
     let origin = center.map(|c| c - res * N as f64 / 2.0);
@@ -69,14 +70,15 @@ pub fn build_height_map(map: &CellMap, center_world_m: [f64; 2], config: &Height
         if !c.normal_ok {
             continue;
         }
-        let gx = ((f64::from(c.mean_world_m.x) - origin[0]) / res).floor();
-        let gy = ((f64::from(c.mean_world_m.y) - origin[1]) / res).floor();
+        let p = c.mean_world_m.cast::<f64>() + shift_m;
+        let gx = ((p.x - origin[0]) / res).floor();
+        let gy = ((p.y - origin[1]) / res).floor();
         if gx < 0.0 || gy < 0.0 || gx >= N as f64 || gy >= N as f64 {
             continue;
         }
         let k = gy as usize * N + gx as usize;
-        if out.known[k] == 0 || c.mean_world_m.z > out.height_world_m[k] {
-            out.height_world_m[k] = c.mean_world_m.z;
+        if out.known[k] == 0 || p.z as f32 > out.height_world_m[k] {
+            out.height_world_m[k] = p.z as f32;
             out.known[k] = 1;
         }
     }
@@ -177,7 +179,7 @@ mod tests {
         let changed = map.take_changed();
         update_normals(&mut map, &changed, &s, &NormalConfig::default(), &mut Vec::new());
         let mut hm: Box<HeightMap> = bytemuck::zeroed_box();
-        build_height_map(&map, [0.0, 0.0], &HeightMapConfig::default(), &mut hm);
+        build_height_map(&map, [0.0, 0.0], &Vector3::zeros(), &HeightMapConfig::default(), &mut hm);
         let at = |x: f64, y: f64| {
             let gx = ((x - hm.center_world_m[0]) / hm.resolution_m + N as f64 / 2.0).floor() as usize;
             let gy = ((y - hm.center_world_m[1]) / hm.resolution_m + N as f64 / 2.0).floor() as usize;

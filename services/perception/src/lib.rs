@@ -3,6 +3,7 @@
 //! LIDAR sweeps become planar regions (the REA pipeline of Figures 4-5) and a foothold height
 //! map. Pure library code, stage by stage:
 //! - [`filter`]: range, mixed-point ("flying") and self filtering of a sweep;
+//! - [`localise`]: each sweep registered with the map, correcting the estimator's drift;
 //! - [`cell_map`]: the 2 cm cell map sweeps are integrated into, bounded in size;
 //! - [`normals`]: a consensus normal per cell;
 //! - [`segment`]: region growing into planar regions, incremental;
@@ -23,6 +24,7 @@ pub mod config_check;
 pub mod filter;
 pub mod height_map;
 pub mod io;
+pub mod localise;
 pub mod normals;
 pub mod offline;
 pub mod pipeline;

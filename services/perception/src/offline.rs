@@ -58,7 +58,7 @@ pub fn process_cloud(perception: &mut Perception, points_world_m: &[[f32; 3]], w
             let q = sensor_pose_world * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
             [q.x as f32, q.y as f32, q.z as f32, 0.0]
         }));
-        let sweep = Sweep { points_sensor: &buffer, ordered: false, world_pose_sensor: *world_pose_sensor, body: None };
+        let sweep = Sweep { points_sensor: &buffer, ordered: false, world_pose_sensor: *world_pose_sensor, body: None, register: false };
         let first = chunk * MAX_POINTS;
         let report = perception.process(&sweep).map_err(|source| OfflineError::Sweep { chunk, first, end: first + points.len(), source })?;
         reports.push(report);

@@ -1,8 +1,9 @@
-//! The REA pipeline end to end: a sweep is checked, filtered, integrated into the cell map,
-//! and only what it changed is refitted, regrown and polygonised; the regions and the height
-//! map are read out into their samples.
+//! The REA pipeline end to end: a sweep is checked, filtered, registered with the map
+//! ([`crate::localise`]), integrated into the cell map, and only what it changed is refitted,
+//! regrown and polygonised; the regions and the height map are read out into their samples,
+//! moved from the map's frame into the estimator's by the registration's offset.
 //!
-//! Owns the map, the segmentation and each region's polygons. A region's outline is drawn
+//! Owns the map, the registration, the segmentation and each region's polygons. A region's outline is drawn
 //! through its cells that lie on its plane within three medians of their distances and have at
 //! least half the segmentation's core count of its cells around them (a stray return at an
 //! edge stretches no hull), and grown by half a cell: it runs
@@ -18,6 +19,7 @@ use crate::cell_map::CellMap;
 use crate::config::{PerceptionConfig, PerceptionConfigError};
 use crate::filter::{filter_sweep, Body, FilterCounts};
 use crate::height_map::build_height_map;
+use crate::localise::{Localiser, Registration, RegistrationRefused};
 use crate::normals::{median_band, update_normals};
 use crate::polygon::polygonise;
 use crate::segment::{Segment, Segmentation};
@@ -39,6 +41,9 @@ pub struct Sweep<'a> {
     pub world_pose_sensor: Isometry3<f64>,
     /// The robot, to drop its own returns; `None` for clouds from elsewhere.
     pub body: Option<Body>,
+    /// Register the sweep with the map before integrating it ([`crate::localise`]); false
+    /// when the pose is exact, as for the chunks of one offline cloud.
+    pub register: bool,
 }
 
 /// Why a sweep was rejected; the map is left as it was.
@@ -135,8 +140,13 @@ pub struct Region {
 /// Stages timed, in the order of `shared_types::PERCEPTION_STAGES` less the height map.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SweepReport {
-    /// Wall time of filter, integrate, normals, segment and polygons, us.
+    /// Wall time of filter, integrate (registration and insertion), normals, segment and
+    /// polygons, us.
     pub stage_us: [f64; 5],
+    /// The sweep's registration with the map.
+    pub registration: Registration,
+    /// The map's offset from the estimator's frame after the sweep, m.
+    pub map_offset_m: [f64; 3],
     /// Points in the sweep.
     pub points_in: usize,
     /// Points integrated.
@@ -168,6 +178,7 @@ impl SweepReport {
 pub struct Perception {
     config: PerceptionConfig,
     map: CellMap,
+    localiser: Localiser,
     segmentation: Segmentation,
     regions: Vec<Option<Region>>,
     points_world: Vec<Vector3<f32>>,
@@ -182,6 +193,7 @@ impl Perception {
         Ok(Self {
             config: config.clone(),
             map: CellMap::new(&config.map),
+            localiser: Localiser::new(&config.localise),
             segmentation: Segmentation::new(),
             regions: Vec::new(),
             points_world: Vec::with_capacity(MAX_POINTS),
@@ -200,7 +212,13 @@ impl Perception {
         &self.map
     }
 
-    /// Where the last sweep was taken from, world frame, m.
+    /// The map's offset from the estimator's frame (map = estimator + offset), m: what the
+    /// registration has corrected of the estimator's drift since the first sweep.
+    pub fn map_offset_m(&self) -> Vector3<f64> {
+        self.localiser.offset_m()
+    }
+
+    /// Where the last sweep was taken from, map frame, m.
     pub fn sensor_world_m(&self) -> Vector3<f64> {
         self.sensor_world_m
     }
@@ -218,7 +236,18 @@ impl Perception {
         report.dropped = filter_sweep(&self.config.filter, sweep.points_sensor, sweep.ordered, &sweep.world_pose_sensor, sweep.body.as_ref(), &mut self.points_world);
         report.points_kept = self.points_world.len();
         lap(0, &mut report);
-        self.sensor_world_m = sweep.world_pose_sensor.translation.vector;
+        if sweep.register {
+            report.registration = self.localiser.register(&self.map, &self.points_world);
+        } else {
+            report.registration.refused = Some(RegistrationRefused::NotRun);
+        }
+        let offset = self.localiser.offset_m();
+        report.map_offset_m = offset.into();
+        let shift = offset.cast::<f32>();
+        for p in &mut self.points_world {
+            *p += shift;
+        }
+        self.sensor_world_m = sweep.world_pose_sensor.translation.vector + offset;
         let counts = self.map.integrate(&self.points_world, &self.sensor_world_m);
         report.cells_evicted = counts.evicted;
         report.map_cells = self.map.len();
@@ -284,15 +313,15 @@ impl Perception {
         Some(Region { id: seg.id, world_pose_region, normal_world: normal, hull_region_m: dilate(&shape.hull, grow), polygons_region_m, area_m2: shape.area_m2, cells: seg.cells.len() })
     }
 
-    /// The regions, by id.
+    /// The regions, by id, in the map's frame.
     pub fn regions(&self) -> Vec<&Region> {
         let mut out: Vec<&Region> = self.regions.iter().flatten().collect();
         out.sort_unstable_by_key(|r| r.id);
         out
     }
 
-    /// Writes the regions into `out` (its header is the caller's), the largest first when
-    /// there are more than a sample holds; returns how many were left out.
+    /// Writes the regions into `out` in the estimator's frame (its header is the caller's), the
+    /// largest first when there are more than a sample holds; returns how many were left out.
     pub fn write_regions(&self, out: &mut PlanarRegions) -> usize {
         let mut regions = self.regions();
         let left_out = regions.len().saturating_sub(MAX_REGIONS);
@@ -302,15 +331,17 @@ impl Perception {
             regions.sort_unstable_by_key(|r| r.id);
         }
         out.len = regions.len() as u32;
+        let to_estimator = -self.localiser.offset_m();
         for (dst, r) in out.regions.iter_mut().zip(&regions) {
-            write_region(r, dst);
+            write_region(r, &to_estimator, dst);
         }
         left_out
     }
 
-    /// Fills `out` with the height map around `center_world_m` (header left to the caller).
+    /// Fills `out` with the height map around `center_world_m`, both in the estimator's frame
+    /// (header left to the caller).
     pub fn write_height_map(&self, center_world_m: [f64; 2], out: &mut HeightMap) {
-        build_height_map(&self.map, center_world_m, &self.config.height_map, out);
+        build_height_map(&self.map, center_world_m, &-self.localiser.offset_m(), &self.config.height_map, out);
     }
 }
 
@@ -361,10 +392,11 @@ fn check_sweep(sweep: &Sweep) -> Result<(), SweepError> {
     Ok(())
 }
 
-fn write_region(r: &Region, dst: &mut PlanarRegion) {
+/// Writes `r` moved by `shift_m` (the map's frame into the estimator's).
+fn write_region(r: &Region, shift_m: &Vector3<f64>, dst: &mut PlanarRegion) {
     *dst = bytemuck::Zeroable::zeroed();
     dst.id = r.id;
-    dst.world_pose_region = pose_of(&r.world_pose_region);
+    dst.world_pose_region = pose_of(&(nalgebra::Translation3::from(*shift_m) * r.world_pose_region));
     let hull = &r.hull_region_m[..r.hull_region_m.len().min(dst.hull_region_m.len())];
     dst.hull_len = hull.len() as u32;
     for (d, v) in dst.hull_region_m.iter_mut().zip(hull) {

@@ -92,7 +92,7 @@ fn perceive(sensor: &Vector3<f64>, sweeps: usize, seed: u64, scan: &Scan) -> (Pe
 }
 
 fn process(p: &mut Perception, pts: &[[f32; 4]], sensor: &Vector3<f64>) -> SweepReport {
-    p.process(&Sweep { points_sensor: pts, ordered: true, world_pose_sensor: Isometry3::translation(sensor.x, sensor.y, sensor.z), body: None }).unwrap()
+    p.process(&Sweep { points_sensor: pts, ordered: true, world_pose_sensor: Isometry3::translation(sensor.x, sensor.y, sensor.z), body: None, register: true }).unwrap()
 }
 
 fn region_at(p: &Perception, x: f64, y: f64, z: f64) -> Option<&Region> {
@@ -155,7 +155,7 @@ fn bad_sweeps_are_refused_and_leave_the_map_alone() {
     let cells = p.map().len();
     let pose = Isometry3::translation(0.0, 0.0, 1.0);
     fn sweep(pts: &[[f32; 4]]) -> Sweep<'_> {
-        Sweep { points_sensor: pts, ordered: true, world_pose_sensor: Isometry3::translation(0.0, 0.0, 1.0), body: None }
+        Sweep { points_sensor: pts, ordered: true, world_pose_sensor: Isometry3::translation(0.0, 0.0, 1.0), body: None, register: true }
     }
     assert_eq!(p.process(&sweep(&[])).unwrap_err(), SweepError::Empty);
     let nan = [[1.0, 0.0, 0.0, 1.0], [f32::NAN, 0.0, 0.0, 1.0]];

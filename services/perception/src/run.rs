@@ -25,6 +25,7 @@ use crate::config::{PerceptionConfig, PerceptionConfigError, PoseSource};
 use crate::filter::Body;
 use crate::pipeline::{isometry_of, Perception, Sweep, SweepReport};
 use crate::pose_history::PoseHistory;
+use crate::localise::RegistrationRefused;
 use crate::stance::{append_stance, StanceSeeder};
 
 /// Why the perception process stopped with an error.
@@ -149,7 +150,7 @@ impl Loop {
             let Ok(world_pose_base) = isometry_of(&est.world_pose_base) else { continue };
             let body = Body { world_pose_base, feet_world_m: est.foot_pos_world_m.map(Vector3::from) };
             self.history.push(est.header.stamp_ns, body);
-            self.stance.observe(&world_pose_base, &body.feet_world_m, &est.contact);
+            self.stance.observe(&world_pose_base, &body.feet_world_m, &est.contact, &self.perception.map_offset_m());
             self.last_base = Some(body);
         }
     }
@@ -167,7 +168,7 @@ impl Loop {
             },
         };
         let n = (cloud.len as usize).min(cloud.points_sensor.len());
-        let sweep = Sweep { points_sensor: &cloud.points_sensor[..n], ordered: true, world_pose_sensor, body };
+        let sweep = Sweep { points_sensor: &cloud.points_sensor[..n], ordered: true, world_pose_sensor, body, register: true };
         match self.perception.process(&sweep) {
             Ok(report) => self.publish(stamp, &report, ch),
             Err(e) => self.rejected(&e.to_string(), stamp, ch),
@@ -200,7 +201,7 @@ impl Loop {
         // Stamped with the sweep's stamp: the regions are the terrain as of that sweep.
         let mut ok = ch.regions.publish_stamped(stamp_ns, |out| {
             p.write_regions(out);
-            append_stance(out, stance);
+            append_stance(out, stance, &-p.map_offset_m());
         }).is_ok();
         ok &= ch.height_map.publish_stamped(stamp_ns, |out| p.write_height_map(center, out)).is_ok();
         let height_map_us = t.elapsed().as_secs_f64() * 1e6;
@@ -229,6 +230,14 @@ pub fn fill_status(s: &mut PerceptionStatus, report: &SweepReport, height_map_us
     s.stage_latency_us[..5].copy_from_slice(&report.stage_us);
     s.stage_latency_us[5] = height_map_us;
     s.stage_latency_us[6] = report.total_us() + height_map_us;
+    s.map_offset_m = report.map_offset_m;
+    s.registration_matched = report.registration.matched as u32;
+    s.registration_refused = match report.registration.refused {
+        None => 0,
+        Some(RegistrationRefused::NotRun) => 1,
+        Some(RegistrationRefused::TooFewMatches) => 2,
+        Some(RegistrationRefused::StepTooLarge) => 3,
+    };
     let known: Vec<u64> = recent_ns.iter().copied().filter(|&t| t > 0).collect();
     s.rate_hz = match (known.first(), known.last()) {
         (Some(a), Some(b)) if b > a => (known.len() - 1) as f64 / ((b - a) as f64 * 1e-9),

@@ -91,27 +91,34 @@ impl StanceSeeder {
     }
 
     /// Looks at one estimate (base pose, feet, contacts); takes the stance from the first
-    /// that stands on four feet high enough. Returns whether the stance is held.
-    pub fn observe(&mut self, world_pose_base: &Isometry3<f64>, feet_world_m: &[Vector3<f64>; 4], contact: &[u8; 4]) -> bool {
+    /// that stands on four feet high enough, kept in the map's frame (`map_offset_m`, the
+    /// pipeline's [`crate::pipeline::Perception::map_offset_m`] now). Returns whether the stance
+    /// is held.
+    pub fn observe(&mut self, world_pose_base: &Isometry3<f64>, feet_world_m: &[Vector3<f64>; 4], contact: &[u8; 4], map_offset_m: &Vector3<f64>) -> bool {
         if self.stance.is_none() && self.config.seed && contact.iter().all(|&c| c != 0) {
             let feet_z = feet_world_m.iter().map(|f| f.z).sum::<f64>() / 4.0;
             if world_pose_base.translation.z - feet_z >= self.config.min_base_height_m {
-                self.stance = stance_region(feet_world_m, world_pose_base.rotation.euler_angles().2, self.config.margin_m);
+                self.stance = stance_region(&feet_world_m.map(|f| f + map_offset_m), world_pose_base.rotation.euler_angles().2, self.config.margin_m);
             }
         }
         self.stance.is_some()
     }
 
-    /// The stance region, once taken.
+    /// The stance region, once taken, in the map's frame.
     pub fn stance(&self) -> Option<&PlanarRegion> {
         self.stance.as_ref()
     }
 }
 
-/// Appends `stance` to `out` when there is room (a full sample keeps what was perceived).
-pub fn append_stance(out: &mut shared_types::PlanarRegions, stance: Option<&PlanarRegion>) {
+/// Appends `stance` to `out` moved by `shift_m` (the map's frame into the estimator's, minus
+/// the map's offset) when there is room (a full sample keeps what was perceived).
+pub fn append_stance(out: &mut shared_types::PlanarRegions, stance: Option<&PlanarRegion>, shift_m: &Vector3<f64>) {
     if let Some(s) = stance.filter(|_| (out.len as usize) < out.regions.len()) {
-        out.regions[out.len as usize] = *s;
+        let mut s = *s;
+        for (p, d) in s.world_pose_region.position_m.iter_mut().zip(shift_m.iter()) {
+            *p += d;
+        }
+        out.regions[out.len as usize] = s;
         out.len += 1;
     }
 }

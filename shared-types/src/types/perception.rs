@@ -187,7 +187,7 @@ pub const PERCEPTION_STAGES: [&str; 7] = ["filter", "integrate", "normals", "seg
 /// Perception's health and timing, one sample per processed sweep (and per rejected one).
 #[derive(Debug, Clone, Copy, Pod, Zeroable, ZeroCopySend)]
 #[repr(C)]
-#[type_name("cairn/PerceptionStatus/v1")]
+#[type_name("cairn/PerceptionStatus/v2")]
 pub struct PerceptionStatus {
     /// Sample header.
     pub header: Header,
@@ -201,6 +201,10 @@ pub struct PerceptionStatus {
     pub rate_hz: f64,
     /// Wall time of each stage for this sweep, us, in the order of [`PERCEPTION_STAGES`].
     pub stage_latency_us: [f64; 7],
+    /// The map's offset from the estimator's frame after this sweep (map = estimator +
+    /// offset), m: the estimator's drift the scan-to-map registration has corrected since the
+    /// first sweep.
+    pub map_offset_m: [f64; 3],
     /// Points in the sweep.
     pub points_in: u32,
     /// Points kept by the filters.
@@ -217,17 +221,23 @@ pub struct PerceptionStatus {
     pub regions_updated: u32,
     /// 1 when this sweep was rejected; `error` says why.
     pub rejected: u32,
+    /// Points of this sweep the registration matched to the map.
+    pub registration_matched: u32,
+    /// Why the registration kept the offset: 0 it moved or agreed, 1 not run (off, or the
+    /// first sweep), 2 too few matches, 3 a step too large.
+    pub registration_refused: u32,
     /// Why the last sweep was rejected, empty when it was not.
     pub error: [u8; 96],
 }
-crate::describe_struct!(PerceptionStatus { header, cloud_stamp_ns, sweeps_integrated, sweeps_rejected, rate_hz, stage_latency_us, points_in, points_kept, map_cells, cells_updated, cells_evicted, regions, regions_updated, rejected, error (text) });
-crate::impl_sample!(PerceptionStatus, "cairn/PerceptionStatus/v1");
+crate::describe_struct!(PerceptionStatus { header, cloud_stamp_ns, sweeps_integrated, sweeps_rejected, rate_hz, stage_latency_us, map_offset_m, points_in, points_kept, map_cells, cells_updated, cells_evicted, regions, regions_updated, rejected, registration_matched, registration_refused, error (text) });
+crate::impl_sample!(PerceptionStatus, "cairn/PerceptionStatus/v2");
 
 impl Validate for PerceptionStatus {
     fn validate(&self) -> Result<(), SampleValidateError> {
         let c = Check::new("PerceptionStatus");
         c.all_finite("stage_latency_us", &self.stage_latency_us)?;
         c.all_finite("rate_hz", &[self.rate_hz])?;
+        c.all_finite("map_offset_m", &self.map_offset_m)?;
         c.text("error", &self.error)
     }
 }

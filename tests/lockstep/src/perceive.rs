@@ -62,7 +62,7 @@ pub fn perceive_sweeps(config: &PerceptionConfig, sweeps: &[StaticSweep]) -> Res
     let mut reports = Vec::with_capacity(sweeps.len());
     for (index, s) in sweeps.iter().enumerate() {
         let pose = isometry_of(&s.world_pose_sensor).map_err(|source| PerceiveError::Pose { index, source })?;
-        let report = p.process(&Sweep { points_sensor: &s.points_sensor, ordered: true, world_pose_sensor: pose, body: None }).map_err(|source| PerceiveError::Sweep { index, source })?;
+        let report = p.process(&Sweep { points_sensor: &s.points_sensor, ordered: true, world_pose_sensor: pose, body: None, register: true }).map_err(|source| PerceiveError::Sweep { index, source })?;
         reports.push(report);
     }
     Ok((p, reports))
@@ -107,7 +107,8 @@ impl LoopPerception {
     /// no estimate or its feet make no plane.
     pub fn seed_stance(&mut self, l: &ClosedLoop) -> bool {
         let Some(est) = l.controller.estimate() else { return false };
-        self.stance = stance_region(&est.foot_position_world_m, est.base_orientation_world.euler_angles().2, STANCE_MARGIN_M);
+        let offset = self.perception.map_offset_m();
+        self.stance = stance_region(&est.foot_position_world_m.map(|f| f + offset), est.base_orientation_world.euler_angles().2, STANCE_MARGIN_M);
         self.stance.is_some()
     }
 
@@ -125,7 +126,7 @@ impl LoopPerception {
         };
         let body = Body { world_pose_base, feet_world_m };
         let n = (cloud.len as usize).min(cloud.points_sensor.len());
-        let sweep = Sweep { points_sensor: &cloud.points_sensor[..n], ordered: true, world_pose_sensor: world_pose_base * self.base_pose_mount, body: Some(body) };
+        let sweep = Sweep { points_sensor: &cloud.points_sensor[..n], ordered: true, world_pose_sensor: world_pose_base * self.base_pose_mount, body: Some(body), register: true };
         match self.perception.process(&sweep) {
             Ok(r) => {
                 self.reports.push(r);
@@ -133,7 +134,7 @@ impl LoopPerception {
                 if self.placement == Placement::TruePose {
                     out = l.perceived_regions(&out)?;
                 }
-                append_stance(&mut out, self.stance.as_ref());
+                append_stance(&mut out, self.stance.as_ref(), &-self.perception.map_offset_m());
                 Some(out)
             }
             Err(e) => {
