@@ -12,9 +12,9 @@
 //! Point-to-plane ICP (Chen and Medioni): each point of a subsample of the sweep is matched
 //! to the nearest map cell within `match_radius_m` that has a normal, and the offset moves to
 //! minimise the squared distances of the points to their cells' planes (Huber-weighted). A
-//! floor alone says nothing of where the robot is along it: directions the matched planes do
-//! not constrain are held by a prior on the last offset, `prior_points` points' worth, so they
-//! stay put instead of following noise. A registration with too few matches, or one that
+//! floor alone says nothing of where the robot is along it: the offset moves only along the
+//! directions at least `min_information_points` of matches constrain, and a prior on the last
+//! offset (`prior_points`) damps it along the others that barely pass. A registration with too few matches, or one that
 //! would move the offset more than `max_step_m` in one sweep (a wrong match, not drift), is
 //! refused and the offset kept.
 
@@ -45,6 +45,13 @@ pub struct LocaliseConfig {
     pub min_matches: usize,
     /// Weight of the prior on the last offset, in matched points. Default 30.
     pub prior_points: f64,
+    /// The offset moves only along directions at least this many points' worth of matches
+    /// constrain (the eigenvalues of the sum of the matched planes' normal products). Default
+    /// 50: over the gym platform's sweeps the matches fixed height with about 1800 points'
+    /// worth, the walking direction with 40-150, and across it with 6-12 (the blocks' sides
+    /// seen edge-on): held only by the prior, the offset wandered 3 cm sideways while the
+    /// estimate drifted under 1 cm, and the walks fell off the blocks' edges.
+    pub min_information_points: f64,
     /// The offset moves at most this far in one sweep, m; more refuses the registration.
     /// Default 0.1.
     pub max_step_m: f64,
@@ -59,7 +66,7 @@ pub struct LocaliseConfig {
 
 impl Default for LocaliseConfig {
     fn default() -> Self {
-        Self { enabled: true, max_points: 3000, match_radius_m: 0.05, max_residual_m: 0.03, huber_m: 0.01, max_iterations: 8, min_matches: 300, prior_points: 30.0, max_step_m: 0.1, min_step_m: 0.005 }
+        Self { enabled: true, max_points: 3000, match_radius_m: 0.05, max_residual_m: 0.03, huber_m: 0.01, max_iterations: 8, min_matches: 300, prior_points: 30.0, min_information_points: 50.0, max_step_m: 0.1, min_step_m: 0.005 }
     }
 }
 
@@ -73,6 +80,7 @@ impl LocaliseConfig {
         check_range("localise.max_iterations", f64::from(self.max_iterations), 1.0, 100.0)?;
         check_range("localise.min_matches", self.min_matches as f64, 3.0, 1.0e6)?;
         check_range("localise.prior_points", self.prior_points, 0.0, 1.0e6)?;
+        check_range("localise.min_information_points", self.min_information_points, 0.0, 1.0e6)?;
         check_range("localise.max_step_m", self.max_step_m, 0.001, 10.0)?;
         check_range("localise.min_step_m", self.min_step_m, 0.0, self.max_step_m)
     }
@@ -158,6 +166,7 @@ impl Localiser {
                 return out;
             }
             let Some(delta) = h.cholesky().map(|ch| -ch.solve(&g)) else { break };
+            let delta = observed_part(&(h - Matrix3::identity() * c.prior_points), &delta, c.min_information_points);
             offset += delta;
             if delta.norm() < 1.0e-4 {
                 break;
@@ -175,6 +184,14 @@ impl Localiser {
         out
     }
 
+}
+
+/// The part of `delta` along the directions the matches constrain: the eigenvectors of
+/// `information` (the matches' normal products, in points' worth) whose eigenvalue is at least
+/// `min_points`.
+fn observed_part(information: &Matrix3<f64>, delta: &Vector3<f64>, min_points: f64) -> Vector3<f64> {
+    let e = information.symmetric_eigen();
+    (0..3).filter(|&i| e.eigenvalues[i] >= min_points).map(|i| e.eigenvectors.column(i).into_owned()).map(|v| v * v.dot(delta)).sum()
 }
 
 /// The unit normal of the nearest cell with a normal around `q` (map frame) and `q`'s signed
@@ -245,6 +262,21 @@ mod tests {
         let o = l.offset_m();
         assert!((o.z - 0.01).abs() < 0.002, "the floor's height is observed: {o:?}");
         assert!(o.xy().norm() < 1e-3, "nothing says where along the floor: {o:?}");
+    }
+
+    #[test]
+    fn a_direction_few_matches_constrain_is_held() {
+        // The floor and the x = 1 wall, and a 10 x 10 cm patch of a y = 1 wall: a few points
+        // worth across, under the gate.
+        let scene: Vec<_> = corner_scene().into_iter().filter(|p| p.z == 0.0 || p.x == 1.0 || (p.x < 0.1 && p.z < 0.1)).collect();
+        let map = mapped(&scene);
+        let drift = Vector3::new(0.02, 0.02, 0.01);
+        let mut l = Localiser::new(&LocaliseConfig::default());
+        let r = l.register(&map, &scene.iter().map(|p| p - drift.cast::<f32>()).collect::<Vec<_>>());
+        assert_eq!(r.refused, None, "{r:?}");
+        let o = l.offset_m();
+        assert!((o.x - drift.x).abs() < 0.003 && (o.z - drift.z).abs() < 0.003, "along the wall's and the floor's normals: {o:?}");
+        assert!(o.y.abs() < 1e-4, "across, held: {o:?}");
     }
 
     #[test]
