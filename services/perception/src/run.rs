@@ -101,6 +101,8 @@ struct Loop {
     last_base: Option<Body>,
     /// The stance region added to every regions sample.
     stance: StanceSeeder,
+    /// Stamp of the first estimate that stood: sweeps stamped before it are not placed.
+    stood_at_ns: Option<u64>,
 }
 
 /// Runs `perception` on the channels of `runtime` until `shutdown`.
@@ -115,7 +117,7 @@ pub fn run(runtime: &Runtime, perception: Perception, shutdown: &Shutdown) -> Re
     let mut systemd = Systemd::from_env();
     systemd.ready();
     let stance = StanceSeeder::new(perception.config().stance.clone());
-    let mut l = Loop { stance, perception, history: PoseHistory::default(), status: bytemuck::Zeroable::zeroed(), recent: [0; 5], invalid_seen: 0, summary: PerceptionRunSummary::default(), last_base: None };
+    let mut l = Loop { stance, stood_at_ns: None, perception, history: PoseHistory::default(), status: bytemuck::Zeroable::zeroed(), recent: [0; 5], invalid_seen: 0, summary: PerceptionRunSummary::default(), last_base: None };
     let mut last_status = Instant::now();
     while !shutdown.requested() {
         // Short waits: the estimator's queue (256 samples at 1 kHz) is drained between them.
@@ -151,6 +153,9 @@ impl Loop {
             let body = Body { world_pose_base, feet_world_m: est.foot_pos_world_m.map(Vector3::from) };
             self.history.push(est.header.stamp_ns, body);
             self.stance.observe(&world_pose_base, &body.feet_world_m, &est.contact, &self.perception.map_offset_m());
+            if self.stance.stood() && self.stood_at_ns.is_none() {
+                self.stood_at_ns = Some(est.header.stamp_ns);
+            }
             self.last_base = Some(body);
         }
     }
@@ -160,6 +165,9 @@ impl Loop {
         let config = self.perception.config().sensor.clone();
         let body = self.history.at(stamp, (config.max_pose_gap_ms * 1e6) as u64);
         let (world_pose_sensor, body) = match (config.pose_source, body) {
+            (PoseSource::Estimator, Ok(_)) if self.stood_at_ns.is_none_or(|t| stamp < t) => {
+                return self.rejected("the estimate has not stood yet (four feet in contact, the base stance.min_base_height_m over them): a sweep placed with it would map the ground where it is not", stamp, ch);
+            }
             (PoseSource::Estimator, Ok(b)) => (b.world_pose_base * config.base_pose_mount(), Some(b)),
             (PoseSource::Estimator, Err(e)) => return self.rejected(&format!("no pose for the sweep: {e}"), stamp, ch),
             (PoseSource::Cloud, b) => match isometry_of(&cloud.world_pose_sensor) {

@@ -22,8 +22,11 @@ pub struct StanceConfig {
     /// (about 0.65 m ahead of the base, the front feet at 0.52 m).
     pub margin_m: f64,
     /// The base must stand at least this high above the feet's mean, m, with all four feet in
-    /// contact, before the stance is taken. Default 0.4: two thirds of LLAMA's 0.595 m; a
-    /// robot lying or standing up has its feet where it will not walk from.
+    /// contact, before the stance is taken and before a sweep is placed with the estimate.
+    /// Default 0.4: two thirds of LLAMA's 0.595 m; a robot lying or standing up has its feet
+    /// where it will not walk from, and until then the estimate is not one (the controller
+    /// publishes its base at z 0 with no contacts while the robot drops and settles: sweeps
+    /// placed with it mapped 14 ghost floors 0.47 m under the ground that stayed all run).
     pub min_base_height_m: f64,
 }
 
@@ -77,17 +80,19 @@ pub fn stance_region(feet_world_m: &[Vector3<f64>; 4], body_yaw_rad: f64, margin
     Some(r)
 }
 
-/// Takes the stance once, from the first estimate that stands ([`StanceConfig`]).
+/// Takes the stance once, from the first estimate that stands ([`StanceConfig`]), and says
+/// whether one has stood.
 #[derive(Debug, Clone, Default)]
 pub struct StanceSeeder {
     config: StanceConfig,
     stance: Option<PlanarRegion>,
+    stood: bool,
 }
 
 impl StanceSeeder {
     /// A seeder with `config`.
     pub fn new(config: StanceConfig) -> Self {
-        Self { config, stance: None }
+        Self { config, stance: None, stood: false }
     }
 
     /// Looks at one estimate (base pose, feet, contacts); takes the stance from the first
@@ -95,13 +100,20 @@ impl StanceSeeder {
     /// pipeline's [`crate::pipeline::Perception::map_offset_m`] now). Returns whether the stance
     /// is held.
     pub fn observe(&mut self, world_pose_base: &Isometry3<f64>, feet_world_m: &[Vector3<f64>; 4], contact: &[u8; 4], map_offset_m: &Vector3<f64>) -> bool {
-        if self.stance.is_none() && self.config.seed && contact.iter().all(|&c| c != 0) {
+        if !self.stood && contact.iter().all(|&c| c != 0) {
             let feet_z = feet_world_m.iter().map(|f| f.z).sum::<f64>() / 4.0;
-            if world_pose_base.translation.z - feet_z >= self.config.min_base_height_m {
+            self.stood = world_pose_base.translation.z - feet_z >= self.config.min_base_height_m;
+            if self.stood && self.config.seed {
                 self.stance = stance_region(&feet_world_m.map(|f| f + map_offset_m), world_pose_base.rotation.euler_angles().2, self.config.margin_m);
             }
         }
         self.stance.is_some()
+    }
+
+    /// Whether an estimate has stood on four feet high enough (from then on a sweep may be
+    /// placed with the estimate).
+    pub fn stood(&self) -> bool {
+        self.stood
     }
 
     /// The stance region, once taken, in the map's frame.
@@ -120,5 +132,26 @@ pub fn append_stance(out: &mut shared_types::PlanarRegions, stance: Option<&Plan
         }
         out.regions[out.len as usize] = s;
         out.len += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stance_is_taken_once_an_estimate_stands_and_not_before() {
+        let mut s = StanceSeeder::new(StanceConfig::default());
+        let feet = [Vector3::new(0.5, 0.3, 0.0), Vector3::new(0.5, -0.3, 0.0), Vector3::new(-0.5, 0.3, 0.0), Vector3::new(-0.5, -0.3, 0.0)];
+        let base = |z: f64| Isometry3::translation(0.0, 0.0, z);
+        // The controller's estimate before it estimates: base at 0, no contacts.
+        assert!(!s.observe(&base(0.0), &[Vector3::zeros(); 4], &[0; 4], &Vector3::zeros()) && !s.stood());
+        // Standing up: four contacts, the base still low.
+        assert!(!s.observe(&base(0.2), &feet, &[1; 4], &Vector3::zeros()) && !s.stood());
+        assert!(s.observe(&base(0.59), &feet, &[1; 4], &Vector3::new(0.0, 0.0, 0.01)) && s.stood());
+        let z = s.stance().unwrap().world_pose_region.position_m[2];
+        assert!((z - 0.01).abs() < 1e-9, "kept in the map's frame: {z}");
+        let mut off = StanceSeeder::new(StanceConfig { seed: false, ..StanceConfig::default() });
+        assert!(!off.observe(&base(0.59), &feet, &[1; 4], &Vector3::zeros()) && off.stood(), "no stance region, but stood");
     }
 }

@@ -151,4 +151,21 @@ fn a_sweep_without_an_estimator_pose_is_refused() {
     let why = shared_types::text::as_str(&s.error).unwrap_or("");
     assert!(why.contains("no estimator state"), "{why}");
     assert!(regions.latest().is_none());
+    // An estimate that has not stood (the controller's before it estimates: base at 0, no
+    // contacts) places no sweep either.
+    let mut estimates = rt.publisher(&ESTIMATOR_STATE).unwrap();
+    let now = cairn_runtime::clock::monotonic_ns;
+    let s = poll(Duration::from_secs(20), || {
+        let mut lying = standing(now());
+        lying.world_pose_base.position_m = [0.0; 3];
+        lying.contact = [0; 4];
+        estimates.publish_stamped(now(), |e| *e = lying).unwrap();
+        clouds.publish_stamped(now(), floor_and_box).unwrap();
+        estimates.publish_stamped(now(), |e| *e = lying).unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        status.latest().filter(|s| shared_types::text::as_str(&s.error).is_some_and(|w| w.contains("not stood"))).map(|s| *s)
+    })
+    .expect("a refusal of a sweep placed with an estimate that has not stood");
+    assert_eq!(s.sweeps_integrated, 0);
+    assert!(regions.latest().is_none());
 }
