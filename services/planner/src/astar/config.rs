@@ -66,6 +66,12 @@ pub struct AstarConfig {
     pub min_inside_m: f64,
     /// Largest shift ("wiggle") that moves a foothold inside, m. Default 0.03 (IHMC).
     pub max_wiggle_m: f64,
+    /// A start foot over no region but within this of one keeps its own position, m: it stands
+    /// on ground the map has not seen. Default 0.15: perception clears 12 cm around each foot
+    /// (its self filter) and a ground region stops a few centimetres short of a block's wall,
+    /// so a foot standing next to a block was off every region and each replan from it failed
+    /// ("start foot on no planar region") on 4 of 5 perceived rock-field walks (seeds 1-5).
+    pub start_off_region_m: f64,
     /// Smallest x-y distance between two feet, m. Default 0.1 (IHMC: 0.05, for its smaller
     /// paws; LLAMA's feet are 0.025 m spheres, so two touch at 0.05, plus tracking error).
     pub min_foot_clearance_m: f64,
@@ -153,6 +159,7 @@ impl Default for AstarConfig {
             projection_inside_m: 0.02,
             min_inside_m: 0.01,
             max_wiggle_m: 0.03,
+            start_off_region_m: 0.15,
             min_foot_clearance_m: 0.1,
             max_xgait_deviation_m: 0.3,
             cliff_height_m: 0.15,
@@ -220,6 +227,7 @@ impl AstarConfig {
             ("projection_inside_m", self.projection_inside_m),
             ("min_inside_m", self.min_inside_m),
             ("max_wiggle_m", self.max_wiggle_m),
+            ("start_off_region_m", self.start_off_region_m),
             ("min_foot_clearance_m", self.min_foot_clearance_m),
             ("max_xgait_deviation_m", self.max_xgait_deviation_m),
             ("cliff_height_m", self.cliff_height_m),

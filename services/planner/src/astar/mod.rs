@@ -128,8 +128,8 @@ pub enum AstarPlanError {
     /// A number of the request is not finite, or the first quadrant is not 0..4.
     #[error("the request's {0} is not valid")]
     BadRequest(&'static str),
-    /// A start foot is over no region (or too near an edge to be moved onto one) and over no
-    /// known terrain (a start foot off the foothold surfaces keeps its x-y at the terrain's
+    /// A start foot is over no region (or too near an edge to be moved onto one), farther than
+    /// `start_off_region_m` from every region, and over no known terrain (a start foot off the foothold surfaces keeps its x-y at the terrain's
     /// height there: on a height map, a cell scoring under the threshold).
     #[error("start foot {quadrant} is on no planar region")]
     StartNotOnRegion {

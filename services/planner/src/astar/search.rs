@@ -207,9 +207,15 @@ impl AstarPlanner {
         for (quadrant, f) in feet.iter_mut().enumerate() {
             // A foot already stands where it stands: off every foothold surface (on a height
             // map, a cell scoring under the threshold) it keeps its x-y at the terrain's
-            // height there. Over planar regions the fallback never applies (the height field
-            // is the highest region containing the point, which the projection finds).
-            let p = map.project_inside(f.xy(), 0.0, self.config.max_wiggle_m).map(|p| p.point_world_m).or_else(|| map.height_at(f.xy()).map(|z| nalgebra::Vector3::new(f.x, f.y, z)));
+            // height there. Over planar regions that fallback never applies (the height field
+            // is the highest region containing the point, which the projection finds); a foot
+            // near a region but on none stands on ground the map has not seen, and keeps its
+            // own position.
+            let p = map
+                .project_inside(f.xy(), 0.0, self.config.max_wiggle_m)
+                .map(|p| p.point_world_m)
+                .or_else(|| map.height_at(f.xy()).map(|z| nalgebra::Vector3::new(f.x, f.y, z)))
+                .or_else(|| map.project_inside(f.xy(), 0.0, self.config.start_off_region_m).map(|_| *f));
             *f = p.ok_or(AstarPlanError::StartNotOnRegion { quadrant })?;
         }
         Ok(feet)

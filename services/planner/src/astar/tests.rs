@@ -87,10 +87,15 @@ fn flat_ground_reaches_a_goal_turned_ninety_degrees() {
 }
 
 #[test]
-fn the_start_must_stand_on_a_region_and_the_request_be_finite() {
+fn the_start_must_stand_on_or_next_to_a_region_and_the_request_be_finite() {
     let mut p = planner(AstarConfig::default());
     let map = flat();
-    let mut start = square_feet(&p, Vector2::zeros(), 0.0, 0.0);
+    // The stance by the region's edge at y = -3, the front right foot past it by a few
+    // centimetres (ground the map has not seen): it starts where it stands.
+    let mut start = square_feet(&p, Vector2::new(0.0, -2.8), 0.0, 0.0);
+    assert!(start[1].y < -3.0 - AstarConfig::default().max_wiggle_m && start[1].y > -3.0 - AstarConfig::default().start_off_region_m, "{:?}", start[1]);
+    let plan = p.plan(&map, &AstarRequest::new(start, 0.0, Vector2::new(1.0, -2.8), 0.0)).expect("a plan from a foot next to the region");
+    assert_eq!(plan.start_feet_world_m[1], start[1]);
     start[1].y = -5.0;
     let r = p.plan(&map, &AstarRequest::new(start, 0.0, Vector2::new(1.0, 0.0), 0.0));
     assert_eq!(r, Err(AstarPlanError::StartNotOnRegion { quadrant: 1 }));
