@@ -13,10 +13,10 @@
 //! to the nearest map cell within `match_radius_m` that has a normal, and the offset moves to
 //! minimise the squared distances of the points to their cells' planes (Huber-weighted). A
 //! floor alone says nothing of where the robot is along it: the offset moves only along the
-//! directions at least `min_information_points` of matches constrain, and a prior on the last
-//! offset (`prior_points`) damps it along the others that barely pass. A registration with too few matches, or one that
-//! would move the offset more than `max_step_m` in one sweep (a wrong match, not drift), is
-//! refused and the offset kept.
+//! directions at least `min_information_points` of matches constrain, damped by a prior on the
+//! last offset (`prior_points`). A registration with too few matches, or one that would move
+//! the offset more than `max_step_m` in one sweep (a wrong match, not drift), is refused and
+//! the offset kept.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
@@ -30,7 +30,7 @@ use crate::config_check::{check_range, PerceptionConfigError};
 pub struct LocaliseConfig {
     /// Register sweeps at all. Default true; false places each sweep with its pose alone.
     pub enabled: bool,
-    /// Points of a sweep matched, at most (an even subsample). Default 3000.
+    /// Points of a sweep matched, at most (a low-discrepancy subsample). Default 3000.
     pub max_points: usize,
     /// A point matches the nearest cell with a normal within this, m. Default 0.05: more
     /// than the leg odometry drifts between sweeps a second apart.
@@ -150,7 +150,7 @@ impl Localiser {
             out.iterations += 1;
             let (mut h, mut g) = (Matrix3::identity() * c.prior_points, (offset - self.offset_m) * c.prior_points);
             let (mut matched, mut sq) = (0usize, 0.0);
-            for (_, p) in points_m.iter().enumerate().filter(|(k, _)| picked(*k)) {
+            for p in points_m.iter().enumerate().filter(|(k, _)| picked(*k)).map(|(_, p)| p) {
                 let q = p.cast::<f64>() + offset;
                 let Some((n, r)) = nearest_plane(map, &q, &c, &mut self.around) else { continue };
                 let w = if r.abs() <= c.huber_m { 1.0 } else { c.huber_m / r.abs() };
@@ -183,7 +183,6 @@ impl Localiser {
         }
         out
     }
-
 }
 
 /// The part of `delta` along the directions the matches constrain: the eigenvectors of
@@ -200,10 +199,11 @@ fn observed_part(information: &Matrix3<f64>, delta: &Vector3<f64>, min_points: f
 fn nearest_plane(map: &CellMap, q: &Vector3<f64>, config: &LocaliseConfig, around: &mut Vec<u32>) -> Option<(Vector3<f64>, f64)> {
     let qf = q.cast::<f32>();
     map.neighbours(&qf, config.match_radius_m as f32, around);
-    let best = around.iter().map(|&i| map.cell(i)).filter(|cell| cell.normal_ok).min_by(|a, b| (a.mean_world_m - qf).norm_squared().total_cmp(&(b.mean_world_m - qf).norm_squared()))?;
+    let d2 = |c: &crate::cell_map::Cell| (c.mean_world_m - qf).norm_squared();
+    let best = around.iter().map(|&i| map.cell(i)).filter(|cell| cell.normal_ok).min_by(|a, b| d2(a).total_cmp(&d2(b)))?;
     let n = best.normal_world.cast::<f64>();
     let r = n.dot(&(q - best.mean_world_m.cast::<f64>()));
-    let near = (best.mean_world_m - qf).norm() <= config.match_radius_m as f32;
+    let near = d2(best) <= (config.match_radius_m * config.match_radius_m) as f32;
     (near && r.abs() <= config.max_residual_m).then_some((n, r))
 }
 
