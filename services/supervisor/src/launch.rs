@@ -3,6 +3,11 @@
 //!
 //! Loading resolves every command to an executable and every channel name against the registry,
 //! so a typo fails at start with the key that holds it, not at the first restart.
+//!
+//! `spawn = false` makes the supervisor a watcher only: another manager (systemd, with the units
+//! of `deploy/systemd/`) starts and restarts the processes, and the launch file lists just what
+//! to watch. The keys that only say how to start a process are then refused, naming them, so a
+//! launch file never promises a restart policy nobody carries out.
 
 use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -44,6 +49,13 @@ pub struct LaunchFile {
     /// Longest wait for a process to run before the next is started anyway, s.
     #[serde(default = "default_start_timeout_s")]
     pub start_timeout_s: f64,
+    /// Whether the supervisor starts, restarts and stops the processes (true, the default), or
+    /// only watches them (false: systemd owns them, `deploy/systemd/`). Watching is the same
+    /// either way: each process's channels are held to their deadlines and a critical miss
+    /// engages the e-stop; without spawning, nothing is started, restarted, stopped or swapped,
+    /// those requests are refused, and a process is known only by the channels it publishes.
+    #[serde(default = "default_true")]
+    pub spawn: bool,
     /// Real-time setup of the supervisor itself (`[realtime]`: `lock_memory`, `fifo_priority`,
     /// `cpu_affinity`); a deadline is only noticed as promptly as the supervisor is scheduled.
     #[serde(default)]
@@ -79,7 +91,9 @@ pub struct ProcessEntry {
     /// Unique name (health, requests, logs).
     pub name: String,
     /// Executable: an absolute path, a path relative to the launch file, or a bare name looked
-    /// up beside the supervisor's own executable and then on `PATH`.
+    /// up beside the supervisor's own executable and then on `PATH`. Required unless
+    /// `spawn = false`, and refused then (the unit's `ExecStart=` says it).
+    #[serde(default)]
     pub command: String,
     /// Arguments.
     #[serde(default)]
@@ -96,12 +110,14 @@ pub struct ProcessEntry {
     /// The death of a critical process engages the e-stop.
     #[serde(default)]
     pub critical: bool,
-    /// Restart policy.
+    /// Restart policy; the defaults of [`RestartPolicy`] when left out (it must be left out
+    /// with `spawn = false`: systemd restarts).
     #[serde(default)]
-    pub restart: RestartPolicy,
-    /// Time between SIGTERM and SIGKILL when stopping, s.
-    #[serde(default = "default_stop_timeout_s")]
-    pub stop_timeout_s: f64,
+    pub restart: Option<RestartPolicy>,
+    /// Time between SIGTERM and SIGKILL when stopping, s. Default 2 (left out with
+    /// `spawn = false`: systemd stops).
+    #[serde(default)]
+    pub stop_timeout_s: Option<f64>,
     /// Channels this process must publish.
     #[serde(default)]
     pub publishes: Vec<PublishEntry>,
@@ -110,8 +126,49 @@ pub struct ProcessEntry {
 fn default_true() -> bool {
     true
 }
-fn default_stop_timeout_s() -> f64 {
-    2.0
+
+impl ProcessEntry {
+    /// The restart policy in force: as written, else the defaults.
+    pub fn restart_policy(&self) -> RestartPolicy {
+        self.restart.unwrap_or_default()
+    }
+
+    /// Time between SIGTERM and SIGKILL when stopping, s: as written, else 2.
+    pub fn stop_timeout_s(&self) -> f64 {
+        self.stop_timeout_s.unwrap_or(2.0)
+    }
+
+    /// With `spawn = false`: refuses, naming it, each key of entry `i` that only says how to
+    /// start or restart a process (systemd's unit says that), and an entry with no channel to
+    /// watch (the supervisor would know nothing of it).
+    fn validate_watch_only(&self, i: usize) -> Result<(), ConfigValueError> {
+        let key = |k: &str| format!("process[{i}].{k}");
+        let why = format!("must be left out with spawn = false: systemd starts and restarts `{}` (its unit in deploy/systemd/)", self.name);
+        let start_only = [
+            ("command", !self.command.is_empty()),
+            ("args", !self.args.is_empty()),
+            ("env", !self.env.is_empty()),
+            ("restart", self.restart.is_some()),
+            ("stop_timeout_s", self.stop_timeout_s.is_some()),
+            ("role", self.role.is_some()),
+        ];
+        if let Some((k, _)) = start_only.iter().find(|(_, given)| *given) {
+            return Err(ConfigValueError::new(key(k), why));
+        }
+        if self.critical {
+            return Err(ConfigValueError::new(key("critical"), "cannot be true with spawn = false: the supervisor does not see a process it did not start die; mark its channel critical (publishes[].critical)"));
+        }
+        if !self.autostart {
+            return Err(ConfigValueError::new(key("autostart"), "cannot be false with spawn = false: nothing would start it for the supervisor to watch; leave the process out"));
+        }
+        if self.publishes.is_empty() {
+            return Err(ConfigValueError::new(
+                key("publishes"),
+                format!("is empty: with spawn = false the supervisor knows `{}` only by the channels it publishes; list one or leave the process out (systemd's watchdog still watches it)", self.name),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// When to restart a process that died.
@@ -205,13 +262,16 @@ impl ValidateConfig for LaunchFile {
             if !names.insert(p.name.as_str()) {
                 return Err(ConfigValueError::new(key("name"), format!("`{}` is used by an earlier process", p.name)));
             }
-            if p.command.is_empty() {
-                return Err(ConfigValueError::new(key("command"), "is empty"));
+            if !self.spawn {
+                p.validate_watch_only(i)?;
+            } else if p.command.is_empty() {
+                return Err(ConfigValueError::new(key("command"), "is missing or empty: the supervisor starts this process"));
             }
-            positive(&key("stop_timeout_s"), p.stop_timeout_s)?;
-            positive(&key("restart.initial_backoff_s"), p.restart.initial_backoff_s)?;
-            positive(&key("restart.stable_after_s"), p.restart.stable_after_s)?;
-            if p.restart.max_backoff_s < p.restart.initial_backoff_s {
+            positive(&key("stop_timeout_s"), p.stop_timeout_s())?;
+            let restart = p.restart_policy();
+            positive(&key("restart.initial_backoff_s"), restart.initial_backoff_s)?;
+            positive(&key("restart.stable_after_s"), restart.stable_after_s)?;
+            if restart.max_backoff_s < restart.initial_backoff_s {
                 return Err(ConfigValueError::new(key("restart.max_backoff_s"), "is below restart.initial_backoff_s"));
             }
             for (j, c) in p.publishes.iter().enumerate() {
@@ -270,8 +330,8 @@ pub enum LaunchLoadError {
 pub struct ProcessSpec {
     /// The entry as written.
     pub entry: ProcessEntry,
-    /// The executable.
-    pub executable: PathBuf,
+    /// The executable; none when the supervisor does not spawn (`spawn = false`).
+    pub executable: Option<PathBuf>,
     /// Channels it must publish, with their registry entries and effective deadlines.
     pub publishes: Vec<WatchSpec>,
 }
@@ -304,6 +364,8 @@ pub struct Launch {
     pub dead_node_scan_period_ns: u64,
     /// E-stop repeat period, ns.
     pub estop_period_ns: u64,
+    /// Whether the supervisor starts and restarts the processes (see [`LaunchFile::spawn`]).
+    pub spawn: bool,
     /// Real-time setup of the supervisor.
     pub realtime: cairn_runtime::rt::RealtimeConfig,
     /// Start autostart processes one after another (see [`LaunchFile::ordered_start`]).
@@ -327,14 +389,18 @@ impl Launch {
         let base = path.parent().unwrap_or(Path::new("."));
         let mut processes = Vec::with_capacity(file.processes.len());
         for (index, entry) in file.processes.into_iter().enumerate() {
-            let (executable, looked) = resolve_command(&entry.command, base, search_dirs);
-            let executable = executable.ok_or_else(|| LaunchLoadError::MissingBinary {
-                path: path.to_path_buf(),
-                index,
-                process: entry.name.clone(),
-                command: entry.command.clone(),
-                looked_in: looked.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
-            })?;
+            let executable = if file.spawn {
+                let (executable, looked) = resolve_command(&entry.command, base, search_dirs);
+                Some(executable.ok_or_else(|| LaunchLoadError::MissingBinary {
+                    path: path.to_path_buf(),
+                    index,
+                    process: entry.name.clone(),
+                    command: entry.command.clone(),
+                    looked_in: looked.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+                })?)
+            } else {
+                None
+            };
             let publishes = entry
                 .publishes
                 .iter()
@@ -355,6 +421,7 @@ impl Launch {
             swap_timeout_ns: (file.swap_timeout_s * 1e9) as u64,
             dead_node_scan_period_ns: (file.dead_node_scan_period_s * 1e9) as u64,
             estop_period_ns: (file.estop_period_s * 1e9) as u64,
+            spawn: file.spawn,
             realtime: file.realtime,
             ordered_start: file.ordered_start,
             start_timeout_ns: (file.start_timeout_s * 1e9) as u64,
@@ -388,7 +455,10 @@ mod tests {
     use super::*;
 
     fn load_str(text: &str) -> Result<Launch, LaunchLoadError> {
-        let dir = std::env::temp_dir().join(format!("cairn-launch-{}-{}", std::process::id(), text.len()));
+        // One directory per call: tests run in parallel, and texts of one length are common.
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("cairn-launch-{}-{call}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("l.toml");
         std::fs::write(&path, text).unwrap();
@@ -402,7 +472,7 @@ mod tests {
     #[test]
     fn a_valid_launch_file_resolves_commands_and_deadlines() {
         let l = load_str(OK).unwrap();
-        assert_eq!(l.processes[0].executable, PathBuf::from("/bin/sh"));
+        assert_eq!(l.processes[0].executable, Some(PathBuf::from("/bin/sh")));
         assert_eq!(l.processes[0].publishes[0].deadline_ns, 2_000_000);
         assert_eq!(l.health_period_ns, 100_000_000);
     }
@@ -425,6 +495,51 @@ mod tests {
         assert!(e.contains("`process[0].publishes[0].channel`: `test/nope` is not a registered channel"), "{e}");
         let twice = format!("{OK}[[process]]\nname = \"a\"\ncommand = \"/bin/sh\"\n");
         assert!(load_str(&twice).unwrap_err().to_string().contains("`process[1].name`: `a` is used by an earlier process"));
+    }
+
+    const WATCH_ONLY: &str = "deployment = \"t\"\nspawn = false\n[[process]]\nname = \"a\"\n[[process.publishes]]\nchannel = \"test/pulse_fast\"\ncritical = true\n";
+
+    #[test]
+    fn a_watch_only_launch_file_names_no_commands_and_keeps_its_deadlines() {
+        let l = load_str(WATCH_ONLY).unwrap();
+        assert!(!l.spawn);
+        assert_eq!(l.processes[0].executable, None);
+        assert_eq!((l.processes[0].publishes[0].deadline_ns, l.processes[0].publishes[0].critical), (2_000_000, true));
+    }
+
+    #[test]
+    fn with_spawn_false_a_key_that_only_starts_a_process_is_refused_naming_it() {
+        let with = |line: &str| load_str(&WATCH_ONLY.replace("name = \"a\"", &format!("name = \"a\"\n{line}"))).unwrap_err().to_string();
+        for (line, key) in [
+            ("command = \"/bin/sh\"", "command"),
+            ("args = [\"-c\"]", "args"),
+            ("env = { A = \"1\" }", "env"),
+            ("restart = { policy = \"never\" }", "restart"),
+            ("stop_timeout_s = 1.0", "stop_timeout_s"),
+            ("role = \"planner\"", "role"),
+        ] {
+            let e = with(line);
+            assert!(e.contains(&format!("`process[0].{key}`: must be left out with spawn = false: systemd starts and restarts `a`")), "{line}: {e}");
+        }
+        assert!(with("autostart = false").contains("`process[0].autostart`: cannot be false with spawn = false"));
+        assert!(with("critical = true").contains("`process[0].critical`: cannot be true with spawn = false"));
+        let silent = load_str("deployment = \"t\"\nspawn = false\n[[process]]\nname = \"a\"\n").unwrap_err().to_string();
+        assert!(silent.contains("`process[0].publishes`: is empty: with spawn = false the supervisor knows `a` only by the channels it publishes"), "{silent}");
+    }
+
+    #[test]
+    fn the_systemd_deployments_launch_file_watches_without_spawning() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/launch/robot.toml");
+        let l = Launch::load(&path, &[]).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!l.spawn && l.processes.iter().all(|p| p.executable.is_none()));
+        let critical: Vec<&str> = l.processes.iter().flat_map(|p| &p.publishes).filter(|w| w.critical).map(|w| w.channel.name).collect();
+        assert_eq!(critical, ["controller/joint_command"]);
+    }
+
+    #[test]
+    fn with_spawn_true_a_command_is_required() {
+        let e = load_str(&OK.replace("command = \"/bin/sh\"\n", "")).unwrap_err().to_string();
+        assert!(e.contains("`process[0].command`: is missing or empty"), "{e}");
     }
 
     #[test]

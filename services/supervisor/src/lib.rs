@@ -7,6 +7,11 @@
 //! which the motor-driver obeys. Requests on `supervisor/request` start, stop or hot-swap a
 //! process, or re-arm.
 //!
+//! With `spawn = false` in the launch file (the systemd deployment, `deploy/systemd/`) the
+//! supervisor only watches: systemd starts and restarts the processes, the supervisor adopts
+//! each as it starts, holds its channels to their deadlines and escalates to the e-stop as
+//! before, and refuses start, stop and swap requests.
+//!
 //! The rules (states, back-off, deadlines, swap readiness) are the pure [`table`]; this module is
 //! the shell that carries them out: one thread, waking on samples of the watched channels and
 //! requests (iceoryx2 WaitSet) or at the earliest deadline or housekeeping time.
@@ -85,6 +90,8 @@ struct Shell<'a> {
     replies: Publisher<SupervisorReply>,
     swaps: Vec<Swap>,
     swap_timeout_ns: u64,
+    /// The supervisor starts and stops the processes (false: systemd does).
+    spawn: bool,
     dirty: bool,
     observed: Box<SupervisorHealth>,
 }
@@ -102,7 +109,7 @@ impl Shell<'_> {
                 true
             }
             Err(e) => {
-                error!(process = %spec.entry.name, "cannot start {}: {e}", spec.executable.display());
+                error!(process = %spec.entry.name, "cannot start {}: {e}", spec.executable.as_deref().map(|p| p.display().to_string()).unwrap_or_default());
                 // A spawn failure is handled like a death: back off and try again.
                 self.table.on_spawned(i, 0, now, is_restart);
                 self.table.processes[i].pid = None;
@@ -204,6 +211,9 @@ impl Shell<'_> {
         let Some(i) = self.table.process_index(name) else {
             return self.reply(id, false, &format!("no process `{name}` in the launch file"));
         };
+        if !self.spawn {
+            return self.reply(id, false, &format!("the launch file says spawn = false: systemd owns `{name}` (systemctl start, stop or restart cairn-{name})"));
+        }
         let running = self.table.processes[i].pid.is_some();
         match action {
             Some(SupervisorAction::Start) if running => self.reply(id, true, &format!("{name} already runs")),
@@ -305,6 +315,12 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
     let now = monotonic_ns();
     let mut starter = Starter::new(launch);
     starter.start_due(&mut shell, launch, now);
+    if !launch.spawn {
+        for i in 0..launch.processes.len() {
+            shell.table.on_adopted(i, now);
+        }
+        info!("spawn = false: watching {} process(es) that systemd runs", launch.processes.len());
+    }
     systemd.ready();
     let mut timers = Timers::new(launch, now);
     let mut events = Vec::new();
@@ -323,9 +339,13 @@ pub fn run(launch: &Launch, runtime: &Runtime, shutdown: &Shutdown, observer: &m
         timers.run_due(&mut shell, launch, &mut starter, &mut systemd, observer, now)?;
     }
 
-    info!("shutting down: stopping every process");
     systemd.stopping();
-    shell.stop_all_and_reap();
+    if launch.spawn {
+        info!("shutting down: stopping every process");
+        shell.stop_all_and_reap();
+    } else {
+        info!("shutting down; the processes are systemd's and keep running");
+    }
     drop(guards);
     // Best effort: the supervisor is leaving, and a failed last sample changes nothing.
     let _ = shell.publish_health(observer);
@@ -349,6 +369,7 @@ impl<'a> Shell<'a> {
             replies: runtime.publisher(&SUPERVISOR_REPLY)?,
             swaps: Vec::new(),
             swap_timeout_ns: launch.swap_timeout_ns,
+            spawn: launch.spawn,
             dirty: true,
             observed: bytemuck::allocation::zeroed_box(),
         })
@@ -414,7 +435,8 @@ struct Starter {
 
 impl Starter {
     fn new(launch: &Launch) -> Self {
-        Self { pending: (0..launch.processes.len()).filter(|&i| launch.processes[i].entry.autostart).collect(), waiting_for: None }
+        let spawned = |i: &usize| launch.spawn && launch.processes[*i].entry.autostart;
+        Self { pending: (0..launch.processes.len()).filter(spawned).collect(), waiting_for: None }
     }
 
     /// Starts every pending process that may start at `now`.

@@ -17,7 +17,10 @@ pub const PROCESS_NAME_ENV: &str = "CAIRN_PROCESS_NAME";
 
 /// Spawns `spec` in `deployment`.
 pub fn spawn(spec: &ProcessSpec, deployment: &str) -> std::io::Result<Child> {
-    let mut cmd = Command::new(&spec.executable);
+    let Some(executable) = &spec.executable else {
+        return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("`{}` has no command: the launch file says spawn = false", spec.entry.name)));
+    };
+    let mut cmd = Command::new(executable);
     cmd.args(&spec.entry.args)
         .envs(&spec.entry.env)
         .env(DEPLOYMENT_ENV, deployment)

@@ -176,7 +176,7 @@ impl Table {
                     pid: None,
                     started_ns: 0,
                     restarts: 0,
-                    backoff_ns: secs(spec.entry.restart.initial_backoff_s),
+                    backoff_ns: secs(spec.entry.restart_policy().initial_backoff_s),
                     next_start_ns: 0,
                     last_exit: 0,
                     active: spec.entry.autostart && !role_taken,
@@ -206,6 +206,15 @@ impl Table {
         p.state = if p.spec.publishes.is_empty() { ProcessState::Running } else { ProcessState::Starting };
     }
 
+    /// Records that process `i`, which another manager (systemd) starts, is watched from
+    /// `now_ns`: it runs once each of its channels carries a sample stamped at or after then
+    /// (with no pid known, the stamp is what tells its samples from a predecessor's history).
+    pub fn on_adopted(&mut self, i: usize, now_ns: u64) {
+        let p = &mut self.processes[i];
+        p.started_ns = now_ns;
+        p.state = if p.spec.publishes.is_empty() { ProcessState::Running } else { ProcessState::Starting };
+    }
+
     /// Records that process `i` exited at `now_ns` and decides what follows.
     pub fn on_exit(&mut self, i: usize, exit: ExitKind, now_ns: u64) -> ExitDecision {
         let p = &mut self.processes[i];
@@ -215,7 +224,7 @@ impl Table {
             p.state = ProcessState::Stopped;
             return ExitDecision::Stopped;
         }
-        let policy = p.spec.entry.restart;
+        let policy = p.spec.entry.restart_policy();
         let wants_restart = match policy.policy {
             RestartMode::Always => true,
             RestartMode::OnFailure => exit.is_failure(),
@@ -245,7 +254,7 @@ impl Table {
         let p = &mut self.processes[i];
         match p.pid {
             Some(pid) => {
-                p.kill_at_ns = Some(now_ns + secs(p.spec.entry.stop_timeout_s));
+                p.kill_at_ns = Some(now_ns + secs(p.spec.entry.stop_timeout_s()));
                 Some(pid)
             }
             None => {
@@ -448,6 +457,25 @@ mod tests {
         assert_eq!(t.processes[0].state, ProcessState::Starting, "a sample stamped before the start is not from this instance");
         t.on_sample(0, &header(2, 1600), 1700);
         assert_eq!(t.processes[0].state, ProcessState::Running);
+    }
+
+    #[test]
+    fn an_adopted_process_runs_once_it_publishes_and_is_held_to_its_deadline() {
+        let file: LaunchFile = cairn_runtime::config::parse(
+            "deployment = \"t\"\nspawn = false\n[[process]]\nname = \"fast\"\n[[process.publishes]]\nchannel = \"test/pulse_fast\"\ncritical = true\n",
+            Path::new("t.toml"),
+        )
+        .unwrap();
+        let mut t = Table::new(&Launch::resolve(file, Path::new("t.toml"), &[]).unwrap());
+        t.on_adopted(0, 1000);
+        assert_eq!((t.processes[0].state, t.processes[0].pid), (ProcessState::Starting, None));
+        t.on_sample(0, &header(1, 999), 1500);
+        assert_eq!(t.processes[0].state, ProcessState::Starting, "history from before the supervisor started is not the running instance");
+        t.on_sample(0, &header(2, 1600), 1700);
+        assert_eq!(t.processes[0].state, ProcessState::Running);
+        let mut ev = Vec::new();
+        t.check_deadlines(1700 + 2 * MS + 1, &mut ev);
+        assert_eq!(ev, vec![WatchEvent::Missed { channel: 0, due_ns: 1700 + 2 * MS, critical: true }], "a watched process that stops publishing escalates");
     }
 
     #[test]

@@ -273,3 +273,39 @@ fn processes_start_in_order_each_once_the_one_before_it_publishes() {
     assert!(done.is_some(), "all three run");
     assert!(violations.is_empty(), "{violations:?}");
 }
+
+#[test]
+fn with_spawn_false_the_supervisor_watches_a_process_it_did_not_start_and_refuses_to_stop_it() {
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut scope = Scope::new("sup-watch");
+    let rt = Runtime::new(scope.deployment.clone(), "test").unwrap();
+    let health = Health::new(&rt);
+    let replies = rt.subscriber(&SUPERVISOR_REPLY).unwrap();
+    let mut requests = rt.publisher(&SUPERVISOR_REQUEST).unwrap();
+    // Started by the test, as systemd starts a unit; the supervisor only knows its channel.
+    let mut pulse = scope.command("cairn-pulse");
+    pulse.args(["--channel", "test/pulse_medium"]);
+    let pid = scope.spawn(pulse);
+    start_supervisor(&mut scope, "deployment = \"placeholder\"\nspawn = false\n[[process]]\nname = \"pulse\"\n[[process.publishes]]\nchannel = \"test/pulse_medium\"\ncritical = true\n");
+    let h = health.until(Duration::from_secs(10), |h| state(h, "pulse").0 == ProcessState::Running).expect("the adopted process runs");
+    assert_eq!((h.estop, state(&h, "pulse").1), (0, 0), "no e-stop; no pid, since the supervisor did not start it");
+
+    requests
+        .publish(|r| {
+            r.request_id = 7;
+            r.action = SupervisorAction::Stop.code();
+            text::set(&mut r.process, "pulse");
+        })
+        .unwrap();
+    let reply = poll(Duration::from_secs(5), || replies.receive().map(|r| *r)).expect("a reply to the stop request");
+    let message = text::as_str(&reply.message).unwrap_or("").to_string();
+    assert!(reply.ok == 0 && message.contains("spawn = false: systemd owns `pulse`"), "{message}");
+    assert!(alive(pid), "a refused stop must leave the process running");
+
+    // Its loop hangs: the critical channel misses its 20 ms deadline and the e-stop engages.
+    signal(pid, libc::SIGSTOP);
+    let late = health.until(Duration::from_secs(2), |h| h.estop == 1);
+    signal(pid, libc::SIGCONT);
+    let late = late.expect("a stalled watched process engages the e-stop");
+    assert!(late.channel("test/pulse_medium").unwrap().deadline_misses >= 1);
+}
