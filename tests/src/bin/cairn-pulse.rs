@@ -1,6 +1,8 @@
 //! `cairn-pulse --channel test/pulse_fast`: publishes synthetic `Pulse` samples at a fixed
 //! rate on the absolute clock, for supervisor, recorder and IPC tests. Stops on SIGTERM/SIGINT
 //! or after `--count` samples. Exits 2 on bad arguments, 1 on a failure while running.
+//! `--stall-after N` makes its loop hang after N samples (alive, silent, no watchdog ping), for
+//! the tests of systemd's watchdog.
 
 use std::process::ExitCode;
 
@@ -21,6 +23,10 @@ struct Args {
     /// Stop after this many samples (0: run until signalled).
     #[arg(long, default_value_t = 0)]
     count: u64,
+    /// After this many samples the loop stalls, as one stuck on a device would: it stays alive
+    /// until signalled but publishes nothing and stops pinging the watchdog (0: never).
+    #[arg(long, default_value_t = 0)]
+    stall_after: u64,
 }
 
 /// Why `cairn-pulse` stopped with an error.
@@ -85,6 +91,10 @@ fn run(args: &Args) -> Result<(), PulseError> {
     systemd.ready();
     let mut timer = PeriodicTimer::from_rate_hz(rate);
     while !shutdown.requested() && (args.count == 0 || publisher.sent() < args.count) {
+        if args.stall_after > 0 && publisher.sent() >= args.stall_after {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+            continue;
+        }
         let tick = timer.wait();
         let n = publisher.sent() + 1;
         publisher
@@ -95,6 +105,7 @@ fn run(args: &Args) -> Result<(), PulseError> {
             .map_err(PulseError::Publish)?;
         systemd.keep_alive(tick.woke_ns);
     }
+    systemd.stopping();
     println!("published {}", publisher.sent());
     Ok(())
 }
