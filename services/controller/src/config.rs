@@ -76,11 +76,23 @@ pub struct BalanceConfig {
     /// trotting in place, a late foot and the next pair lifting on the clock left the robot on
     /// one foot, and it fell).
     pub hold_lift_off_for_late_feet: bool,
+    /// Longest time the lift-offs that are due are held while a stance foot that stays bears no
+    /// load (a virtual force under contact detection's release level, `release_fraction` of
+    /// `force_threshold_n`), s; 0 turns the hold off. Such a foot lost its foothold: knocked off
+    /// by an early, hard landing beside it and sliding, and lifting another leaves the robot on
+    /// one foot (measured on the perceived rock field: an amble's double swing lifted on the
+    /// clock so, and the robot fell). Cairn: 0.15, a double swing of the amble.
+    pub hold_lift_off_for_unloaded_feet_s: f64,
+    /// For that hold, a foot that landed less than this long ago is not taken as unloaded
+    /// whatever its force, s: its load is still rising. Cairn: 0.05 (measured in closed loop:
+    /// without it, the 1.2 m/s trot, which lifts one pair as the other lands, was held on every
+    /// step and fell).
+    pub loading_after_landing_s: f64,
 }
 
 impl Default for BalanceConfig {
     fn default() -> Self {
-        Self { final_stance_s: 1.0, step_adjustment: true, max_late_touchdown_s: 0.5, hold_lift_off_for_late_feet: true }
+        Self { final_stance_s: 1.0, step_adjustment: true, max_late_touchdown_s: 0.5, hold_lift_off_for_late_feet: true, hold_lift_off_for_unloaded_feet_s: 0.15, loading_after_landing_s: 0.05 }
     }
 }
 
@@ -271,6 +283,8 @@ impl ValidateConfig for ControllerConfig {
         }
         positive("balance.final_stance_s", self.balance.final_stance_s)?;
         non_negative("balance.max_late_touchdown_s", self.balance.max_late_touchdown_s)?;
+        non_negative("balance.hold_lift_off_for_unloaded_feet_s", self.balance.hold_lift_off_for_unloaded_feet_s)?;
+        non_negative("balance.loading_after_landing_s", self.balance.loading_after_landing_s)?;
         positive("ground_plane.time_constant_s", self.ground_plane.time_constant_s)?;
         unit("ground_plane.body_tilt_fraction", self.ground_plane.body_tilt_fraction)?;
         positive("estimator.velocity_time_constant_s", self.estimator.velocity_time_constant_s)?;

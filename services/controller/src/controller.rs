@@ -37,7 +37,7 @@ use crate::contact::{ContactSequenceError, LEGS};
 use crate::contact_detection::ContactDetector;
 use crate::dcm_planner::DcmPlanner;
 use crate::estimator::{Estimator, EstimatorInput, EstimatorState, RollingFoot};
-use crate::gait_schedule::{plan_steps, GaitSchedule};
+use crate::gait_schedule::{plan_steps, GaitSchedule, LiftOffHold};
 use crate::ground_plane::GroundPlane;
 use crate::heading::{Heading, HeadingReference};
 use crate::inverse_dynamics_qp::{BodyOrientationTarget, FootInput, InverseDynamicsQp, InverseDynamicsQpCreateError, InverseDynamicsQpInput, InverseDynamicsQpOutput, QpStatus};
@@ -520,7 +520,11 @@ impl Controller {
         let feet = self.kinematics.foot_forces_and_velocities(&self.model, &mut self.data, &self.feet, &self.tau_joints, &self.tau_ff, self.schedule.swinging());
         // Schedule and contact detection.
         if walking {
-            self.schedule.advance(now_s, dt, self.config.balance.hold_lift_off_for_late_feet);
+            let b = &self.config.balance;
+            let hold = LiftOffHold { for_late_feet: b.hold_lift_off_for_late_feet, for_unloaded_feet_s: b.hold_lift_off_for_unloaded_feet_s, loading_after_landing_s: b.loading_after_landing_s };
+            let c = &self.config.contact_detection;
+            let loaded = feet.force_world_n.map(|f| f.z >= c.release_fraction * c.force_threshold_n);
+            self.schedule.advance(now_s, dt, hold, &loaded);
         }
         let events = detect_contacts(&mut self.detector, &self.config, &self.schedule, now_s, walking, &feet);
         self.counters.forced_touchdowns += events.forced;

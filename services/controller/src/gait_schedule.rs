@@ -5,6 +5,8 @@
 //! - while a swinging foot is past its touchdown time, every lift-off that is due is held (the
 //!   held steps move later whole), so the robot is never left on one or no foot
 //!   (`balance.hold_lift_off_for_late_feet`);
+//! - while a stance foot that stays bears no load (it lost its foothold), the lift-offs that
+//!   are due are held too, for at most `balance.hold_lift_off_for_unloaded_feet_s`;
 //! - a leg lifts off when its next step is due (within half a tick) and contact detection has
 //!   let the foot go;
 //! - a leg lands when contact detection reports its touchdown, or when it is later than
@@ -114,6 +116,10 @@ pub struct Leg {
     /// The planned height of the foothold this foot stands on, when it landed from a planned
     /// step (for the estimator's anchor).
     pub stance_planned_height_m: Option<f64>,
+    /// How long the lift-off of the next step has been held for unloaded stance feet, s.
+    pub unloaded_hold_s: f64,
+    /// When the foot last landed, s (minus infinity before its first landing).
+    pub landed_s: f64,
 }
 
 impl Default for Leg {
@@ -126,8 +132,22 @@ impl Default for Leg {
             adjusted_foothold: Vector3::zeros(),
             touchdown_error_s: 0.0,
             stance_planned_height_m: None,
+            unloaded_hold_s: 0.0,
+            landed_s: f64::NEG_INFINITY,
         }
     }
+}
+
+/// The rules that hold lift-offs that are due (`[balance]`'s hold keys).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiftOffHold {
+    /// Hold while a swinging foot is past its touchdown time.
+    pub for_late_feet: bool,
+    /// Longest hold while a stance foot that stays bears no load, s (0: never).
+    pub for_unloaded_feet_s: f64,
+    /// A foot that landed less than this long ago is not taken as unloaded whatever its force,
+    /// s: its load is still rising (a fast trot lifts one pair as the other lands).
+    pub loading_after_landing_s: f64,
 }
 
 /// The active plan and every leg's place in it.
@@ -231,29 +251,43 @@ impl GaitSchedule {
     }
 
     /// The schedule's clock rules for a tick at `now_s` while walking: steps whose touchdown
-    /// time passed before they could lift are skipped; with `hold_for_late_feet`, a foot past
-    /// its touchdown time holds every lift-off due by the next tick (`now_s + dt_s`).
-    pub fn advance(&mut self, now_s: f64, dt_s: f64, hold_for_late_feet: bool) {
+    /// time passed before they could lift are skipped; the lift-offs due by the next tick
+    /// (`now_s + dt_s`) are held by the rules of `hold`, given which stance feet are `loaded`.
+    pub fn advance(&mut self, now_s: f64, dt_s: f64, hold: LiftOffHold, loaded: &[bool; LEGS]) {
         for (leg_index, leg) in self.legs.iter_mut().enumerate() {
             while let Some(k) = leg.next {
                 if leg.swing.is_none() && self.plan[k].step.end_s <= now_s {
                     leg.next = next_step_of(&self.plan, leg_index, k);
+                    leg.unloaded_hold_s = 0.0;
                 } else {
                     break;
                 }
             }
         }
+        let due = self.legs.map(|l| match (l.swing, l.next) {
+            (None, Some(k)) if self.plan[k].step.start_s <= now_s + dt_s => Some(k),
+            _ => None,
+        });
+        if due.iter().all(Option::is_none) {
+            return;
+        }
         // Lifting on the clock while a foot is late would leave the robot on one or no foot.
-        let late = hold_for_late_feet && self.legs.iter().any(|l| l.swing.is_some_and(|sw| now_s > sw.touchdown_s));
-        if late {
-            for leg in &self.legs {
-                if let (None, Some(k)) = (leg.swing, leg.next) {
-                    let step = &mut self.plan[k].step;
-                    if step.start_s <= now_s + dt_s {
-                        let delay = now_s + dt_s - step.start_s;
-                        step.start_s += delay;
-                        step.end_s += delay;
-                    }
+        let late = hold.for_late_feet && self.legs.iter().any(|l| l.swing.is_some_and(|sw| now_s > sw.touchdown_s));
+        // A stance foot that stays, has had time to take its load and bears none has lost its
+        // foothold (knocked off by a hard landing, sliding): lifting another beside it leaves
+        // the robot on one foot.
+        let lost = |i: usize| !loaded[i] && now_s - self.legs[i].landed_s >= hold.loading_after_landing_s;
+        let unloaded = (0..LEGS).any(|i| self.legs[i].swing.is_none() && due[i].is_none() && lost(i));
+        for (leg, k) in self.legs.iter_mut().zip(due) {
+            let Some(k) = k else { continue };
+            let for_unloaded = unloaded && leg.unloaded_hold_s < hold.for_unloaded_feet_s;
+            if late || for_unloaded {
+                let step = &mut self.plan[k].step;
+                let delay = now_s + dt_s - step.start_s;
+                step.start_s += delay;
+                step.end_s += delay;
+                if for_unloaded {
+                    leg.unloaded_hold_s += delay;
                 }
             }
         }
@@ -290,6 +324,7 @@ impl GaitSchedule {
                     l.touchdown_error_s = now_s - sw.planned.step.end_s;
                     l.stance_planned_height_m = Some(sw.planned.step.touchdown_world.z);
                     l.normal = sw.planned.normal;
+                    l.landed_s = now_s;
                     landings += 1;
                 }
             }
@@ -310,6 +345,7 @@ impl GaitSchedule {
             });
             l.planned_foothold = planned.step.touchdown_world;
             l.stance_planned_height_m = None;
+            l.unloaded_hold_s = 0.0;
             l.next = next_step_of(&self.plan, leg, k);
         }
         landings
@@ -368,6 +404,7 @@ mod tests {
     const FEET: [Vector3<f64>; LEGS] = [Vector3::new(0.3, 0.2, 0.0), Vector3::new(0.3, -0.2, 0.0), Vector3::new(-0.3, 0.2, 0.0), Vector3::new(-0.3, -0.2, 0.0)];
     const ALL_DOWN: [bool; LEGS] = [true; LEGS];
     const NO_TOUCHDOWN: [Option<Touchdown>; LEGS] = [None; LEGS];
+    const LATE: LiftOffHold = LiftOffHold { for_late_feet: true, for_unloaded_feet_s: 0.0, loading_after_landing_s: 0.0 };
 
     fn touchdown(leg: usize, time_s: f64) -> Option<Touchdown> {
         Some(Touchdown { leg, time_s, error_s: 0.0, assumed: false })
@@ -448,10 +485,10 @@ mod tests {
     #[test]
     fn a_step_whose_touchdown_passed_before_its_leg_could_lift_is_skipped() {
         let mut s = walking(&trot(), 0.0);
-        s.advance(0.5, DT, true);
+        s.advance(0.5, DT, LATE, &[true; LEGS]);
         assert_eq!(s.legs()[0].next, Some(4));
         assert_eq!(s.legs()[1].next, Some(2), "leg 1's step is still ahead");
-        s.advance(1.3, DT, true);
+        s.advance(1.3, DT, LATE, &[true; LEGS]);
         assert_eq!(s.legs().map(|l| l.next), [None; LEGS], "every step passed");
     }
 
@@ -461,15 +498,44 @@ mod tests {
         let mut s = walking(&plan, 0.0);
         s.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
         // At 0.6 s legs 0 and 3 are 0.1 s late; legs 1 and 2 are due.
-        s.advance(0.6, DT, true);
+        s.advance(0.6, DT, LATE, &[true; LEGS]);
         let (lift_off_s, touchdown_s) = s.planned_swing_s(1, true).expect("leg 1's next step");
         assert!((lift_off_s - (0.6 + DT)).abs() < 1e-12 && (touchdown_s - (0.9 + DT)).abs() < 1e-12, "{lift_off_s} {touchdown_s}");
         s.land_and_lift(0.6, DT, true, &NO_TOUCHDOWN, &[false; LEGS], &FEET);
         assert_eq!(s.swinging(), [true, false, false, true], "legs 1 and 2 wait");
         let mut eager = walking(&plan, 0.0);
         eager.land_and_lift(0.2, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
-        eager.advance(0.6, DT, false);
+        eager.advance(0.6, DT, LiftOffHold { for_late_feet: false, for_unloaded_feet_s: 0.0, loading_after_landing_s: 0.0 }, &[true; LEGS]);
         assert_eq!(eager.planned_swing_s(1, true), Some((0.6, 0.9)), "without the rule the clock rules");
+    }
+
+    /// Ticks the trot's first lift-off (legs 0 and 3, due at 0.2 s) with `loaded`; when the
+    /// legs lifted, and the touchdown of leg 0's step then.
+    fn first_lift_off(hold: LiftOffHold, loaded: &[bool; LEGS]) -> Option<(f64, f64)> {
+        let mut s = walking(&trot(), 0.0);
+        let mut t = 0.2 - DT;
+        while t < 0.4 {
+            s.advance(t, DT, hold, loaded);
+            s.land_and_lift(t, DT, true, &NO_TOUCHDOWN, &[false, true, true, false], &FEET);
+            if s.swinging() != [false; LEGS] {
+                assert_eq!(s.swinging(), [true, false, false, true], "the pair lifts together");
+                return s.legs()[0].swing.map(|sw| (t, sw.touchdown_s));
+            }
+            t += DT;
+        }
+        None
+    }
+
+    #[test]
+    fn lift_offs_beside_an_unloaded_stance_foot_are_held_for_at_most_the_limit() {
+        let hold = LiftOffHold { for_late_feet: true, for_unloaded_feet_s: 0.05, loading_after_landing_s: 0.05 };
+        let (lifted, touchdown) = first_lift_off(hold, &[true, true, false, true]).expect("the hold ends");
+        assert!((lifted - 0.25).abs() <= 2.0 * DT, "held 50 ms beside unloaded leg 2: lifted at {lifted}");
+        assert!((touchdown - lifted - 0.3).abs() <= 2.0 * DT, "the held step keeps its duration: {lifted} {touchdown}");
+        let (lifted, _) = first_lift_off(hold, &[true; LEGS]).expect("lifts");
+        assert!((lifted - 0.2).abs() <= DT, "the feet that stay are loaded: on the clock, {lifted}");
+        let (lifted, _) = first_lift_off(LATE, &[true, true, false, true]).expect("lifts");
+        assert!((lifted - 0.2).abs() <= DT, "with the hold off: on the clock, {lifted}");
     }
 
     #[test]
