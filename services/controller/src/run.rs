@@ -108,6 +108,9 @@ pub fn run(runtime: &Runtime, mut controller: Controller, shutdown: &Shutdown) -
     info!("controller ready: {} Hz, waiting for joint states", controller.config().control_rate_hz);
     while !shutdown.requested() {
         if !channels.states.wait(Duration::from_millis(100)) {
+            // Waiting for the driver is not a hang: a stalled loop stops pinging, a waiting one
+            // does not (systemd would restart a healthy controller while the driver restarts).
+            systemd.keep_alive(monotonic_ns());
             continue;
         }
         let Some(joint_state) = channels.states.latest() else { continue };

@@ -13,6 +13,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use cairn_robots::config::load_robot;
+use cairn_runtime::clock::monotonic_ns;
 use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use nalgebra::{Vector2, Vector3};
@@ -71,10 +72,12 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
     let mut state = StreamLoop { command: None, terrain: Terrain::default(), outbox: PlanOutbox::default(), gait: gait_of(&config.xgait), summary: StreamRunSummary::default() };
     while !shutdown.requested() {
         std::thread::sleep(period);
+        // Every turn of the loop, estimates or not: waiting for a restarting controller is not
+        // a hang.
+        systemd.keep_alive(monotonic_ns());
         let Some(est) = ch.estimates.latest() else { continue };
         let est = *est;
         state.update(config, &mut planner, &mut ch, &est);
-        systemd.keep_alive(est.header.stamp_ns);
     }
     systemd.stopping();
     info!("xgait planner stopped: {:?}", state.summary);

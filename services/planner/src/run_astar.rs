@@ -10,6 +10,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use cairn_robots::config::load_robot;
+use cairn_runtime::clock::monotonic_ns;
 use cairn_runtime::process::{Shutdown, Systemd};
 use cairn_runtime::{Publisher, Runtime, Subscriber, Wake};
 use nalgebra::{Vector2, Vector3};
@@ -73,6 +74,9 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
     let mut unplanned: Option<Goal> = None;
     while !shutdown.requested() {
         std::thread::sleep(period);
+        // Every turn of the loop, estimates or not: waiting for a restarting controller is not
+        // a hang (a search is bounded by `astar.time_limit_s`).
+        systemd.keep_alive(monotonic_ns());
         let Some(est) = ch.estimates.latest() else { continue };
         let est = *est;
         let now_s = est.header.stamp_ns as f64 * 1e-9;
@@ -127,7 +131,6 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
                 }
             }
         }
-        systemd.keep_alive(stamp_ns);
     }
     systemd.stopping();
     info!("astar planner stopped: {summary:?}");
