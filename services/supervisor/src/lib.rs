@@ -208,9 +208,15 @@ impl Shell<'_> {
             self.dirty = true;
             return self.reply(id, true, if was.is_some() { "e-stop released" } else { "e-stop was not engaged" });
         }
-        let Some(i) = self.table.process_index(name) else {
-            return self.reply(id, false, &format!("no process `{name}` in the launch file"));
+        let new_name = text::as_str(&req.replacement).unwrap_or("");
+        let (old, new) = match action {
+            Some(SupervisorAction::Swap) => self.table.swap_ends(name, new_name),
+            _ => (self.table.process_index(name), None),
         };
+        let Some(i) = old else {
+            return self.reply(id, false, &format!("no process `{name}` in the launch file (nor a role with an active process)"));
+        };
+        let name = self.table.processes[i].spec.entry.name.clone();
         if !self.spawn {
             return self.reply(id, false, &format!("the launch file says spawn = false: systemd owns `{name}` (systemctl start, stop or restart cairn-{name})"));
         }
@@ -226,10 +232,10 @@ impl Shell<'_> {
                 self.reply(id, true, &format!("stopping {name}"));
             }
             Some(SupervisorAction::Swap) => {
-                let new_name = text::as_str(&req.replacement).unwrap_or("");
-                let Some(j) = self.table.process_index(new_name) else {
+                let Some(j) = new else {
                     return self.reply(id, false, &format!("no replacement `{new_name}` in the launch file"));
                 };
+                let new_name = self.table.processes[j].spec.entry.name.clone();
                 if i == j || self.table.processes[i].spec.entry.role != self.table.processes[j].spec.entry.role {
                     return self.reply(id, false, &format!("`{new_name}` is not an alternative to `{name}` (roles differ)"));
                 }

@@ -194,6 +194,19 @@ impl Table {
         self.processes.iter().position(|p| p.spec.entry.name == name)
     }
 
+    /// The two ends of a hot-swap: `from` names a process or a role (its active member), `to`
+    /// a process or, within the role of `from`, a member by its name less the role's prefix
+    /// (`planner` to `astar`: `planner-astar`). `None` for an end that matches nothing.
+    pub fn swap_ends(&self, from: &str, to: &str) -> (Option<usize>, Option<usize>) {
+        let role_of = |i: usize| self.processes[i].spec.entry.role.as_deref();
+        let old = self.process_index(from).or_else(|| (0..self.processes.len()).find(|&i| role_of(i) == Some(from) && self.processes[i].active));
+        let new = self.process_index(to).or_else(|| {
+            let role = old.and_then(role_of)?;
+            self.process_index(&format!("{role}-{to}")).filter(|&j| role_of(j) == Some(role))
+        });
+        (old, new)
+    }
+
     /// Records that process `i` was spawned as `pid` at `now_ns`.
     pub fn on_spawned(&mut self, i: usize, pid: u32, now_ns: u64, is_restart: bool) {
         let p = &mut self.processes[i];
@@ -444,6 +457,19 @@ mod tests {
 
     fn header(seq: u64, stamp_ns: u64) -> Header {
         Header { stamp_ns, seq, writer_id: 7 }
+    }
+
+    #[test]
+    fn a_swap_is_named_by_processes_or_by_role_and_member() {
+        let role = |name: &str, autostart: bool| format!("[[process]]\nname = \"{name}\"\ncommand = \"/bin/true\"\nrole = \"planner\"\nautostart = {autostart}\n");
+        let t = table(&format!("\n{}{}", role("planner-astar", true), role("planner-xgait", false)));
+        let (astar, xgait) = (t.process_index("planner-astar"), t.process_index("planner-xgait"));
+        assert!(astar.is_some() && xgait.is_some());
+        assert_eq!(t.swap_ends("planner", "xgait"), (astar, xgait), "the role's active member to a member");
+        assert_eq!(t.swap_ends("planner-astar", "planner-xgait"), (astar, xgait), "by process names");
+        assert_eq!(t.swap_ends("planner", "fast"), (astar, t.process_index("fast")), "a process of another role is found; the caller refuses it");
+        assert_eq!(t.swap_ends("planner", "dstar"), (astar, None));
+        assert_eq!(t.swap_ends("mapper", "xgait"), (None, None));
     }
 
     #[test]

@@ -233,8 +233,9 @@ channel = "test/pulse_medium"
         .publish(|r| {
             r.request_id = 42;
             r.action = SupervisorAction::Swap.code();
-            text::set(&mut r.process, "planner-a");
-            text::set(&mut r.replacement, "planner-b");
+            // As `cairn swap planner --to b` asks: the role's active process, the member `b`.
+            text::set(&mut r.process, "planner");
+            text::set(&mut r.replacement, "b");
         })
         .unwrap();
     let reply = poll(Duration::from_secs(12), || replies.receive().map(|r| *r)).expect("swap reply");

@@ -33,6 +33,8 @@ enum Command {
     Status(cmd::status::StatusArgs),
     /// Ask the supervisor to start, stop or hot-swap a process, or to re-arm.
     Request(cmd::request::RequestArgs),
+    /// Hot-swap a role's active process while the robot runs: `cairn swap planner --to xgait`.
+    Swap(cmd::request::SwapArgs),
     /// List the channels of the deployment with type, rate, publishers and subscribers.
     Topics(cmd::topics::TopicsArgs),
     /// Print the samples of a channel as JSON lines.
@@ -90,6 +92,7 @@ fn main() -> ExitCode {
         Command::Up(a) => cmd::up::run(a, deployment),
         Command::Status(a) => cmd::status::run(a, deployment),
         Command::Request(a) => cmd::request::run(a, deployment),
+        Command::Swap(a) => cmd::request::run_swap(a, deployment),
         Command::Topics(a) => cmd::topics::run(a, deployment),
         Command::Echo(a) => cmd::echo::run(a, deployment),
         Command::Hz(a) => cmd::hz::run(a, deployment),

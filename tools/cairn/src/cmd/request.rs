@@ -1,4 +1,5 @@
-//! `cairn request start|stop|swap|rearm`: ask the supervisor to act, and print its reply.
+//! `cairn request start|stop|swap|rearm` and `cairn swap ROLE --to MEMBER`: ask the
+//! supervisor to act, and print its reply.
 
 use std::time::{Duration, Instant};
 
@@ -43,6 +44,21 @@ pub enum Action {
     Rearm,
 }
 
+/// Arguments of `cairn swap`.
+#[derive(clap::Args, Debug)]
+pub struct SwapArgs {
+    /// The role whose active process is replaced (`planner`), or a process name.
+    pub role: String,
+    /// The replacement: a member of the role by its name less the role's prefix (`astar`,
+    /// `xgait` for `planner-astar`, `planner-xgait`), or a process name.
+    #[arg(long)]
+    pub to: String,
+    /// How long to wait for the supervisor's reply, s (it waits up to its swap timeout for the
+    /// replacement to publish).
+    #[arg(long, default_value_t = 15.0)]
+    pub timeout_s: f64,
+}
+
 /// Runs `cairn request`.
 pub fn run(args: RequestArgs, deployment: Option<&str>) -> anyhow::Result<()> {
     let (action, process, replacement) = match &args.action {
@@ -51,6 +67,21 @@ pub fn run(args: RequestArgs, deployment: Option<&str>) -> anyhow::Result<()> {
         Action::Swap { process, replacement } => (SupervisorAction::Swap, process.as_str(), replacement.as_str()),
         Action::Rearm => (SupervisorAction::Rearm, "", ""),
     };
+    println!("{}", ask(deployment, action, process, replacement, args.timeout_s)?);
+    Ok(())
+}
+
+/// Runs `cairn swap`: the hot-swap of a role's active process while the robot walks (the
+/// supervisor starts the replacement, waits until it publishes, makes it active, stops the old
+/// one; the controller executes only the active planner's plans).
+pub fn run_swap(args: SwapArgs, deployment: Option<&str>) -> anyhow::Result<()> {
+    println!("{}", ask(deployment, SupervisorAction::Swap, &args.role, &args.to, args.timeout_s)?);
+    Ok(())
+}
+
+/// Sends one request to the supervisor of `deployment` and waits up to `timeout_s` for its
+/// reply: the reply's message when it agreed, an error saying why when it refused.
+pub fn ask(deployment: Option<&str>, action: SupervisorAction, process: &str, replacement: &str, timeout_s: f64) -> anyhow::Result<String> {
     for (what, name) in [("process", process), ("replacement", replacement)] {
         if name.len() >= shared_types::PROCESS_NAME_CAPACITY {
             bail!("{what} name `{name}` is longer than {} bytes", shared_types::PROCESS_NAME_CAPACITY - 1);
@@ -60,7 +91,7 @@ pub fn run(args: RequestArgs, deployment: Option<&str>) -> anyhow::Result<()> {
     let replies = rt.subscriber(&SUPERVISOR_REPLY)?;
     let mut requests = rt.publisher(&SUPERVISOR_REQUEST)?;
     let request_id = rt.writer_id() ^ cairn_runtime::monotonic_ns();
-    let end = Instant::now() + Duration::from_secs_f64(args.timeout_s);
+    let end = Instant::now() + Duration::from_secs_f64(timeout_s);
     // The supervisor's subscriber may connect a moment after ours: wait until it is there.
     while rt.any_port_counts(&SUPERVISOR_REQUEST.spec).and_then(Result::ok).is_none_or(|(_, subs)| subs == 0) {
         if Instant::now() >= end {
@@ -79,13 +110,12 @@ pub fn run(args: RequestArgs, deployment: Option<&str>) -> anyhow::Result<()> {
             if r.request_id == request_id {
                 let msg = text::as_str(&r.message).unwrap_or("");
                 if r.ok == 1 {
-                    println!("{msg}");
-                    return Ok(());
+                    return Ok(msg.to_string());
                 }
                 bail!("the supervisor refused: {msg}");
             }
         }
         replies.wait(Duration::from_millis(100));
     }
-    Err(SupervisorSilentError::NoReply { timeout_s: args.timeout_s }.into())
+    Err(SupervisorSilentError::NoReply { timeout_s }.into())
 }
