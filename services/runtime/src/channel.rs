@@ -13,6 +13,7 @@ use std::time::Duration;
 use iceoryx2::port::listener::{Listener, ListenerCreateError};
 use iceoryx2::port::notifier::{Notifier, NotifierCreateError};
 use iceoryx2::port::publisher::{Publisher as IoxPublisher, PublisherCreateError};
+use iceoryx2::port::update_connections::{ConnectionFailure, UpdateConnections};
 use iceoryx2::port::subscriber::{Subscriber as IoxSubscriber, SubscriberCreateError};
 use iceoryx2::port::{LoanError, SendError};
 use iceoryx2::prelude::*;
@@ -286,6 +287,14 @@ impl<T: Sample> Publisher<T> {
     /// Samples sent so far.
     pub fn sent(&self) -> u64 {
         self.seq
+    }
+
+    /// Connects the readers that joined since the last sample and hands them the channel's
+    /// history (iceoryx2 does so only on a send or on this call). A writer that sends once and
+    /// then rarely (an operator's goal) calls it in its loop, so that a reader started later (a
+    /// hot-swapped planner) still gets the newest sample.
+    pub fn update_connections(&self) -> Result<(), ConnectionFailure> {
+        self.publisher.update_connections()
     }
 
     /// Loans a zeroed sample, lets `fill` write it, stamps the header with the current

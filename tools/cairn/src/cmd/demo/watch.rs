@@ -148,6 +148,11 @@ pub fn watch(deployment: &str, plan: &RunPlan, config: JudgeConfig, shutdown: &S
         }
         std::thread::sleep(POLL);
         seen.drain(&ch);
+        // A planner started after the goal or the mode was sent (a hot-swap, a restart) gets
+        // them from the channels' history.
+        for connected in [ch.goal.update_connections(), ch.mode.update_connections(), ch.velocity.update_connections()] {
+            connected.context("connecting a new reader of the operator's channels")?;
+        }
         let Some(truth) = seen.truth else { continue };
         let sim_s = truth.sim_time_ns as f64 * 1e-9;
         let o = Observation {
