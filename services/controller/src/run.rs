@@ -88,13 +88,7 @@ pub fn run_process(config_path: &Path) -> Result<RunSummary, ControllerRunError>
     let robot = load_robot(&config.robot_config, None)?;
     let shutdown = Shutdown::install().map_err(ControllerRunError::Signals)?;
     let runtime = Runtime::from_env("controller")?;
-    let rt = cairn_runtime::rt::apply(&config.realtime);
-    for a in &rt.applied {
-        info!("real-time: {a}");
-    }
-    for w in &rt.warnings {
-        warn!("real-time: {w}");
-    }
+    cairn_runtime::rt::apply(&config.realtime).log();
     let controller = Controller::new(&robot, config)?;
     run(&runtime, controller, &shutdown)
 }

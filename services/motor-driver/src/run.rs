@@ -108,13 +108,7 @@ pub fn run_process(config_path: &Path) -> Result<RunSummary, DriverRunError> {
     let setup = DriverSetup::load(config_path)?;
     let shutdown = Shutdown::install().map_err(DriverRunError::Signals)?;
     let runtime = Runtime::from_env("motor-driver")?;
-    let rt = cairn_runtime::rt::apply(&setup.config.realtime);
-    for a in &rt.applied {
-        info!("real-time: {a}");
-    }
-    for w in &rt.warnings {
-        warn!("real-time: {w}");
-    }
+    cairn_runtime::rt::apply(&setup.config.realtime).log();
     match setup.config.backend {
         Backend::Sim => {
             let bus = SimBus::open(&runtime)?;

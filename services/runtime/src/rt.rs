@@ -27,6 +27,18 @@ pub struct RealtimeReport {
     pub warnings: Vec<String>,
 }
 
+impl RealtimeReport {
+    /// Logs each step applied (info) and refused (warning).
+    pub fn log(&self) {
+        for a in &self.applied {
+            tracing::info!("real-time: {a}");
+        }
+        for w in &self.warnings {
+            tracing::warn!("real-time: {w}");
+        }
+    }
+}
+
 /// Applies `config` to the calling process and reports what held.
 pub fn apply(config: &RealtimeConfig) -> RealtimeReport {
     let mut report = RealtimeReport::default();

@@ -49,6 +49,10 @@ pub struct SimConfig {
     pub fall: FallConfig,
     /// Starting posture and height of the robot.
     pub start: StartConfig,
+    /// Real-time setup of the process (memory locking, scheduling, affinity): the simulator
+    /// stands in for the robot's motors, whose replies the driver waits for each period.
+    /// Default none.
+    pub realtime: cairn_runtime::rt::RealtimeConfig,
 }
 
 impl Default for SimConfig {
@@ -65,6 +69,7 @@ impl Default for SimConfig {
             lidar: LidarConfig::default(),
             fall: FallConfig::default(),
             start: StartConfig::default(),
+            realtime: cairn_runtime::rt::RealtimeConfig::default(),
         }
     }
 }

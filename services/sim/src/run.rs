@@ -259,6 +259,7 @@ pub fn run_process(options: &SimProcessOptions) -> Result<(), SimProcessError> {
     let mut sim = Sim::new(&config, &robot, &course)?;
     let runtime = Runtime::from_env("cairn-sim")?;
     let shutdown = Shutdown::install().map_err(SimProcessError::Signals)?;
+    cairn_runtime::rt::apply(&config.realtime).log();
     let mut systemd = Systemd::from_env();
     tracing::info!(course = %course.name, clock = ?config.clock.mode, seed = config.seed, "simulating");
     let s = run(&runtime, &mut sim, &config.clock, &shutdown, &mut systemd)?;

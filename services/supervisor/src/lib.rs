@@ -562,13 +562,7 @@ pub fn main_with(launch_path: &std::path::Path, deployment: Option<&str>, shutdo
     }
     let deployment = cairn_runtime::Deployment::new(&launch.deployment).map_err(cairn_runtime::RuntimeInitError::from)?;
     let runtime = Runtime::new(deployment, "supervisor")?;
-    let rt = cairn_runtime::rt::apply(&launch.realtime);
-    for a in &rt.applied {
-        info!("real-time: {a}");
-    }
-    for w in &rt.warnings {
-        warn!("real-time: {w}");
-    }
+    cairn_runtime::rt::apply(&launch.realtime).log();
     info!(launch = %launch_path.display(), deployment = %launch.deployment, processes = launch.processes.len(), "supervisor up");
     run(&launch, &runtime, shutdown, observer)?;
     Ok(())
