@@ -78,6 +78,9 @@ pub struct RunSummary {
     pub ticks: TickSummary,
     /// Footstep plans refused.
     pub plans_refused: u64,
+    /// Footstep plans ignored: written by a planner the supervisor's health listed as inactive
+    /// (a hot-swap's replacement before it took over).
+    pub plans_ignored: u64,
     /// Samples that could not be published.
     pub publish_errors: u64,
 }
@@ -113,7 +116,7 @@ pub fn run(runtime: &Runtime, mut controller: Controller, shutdown: &Shutdown) -
         systemd.keep_alive(end_ns);
     }
     systemd.stopping();
-    let summary = RunSummary { counters: controller.counters(), ticks: state.stats.summary(), plans_refused: state.plans_refused, publish_errors: state.publish_errors };
+    let summary = RunSummary { counters: controller.counters(), ticks: state.stats.summary(), plans_refused: state.plans_refused, plans_ignored: state.plans_ignored, publish_errors: state.publish_errors };
     info!("controller stopped: {summary:?}");
     Ok(summary)
 }

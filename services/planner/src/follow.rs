@@ -151,6 +151,18 @@ impl AstarFollower {
         Ok(plan)
     }
 
+    /// Takes over `steps` (absolute time), a plan another planner made to `goal` and the
+    /// controller is walking, so that [`Self::replan`] continues it; the body yaw after each
+    /// step is taken as `body_yaw_rad`, the robot's now. Replaces any plan.
+    pub fn adopt(&mut self, goal: Goal, steps: &[StreamStep], body_yaw_rad: f64) {
+        self.goal = Some(goal);
+        self.steps.clear();
+        self.steps.extend_from_slice(steps);
+        self.yaws.clear();
+        self.yaws.resize(steps.len(), body_yaw_rad);
+        self.planned_s = f64::NEG_INFINITY;
+    }
+
     /// Replans on `map` from the steps lifting off by `now_s + replan_commit_s` (module
     /// docs); the feet that have landed stand at `feet_world_m`. Without a goal nothing is
     /// planned; when the search finds no plan the current one is kept and the error returned.
@@ -305,6 +317,23 @@ mod tests {
         assert_eq!(next.quadrant, f.planner.timing().next_step(before.last().unwrap().quadrant).0);
         assert!((after.last().unwrap().touchdown_world_m.x - plan.steps.last().unwrap().touchdown_world_m.x).abs() < 0.1, "still to the goal");
         assert!(f.window(11.3).iter().all(|w| w.touchdown_s > 11.3));
+    }
+
+    #[test]
+    fn a_plan_taken_over_from_another_planner_is_continued_from_its_kept_steps() {
+        let (map, goal) = (floor(), Goal { xy_world_m: Vector2::new(2.0, 0.0), yaw_rad: 0.0 });
+        let mut a = follower();
+        a.plan_to(10.0, goal, &map, &stance(), 0.0).expect("a plans");
+        let sent = crate::stream::plan_sample(a.steps(), 1, 9_000_000_000, 0, true);
+        let mut b = follower();
+        b.adopt(goal, &crate::stream::sample_steps(&sent), 0.0);
+        let same = |x: &StreamStep, y: &StreamStep| x.quadrant == y.quadrant && (x.lift_off_s - y.lift_off_s).abs() < 1e-9 && (x.touchdown_s - y.touchdown_s).abs() < 1e-9 && (x.touchdown_world_m - y.touchdown_world_m).norm() < 1e-9;
+        assert!(b.steps().len() == a.steps().len() && b.steps().iter().zip(a.steps()).all(|(x, y)| same(x, y)), "the sample's steps, as sent");
+        let now = a.steps()[2].lift_off_s + 0.01;
+        b.replan(now, &map, &stance(), 0.0).expect("b continues the plan").expect("b has the goal");
+        let kept = a.steps().iter().take_while(|s| s.lift_off_s < now + b.config().replan_commit_s).count();
+        assert!(kept >= 3 && b.steps()[..kept].iter().zip(a.steps()).all(|(x, y)| same(x, y)), "the steps under way are kept");
+        assert!(b.steps().len() > kept && b.steps()[kept].lift_off_s >= now + b.config().replan_commit_s - 1e-9, "new steps follow them");
     }
 
     #[test]

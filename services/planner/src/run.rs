@@ -75,6 +75,11 @@ pub fn run_xgait(runtime: &Runtime, config: &PlannerConfig, mut planner: StreamP
         // Every turn of the loop, estimates or not: waiting for a restarting controller is not
         // a hang.
         systemd.keep_alive(monotonic_ns());
+        // A planner started after this one (a hot-swap's replacement) gets the newest plan
+        // from the channel's history.
+        if let Err(e) = ch.plans.update_connections() {
+            warn!("plan channel: {e}");
+        }
         let Some(est) = ch.estimates.latest() else { continue };
         let est = *est;
         state.update(config, &mut planner, &mut ch, &est);

@@ -22,7 +22,7 @@ use crate::astar::{AstarPlan, AstarPlanError, AstarPlanner, StepModel};
 use crate::config::PlannerConfig;
 use crate::follow::{AstarFollower, Goal};
 use crate::process::{base_yaw_rad, gait_of, PlannerRunError, Terrain, TerrainInput};
-use crate::stream::PlanOutbox;
+use crate::stream::{sample_steps, PlanOutbox};
 
 /// What an A* run did, for the log.
 #[derive(Debug, Clone, Copy, Default)]
@@ -55,6 +55,8 @@ struct Channels {
     goals: Subscriber<GoalPose>,
     terrain_samples: TerrainInput,
     plans: Publisher<FootstepPlan>,
+    /// The plan channel read back: the plan another planner sent, for a hot-swap's take-over.
+    sent_plans: Subscriber<FootstepPlan>,
 }
 
 /// Runs `follower` on the channels of `runtime` until `shutdown`.
@@ -64,7 +66,10 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         goals: runtime.subscriber_with(&GOAL_POSE, GOAL_POSE.spec.buffer, Wake::Poll)?,
         terrain_samples: TerrainInput::open(runtime, config)?,
         plans: runtime.publisher(&FOOTSTEP_PLAN)?,
+        sent_plans: runtime.subscriber_with(&FOOTSTEP_PLAN, FOOTSTEP_PLAN.spec.buffer, Wake::Poll)?,
     };
+    let own_writer = runtime.writer_id();
+    let mut others_plan: Option<FootstepPlan> = None;
     let base_to_centre = stance_centre_offset(robot);
     let mut systemd = Systemd::from_env();
     systemd.ready();
@@ -77,6 +82,16 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         // Every turn of the loop, estimates or not: waiting for a restarting controller is not
         // a hang (a search is bounded by `astar.time_limit_s`).
         systemd.keep_alive(monotonic_ns());
+        // A planner started after this one (a hot-swap's replacement) gets the newest plan
+        // from the channel's history, to take it over.
+        if let Err(e) = ch.plans.update_connections() {
+            warn!("plan channel: {e}");
+        }
+        while let Some(p) = ch.sent_plans.receive() {
+            if p.header.writer_id != own_writer {
+                others_plan = Some(*p);
+            }
+        }
         let Some(est) = ch.estimates.latest() else { continue };
         let est = *est;
         let now_s = est.header.stamp_ns as f64 * 1e-9;
@@ -94,7 +109,10 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
         if new_goal.is_some() {
             unplanned = new_goal;
         }
-        let searched = search(&mut follower, &mut unplanned, new_goal.is_some(), map_changed, map.model(), &est);
+        let searched = search(&mut follower, &mut unplanned, new_goal.is_some(), map_changed, map.model(), &est, others_plan.as_ref());
+        if !follower.steps().is_empty() {
+            others_plan = None;
+        }
         // The search took the robot's time too (a lockstep simulation runs on meanwhile). A
         // first plan, the robot standing, is timed from when the search began: its steps start
         // that much later, counted from the newest estimate. A replan's new steps follow the
@@ -140,11 +158,20 @@ pub fn run_astar(runtime: &Runtime, config: &PlannerConfig, mut follower: AstarF
 /// Plans to `unplanned` (the newest goal, while it has no plan: the terrain ahead not seen yet)
 /// when it is new or the terrain changed, else replans the plan being walked when the terrain
 /// changed or a foot drifted from its foothold; `None` when nothing was searched, else the
-/// result and whether it was a first plan (not a replan).
-fn search(follower: &mut AstarFollower, unplanned: &mut Option<Goal>, new_goal: bool, map_changed: bool, map: &dyn crate::terrain_model::TerrainModel, est: &EstimatorState) -> Option<(Result<Option<AstarPlan>, AstarPlanError>, bool)> {
+/// result and whether it was a first plan (not a replan). A follower with no plan yet that is
+/// handed `others_plan`, the plan another planner sent and the controller is walking (this
+/// process replaces it in a hot-swap), takes it over and replans on from it instead.
+fn search(follower: &mut AstarFollower, unplanned: &mut Option<Goal>, new_goal: bool, map_changed: bool, map: &dyn crate::terrain_model::TerrainModel, est: &EstimatorState, others_plan: Option<&FootstepPlan>) -> Option<(Result<Option<AstarPlan>, AstarPlanError>, bool)> {
     let now_s = est.header.stamp_ns as f64 * 1e-9;
     let feet = est.foot_pos_world_m.map(Vector3::from);
     let yaw = base_yaw_rad(est);
+    let walking = |p: &&FootstepPlan| sample_steps(p).last().is_some_and(|s| s.touchdown_s > now_s);
+    if let (Some(goal), Some(plan)) = (*unplanned, others_plan.filter(walking).filter(|_| follower.steps().is_empty())) {
+        info!("taking over the plan of planner pid {} ({} steps)", cairn_runtime::writer_pid(plan.header.writer_id), plan.len);
+        follower.adopt(goal, &sample_steps(plan), yaw);
+        *unplanned = None;
+        return Some((follower.replan(now_s, map, &feet, yaw), false));
+    }
     if let Some(goal) = unplanned.filter(|_| new_goal || map_changed) {
         let r = follower.plan_to(now_s, goal, map, &feet, yaw);
         if r.is_ok() {

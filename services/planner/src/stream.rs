@@ -579,6 +579,24 @@ pub fn plan_sample(steps: &[StreamStep], plan_id: u64, start_ns: u64, gait: u8, 
     p
 }
 
+/// The steps of a plan sample in absolute time: [`plan_sample`] undone (a hot-swapped planner
+/// takes over the plan its predecessor sent).
+pub fn sample_steps(plan: &FootstepPlan) -> Vec<StreamStep> {
+    let origin_s = plan.start_ns as f64 * 1e-9;
+    let n = (plan.len as usize).min(shared_types::MAX_STEPS);
+    plan.steps[..n]
+        .iter()
+        .map(|s| StreamStep {
+            quadrant: usize::from(s.quadrant),
+            lift_off_s: origin_s + s.start_time_s,
+            touchdown_s: origin_s + s.end_time_s,
+            touchdown_world_m: Vector3::from(s.touchdown_world_m),
+            normal_world: Vector3::from(s.surface_normal_world),
+            region_id: s.region_id,
+        })
+        .collect()
+}
+
 #[cfg(test)]
 #[path = "stream_tests.rs"]
 mod tests;

@@ -233,11 +233,18 @@ pub enum RestartMode {
 pub struct PublishEntry {
     /// Channel name from the registry.
     pub channel: String,
-    /// Deadline between samples, ms; defaults to the registry's.
+    /// Deadline between samples, ms; defaults to the registry's. An event-driven channel (no
+    /// rate in the registry) left without one is watched for its samples only.
     pub deadline_ms: Option<f64>,
     /// A miss engages the e-stop.
     #[serde(default)]
     pub critical: bool,
+    /// Waited for at start: the process is `Starting` (and an ordered start holds the next
+    /// process) until the channel carries its sample. Default true; false for a channel the
+    /// process publishes only once it has work (a planner's plans), which still tells that a
+    /// hot-swap's replacement is ready.
+    #[serde(default = "default_true")]
+    pub at_start: bool,
 }
 
 impl ValidateConfig for LaunchFile {
@@ -279,7 +286,10 @@ impl ValidateConfig for LaunchFile {
                 let spec = shared_types::channels::find(&c.channel)
                     .ok_or_else(|| ConfigValueError::new(format!("{ckey}.channel"), format!("`{}` is not a registered channel", c.channel)))?;
                 let deadline = c.deadline_ms.map(|ms| ms * 1e6).unwrap_or(spec.deadline_ns as f64);
-                if !(deadline.is_finite() && deadline > 0.0) {
+                // An event-driven channel (the registry gives it no rate: plans, goals) may be
+                // listed without a deadline, to be watched for its samples and writers only.
+                let event_driven = spec.rate_hz == 0.0 && c.deadline_ms.is_none();
+                if !(event_driven || (deadline.is_finite() && deadline > 0.0)) {
                     return Err(ConfigValueError::new(format!("{ckey}.deadline_ms"), format!("`{}` has no registry deadline: give a positive deadline_ms", c.channel)));
                 }
                 if p.publishes[..j].iter().any(|earlier| earlier.channel == c.channel) {
@@ -341,10 +351,12 @@ pub struct ProcessSpec {
 pub struct WatchSpec {
     /// Registry entry.
     pub channel: &'static ChannelSpec,
-    /// Effective deadline, ns.
+    /// Effective deadline, ns; 0 for none (an event-driven channel).
     pub deadline_ns: u64,
     /// A miss escalates to e-stop.
     pub critical: bool,
+    /// Waited for at start (`publishes[].at_start`).
+    pub at_start: bool,
 }
 
 /// A loaded, resolved launch file.
@@ -408,7 +420,7 @@ impl Launch {
                     // Validated above: the channel exists and has a deadline.
                     let channel = shared_types::channels::find(&c.channel).expect("validated channel");
                     let deadline_ns = c.deadline_ms.map(|ms| (ms * 1e6) as u64).unwrap_or(channel.deadline_ns);
-                    WatchSpec { channel, deadline_ns, critical: c.critical }
+                    WatchSpec { channel, deadline_ns, critical: c.critical, at_start: c.at_start }
                 })
                 .collect();
             processes.push(ProcessSpec { entry, executable, publishes });
@@ -475,6 +487,16 @@ mod tests {
         assert_eq!(l.processes[0].executable, Some(PathBuf::from("/bin/sh")));
         assert_eq!(l.processes[0].publishes[0].deadline_ns, 2_000_000);
         assert_eq!(l.health_period_ns, 100_000_000);
+    }
+
+    #[test]
+    fn an_event_driven_channel_may_go_without_a_deadline_and_a_periodic_one_may_not() {
+        let plans = load_str(&OK.replace("test/pulse_fast\"", "planner/footstep_plan\"\nat_start = false")).unwrap();
+        let w = plans.processes[0].publishes[0];
+        assert_eq!((w.deadline_ns, w.at_start), (0, false), "watched for its samples only, not at start");
+        assert!(load_str(OK).unwrap().processes[0].publishes[0].at_start, "waited for at start by default");
+        let e = load_str(&OK.replace("test/pulse_fast", "sensors/point_cloud")).unwrap_err().to_string();
+        assert!(e.contains("`process[0].publishes[0].deadline_ms`: `sensors/point_cloud` has no registry deadline"), "{e}");
     }
 
     #[test]

@@ -146,7 +146,11 @@ impl Table {
                     match channels.iter_mut().find(|c| c.spec.name == w.channel.name) {
                         Some(c) => {
                             c.owners.push(i);
-                            c.deadline_ns = c.deadline_ns.min(w.deadline_ns);
+                            // The tightest deadline any owner gives; 0 is none.
+                            c.deadline_ns = match (c.deadline_ns, w.deadline_ns) {
+                                (0, d) | (d, 0) => d,
+                                (a, b) => a.min(b),
+                            };
                             c.critical |= w.critical;
                         }
                         None => channels.push(ChannelWatch {
@@ -216,7 +220,7 @@ impl Table {
         if is_restart {
             p.restarts += 1;
         }
-        p.state = if p.spec.publishes.is_empty() { ProcessState::Running } else { ProcessState::Starting };
+        p.state = if p.spec.publishes.iter().any(|w| w.at_start) { ProcessState::Starting } else { ProcessState::Running };
     }
 
     /// Records that process `i`, which another manager (systemd) starts, is watched from
@@ -225,7 +229,7 @@ impl Table {
     pub fn on_adopted(&mut self, i: usize, now_ns: u64) {
         let p = &mut self.processes[i];
         p.started_ns = now_ns;
-        p.state = if p.spec.publishes.is_empty() { ProcessState::Running } else { ProcessState::Starting };
+        p.state = if p.spec.publishes.iter().any(|w| w.at_start) { ProcessState::Starting } else { ProcessState::Running };
     }
 
     /// Records that process `i` exited at `now_ns` and decides what follows.
@@ -309,7 +313,7 @@ impl Table {
             let o = self.channels[c].owners[k];
             let p = &mut self.processes[o];
             if p.state == ProcessState::Starting && (p.pid == Some(cairn_runtime::writer_pid(h.writer_id)) || h.stamp_ns >= p.started_ns) {
-                let all_seen = p.spec.publishes.iter().all(|w| {
+                let all_seen = p.spec.publishes.iter().filter(|w| w.at_start).all(|w| {
                     self.channels.iter().find(|c| c.spec.name == w.channel.name).is_some_and(|c| c.last_sample_ns >= p.started_ns)
                 });
                 if all_seen {
@@ -325,11 +329,12 @@ impl Table {
         None
     }
 
-    /// Whether channel `c` is held to its deadline now: it has carried samples, and one of its
-    /// publishers is meant to be running (not stopped on purpose, not given up on).
+    /// Whether channel `c` is held to its deadline now: it has one, it has carried samples, and
+    /// one of its publishers is meant to be running (not stopped on purpose, not given up on).
     fn armed(&self, c: usize) -> bool {
         let ch = &self.channels[c];
-        ch.last_sample_ns > 0
+        ch.deadline_ns > 0
+            && ch.last_sample_ns > 0
             && ch.owners.iter().any(|&o| {
                 let p = &self.processes[o];
                 p.kill_at_ns.is_none() && matches!(p.state, ProcessState::Running | ProcessState::BackingOff | ProcessState::Starting)
@@ -448,10 +453,13 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn table(extra: &str) -> Table {
-        let text = format!(
+        table_of(&format!(
             "deployment = \"t\"\n[[process]]\nname = \"fast\"\ncommand = \"/bin/true\"\n{extra}\n[[process.publishes]]\nchannel = \"test/pulse_fast\"\n[[process]]\nname = \"quiet\"\ncommand = \"/bin/true\"\n"
-        );
-        let file: LaunchFile = cairn_runtime::config::parse(&text, Path::new("t.toml")).unwrap();
+        ))
+    }
+
+    fn table_of(text: &str) -> Table {
+        let file: LaunchFile = cairn_runtime::config::parse(text, Path::new("t.toml")).unwrap();
         Table::new(&Launch::resolve(file, Path::new("t.toml"), &[]).unwrap())
     }
 
@@ -470,6 +478,25 @@ mod tests {
         assert_eq!(t.swap_ends("planner", "fast"), (astar, t.process_index("fast")), "a process of another role is found; the caller refuses it");
         assert_eq!(t.swap_ends("planner", "dstar"), (astar, None));
         assert_eq!(t.swap_ends("mapper", "xgait"), (None, None));
+    }
+
+    #[test]
+    fn a_channel_not_waited_for_at_start_still_tells_that_a_swap_is_ready() {
+        let planner = |name: &str, autostart: bool| format!("[[process]]\nname = \"{name}\"\ncommand = \"/bin/true\"\nrole = \"planner\"\nautostart = {autostart}\n[[process.publishes]]\nchannel = \"test/pulse_slow\"\nat_start = false\n");
+        let mut t = table_of(&format!("deployment = \"t\"\n{}{}", planner("planner-a", true), planner("planner-b", false)));
+        let (a, b) = (t.process_index("planner-a").unwrap(), t.process_index("planner-b").unwrap());
+        let c = t.channels.iter().position(|c| c.spec.name == "test/pulse_slow").unwrap();
+        let sample = |pid: u32, seq: u64, stamp_ns: u64| Header { stamp_ns, seq, writer_id: cairn_runtime::writer_id_for(pid, 1) };
+        t.on_spawned(a, 20, 1000, false);
+        assert_eq!(t.processes[a].state, ProcessState::Running, "not waited for at start");
+        t.on_sample(c, &sample(20, 1, 1500), 1500);
+        let old_writers = t.writers_of(a);
+        t.on_spawned(b, 21, 2000, false);
+        assert!(!t.publishes_as_new_writer(b, 2000, &old_writers), "b has not published");
+        t.on_sample(c, &sample(20, 2, 2100), 2100);
+        assert!(!t.publishes_as_new_writer(b, 2000, &old_writers), "a sample of the old planner");
+        t.on_sample(c, &sample(21, 1, 2200), 2200);
+        assert!(t.publishes_as_new_writer(b, 2000, &old_writers), "b's first sample");
     }
 
     #[test]

@@ -12,6 +12,7 @@
 
 mod judge;
 mod setup;
+mod swaps;
 mod watch;
 
 use std::path::PathBuf;
@@ -67,6 +68,10 @@ pub struct DemoArgs {
     /// Print the outcome as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Hot-swap the A* planner with its standby every S seconds of wall time while the robot
+    /// walks (`cairn swap planner --to astar-standby`, then back); A* runs only.
+    #[arg(long, value_name = "S")]
+    pub swap_every: Option<f64>,
 }
 
 /// `--gait`.
@@ -146,6 +151,9 @@ pub struct DemoOutcome {
     pub folder: PathBuf,
     /// The MCAP recording.
     pub recording: PathBuf,
+    /// The planner hot-swaps of `--swap-every`, if asked for.
+    #[serde(default)]
+    pub swaps: Option<swaps::SwapTally>,
 }
 
 /// Runs `cairn demo` on `deployment` (default: `demo-<pid>`, a deployment of the run's own).
@@ -192,6 +200,11 @@ pub fn run_demo(args: &DemoArgs, deployment: Option<&str>) -> anyhow::Result<Dem
     });
     let planner = PlannerTiming::of_launch(&args.launch)?;
     let plan = RunPlan::new(&args.course, args.seed, args.variant, args.realtime, gait, args.speed, args.planner.map(|p| p == PlannerArg::Astar), &planner)?;
+    match args.swap_every {
+        Some(s) if !(s.is_finite() && s > 0.0) => anyhow::bail!("--swap-every must be a positive number of seconds, got {s}"),
+        Some(_) if !plan.astar => anyhow::bail!("--swap-every swaps the A* planner with its standby: this run plans with X-Gait"),
+        _ => {}
+    }
     let unix_s = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
     let folder = std::path::absolute(args.runs_dir.join(plan.folder_name(unix_s)))?;
     let deployment = deployment.map_or_else(|| format!("demo-{}", std::process::id()), str::to_string);
@@ -200,12 +213,17 @@ pub fn run_demo(args: &DemoArgs, deployment: Option<&str>) -> anyhow::Result<Dem
     eprintln!("cairn demo: {} ({}), {} with {}, seed {}{}; run folder {}", plan.course.name, plan.course.description, gait_name(plan.gait), if plan.astar { "A*" } else { "X-Gait streaming" }, plan.seed, plan.variant.map(|v| format!(", variant {v}")).unwrap_or_default(), folder.display());
     let shutdown = Shutdown::install()?;
     let runtime = Runtime::new(Deployment::new(&deployment)?, "supervisor")?;
+    let swapper = args.swap_every.map(|every_s| {
+        let (deployment, stop) = (deployment.clone(), shutdown.clone());
+        std::thread::spawn(move || swaps::swap_loop(&deployment, every_s, &stop))
+    });
     let launch = run.launch;
     let supervisor_stop = shutdown.clone();
     let supervisor = std::thread::spawn(move || cairn_supervisor::run(&launch, &runtime, &supervisor_stop, &mut |_| {}));
     let watched = watch::watch(&deployment, &plan, judge_config(&plan, args.timeout_s), &shutdown, !args.quiet, &|| supervisor.is_finished());
     shutdown.request();
     let stopped = supervisor.join().map_err(|_| anyhow::anyhow!("the supervisor thread panicked"))?;
+    let swaps = swapper.map(|s| s.join().map_err(|_| anyhow::anyhow!("the swap thread panicked"))?.context("the planner hot-swaps")).transpose()?;
     let w = watched?;
     stopped.context("the supervisor")?;
     let walk_s = w.walk_s;
@@ -232,6 +250,7 @@ pub fn run_demo(args: &DemoArgs, deployment: Option<&str>) -> anyhow::Result<Dem
         restarts: w.restarts,
         folder,
         recording: run.recording,
+        swaps,
     })
 }
 
@@ -274,6 +293,7 @@ fn summary_table(o: &DemoOutcome) -> String {
         ("average speed", format!("{:.3} m/s (paper: {:.3} m/s)", o.average_speed_m_s, o.paper_speed_m_s)),
         ("touchdowns, plans, sweeps", format!("{}, {}, {}", o.touchdowns, o.plans, o.sweeps)),
         ("deadline misses, restarts", format!("{}, {}", o.deadline_misses, o.restarts)),
+        ("planner hot-swaps", o.swaps.as_ref().map_or("none asked".into(), |s| format!("{} of {} done{}", s.done, s.asked, s.refused.first().map(|r| format!(" (first refusal: {r})")).unwrap_or_default()))),
         ("time", format!("{:.1} s simulated in {:.1} s wall ({:.2}x real time)", o.sim_s, o.wall_s, if o.wall_s > 0.0 { o.sim_s / o.wall_s } else { 0.0 })),
         ("recording", o.recording.display().to_string()),
         ("run folder", o.folder.display().to_string()),

@@ -201,10 +201,14 @@ pub fn prepare(plan: &RunPlan, launch_path: &Path, dir: &Path, deployment: &str,
                     p.autostart = plan.perception;
                 }
             }
-            "planner-astar" | "planner-xgait" => {
+            "planner-astar" | "planner-xgait" | "planner-astar-standby" => {
                 let out = derive(config.as_deref(), &config_dir.join(format!("{}.toml", p.name)), &planner_edits(plan))?;
                 set_flag(&mut p.args, "--config", &out);
-                p.autostart = (p.name == "planner-astar") == plan.astar;
+                p.autostart = match p.name.as_str() {
+                    "planner-astar" => plan.astar,
+                    "planner-xgait" => !plan.astar,
+                    _ => false,
+                };
             }
             _ => {}
         }
