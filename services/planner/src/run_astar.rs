@@ -165,10 +165,11 @@ fn search(follower: &mut AstarFollower, unplanned: &mut Option<Goal>, new_goal: 
     let now_s = est.header.stamp_ns as f64 * 1e-9;
     let feet = est.foot_pos_world_m.map(Vector3::from);
     let yaw = base_yaw_rad(est);
-    let walking = |p: &&FootstepPlan| sample_steps(p).last().is_some_and(|s| s.touchdown_s > now_s);
-    if let (Some(goal), Some(plan)) = (*unplanned, others_plan.filter(walking).filter(|_| follower.steps().is_empty())) {
-        info!("taking over the plan of planner pid {} ({} steps)", cairn_runtime::writer_pid(plan.header.writer_id), plan.len);
-        follower.adopt(goal, &sample_steps(plan), yaw);
+    // Another planner's plan still being walked, taken over by a follower with none of its own.
+    let taken_over = others_plan.filter(|_| follower.steps().is_empty()).map(|p| (p.header.writer_id, sample_steps(p))).filter(|(_, s)| s.last().is_some_and(|s| s.touchdown_s > now_s));
+    if let (Some(goal), Some((writer_id, steps))) = (*unplanned, taken_over) {
+        info!("taking over the plan of planner pid {} ({} steps)", cairn_runtime::writer_pid(writer_id), steps.len());
+        follower.adopt(goal, &steps, yaw);
         *unplanned = None;
         return Some((follower.replan(now_s, map, &feet, yaw), false));
     }
