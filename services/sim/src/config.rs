@@ -39,6 +39,8 @@ pub struct SimConfig {
     pub shapes: ShapesConfig,
     /// Actuator model settings that the robot TOML does not carry.
     pub actuators: ActuatorSimConfig,
+    /// Frames dropped or corrupted at random on the bus (fault injection). Default none.
+    pub bus_faults: BusFaultsConfig,
     /// Clock mode.
     pub clock: ClockConfig,
     /// IMU model.
@@ -64,6 +66,7 @@ impl Default for SimConfig {
             physics: PhysicsConfig::default(),
             shapes: ShapesConfig::default(),
             actuators: ActuatorSimConfig::default(),
+            bus_faults: BusFaultsConfig::default(),
             clock: ClockConfig::default(),
             imu: ImuConfig::default(),
             lidar: LidarConfig::default(),
@@ -146,11 +149,47 @@ pub struct ActuatorSimConfig {
     /// CAN id on which the motors reply (their data's first byte names the motor). Default 0,
     /// the reference firmware's master id.
     pub reply_can_id: u32,
+    /// The motors' own CAN timeout, control periods: a motor in motor mode that receives no
+    /// command frame for this many consecutive periods goes limp (kp, kd and feed-forward
+    /// zero), as the firmware does; 0 disables it. Default 50 (50 ms at 1 kHz): longer than
+    /// the motor-driver's `command_timeout_periods` (20 in the demo), so the driver damps first
+    /// when its controller stops, and the motors go limp only when the driver falls silent.
+    pub command_timeout_periods: u32,
 }
 
 impl Default for ActuatorSimConfig {
     fn default() -> Self {
-        Self { torque_speed_corner_fraction: 0.5, stiction_speed_rad_s: 0.01, encoder_counts_per_rev: 16384, reply_can_id: 0 }
+        Self { torque_speed_corner_fraction: 0.5, stiction_speed_rad_s: 0.01, encoder_counts_per_rev: 16384, reply_can_id: 0, command_timeout_periods: 50 }
+    }
+}
+
+/// Bus fault injection ([`crate::bus_faults`]): every frame, command or reply, is dropped with
+/// `drop_rate` and otherwise corrupted with `corrupt_rate`, independently, from the seed.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BusFaultsConfig {
+    /// Probability that a frame does not arrive, in [0, 1]. Default 0.
+    pub drop_rate: f64,
+    /// Probability that a frame that arrives is corrupted into one its receiver refuses, in
+    /// [0, 1]. Default 0.
+    pub corrupt_rate: f64,
+    /// Simulated time from which frames are faulted, s (a fault that comes while the robot
+    /// walks; before it the bus is clean). Default 0: from the start.
+    pub start_s: f64,
+    /// Simulated time at which the bus is clean again, s; 0 (the default): never.
+    pub stop_s: f64,
+}
+
+impl BusFaultsConfig {
+    /// Whether frames are faulted at simulated time `t_s`.
+    pub fn active_at(&self, t_s: f64) -> bool {
+        t_s >= self.start_s && (self.stop_s <= 0.0 || t_s < self.stop_s)
+    }
+}
+
+impl Default for BusFaultsConfig {
+    fn default() -> Self {
+        Self { drop_rate: 0.0, corrupt_rate: 0.0, start_s: 0.0, stop_s: 0.0 }
     }
 }
 
@@ -415,6 +454,14 @@ fn positive(key: &str, v: f64) -> Result<(), ConfigValueError> {
     }
 }
 
+fn probability(key: &str, v: f64) -> Result<(), ConfigValueError> {
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(ConfigValueError::new(key, format!("must be a probability in [0, 1], got {v}")))
+    }
+}
+
 fn non_negative(key: &str, v: f64) -> Result<(), ConfigValueError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
@@ -459,6 +506,10 @@ impl ValidateConfig for SimConfig {
         if a.reply_can_id > 0x7FF {
             return Err(ConfigValueError::new("actuators.reply_can_id", "must fit an 11-bit CAN id"));
         }
+        probability("bus_faults.drop_rate", self.bus_faults.drop_rate)?;
+        probability("bus_faults.corrupt_rate", self.bus_faults.corrupt_rate)?;
+        non_negative("bus_faults.start_s", self.bus_faults.start_s)?;
+        non_negative("bus_faults.stop_s", self.bus_faults.stop_s)?;
         let i = &self.imu;
         non_negative("imu.gyro_noise_rad_s", i.gyro_noise_rad_s)?;
         non_negative("imu.gyro_bias_walk_rad_s_sqrt_s", i.gyro_bias_walk_rad_s_sqrt_s)?;
@@ -509,6 +560,21 @@ mod tests {
         assert_eq!(c.validate().unwrap_err().key, "start.drop_height_m");
         c.start.drop_height_m = f64::INFINITY;
         assert_eq!(c.validate().unwrap_err().key, "start.drop_height_m");
+    }
+
+    #[test]
+    fn bus_fault_rates_outside_zero_to_one_are_refused_naming_their_key() {
+        for bad in [-0.01, 1.01, f64::NAN, f64::INFINITY] {
+            let mut c = SimConfig::default();
+            c.bus_faults.drop_rate = bad;
+            assert_eq!(c.validate().unwrap_err().key, "bus_faults.drop_rate", "{bad}");
+            let mut c = SimConfig::default();
+            c.bus_faults.corrupt_rate = bad;
+            assert_eq!(c.validate().unwrap_err().key, "bus_faults.corrupt_rate", "{bad}");
+        }
+        let text = "[bus_faults]\ndrop_rate = 1.0\ncorrupt_rate = 0.1\n[actuators]\ncommand_timeout_periods = 0\n";
+        let c: SimConfig = cairn_runtime::config::parse(text, Path::new("t.toml")).unwrap();
+        assert_eq!((c.bus_faults.drop_rate, c.bus_faults.corrupt_rate, c.actuators.command_timeout_periods), (1.0, 0.1, 0));
     }
 
     #[test]

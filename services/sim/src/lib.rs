@@ -9,7 +9,8 @@
 //! - [`sim`]: the pure core, [`Sim::step`] (time injected, one seeded RNG, deterministic).
 //! - [`world`]: rapier3d-f64 physics: the URDF robot as a multibody, terrain from a course;
 //!   [`robot_shapes`]: which collision shapes it gets (the robot's own, else `[shapes]`).
-//! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers.
+//! - [`actuator`], [`motor`]: the actuator model and the simulated MIT motor controllers;
+//!   [`bus_faults`]: frames dropped and corrupted at random on the bus (fault injection).
 //! - [`imu`], [`lidar`]: sensors.
 //! - [`course`], [`render`]: course files, their seeded variants, top-view pictures;
 //!   [`rocks`]: the courses' irregular rocks (seeded convex hulls);
@@ -19,6 +20,7 @@
 #![warn(missing_docs)]
 
 pub mod actuator;
+pub mod bus_faults;
 pub mod config;
 pub mod course;
 pub mod course_regions;

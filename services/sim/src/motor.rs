@@ -11,7 +11,14 @@
 //! answers every frame it accepts (commands and special frames) with its position, velocity
 //! and current-sensed torque. A frame for no motor on its bus, of the wrong length or with an
 //! extended id is ignored and counted. A motor keeps its last command when a period brings none
-//! (counted as missed while in motor mode).
+//! (counted as missed while in motor mode), but not forever: after `command_timeout_periods`
+//! consecutive periods in motor mode without an accepted command frame it drops it as the
+//! firmware's CAN timeout does (kp, kd and feed-forward torque zero: limp, still in motor mode),
+//! counted once per event; the next command frame takes effect again. Special frames do not
+//! reset the count (as the STM32 firmware, where only a command frame renews the lease).
+//! The default (`[actuators]`, 50 periods) is longer than the motor-driver's own command timeout
+//! (20 in the demo), so a driver that loses its controller damps before the motors go limp;
+//! only a silent driver (dead, or its frames lost) lets the motors time out.
 //!
 //! Wire values are mapped to the joint with the driver's own wire map (direction, and the gear
 //! ratio for motor-side firmware), so both ends of the bus share one codec and one map.
@@ -32,6 +39,8 @@ pub struct SimMotor {
     /// The command in force, at the joint side.
     pub command: Option<MitCommand>,
     got_command: bool,
+    /// Consecutive periods in motor mode without an accepted command frame.
+    periods_without_command: u32,
 }
 
 /// Bus counters since start.
@@ -47,6 +56,8 @@ pub struct BusStats {
     pub malformed: u64,
     /// Periods in which a motor in motor mode received no command.
     pub missed_commands: u64,
+    /// Times a motor dropped its command on the command timeout (per motor, summed).
+    pub command_timeouts: u64,
 }
 
 /// What a motor measured, at the joint, before its reply is encoded.
@@ -63,7 +74,7 @@ pub struct Measured {
 impl SimMotor {
     /// A motor at rest, outside motor mode.
     pub fn new(wire: WireMap) -> Self {
-        Self { wire, enabled: false, zero_offset_rad: 0.0, command: None, got_command: false }
+        Self { wire, enabled: false, zero_offset_rad: 0.0, command: None, got_command: false, periods_without_command: 0 }
     }
 
     /// The torque the command asks for at measured position `q_rad` (joint side, before the
@@ -87,14 +98,17 @@ pub struct MotorBus {
     pub motors: Vec<SimMotor>,
     /// CAN id the motors reply on.
     pub reply_can_id: u32,
+    /// Periods without a command frame after which a motor in motor mode goes limp; 0 never.
+    pub command_timeout_periods: u32,
     /// Counters.
     pub stats: BusStats,
 }
 
 impl MotorBus {
-    /// A bus of `motors`, replying on `reply_can_id`.
-    pub fn new(motors: Vec<SimMotor>, reply_can_id: u32) -> Self {
-        Self { motors, reply_can_id, stats: BusStats::default() }
+    /// A bus of `motors`, replying on `reply_can_id`, whose motors time out after
+    /// `command_timeout_periods` periods without a command (0: never).
+    pub fn new(motors: Vec<SimMotor>, reply_can_id: u32, command_timeout_periods: u32) -> Self {
+        Self { motors, reply_can_id, command_timeout_periods, stats: BusStats::default() }
     }
 
     /// Delivers one period's frames: each motor decodes what is addressed to it and answers with
@@ -143,10 +157,118 @@ impl MotorBus {
                 self.stats.replies += 1;
             }
         }
-        for m in &self.motors {
-            if m.enabled && !m.got_command {
-                self.stats.missed_commands += 1;
+        self.end_period();
+    }
+
+    /// Counts the motors in motor mode that got no command this period and times out those
+    /// that have gone `command_timeout_periods` without one.
+    fn end_period(&mut self) {
+        let timeout = self.command_timeout_periods;
+        for m in &mut self.motors {
+            if !m.enabled || m.got_command {
+                m.periods_without_command = 0;
+                continue;
+            }
+            self.stats.missed_commands += 1;
+            m.periods_without_command = m.periods_without_command.saturating_add(1);
+            // Equality, not `>=`: one event per silence; a motor without a command has none to drop.
+            if timeout > 0 && m.periods_without_command == timeout && m.command.is_some() {
+                m.command = Some(MitCommand::damping(0.0));
+                self.stats.command_timeouts += 1;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_bus_protocol::actuator::WireSide;
+    use cairn_bus_protocol::mit::MitScale;
+
+    const REST: Measured = Measured { position_rad: 0.1, velocity_rad_s: 0.0, torque_nm: 0.0 };
+
+    fn bus(timeout: u32) -> MotorBus {
+        MotorBus::new(vec![SimMotor::new(WireMap::new("knee", 0, 1, 1.0, 1.0, MitScale::MINI_CHEETAH, WireSide::Joint))], 0, timeout)
+    }
+
+    fn send(b: &mut MotorBus, frames: &[CanFrame]) {
+        b.deliver(frames, &[REST], &mut Vec::new());
+    }
+
+    fn hold() -> CanFrame {
+        let c = MitCommand { position_rad: 0.5, velocity_rad_s: 0.0, kp_nm_per_rad: 100.0, kd_nms_per_rad: 1.0, torque_nm: 3.0 };
+        mit::encode_command(&MitScale::MINI_CHEETAH, 0, 1, &c).unwrap()
+    }
+
+    /// A bus whose motor is in motor mode holding [`hold`].
+    fn holding(timeout: u32) -> MotorBus {
+        let mut b = bus(timeout);
+        send(&mut b, &[mit::encode_special(0, 1, MitSpecial::EnterMotorMode).unwrap()]);
+        send(&mut b, &[hold()]);
+        assert!(b.motors[0].torque(0.1, 0.0) > 10.0);
+        b
+    }
+
+    #[test]
+    fn a_motor_holds_its_command_until_the_timeout_then_goes_limp_once() {
+        let mut b = holding(50);
+        let (held, missed) = (b.motors[0].torque(0.1, 0.0), b.stats.missed_commands);
+        for k in 1..50 {
+            send(&mut b, &[]);
+            assert_eq!(b.motors[0].torque(0.1, 0.0), held, "period {k} without a frame");
+        }
+        assert_eq!(b.stats.command_timeouts, 0);
+        send(&mut b, &[]);
+        for (q, qd) in [(0.1, 0.0), (-2.0, 5.0), (3.0, -20.0)] {
+            assert_eq!(b.motors[0].torque(q, qd), 0.0, "limp at q {q}, qd {qd}");
+        }
+        assert!(b.motors[0].enabled, "still in motor mode");
+        for _ in 0..200 {
+            send(&mut b, &[]);
+        }
+        assert_eq!((b.stats.command_timeouts, b.stats.missed_commands - missed), (1, 250), "one timeout per silence");
+    }
+
+    #[test]
+    fn a_new_command_re_arms_a_timed_out_motor() {
+        let mut b = holding(3);
+        let held = b.motors[0].torque(0.1, 0.0);
+        for _ in 0..3 {
+            send(&mut b, &[]);
+        }
+        assert_eq!(b.motors[0].torque(0.1, 0.0), 0.0);
+        send(&mut b, &[hold()]);
+        assert_eq!(b.motors[0].torque(0.1, 0.0), held, "the next command takes effect");
+        // The count starts again from that command.
+        for _ in 0..2 {
+            send(&mut b, &[]);
+        }
+        assert_eq!(b.motors[0].torque(0.1, 0.0), held);
+        send(&mut b, &[]);
+        assert_eq!((b.motors[0].torque(0.1, 0.0), b.stats.command_timeouts), (0.0, 2));
+    }
+
+    #[test]
+    fn a_zero_timeout_keeps_the_last_command_forever() {
+        let mut b = holding(0);
+        let held = b.motors[0].torque(0.1, 0.0);
+        for _ in 0..10_000 {
+            send(&mut b, &[]);
+        }
+        assert_eq!((b.motors[0].torque(0.1, 0.0), b.stats.command_timeouts), (held, 0));
+    }
+
+    #[test]
+    fn a_motor_outside_motor_mode_or_without_a_command_never_times_out() {
+        let mut b = bus(2);
+        for _ in 0..5 {
+            send(&mut b, &[]);
+        }
+        send(&mut b, &[mit::encode_special(0, 1, MitSpecial::EnterMotorMode).unwrap()]);
+        for _ in 0..5 {
+            send(&mut b, &[]);
+        }
+        assert_eq!((b.stats.command_timeouts, b.stats.missed_commands), (0, 6));
     }
 }

@@ -29,6 +29,7 @@ use cairn_runtime::{monotonic_ns, PeriodicTimer, PublishError, Publisher, Publis
 use shared_types::channels::{CAN_RX, CAN_TX, GROUND_TRUTH, POINT_CLOUD, SIM_IMU};
 use shared_types::{CanFrame, CanFrameBatch, GroundTruth, Imu, PointCloud, MAX_CAN_FRAMES};
 
+use crate::bus_faults::BusFaultStats;
 use crate::config::{ClockConfig, ClockMode, SimConfig};
 use crate::course::{Course, CourseLoadError};
 use crate::motor::BusStats;
@@ -56,6 +57,8 @@ pub struct RunSummary {
     pub clouds: u64,
     /// Bus counters of the motors.
     pub bus: BusStats,
+    /// What the bus fault injection did.
+    pub faults: BusFaultStats,
     /// True when the fall detector fired.
     pub fallen: bool,
     /// Periods whose samples could not all be published (each logged, at powers of two).
@@ -116,7 +119,7 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
     let mut ports = Ports::open(runtime, clock.mode)?;
     let mut out = SimOutput::default();
     let mut frames: Vec<CanFrame> = Vec::with_capacity(4 * MAX_CAN_FRAMES);
-    let mut summary = RunSummary { steps: 0, timeouts: 0, clouds: 0, bus: BusStats::default(), fallen: false, publish_failures: 0 };
+    let mut summary = RunSummary { steps: 0, timeouts: 0, clouds: 0, bus: BusStats::default(), faults: BusFaultStats::default(), fallen: false, publish_failures: 0 };
     let period_ns = sim.config().control_period_ns;
     let mut timer = PeriodicTimer::new(period_ns);
     let timeout = Duration::from_millis(clock.lockstep_timeout_ms);
@@ -173,6 +176,7 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
         systemd.keep_alive(monotonic_ns());
     }
     summary.bus = sim.bus_stats();
+    summary.faults = sim.bus_fault_stats();
     summary.fallen = out.ground_truth.fallen != 0;
     Ok(summary)
 }
@@ -264,6 +268,6 @@ pub fn run_process(options: &SimProcessOptions) -> Result<(), SimProcessError> {
     tracing::info!(course = %course.name, clock = ?config.clock.mode, seed = config.seed, "simulating");
     let s = run(&runtime, &mut sim, &config.clock, &shutdown, &mut systemd)?;
     systemd.stopping();
-    tracing::info!(steps = s.steps, timeouts = s.timeouts, clouds = s.clouds, fallen = s.fallen, bus = ?s.bus, "stopped");
+    tracing::info!(steps = s.steps, timeouts = s.timeouts, clouds = s.clouds, fallen = s.fallen, bus = ?s.bus, faults = ?s.faults, "stopped");
     Ok(())
 }

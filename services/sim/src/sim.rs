@@ -10,7 +10,8 @@
 //!
 //! 1. The motors decode this period's frames and reply with the state measured at the start of
 //!    the period (encoder position, velocity, current-sensed torque): the controller sees the
-//!    robot one bus cycle late, as on hardware.
+//!    robot one bus cycle late, as on hardware. With `[bus_faults]`, frames are dropped or
+//!    corrupted on their way in and the replies on their way out ([`crate::bus_faults`]).
 //! 2. For each physics step of the period, each motor turns its command into a torque from its
 //!    own encoder reading, limited by the torque-speed curve; the joint's dry friction bound
 //!    (stiction at rest, Coulomb in motion), viscous damping and reflected rotor inertia are
@@ -33,6 +34,7 @@ use rapier3d_f64::prelude::*;
 use shared_types::{CanFrame, GroundTruth, Imu, PointCloud, Pose as SamplePose};
 
 use crate::actuator::Actuator;
+use crate::bus_faults::{BusFaultStats, BusFaults, Direction};
 use crate::config::SimConfig;
 use crate::course::Course;
 use crate::imu::ImuModel;
@@ -122,6 +124,9 @@ pub struct Sim {
     actuators: Vec<Actuator>,
     /// The simulated motors.
     pub bus: MotorBus,
+    faults: BusFaults,
+    /// This period's frames as they arrive, after the faults.
+    arrived: Vec<CanFrame>,
     imu: ImuModel,
     lidar: Option<Lidar>,
     rng: ChaCha8Rng,
@@ -212,7 +217,8 @@ impl Sim {
             actuators.push(Actuator::new(t, &config.actuators));
         }
         // The simulator's motors report at the joint side, as the Mini Cheetah firmware does.
-        let motors = WireMap::from_robot(&robot.config, WireSide::Joint)?.into_iter().map(SimMotor::new).collect();
+        let motors: Vec<SimMotor> = WireMap::from_robot(&robot.config, WireSide::Joint)?.into_iter().map(SimMotor::new).collect();
+        let faults = BusFaults::new(&config.bus_faults, config.seed, motors.iter().map(|m| (m.wire.bus, u32::from(m.wire.can_id))));
         {
             let mb = robot_physics.multibody_mut(&mut w);
             for (j, a) in robot_physics.joints.iter().zip(&actuators) {
@@ -227,7 +233,9 @@ impl Sim {
             world: w,
             robot: robot_physics,
             actuators,
-            bus: MotorBus::new(motors, config.actuators.reply_can_id),
+            bus: MotorBus::new(motors, config.actuators.reply_can_id, config.actuators.command_timeout_periods),
+            faults,
+            arrived: Vec::with_capacity(shared_types::MAX_CAN_FRAMES),
             imu: ImuModel::new(&config.imu),
             lidar,
             rng: ChaCha8Rng::seed_from_u64(config.seed),
@@ -258,6 +266,11 @@ impl Sim {
     /// Bus counters.
     pub fn bus_stats(&self) -> BusStats {
         self.bus.stats
+    }
+
+    /// What the bus fault injection did.
+    pub fn bus_fault_stats(&self) -> BusFaultStats {
+        self.faults.stats
     }
 
     /// The course's surface under world (x, y), from 100 m up: its height, m, and upward unit
@@ -360,7 +373,16 @@ impl Sim {
             self.measured[i] = Measured { position_rad: a.encoder(self.q[i]), velocity_rad_s: self.qd[i], torque_nm: self.tau[i] };
         }
         out.replies.clear();
-        self.bus.deliver(frames, &self.measured, &mut out.replies);
+        self.arrived.clear();
+        self.arrived.extend_from_slice(frames);
+        let faulted = self.config.bus_faults.active_at(self.time_ns() as f64 * 1e-9);
+        if faulted {
+            self.faults.apply(Direction::Command, &mut self.arrived);
+        }
+        self.bus.deliver(&self.arrived, &self.measured, &mut out.replies);
+        if faulted {
+            self.faults.apply(Direction::Reply, &mut out.replies);
+        }
         for _ in 0..self.config.physics.steps_per_control_period {
             self.robot.joint_state(&self.world, &mut self.q, &mut self.qd);
             for (i, (a, m)) in self.actuators.iter().zip(&self.bus.motors).enumerate() {

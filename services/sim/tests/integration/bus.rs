@@ -58,6 +58,68 @@ fn corrupt_frames_are_ignored_and_counted() {
     assert_eq!((s.accepted, s.malformed, s.unknown_id, s.replies), (1, 2, 1, 1));
 }
 
+#[test]
+fn motors_left_without_commands_go_limp_at_the_timeout_and_count_it() {
+    let config = common::config();
+    let (mut sim, _, frames) = common::standing(&config);
+    let mut out = SimOutput::default();
+    for _ in 0..10 {
+        sim.step(&frames, &mut out);
+    }
+    let timeout = config.actuators.command_timeout_periods;
+    for k in 1..timeout {
+        sim.step(&[], &mut out);
+        assert!(sim.motor_torques().iter().any(|t| *t != 0.0), "period {k}: still holding");
+    }
+    sim.step(&[], &mut out);
+    assert!(sim.motor_torques().iter().all(|t| *t == 0.0), "limp: {:?}", sim.motor_torques());
+    assert_eq!(sim.bus_stats().command_timeouts, 12, "one per motor");
+    sim.step(&frames, &mut out);
+    assert!(sim.motor_torques().iter().any(|t| *t != 0.0), "the next command holds again");
+}
+
+#[test]
+fn bus_faults_reach_the_motors_as_refused_frames_and_the_replies_as_losses() {
+    let mut config = common::config();
+    config.bus_faults.drop_rate = 0.1;
+    config.bus_faults.corrupt_rate = 0.1;
+    let (mut sim, _, frames) = common::standing(&config);
+    let mut out = SimOutput::default();
+    let (s0, f0) = (sim.bus_stats(), sim.bus_fault_stats());
+    let mut delivered = 0;
+    for _ in 0..300 {
+        sim.step(&frames, &mut out);
+        delivered += out.replies.len() as u64;
+    }
+    // The enter frames of `standing` went through the faults too.
+    let (s, f) = (sim.bus_stats(), sim.bus_fault_stats());
+    let sent = 301 * frames.len() as u64;
+    assert_eq!(f.dropped_commands + s.accepted + s.malformed + s.unknown_id, sent, "{s:?} {f:?}");
+    assert_eq!(s.malformed + s.unknown_id, f.corrupted_commands, "every corrupted command is refused");
+    assert_eq!(s.replies, s.accepted, "every accepted frame is answered");
+    assert!(f.dropped_commands > 0 && f.corrupted_commands > 0 && f.dropped_replies > 0 && f.corrupted_replies > 0, "{f:?}");
+    assert_eq!(delivered, (s.replies - s0.replies) - (f.dropped_replies - f0.dropped_replies), "a dropped reply is not sent");
+}
+
+#[test]
+fn bus_faults_start_at_start_s_and_end_at_stop_s() {
+    let mut config = common::config();
+    config.bus_faults.drop_rate = 0.5;
+    (config.bus_faults.start_s, config.bus_faults.stop_s) = (0.1, 0.2);
+    let (mut sim, _, frames) = common::standing(&config);
+    let mut out = SimOutput::default();
+    let mut step_to = |sim: &mut cairn_sim::Sim, t_ns: u64| {
+        while sim.time_ns() < t_ns {
+            sim.step(&frames, &mut out);
+        }
+        sim.bus_fault_stats().dropped_commands
+    };
+    assert_eq!(step_to(&mut sim, 100_000_000), 0, "a clean bus before start_s");
+    let during = step_to(&mut sim, 200_000_000);
+    assert!(during > 0);
+    assert_eq!(step_to(&mut sim, 300_000_000), during, "a clean bus again from stop_s");
+}
+
 fn run(seed: u64, steps: usize) -> Vec<u8> {
     let mut config = common::config();
     config.seed = seed;
