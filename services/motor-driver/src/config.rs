@@ -80,8 +80,10 @@ pub struct DriverConfig {
     /// stand on three legs with an unpowered knee.
     #[serde(default)]
     pub critical_joints: Option<Vec<String>>,
-    /// Consecutive cycles without a reply before a motor counts as lost. Default 3: one
-    /// lost frame is a CAN bus's normal error rate, three in a row is a failed motor or cable.
+    /// Consecutive cycles without a reply before a motor counts as lost. Default 5: a failed
+    /// motor or cable is found within 5 ms, and a badly degraded bus does not stop the robot:
+    /// with 1 % of the frames lost both ways (`cairn faults`' bus-1), some one of 12 motors
+    /// misses 3 replies in a row about every 1.4 s, 5 in a row about every 15 min.
     #[serde(default = "default_lost")]
     pub motor_lost_after_periods: u32,
     /// Cycles a re-arm request waits for its conditions (e-stop released, command current).
@@ -159,7 +161,7 @@ fn default_damping_kd() -> f64 {
     2.0
 }
 fn default_lost() -> u32 {
-    3
+    5
 }
 fn default_rearm_window() -> u32 {
     500

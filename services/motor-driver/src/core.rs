@@ -13,9 +13,11 @@
 //!    reported `REPLY_MISSING` with its last values, and a critical motor missing for
 //!    `motor_lost_after_periods` consecutive cycles latches damping of every motor.
 //! 3. A command that fails `validate()` or has the wrong joint count is refused and counted (as
-//!    are those the transport's validation refused before they reached the core); the motors
-//!    are damped for that cycle (a refused command is not one to follow) and the command timeout
-//!    keeps running.
+//!    are those the transport's validation refused before they reached the core), and is
+//!    treated as no command at all: it never shapes a frame, the last valid command is followed
+//!    while it is current, and the command timeout keeps running. So a broken or hostile
+//!    second writer changes nothing, and a controller that sends only garbage is damped after
+//!    the timeout like one that sends nothing.
 //! 4. No valid command for `command_timeout_periods` consecutive cycles latches damping.
 //! 5. Latched damping ends only on a re-arm request, accepted when no e-stop is engaged, a valid
 //!    command is current and no critical motor is lost; a request that cannot be honoured yet
@@ -317,10 +319,10 @@ impl Driver {
         self.take_signals(input);
         let fresh = self.read_replies(input.replies);
         let (mut status, lost) = self.judge_health(&fresh);
-        let (refused, current) = self.judge_command(input);
+        let current = self.judge_command(input);
         self.time_out(current);
         self.arm(current, lost);
-        self.encode_frames(refused, &mut status, &mut out.frames);
+        self.encode_frames(&mut status, &mut out.frames);
         self.fill_state(&status, &mut out.state);
         out.safety = self.safety;
     }
@@ -390,31 +392,22 @@ impl Driver {
         (status, lost)
     }
 
-    /// Rule 3: accepts or refuses this cycle's command; returns whether the motors are damped
-    /// for a refused command this cycle, and whether a valid command is current (not timed out).
-    fn judge_command(&mut self, input: &DriverInput<'_>) -> (bool, bool) {
-        let refused;
+    /// Rules 3 and 4: takes a valid command, counts a refused one; returns whether a valid
+    /// command is current (not timed out).
+    fn judge_command(&mut self, input: &DriverInput<'_>) -> bool {
         match input.command {
             Some(c) if c.len as usize == self.motors() && c.validate().is_ok() => {
-                refused = false;
                 self.last_command = Some(*c);
                 self.cycles_since_command = 0;
                 self.counters.commands_accepted += 1;
             }
             Some(_) => {
-                refused = true;
                 self.counters.commands_refused += 1;
                 self.cycles_since_command = self.cycles_since_command.saturating_add(1);
             }
-            None => {
-                // A command the transport refused stands for this cycle's command: damp as for
-                // one refused here.
-                refused = input.commands_refused_upstream > 0;
-                self.cycles_since_command = self.cycles_since_command.saturating_add(1);
-            }
+            None => self.cycles_since_command = self.cycles_since_command.saturating_add(1),
         }
-        let current = self.last_command.is_some() && self.cycles_since_command < self.p.command_timeout_periods;
-        (refused, current)
+        self.last_command.is_some() && self.cycles_since_command < self.p.command_timeout_periods
     }
 
     /// Rule 4: an armed driver without a current command latches damping.
@@ -450,10 +443,10 @@ impl Driver {
     }
 
     /// Rule 6 and damping: one command frame per motor into `frames`, marking `status`.
-    fn encode_frames(&mut self, refused: bool, status: &mut [u32; MAX_JOINTS], frames: &mut Frames) {
+    fn encode_frames(&mut self, status: &mut [u32; MAX_JOINTS], frames: &mut Frames) {
         frames.clear();
         let damping = MitCommand::damping(self.p.damping_kd_nms_per_rad);
-        let armed = self.safety == Safety::Armed && !refused;
+        let armed = self.safety == Safety::Armed;
         for (i, joint_status) in status.iter_mut().enumerate().take(self.motors()) {
             let joint_cmd = self.joint_command(i, armed, damping, joint_status);
             if let Some(f) = self.encode_joint(i, &joint_cmd, &damping, joint_status) {

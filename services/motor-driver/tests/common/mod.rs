@@ -291,10 +291,11 @@ impl Script {
         assert!((damped..=self.estop_off).all(|k| all_damping(&batches[k])), "damping held until release and re-arm");
         assert!(within(self.estop_off + 1, &|k| step_of(k) == Some(self.estop_off % RAMP_STEPS)), "release and re-arm restore control");
 
-        // The period that reads a refused command damps instead of encoding it; the next valid
-        // command is followed again.
+        // A refused command is never encoded: its period follows the valid command before it,
+        // and the next valid command is followed again.
         for k in [self.nan, self.huge] {
-            assert!(within(k + 1, &|j| all_damping(&batches[j])), "the refused command of period {k}");
+            assert!(within(k + 1, &|j| step_of(j) == Some((k - 1) % RAMP_STEPS)), "the command before the refused one of period {k} is not followed");
+            assert!(!within(k, &|j| all_damping(&batches[j])), "the refused command of period {k} damped");
             assert!(within(k + 2, &|j| step_of(j) == Some((k + 1) % RAMP_STEPS)), "control after the refused command of period {k}");
         }
         let clamped = (self.clamp + 1..=self.clamp + 1 + self.slack)

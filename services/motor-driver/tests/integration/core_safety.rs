@@ -172,21 +172,22 @@ fn an_invalid_command_is_refused_counted_and_never_encoded() {
     short.len = 11;
     let mut bad_mode = good;
     bad_mode.mode[1] = 9;
+    let followed = rig.sent();
     for bad in [nan, oversize, short, bad_mode] {
         assert!(bad.validate().is_err() || bad.len != 12);
-        // The refused cycle damps (a refused command is not one to follow)...
-        rig.step(Some(&bad), None, false);
-        assert!(rig.all_damping());
-        // ...and the next valid command, within the timeout, is followed again.
+        // A refused command is no command: the last valid one is still followed...
+        assert_eq!(rig.step(Some(&bad), None, false), Safety::Armed);
+        assert_eq!(rig.sent(), followed, "the refused command shaped a frame");
+        // ...and the next valid command resets the timeout.
         assert_eq!(rig.step(Some(&good), None, false), Safety::Armed);
-        assert!(!rig.sent().iter().any(is_damping));
+        assert_eq!(rig.sent(), followed);
     }
     assert_eq!(rig.driver.counters().commands_refused, 4);
-    // Refused upstream (by the subscriber's validation): counted, and that cycle damps too.
+    // Refused upstream (by the subscriber's validation): counted the same way.
     let input = DriverInput { commands_refused_upstream: 3, replies: rig.replies.as_slice(), ..Default::default() };
     rig.driver.step(&input, &mut rig.out);
     assert_eq!(rig.driver.counters().commands_refused, 7);
-    assert!(rig.all_damping());
+    assert_eq!(rig.sent(), followed);
     assert_eq!(rig.step(Some(&good), None, false), Safety::Armed);
 }
 
@@ -220,14 +221,17 @@ fn a_motor_without_a_reply_is_reported_missing_with_its_last_values() {
 }
 
 #[test]
-fn a_critical_motor_silent_for_three_cycles_damps_every_motor() {
+fn a_critical_motor_silent_for_motor_lost_after_periods_cycles_damps_every_motor() {
     let mut rig = Rig::new();
+    let lost_after = rig.driver.params().motor_lost_after_periods;
+    assert_eq!(lost_after, 5, "the shipped default");
     let c = knee_hold();
     rig.step(Some(&c), None, false);
     let all = rig.replies;
     rig.replies = without(&all, 8);
-    assert_eq!(rig.step(Some(&c), None, false), Safety::Armed);
-    assert_eq!(rig.step(Some(&c), None, false), Safety::Armed);
+    for _ in 1..lost_after {
+        assert_eq!(rig.step(Some(&c), None, false), Safety::Armed);
+    }
     assert_eq!(rig.step(Some(&c), None, false), Safety::Damping(DampReason::MotorLost { joint: 8 }));
     assert!(rig.all_damping());
     // It answers again, but a re-arm is still needed; with it, control returns.
@@ -242,7 +246,7 @@ fn a_rearm_while_a_critical_motor_is_lost_is_not_honoured() {
     let c = knee_hold();
     rig.step(Some(&c), None, false);
     rig.replies = Frames::default();
-    for _ in 0..3 {
+    for _ in 0..rig.driver.params().motor_lost_after_periods {
         rig.step(Some(&c), None, false);
     }
     for _ in 0..5 {
@@ -421,15 +425,21 @@ mod arbitrary_inputs {
                     replies.push(*f);
                 }
                 let input = DriverInput { now_ns: 0, command: cmd.as_ref(), commands_refused_upstream: 0, estop: *estop, rearm: *rearm, replies: replies.as_slice() };
+                // A refused command must act as no command: a twin given none sends the same.
+                let refused = cmd.is_some_and(|c| c.validate().is_err() || c.len != 12);
+                let twin = refused.then(|| {
+                    let (mut twin, mut twin_out) = (driver.clone(), DriverOutput::default());
+                    twin.step(&DriverInput { command: None, ..input }, &mut twin_out);
+                    decoded(&acts, twin_out.frames.as_slice())
+                });
                 driver.step(&input, &mut out);
                 let sent = decoded(&acts, out.frames.as_slice());
                 prop_assert_eq!(sent.len(), 12);
-                let refused = cmd.is_some_and(|c| c.validate().is_err() || c.len != 12);
                 for (i, c) in sent.iter().enumerate() {
                     prop_assert!(c.torque_nm.abs() <= limits[i].torque_nm + 0.1, "joint {}: {:?}", i, c);
-                    if refused {
-                        prop_assert!(is_damping(c), "a refused command shaped joint {}: {:?}", i, c);
-                    }
+                }
+                if let Some(twin) = twin {
+                    prop_assert_eq!(&sent, &twin, "a refused command shaped a frame");
                 }
                 prop_assert!(out.state.validate().is_ok());
             }
