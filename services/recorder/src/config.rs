@@ -26,7 +26,7 @@ use serde::Deserialize;
 #[serde(deny_unknown_fields, default)]
 pub struct RecorderConfig {
     /// The MCAP file written. Default `recording.mcap` in the working directory; an existing
-    /// file is replaced.
+    /// file is kept, renamed to the first free `NAME.N.mcap` (`run::keep_existing`).
     pub output_path: PathBuf,
     /// Longest a received sample may stay in memory before its chunk is closed, compressed and
     /// written to disk, s. Default 1.0, the design's bound on what a crash (`kill -9`) may lose.

@@ -15,7 +15,8 @@ use clap::Parser;
 #[derive(Debug, Parser)]
 #[command(name = "cairn-recorder", version)]
 struct Args {
-    /// MCAP file to write (replaced if it exists); overrides `output_path` of the config.
+    /// MCAP file to write; overrides `output_path` of the config. An existing file is kept,
+    /// renamed to the first free `NAME.N.mcap` (a restarted recorder never overwrites one).
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
     /// TOML config (flush, discovery and stats periods, compression, `[foxglove]`); defaults

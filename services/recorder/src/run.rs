@@ -17,7 +17,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use cairn_runtime::process::{ClassifyExit, ExitClass, Shutdown, Systemd};
@@ -125,6 +125,14 @@ pub enum RecorderRunError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The output file existed and could not be renamed out of the way.
+    #[error("cannot keep the existing {path} (renaming it to a free `.N` name): {source}")]
+    KeepExisting {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
     /// Starting or finishing the MCAP file failed.
     #[error("recording to {path}: {source}")]
     Write {
@@ -175,7 +183,7 @@ impl ClassifyExit for RecorderRunError {
             Self::Runtime(e) => e.exit_class(),
             // `output_path` names a file that cannot be created (a missing directory, no
             // permission): the configuration's to fix.
-            Self::CreateFile { .. } => ExitClass::Config,
+            Self::CreateFile { .. } | Self::KeepExisting { .. } => ExitClass::Config,
             // A robot path or robot files that do not load: also the configuration's to fix.
             Self::Robot(_) | Self::RobotFrames(_) => ExitClass::Config,
             _ => ExitClass::Runtime,
@@ -311,6 +319,9 @@ impl<'a> Recording<'a> {
         let cfg = &options.config;
         let path = cfg.output_path.clone();
         let runtime = Runtime::new(options.deployment.clone(), &options.node_name)?;
+        if let Some(kept) = keep_existing(&path).map_err(|source| RecorderRunError::KeepExisting { path: path.clone(), source })? {
+            tracing::warn!(path = %path.display(), kept = %kept.display(), "the output file existed (a restart?): kept it under a new name");
+        }
         let file = File::create(&path).map_err(|source| RecorderRunError::CreateFile { path: path.clone(), source })?;
         let settings = WriterSettings { flush_period_ns: cfg.flush_period_ns(), compression_level: cfg.compression_level, chunk_size_bytes: cfg.chunk_size_bytes };
         let start_ns = monotonic_ns();
@@ -530,6 +541,26 @@ fn discover(
     Ok(to_open)
 }
 
+/// Renames an existing `path` (`run.mcap`) to the first free `run.N.mcap` (N from 1), so a
+/// recorder restarted onto the same output (systemd, the supervisor) never destroys the
+/// recording of the instance before it; returns the new name. Nothing to do (`None`) when
+/// `path` does not exist.
+pub fn keep_existing(path: &Path) -> std::io::Result<Option<PathBuf>> {
+    if !path.try_exists()? {
+        return Ok(None);
+    }
+    let stem = path.file_stem().map_or_else(Default::default, |s| s.to_string_lossy().into_owned());
+    let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    for n in 1..=u32::MAX {
+        let kept = path.with_file_name(format!("{stem}.{n}{ext}"));
+        if !kept.try_exists()? {
+            std::fs::rename(path, &kept)?;
+            return Ok(Some(kept));
+        }
+    }
+    Err(std::io::Error::new(std::io::ErrorKind::AlreadyExists, "every `.N` name is taken"))
+}
+
 /// Opens a subscriber and a listener for each planned channel and adds it to the file. A
 /// channel that cannot be opened is reported once and retried at the next scan. Returns whether
 /// any channel was added.
@@ -600,5 +631,21 @@ mod tests {
     fn a_stalled_periodic_task_runs_once_and_not_in_a_burst() {
         assert_eq!(next_period(1_000, 100, 1_050), 1_100);
         assert_eq!(next_period(1_000, 100, 1_950), 2_050);
+    }
+
+    #[test]
+    fn an_existing_output_is_kept_under_the_first_free_number_and_a_new_one_is_left_alone() {
+        let dir = std::env::temp_dir().join(format!("cairn-keep-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("run.mcap");
+        assert_eq!(keep_existing(&out).unwrap(), None, "nothing to keep");
+        for (n, text) in [(1, "first"), (2, "second")] {
+            std::fs::write(&out, text).unwrap();
+            let kept = keep_existing(&out).unwrap().unwrap();
+            assert_eq!(kept, dir.join(format!("run.{n}.mcap")));
+            assert_eq!(std::fs::read_to_string(&kept).unwrap(), text);
+            assert!(!out.exists());
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -4,8 +4,9 @@
 //! A [`Publisher`] loans a zeroed sample in shared memory, lets the caller fill it, stamps the
 //! [`Header`] (monotonic time, sequence number, writer id), refuses a sample that fails
 //! `validate()`, sends it and wakes the channel's listeners. A [`Subscriber`] hands out samples
-//! after validating them, and counts sequence gaps and invalid samples for the process's status.
-//! Neither allocates after creation.
+//! after validating them, and counts sequence gaps and invalid samples for the process's status
+//! (logging a refusal at the 1st, 2nd, 4th, ... invalid sample of a channel).
+//! Neither allocates after creation, but for that log line.
 
 use std::cell::Cell;
 use std::time::Duration;
@@ -478,6 +479,11 @@ impl<T: Sample> Subscriber<T> {
                 counts.invalid += 1;
                 self.counts.set(counts);
                 self.last_invalid.set(Some(e));
+                // At the 1st, 2nd, 4th, ... refusal: a stream of bad samples shows in the log
+                // without flooding it (or the 1 kHz loop's time).
+                if counts.invalid.is_power_of_two() {
+                    tracing::warn!(channel = self.spec.name, refused = counts.invalid, error = %e, "refused an invalid sample");
+                }
                 continue;
             }
             self.track(payload.header(), &mut counts);

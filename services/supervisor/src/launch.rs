@@ -60,6 +60,12 @@ pub struct LaunchFile {
     /// `cpu_affinity`); a deadline is only noticed as promptly as the supervisor is scheduled.
     #[serde(default)]
     pub realtime: cairn_runtime::rt::RealtimeConfig,
+    /// Where each spawned process's stdout and stderr go: `<log_dir>/<name>.log`, appended to
+    /// (a restart's output follows the output of the instance before it). Relative to the
+    /// supervisor's working directory, as the processes' arguments are. Unset (the default):
+    /// the children share the supervisor's own stdout and stderr.
+    #[serde(default)]
+    pub log_dir: Option<PathBuf>,
     /// The processes, started in this order and stopped in reverse.
     #[serde(default, rename = "process")]
     pub processes: Vec<ProcessEntry>,
@@ -384,6 +390,8 @@ pub struct Launch {
     pub ordered_start: bool,
     /// Longest wait for a process to run before the next starts, ns.
     pub start_timeout_ns: u64,
+    /// Where the children's output goes (see [`LaunchFile::log_dir`]).
+    pub log_dir: Option<PathBuf>,
     /// Processes in launch order.
     pub processes: Vec<ProcessSpec>,
 }
@@ -437,6 +445,7 @@ impl Launch {
             realtime: file.realtime,
             ordered_start: file.ordered_start,
             start_timeout_ns: (file.start_timeout_s * 1e9) as u64,
+            log_dir: file.log_dir,
             processes,
         })
     }

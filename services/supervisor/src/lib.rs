@@ -92,6 +92,8 @@ struct Shell<'a> {
     swap_timeout_ns: u64,
     /// The supervisor starts and stops the processes (false: systemd does).
     spawn: bool,
+    /// Where the children's output goes (`log_dir` of the launch file).
+    log_dir: Option<std::path::PathBuf>,
     dirty: bool,
     observed: Box<SupervisorHealth>,
 }
@@ -100,7 +102,7 @@ impl Shell<'_> {
     fn start(&mut self, i: usize, now: u64) -> bool {
         let is_restart = self.table.processes[i].state == shared_types::ProcessState::BackingOff;
         let spec = &self.table.processes[i].spec;
-        match spawn::spawn(spec, self.runtime.deployment().name()) {
+        match spawn::spawn(spec, self.runtime.deployment().name(), self.log_dir.as_deref()) {
             Ok(child) => {
                 info!(process = %spec.entry.name, pid = child.id(), restart = is_restart, "started");
                 self.table.on_spawned(i, child.id(), now, is_restart);
@@ -376,6 +378,7 @@ impl<'a> Shell<'a> {
             swaps: Vec::new(),
             swap_timeout_ns: launch.swap_timeout_ns,
             spawn: launch.spawn,
+            log_dir: launch.log_dir.clone(),
             dirty: true,
             observed: bytemuck::allocation::zeroed_box(),
         })

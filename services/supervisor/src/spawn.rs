@@ -5,6 +5,7 @@
 //! supervisor, even with `kill -9`, takes every child with it: no orphan keeps driving motors.
 
 use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
 use cairn_runtime::deployment::DEPLOYMENT_ENV;
@@ -15,8 +16,9 @@ use crate::table::ExitKind;
 /// Environment variable telling a child its process name.
 pub const PROCESS_NAME_ENV: &str = "CAIRN_PROCESS_NAME";
 
-/// Spawns `spec` in `deployment`.
-pub fn spawn(spec: &ProcessSpec, deployment: &str) -> std::io::Result<Child> {
+/// Spawns `spec` in `deployment`, its stdout and stderr appended to `<log_dir>/<name>.log`
+/// when `log_dir` is given (else shared with the supervisor's).
+pub fn spawn(spec: &ProcessSpec, deployment: &str, log_dir: Option<&Path>) -> std::io::Result<Child> {
     let Some(executable) = &spec.executable else {
         return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("`{}` has no command: the launch file says spawn = false", spec.entry.name)));
     };
@@ -26,6 +28,15 @@ pub fn spawn(spec: &ProcessSpec, deployment: &str) -> std::io::Result<Child> {
         .env(DEPLOYMENT_ENV, deployment)
         .env(PROCESS_NAME_ENV, &spec.entry.name)
         .stdin(Stdio::null());
+    if let Some(dir) = log_dir {
+        let path = dir.join(format!("{}.log", spec.entry.name));
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("cannot open its log {}: {e}", path.display())))?;
+        cmd.stdout(log.try_clone()?).stderr(log);
+    }
     // SAFETY: only async-signal-safe calls between fork and exec.
     let parent = unsafe { libc::getpid() };
     unsafe {
