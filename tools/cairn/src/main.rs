@@ -27,6 +27,11 @@ enum Command {
     /// Every course of the paper in K variants (`cairn demo` runs); success rate and speed per
     /// course beside the paper's; exits 1 when a run does not succeed.
     Courses(cmd::courses::CoursesArgs),
+    /// The fault-injection suite: runs of the stack walking in real time, each with one fault
+    /// (kill -9 or SIGSTOP of a process, bus frames lost and corrupted, broken samples),
+    /// judged against ground truth; a table of runs and passes per fault; exits 1 when a run
+    /// fails.
+    Faults(cmd::faults::FaultsArgs),
     /// Run a launch file under the supervisor in the foreground, with a health view.
     Up(cmd::up::UpArgs),
     /// Show the supervisor's health of every process and channel.
@@ -88,6 +93,7 @@ fn main() -> ExitCode {
     let deployment = cli.deployment.as_deref();
     let result = match cli.command {
         Command::Demo(a) => cmd::demo::run(a, deployment),
+        Command::Faults(a) => cmd::faults::run(a),
         Command::Courses(a) => cmd::courses::run(a),
         Command::Up(a) => cmd::up::run(a, deployment),
         Command::Status(a) => cmd::status::run(a, deployment),
@@ -148,6 +154,7 @@ fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<ExitClass> {
         || cause.is::<cmd::SupervisorSilentError>()
         || cause.is::<cmd::trial::TrialsFailedError>()
         || cause.is::<cmd::demo::DemoFailedError>()
+        || cause.is::<cmd::faults::FaultsFailedError>()
         || cause.is::<cmd::courses::CoursesFailedError>()
         || cause.is::<cmd::replay::ReplayDiffersError>()
         || cause.is::<cmd::report::GoalNotReachedError>()

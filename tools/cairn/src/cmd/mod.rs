@@ -6,6 +6,7 @@ pub mod courses;
 pub mod demo;
 pub mod dyn_cmd;
 pub mod echo;
+pub mod faults;
 pub mod hz;
 pub mod info;
 pub mod plan;

@@ -11,7 +11,7 @@
 //! never depends on scheduling (`--realtime`: the robot's timing).
 
 mod judge;
-mod setup;
+pub(crate) mod setup;
 mod swaps;
 mod watch;
 
@@ -226,6 +226,8 @@ pub fn run_demo(args: &DemoArgs, deployment: Option<&str>) -> anyhow::Result<Dem
     let swaps = swapper.map(|s| s.join().map_err(|_| anyhow::anyhow!("the swap thread panicked"))?.context("the planner hot-swaps")).transpose()?;
     let w = watched?;
     stopped.context("the supervisor")?;
+    // Every process of the run has stopped: nothing of its shared memory may stay behind.
+    Deployment::new(&deployment)?.remove_all_files().context("removing the run's shared memory")?;
     let walk_s = w.walk_s;
     Ok(DemoOutcome {
         course: plan.course.name.clone(),

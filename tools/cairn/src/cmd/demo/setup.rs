@@ -42,6 +42,9 @@ pub struct RunPlan {
     /// The streaming planner's timing as the run's planner config sets it: its start delay
     /// and acceleration limit decide the command speed and where streaming stops.
     pub stream: StreamConfig,
+    /// More config edits, each for the process named (`sim`, `motor-driver`, `controller`):
+    /// `cairn faults`' bus faults and real-time settings.
+    pub extra_edits: Vec<(&'static str, Edit)>,
 }
 
 /// The paper's swing for an amble (the lockstep trials' gym platform and rock field), s.
@@ -73,7 +76,7 @@ impl RunPlan {
         }
         let astar = astar.unwrap_or(h.planner != "xgait");
         let perception = !h.blind || astar;
-        Ok(Self { course_arg: course_arg.to_string(), course, seed, variant, realtime, gait, speed_m_s, swing_s, double_support_s, astar, perception, stream })
+        Ok(Self { course_arg: course_arg.to_string(), course, seed, variant, realtime, gait, speed_m_s, swing_s, double_support_s, astar, perception, stream, extra_edits: Vec::new() })
     }
 
     /// The run folder's name: `<UTC time>-<course>[-v<variant>]-s<seed>`.
@@ -238,28 +241,38 @@ fn launch_summary(file: &LaunchFile) -> toml::Table {
     t
 }
 
-type Edit = (&'static str, toml::Value);
+/// A config edit: a dotted key and its value.
+pub type Edit = (&'static str, toml::Value);
 
 fn sim_edits(plan: &RunPlan) -> Vec<Edit> {
     let mut e = vec![("seed", (plan.seed as i64).into())];
     if plan.realtime {
         e.push(("clock.mode", "realtime".into()));
     }
+    e.extend(extra_edits(plan, "sim"));
     e
 }
 
+/// The plan's extra edits of `process`'s config.
+fn extra_edits<'a>(plan: &'a RunPlan, process: &'a str) -> impl Iterator<Item = Edit> + 'a {
+    plan.extra_edits.iter().filter(move |(p, _)| *p == process).map(|(_, e)| e.clone())
+}
+
 fn driver_edits(plan: &RunPlan) -> Vec<Edit> {
-    if plan.realtime {
+    let mut e = if plan.realtime {
         // The robot's timing: a periodic cycle, replies within the period.
         vec![("pacing", "timer".into()), ("reply_timeout_us", 800.into())]
     } else {
         vec![("pacing", "lockstep".into())]
-    }
+    };
+    e.extend(extra_edits(plan, "motor-driver"));
+    e
 }
 
 /// The course's ground friction for the contact cones, if it names one.
 fn controller_edits(plan: &RunPlan) -> Vec<Edit> {
-    plan.course.hints.contact_friction.map(|mu| ("inverse_dynamics_qp.friction_coefficient", mu.into())).into_iter().collect()
+    let friction = plan.course.hints.contact_friction.map(|mu| ("inverse_dynamics_qp.friction_coefficient", mu.into()));
+    friction.into_iter().chain(extra_edits(plan, "controller")).collect()
 }
 
 fn planner_edits(plan: &RunPlan) -> Vec<Edit> {

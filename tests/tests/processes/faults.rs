@@ -1,0 +1,64 @@
+//! Issue 17, acceptance 3 (the fault-injection suite), its representative cases in CI: `cairn
+//! faults` runs the whole stack under the supervisor in real time, the robot walking, and
+//! injects one fault at a walk time drawn from the seed; here the killed controller (the driver
+//! damps, the supervisor restarts it, the operator re-arms, the robot stands again without a
+//! torque spike) and broken samples on every input channel of every process (refused, counted,
+//! the robot walks on). The full figures are `cairn faults --runs 50`'s (docs/faults.md).
+//!
+//! A run whose walk failed before the fault came says nothing of the fault (this 2-core
+//! machine does not always hold the 1 kHz loop's timing, the baseline row of the docs counts
+//! it): it is void, and the next seed is tried, at most [`ATTEMPTS`] in all. A failure after the
+//! fault fails the test.
+//!
+//! Needs the binaries built (`cargo build --workspace --bins`, or `cargo test --workspace`).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use cairn_tests::{binary_path, Scope};
+
+/// Seeds tried per fault before the test gives up on the machine.
+const ATTEMPTS: u64 = 3;
+
+fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").canonicalize().expect("the workspace")
+}
+
+/// Runs `fault` until a run is not void; panics with the run's checks when it fails.
+fn passes(fault: &str, first_seed: u64) {
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let scope = Scope::new(&format!("faults-{fault}"));
+    for seed in first_seed..first_seed + ATTEMPTS {
+        let out = Command::new(binary_path("cairn"))
+            .current_dir(workspace())
+            .args(["faults", "--fault", fault, "--runs", "1", "--seed", &seed.to_string(), "--json", "--runs-dir"])
+            .arg(scope.dir.join(format!("s{seed}")))
+            .output()
+            .expect("cairn faults runs");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let runs: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("")).unwrap_or_else(|e| panic!("no result from cairn faults ({e}): {stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+        let run = &runs[0];
+        println!("{fault} seed {seed}: {}", serde_json::to_string_pretty(run).unwrap());
+        if run["void"].as_bool() == Some(true) {
+            continue;
+        }
+        if run["passed"].as_bool() != Some(true) {
+            let logs = PathBuf::from(run["folder"].as_str().unwrap_or_default()).join("logs");
+            let tails = cairn_tests::log_tails(&logs, &["supervisor.log", "motor-driver.log", "controller.log", "sim.log"], 15);
+            panic!("{fault} seed {seed} failed: {}\n{tails}", run["checks"]);
+        }
+        assert!(out.status.success(), "a passed run exits 0: {:?}", out.status);
+        return;
+    }
+    panic!("{fault}: the walk failed before the fault in all {ATTEMPTS} runs");
+}
+
+#[test]
+fn a_killed_controller_is_restarted_and_the_re_armed_robot_stands_again() {
+    passes("kill-controller", 1);
+}
+
+#[test]
+fn broken_samples_on_every_input_are_refused_and_counted_and_the_robot_walks_on() {
+    passes("nan-inputs", 1);
+}
