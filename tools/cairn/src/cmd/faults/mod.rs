@@ -223,12 +223,12 @@ fn failed_run(fault: Fault, seed: u64, folder: &Path, why: String) -> FaultRun {
 /// The run of `--run-folder`, in this process.
 fn run_here(args: &FaultsArgs, fault: Fault, seed: u64, folder: &Path) -> FaultRun {
     let inject_after_s = inject_time(args, fault, seed);
-    let checks = match PlannerTiming::of_launch(&args.launch).and_then(|timing| attempt(args, &timing, fault, seed, inject_after_s, folder)) {
-        Ok(c) => c,
-        Err(e) => vec![Check { name: "run".into(), passed: false, detail: format!("{e:#}") }],
+    let (checks, never_stood) = match PlannerTiming::of_launch(&args.launch).and_then(|timing| attempt(args, &timing, fault, seed, inject_after_s, folder)) {
+        Ok(c) => (c, false),
+        Err(e) => (vec![Check { name: "run".into(), passed: false, detail: format!("{e:#}") }], e.chain().any(|c| c.is::<operator::NeverStood>())),
     };
     let passed = checks.iter().all(|c| c.passed);
-    let void = checks.iter().any(|c| c.name == verdict::BEFORE_FAULT);
+    let void = never_stood || checks.iter().any(|c| c.name == verdict::BEFORE_FAULT);
     FaultRun { fault, seed, inject_after_s, passed, void, checks, wall_s: 0.0, folder: folder.to_path_buf() }
 }
 

@@ -40,6 +40,11 @@ const REARM_AFTER_S: f64 = 0.5;
 /// The longest run, wall time: a stack that hangs ends the run as an error.
 const WALL_LIMIT: Duration = Duration::from_secs(180);
 
+/// The robot did not stand up to walk: the run never came to its fault.
+#[derive(Debug, thiserror::Error)]
+#[error("the robot did not stand up within 60 s")]
+pub struct NeverStood;
+
 /// What the run was set up with.
 pub struct Setup {
     /// The fault.
@@ -232,7 +237,7 @@ pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -
                 look.trace.standing_z_m = look.trace.truth.last().map_or(0.0, |p| p.z_m);
                 walk_start = Some(t);
             } else if t > 60.0 {
-                bail!("the robot did not stand up within 60 s");
+                return Err(NeverStood.into());
             }
             continue;
         };

@@ -346,16 +346,17 @@ fn counter(counters: &[(String, u64)], name: &str) -> u64 {
 }
 
 /// Every corrupted frame refused by its receiver: the motors for commands (a malformed frame
-/// or an unknown id), the driver for replies.
+/// or an unknown id), the driver for replies, which also drops undecoded the replies that come
+/// after their cycle (`late_frames`, corrupted or not): the counts bound what was not refused.
 fn bus_faults_refused(left: &Leftovers) -> Check {
     let sim = |k| counter(&left.sim_bus, k);
     let (corrupted, refused) = (sim("corrupted_commands"), sim("malformed") + sim("unknown_id"));
-    let (corrupted_replies, refused_replies) = (sim("corrupted_replies"), counter(&left.driver, "replies_malformed"));
+    let (corrupted_replies, refused_replies, late) = (sim("corrupted_replies"), counter(&left.driver, "replies_malformed"), counter(&left.driver, "late_frames"));
     check(
         "corrupt frames refused",
-        corrupted + sim("dropped_commands") > 0 && refused >= corrupted && refused_replies >= corrupted_replies,
+        corrupted + sim("dropped_commands") > 0 && refused >= corrupted && refused_replies + late >= corrupted_replies,
         format!(
-            "commands: {} dropped, {corrupted} corrupted, {refused} refused by the motors; replies: {} dropped, {corrupted_replies} corrupted, {refused_replies} refused by the driver",
+            "commands: {} dropped, {corrupted} corrupted, {refused} refused by the motors; replies: {} dropped, {corrupted_replies} corrupted, {refused_replies} refused by the driver, {late} dropped undecoded as late",
             sim("dropped_commands"),
             sim("dropped_replies")
         ),
