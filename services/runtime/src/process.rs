@@ -3,12 +3,15 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-/// Initialises `tracing` to stderr (filter from `CAIRN_LOG`, default `info`) and quietens
-/// iceoryx2's own logger to warnings (override with `CAIRN_IOX_LOG=trace|debug|info|warn|error`).
+/// Initialises `tracing` to stderr (filter from `CAIRN_LOG`, default `info`; colours only on
+/// a terminal, so a log file or journal gets plain text) and quietens iceoryx2's own logger to
+/// warnings (override with `CAIRN_IOX_LOG=trace|debug|info|warn|error`).
 pub fn init_logging() {
+    use std::io::IsTerminal;
     use tracing_subscriber::EnvFilter;
     let filter = EnvFilter::try_from_env("CAIRN_LOG").unwrap_or_else(|_| EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+    let ansi = std::io::stderr().is_terminal();
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(ansi).with_target(false).try_init();
     quieten_iceoryx2();
 }
 

@@ -10,19 +10,13 @@ use shared_types::{text, Channel, ProcessState, Sample, SupervisorHealth};
 /// The pid of the running process `name` (or of the active member of the role `name`) in
 /// `health`.
 pub fn pid_of(health: &SupervisorHealth, name: &str) -> Option<u32> {
-    let n = (health.process_len as usize).min(health.processes.len());
-    let procs = &health.processes[..n];
     let running = |p: &&shared_types::ProcessHealth| p.pid != 0 && p.state == ProcessState::Running as u8;
-    let named = procs.iter().filter(running).find(|p| text::as_str(&p.name) == Some(name));
-    // A role: its active member (`planner-astar` for `planner`).
-    let member = || procs.iter().filter(running).find(|p| p.active != 0 && text::as_str(&p.name).is_some_and(|s| s.starts_with(&format!("{name}-"))));
-    named.or_else(member).map(|p| p.pid)
-}
-
-/// The health entry of the process whose pid is `pid`, or named `name`.
-pub fn process<'a>(health: &'a SupervisorHealth, name: &str) -> Option<&'a shared_types::ProcessHealth> {
-    let n = (health.process_len as usize).min(health.processes.len());
-    health.processes[..n].iter().find(|p| text::as_str(&p.name) == Some(name))
+    // A role: its active member (`planner-xgait` for `planner`).
+    let member = || {
+        let n = (health.process_len as usize).min(health.processes.len());
+        health.processes[..n].iter().filter(running).find(|p| p.active != 0 && text::as_str(&p.name).is_some_and(|s| s.starts_with(&format!("{name}-"))))
+    };
+    health.process(name).filter(running).or_else(member).map(|p| p.pid)
 }
 
 /// Sends `signal` to `pid`.

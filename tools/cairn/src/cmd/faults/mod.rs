@@ -305,7 +305,7 @@ fn leftovers(fault: Fault, folder: &Path, logs: &Path, operated: &operator::Oper
     let mut left = Leftovers { injected: operated.injected.clone(), ..Leftovers::default() };
     for entry in std::fs::read_dir(logs).with_context(|| format!("reading {}", logs.display()))? {
         let path = entry?.path();
-        let text = strip_ansi(&std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?);
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
         for (channel, n) in text.lines().filter_map(refusal) {
             match left.refusals.iter_mut().find(|r| r.0 == channel) {
                 Some(r) => r.1 = r.1.max(n),
@@ -331,24 +331,6 @@ fn killed_recording(path: &Path, kill_ns: u64) -> Result<f64, String> {
     let rec = cairn_recorder::reader::read_recording_with(path, cairn_recorder::reader::ReadOptions { decode: false }).map_err(|e| format!("{e}"))?;
     let newest = rec.channels.values().flat_map(|c| c.messages.iter().map(|m| m.log_time_ns)).max().ok_or_else(|| format!("{} holds no message", path.display()))?;
     Ok((newest as f64 - kill_ns as f64) * 1e-9)
-}
-
-/// Removes terminal colour sequences (`ESC [ ... m`) from a log.
-fn strip_ansi(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    let mut chars = text.chars();
-    while let Some(c) = chars.next() {
-        if c == '\x1b' {
-            for d in chars.by_ref() {
-                if d.is_ascii_alphabetic() {
-                    break;
-                }
-            }
-        } else {
-            out.push(c);
-        }
-    }
-    out
 }
 
 /// A runtime's refusal line (`refused an invalid sample channel=... refused=N`): the channel
@@ -397,9 +379,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_refusal_line_gives_its_channel_and_count_colours_or_not() {
-        let line = "\x1b[2m2026-12-18T12:00:00Z\x1b[0m \x1b[33m WARN\x1b[0m refused an invalid sample \x1b[3mchannel\x1b[0m\x1b[2m=\x1b[0m\"driver/joint_state\" \x1b[3mrefused\x1b[0m\x1b[2m=\x1b[0m4 error=len 4294967295";
-        assert_eq!(refusal(&strip_ansi(line)), Some(("driver/joint_state".to_string(), 4)));
+    fn a_refusal_line_gives_its_channel_and_count() {
+        let line = "2026-12-18T12:00:00Z  WARN refused an invalid sample channel=\"driver/joint_state\" refused=4 error=len 4294967295";
+        assert_eq!(refusal(line), Some(("driver/joint_state".to_string(), 4)));
         assert_eq!(refusal("WARN refused an invalid sample channel=bus/can_tx refused=1"), Some(("bus/can_tx".to_string(), 1)));
         assert_eq!(refusal("INFO stopped"), None);
     }

@@ -14,7 +14,7 @@ use shared_types::joint_status::DAMPING;
 use shared_types::{ControllerStatus, FootstepPlan, GroundTruth, JointCommand, JointState, OperatorMode, OperatorModeKind, PerceptionStatus, RecorderStats, SupervisorAction, SupervisorHealth, VelocityCommand};
 
 use super::catalog::{Fault, STOP_S};
-use super::inject::{pid_of, process, signal, NanInjector};
+use super::inject::{pid_of, signal, NanInjector};
 use super::verdict::{stood_again_at, StatePoint, TargetPoint, Trace, TruthPoint, TOPPLED_RAD};
 use crate::cmd::request::ask;
 
@@ -155,7 +155,7 @@ impl Look {
                 let pid = pid_of(&h, target).unwrap_or(0);
                 self.trace.target.push(TargetPoint { t_s: t, pid, running: pid != 0 });
             }
-            let misses = process(&h, "controller").map_or(0, |p| p.deadline_misses);
+            let misses = h.process("controller").map_or(0, |p| p.deadline_misses);
             self.trace.controller_misses.push((t, misses));
             self.health = Some(*h);
         }

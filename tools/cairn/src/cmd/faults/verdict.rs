@@ -134,8 +134,13 @@ pub const BEFORE_FAULT: &str = "the walk before the fault";
 /// the robot fell or the driver damped before the fault: such a run says nothing of the fault
 /// (the baseline row counts how often the walk alone fails).
 pub fn judge(fault: Fault, t: &Trace, left: &Leftovers) -> Vec<Check> {
-    let before = Trace { truth: t.truth.iter().filter(|p| p.t_s < t.inject_s).copied().collect(), states: t.states.iter().filter(|s| s.t_s < t.inject_s).copied().collect(), ..Trace::default() };
-    let before = Trace { walk_start_s: t.walk_start_s, inject_s: t.inject_s, ..before };
+    let before = Trace {
+        walk_start_s: t.walk_start_s,
+        inject_s: t.inject_s,
+        truth: t.truth.iter().filter(|p| p.t_s < t.inject_s).copied().collect(),
+        states: t.states.iter().filter(|s| s.t_s < t.inject_s).copied().collect(),
+        ..Trace::default()
+    };
     let (fall, damp) = (no_fall(&before), never_damped(&before));
     if fault != Fault::Baseline && !(fall.passed && damp.passed) {
         return vec![check(BEFORE_FAULT, false, if fall.passed { damp.detail } else { fall.detail })];
