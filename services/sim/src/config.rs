@@ -221,11 +221,18 @@ pub struct ClockConfig {
     /// faster than real time, and what cannot keep up loses samples. Simulated time, and so
     /// the physics and the control, are the same at any factor.
     pub max_real_time_factor: f64,
+    /// Realtime: the most periods a late tick steps to catch up with the wall clock. The
+    /// simulated robot's physics does not wait for a descheduled simulator, so the periods a
+    /// late tick missed are stepped first, without new commands (the motors hold their last,
+    /// as they do when commands are late); a stall longer than this lets simulated time fall
+    /// behind the wall clock by the rest, counted as lost periods, instead of a burst that
+    /// would make the simulator later still. Default 50.
+    pub max_catch_up_periods: u64,
 }
 
 impl Default for ClockConfig {
     fn default() -> Self {
-        Self { mode: ClockMode::Lockstep, lockstep_timeout_ms: 100, max_steps: 0, max_real_time_factor: 0.0 }
+        Self { mode: ClockMode::Lockstep, lockstep_timeout_ms: 100, max_steps: 0, max_real_time_factor: 0.0, max_catch_up_periods: 50 }
     }
 }
 

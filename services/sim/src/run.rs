@@ -7,7 +7,10 @@
 //!   count a missed command). Deterministic: simulated time never depends on the wall clock.
 //! - `realtime`: a periodic timer at the control rate; each tick takes every batch that arrived
 //!   since the last one (in order, so a motor's newest command wins) and steps. A late command
-//!   is late, as on hardware.
+//!   is late, as on hardware. A late tick (the simulator descheduled) first steps the periods
+//!   it missed without new commands, up to `max_catch_up_periods`, publishing their ground
+//!   truth and sweeps but no replies: simulated time keeps up with the wall clock that stamps
+//!   every sample, as a real robot's physics would.
 //!
 //! Headers are stamped, in lockstep, with simulated time: the monotonic time the loop started
 //! plus the simulated time, the clock of a lockstep deployment (the motor-driver passes it on
@@ -63,6 +66,13 @@ pub struct RunSummary {
     pub fallen: bool,
     /// Periods whose samples could not all be published (each logged, at powers of two).
     pub publish_failures: u64,
+    /// Realtime: periods stepped late, to catch up with the wall clock.
+    pub caught_up: u64,
+    /// Realtime: periods of stalls longer than `max_catch_up_periods` that were not stepped
+    /// (simulated time fell behind the wall clock by as much).
+    pub lost_periods: u64,
+    /// Realtime: the most periods one tick was late.
+    pub longest_stall_periods: u64,
 }
 
 struct Ports {
@@ -86,6 +96,8 @@ impl Ports {
         })
     }
 
+    /// Publishes a period's replies, IMU sample, ground truth and sweep (if one is ready);
+    /// returns whether a sweep was.
     fn publish(&mut self, out: &SimOutput, now: u64) -> Result<bool, PublishError> {
         self.rx.publish_stamped(now, |b| {
             let n = out.replies.len().min(MAX_CAN_FRAMES);
@@ -97,6 +109,12 @@ impl Ports {
             *s = out.imu;
             s.header = h;
         })?;
+        self.publish_world(out, now)
+    }
+
+    /// Publishes a period's ground truth and sweep (if one is ready): all a catch-up period
+    /// publishes, its replies answering no command.
+    fn publish_world(&mut self, out: &SimOutput, now: u64) -> Result<bool, PublishError> {
         self.truth.publish_stamped(now, |s| {
             let h = s.header;
             *s = out.ground_truth;
@@ -119,7 +137,7 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
     let mut ports = Ports::open(runtime, clock.mode)?;
     let mut out = SimOutput::default();
     let mut frames: Vec<CanFrame> = Vec::with_capacity(4 * MAX_CAN_FRAMES);
-    let mut summary = RunSummary { steps: 0, timeouts: 0, clouds: 0, bus: BusStats::default(), faults: BusFaultStats::default(), fallen: false, publish_failures: 0 };
+    let mut summary = RunSummary { steps: 0, timeouts: 0, clouds: 0, bus: BusStats::default(), faults: BusFaultStats::default(), fallen: false, publish_failures: 0, caught_up: 0, lost_periods: 0, longest_stall_periods: 0 };
     let period_ns = sim.config().control_period_ns;
     let mut timer = PeriodicTimer::new(period_ns);
     let timeout = Duration::from_millis(clock.lockstep_timeout_ms);
@@ -146,7 +164,8 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
                 }
             },
             ClockMode::Realtime => {
-                timer.wait();
+                let missed = timer.wait().missed;
+                catch_up(sim, &mut ports, &mut out, clock.max_catch_up_periods, missed, &mut summary);
                 while let Some(batch) = ports.tx.receive() {
                     frames.extend_from_slice(&batch.frames[..batch.len as usize]);
                 }
@@ -157,28 +176,54 @@ pub fn run(runtime: &Runtime, sim: &mut Sim, clock: &ClockConfig, shutdown: &Shu
         if clock.mode == ClockMode::Lockstep && clock.max_real_time_factor > 0.0 {
             hold_to_rate(origin_ns, out.ground_truth.sim_time_ns, clock.max_real_time_factor);
         }
-        // A sample refused by validation is a simulator fault worth seeing, not a reason to end
-        // the world the rest of the stack is running in: count it, log it sparingly, go on.
         let stamp_ns = match clock.mode {
             ClockMode::Lockstep => origin_ns + out.ground_truth.sim_time_ns,
             ClockMode::Realtime => monotonic_ns(),
         };
-        match ports.publish(&out, stamp_ns) {
-            Ok(true) => summary.clouds += 1,
-            Ok(false) => {}
-            Err(e) => {
-                summary.publish_failures += 1;
-                if summary.publish_failures.is_power_of_two() {
-                    tracing::error!("period {}: {e} ({} such periods so far)", summary.steps, summary.publish_failures);
-                }
-            }
-        }
+        let published = ports.publish(&out, stamp_ns);
+        summary.count_publish(published);
         systemd.keep_alive(monotonic_ns());
     }
     summary.bus = sim.bus_stats();
     summary.faults = sim.bus_fault_stats();
     summary.fallen = out.ground_truth.fallen != 0;
     Ok(summary)
+}
+
+/// Steps the `missed` periods of a late realtime tick (at most `max` of them) without new
+/// commands, publishing their ground truth and sweeps.
+fn catch_up(sim: &mut Sim, ports: &mut Ports, out: &mut SimOutput, max: u64, missed: u64, summary: &mut RunSummary) {
+    let stepped = missed.min(max);
+    for _ in 0..stepped {
+        sim.step(&[], out);
+        summary.steps += 1;
+        let published = ports.publish_world(out, monotonic_ns());
+        summary.count_publish(published);
+    }
+    summary.caught_up += stepped;
+    summary.longest_stall_periods = summary.longest_stall_periods.max(missed);
+    if missed > stepped {
+        summary.lost_periods += missed - stepped;
+        tracing::warn!("stalled {missed} periods, more than clock.max_catch_up_periods ({max}): simulated time fell {} ms behind the wall clock ({} periods in all)", missed - stepped, summary.lost_periods);
+    }
+}
+
+impl RunSummary {
+    /// Counts a period's publication: a sweep, or a failure (logged at powers of two: a sample
+    /// refused by validation is a simulator fault worth seeing, not a reason to end the world
+    /// the rest of the stack is running in).
+    fn count_publish(&mut self, published: Result<bool, PublishError>) {
+        match published {
+            Ok(true) => self.clouds += 1,
+            Ok(false) => {}
+            Err(e) => {
+                self.publish_failures += 1;
+                if self.publish_failures.is_power_of_two() {
+                    tracing::error!("period {}: {e} ({} such periods so far)", self.steps, self.publish_failures);
+                }
+            }
+        }
+    }
 }
 
 /// Sleeps while simulated time `sim_ns` runs more than `factor` times ahead of the wall clock
@@ -268,6 +313,6 @@ pub fn run_process(options: &SimProcessOptions) -> Result<(), SimProcessError> {
     tracing::info!(course = %course.name, clock = ?config.clock.mode, seed = config.seed, "simulating");
     let s = run(&runtime, &mut sim, &config.clock, &shutdown, &mut systemd)?;
     systemd.stopping();
-    tracing::info!(steps = s.steps, timeouts = s.timeouts, clouds = s.clouds, fallen = s.fallen, bus = ?s.bus, faults = ?s.faults, "stopped");
+    tracing::info!(steps = s.steps, timeouts = s.timeouts, clouds = s.clouds, fallen = s.fallen, caught_up = s.caught_up, lost_periods = s.lost_periods, longest_stall_periods = s.longest_stall_periods, bus = ?s.bus, faults = ?s.faults, "stopped");
     Ok(())
 }
