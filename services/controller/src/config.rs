@@ -103,9 +103,15 @@ pub struct ControllerConfig {
     /// Robot config, relative to this file. Default `../../robots/llama/llama.toml`, the LLAMA
     /// robot of DESIGN.md section 3.
     pub robot_config: PathBuf,
-    /// Control rate, Hz: the integration step of the estimator, swing and leaky integrators
-    /// (one tick per joint-state sample). Default 1000 (DESIGN.md section 1; the paper's 1 kHz).
+    /// Control rate, Hz: one tick per joint-state sample. Default 1000 (DESIGN.md section 1;
+    /// the paper's 1 kHz).
     pub control_rate_hz: f64,
+    /// The longest interval a tick integrates, control periods. The estimator, swing and leaky
+    /// integrators step by the time between joint-state stamps, so that a tick late by a few
+    /// periods (a starved loop, a lost sample) covers the time that passed instead of one
+    /// period of it; a longer gap is a stall the driver damps for (its command timeout), and
+    /// integrating across it would only carry the estimate further off. Default 10.
+    pub max_tick_interval_periods: f64,
     /// Mode and transition timing.
     pub modes: ModeConfig,
     /// Joint-space gains of damping and the posture blends.
@@ -175,6 +181,7 @@ impl Default for ControllerConfig {
         Self {
             robot_config: PathBuf::from("../../robots/llama/llama.toml"),
             control_rate_hz: 1000.0,
+            max_tick_interval_periods: 10.0,
             modes: ModeConfig::default(),
             posture: PostureConfig::default(),
             balance: BalanceConfig::default(),
@@ -269,6 +276,9 @@ impl ValidateConfig for ControllerConfig {
     fn validate(&self) -> Result<(), ConfigValueError> {
         if !(self.control_rate_hz.is_finite() && self.control_rate_hz >= 10.0 && self.control_rate_hz <= 10_000.0) {
             return Err(ConfigValueError::new("control_rate_hz", format!("must be in [10, 10000] Hz, got {}", self.control_rate_hz)));
+        }
+        if !(self.max_tick_interval_periods.is_finite() && self.max_tick_interval_periods >= 1.0) {
+            return Err(ConfigValueError::new("max_tick_interval_periods", format!("must be at least 1, got {}", self.max_tick_interval_periods)));
         }
         positive("modes.transition_duration_s", self.modes.transition_duration_s)?;
         non_negative("modes.gain_ramp_s", self.modes.gain_ramp_s)?;

@@ -47,7 +47,7 @@ use crate::leaky_integration::LeakyIntegrator;
 use crate::leg_reach::{LegReach, LegReachCreateError};
 use crate::modes::{Mode, ModeMachine, ModeRequest};
 use crate::momentum::{momentum_rate, MomentumInput, MomentumOutput};
-use crate::step_adjustment::wall_query;
+use crate::step_adjustment::region_query;
 
 /// Why a controller could not be built for a robot.
 #[derive(Debug, thiserror::Error)]
@@ -169,7 +169,11 @@ pub struct Controller {
     bus_to_model: Vec<usize>,
     n: usize,
     mass_kg: f64,
-    dt_s: f64,
+    /// The control period, s and ns.
+    period_s: f64,
+    period_ns: u64,
+    /// The plans' clock at the last tick, ns (`None` before the first).
+    last_tick_ns: Option<u64>,
     /// Nominal stance and sitting posture, model order (padded to MAX_JOINTS).
     stance: [f64; MAX_JOINTS],
     sitting: [f64; MAX_JOINTS],
@@ -281,7 +285,9 @@ impl Controller {
         let com_height_m = kinematics.com_height_over_feet_m(&model, &mut data, &feet).map_err(ControllerCreateError::StanceCenterOfMass)?;
         let leg_reach = LegReach::of_stance(&model, &data, &feet)?;
         Ok(Self {
-            dt_s: config.period_s(),
+            period_s: config.period_s(),
+            period_ns: config.period_ns(),
+            last_tick_ns: None,
             mass_kg: model.total_mass(),
             estimator: Estimator::new(&model, feet, RollingFoot::of_robot(robot)),
             leaky: LeakyIntegrator::new(n),
@@ -395,7 +401,7 @@ impl Controller {
     pub fn set_plan(&mut self, plan: &FootstepPlan, regions: Option<&PlanarRegions>, now_ns: u64) -> Result<(), PlanSetError> {
         use shared_types::Validate;
         plan.validate()?;
-        let (steps, n) = plan_steps(plan, regions, &wall_query(&self.config.step_adjustment));
+        let (steps, n) = plan_steps(plan, regions, &region_query(&self.config.step_adjustment));
         let now_s = now_ns as f64 * 1e-9;
         self.dcm_planner.check_steps(now_s, &steps[..n])?;
         self.schedule.replace_plan(&steps[..n], plan.step_adjustment != 0, now_s, self.modes.mode() == Mode::Walk);
@@ -405,13 +411,14 @@ impl Controller {
     /// Hands over a new planar-regions sample: the active plan's steps are resolved on it
     /// again (the regions they name, as now perceived, bound their adjustment).
     pub fn set_regions(&mut self, regions: &PlanarRegions) {
-        self.schedule.resolve_regions(regions, &wall_query(&self.config.step_adjustment));
+        self.schedule.resolve_regions(regions, &region_query(&self.config.step_adjustment));
     }
 
     /// Runs one tick.
     pub fn tick(&mut self, input: &ControllerInput, out: &mut ControllerOutput) {
         self.counters.ticks += 1;
         let now_s = input.now_ns as f64 * 1e-9;
+        let dt_s = self.tick_interval_s(input.now_ns);
         let js = input.joint_state;
         if js.len as usize != self.n || !self.read_joints(js) {
             self.counters.input_errors += 1;
@@ -441,7 +448,7 @@ impl Controller {
             Mode::Damp => self.damp_command(&mut out.command),
             Mode::StandUp | Mode::SitDown => self.posture_command(blend.gain_fraction, &mut out.command),
             Mode::Stand | Mode::Walk => {
-                if !self.balance_tick(now_s, input.imu, out) {
+                if !self.balance_tick(now_s, dt_s, input.imu, out) {
                     self.counters.input_errors += 1;
                     // No estimate or no torques: hold the stance with the posture gains.
                     self.posture_target = self.stance;
@@ -452,6 +459,20 @@ impl Controller {
         self.fill_status_basics(out);
         let commanding = out.command.mode[..self.n].iter().all(|&m| m == JointMode::Impedance as u8);
         self.impedance_ticks = if commanding { self.impedance_ticks.saturating_add(1) } else { 0 };
+    }
+
+    /// The time this tick integrates, s: since the last tick's stamp, between a tenth of a
+    /// period (a stamp repeated or out of order) and `max_tick_interval_periods`; exactly one
+    /// period when the stamps are one period apart, so that `clock = "ticks"` integrates the
+    /// configured period bit for bit.
+    fn tick_interval_s(&mut self, now_ns: u64) -> f64 {
+        match self.last_tick_ns.replace(now_ns) {
+            Some(last) if now_ns.wrapping_sub(last) != self.period_ns => {
+                let measured_s = now_ns.saturating_sub(last) as f64 * 1e-9;
+                measured_s.clamp(0.1 * self.period_s, self.config.max_tick_interval_periods * self.period_s)
+            }
+            _ => self.period_s,
+        }
     }
 
     /// Joint state in model order; false when a value is not finite.
@@ -506,10 +527,9 @@ impl Controller {
         }
     }
 
-    /// One balance tick, stage by stage; false when no command could be computed (no estimate
-    /// or no centre of mass).
-    fn balance_tick(&mut self, now_s: f64, imu: &Imu, out: &mut ControllerOutput) -> bool {
-        let dt = self.dt_s;
+    /// One balance tick at `now_s`, `dt` after the last, stage by stage; false when no command
+    /// could be computed (no estimate or no centre of mass).
+    fn balance_tick(&mut self, now_s: f64, dt: f64, imu: &Imu, out: &mut ControllerOutput) -> bool {
         let walking = self.modes.mode() == Mode::Walk;
         // Kinematics at the last estimate, with this tick's IMU orientation.
         let orientation = quaternion_xyzw(imu.orientation_world_xyzw);
