@@ -344,6 +344,7 @@ impl ValidateConfig for ControllerConfig {
         non_negative("step_adjustment.rate_limit_m_s", s.rate_limit_m_s)?;
         non_negative("step_adjustment.region_margin_m", s.region_margin_m)?;
         non_negative("step_adjustment.riser_clearance_m", s.riser_clearance_m)?;
+        non_negative("step_adjustment.max_region_offset_m", s.max_region_offset_m)?;
         non_negative("step_adjustment.riser_height_m", s.riser_height_m)?;
         non_negative("step_adjustment.speedup_error_threshold_m[0]", s.speedup_error_threshold_m[0])?;
         non_negative("step_adjustment.speedup_error_threshold_m[1]", s.speedup_error_threshold_m[1])?;

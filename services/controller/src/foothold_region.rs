@@ -21,8 +21,11 @@ use crate::polygon::{ConvexPolygon, MAX_VERTICES};
 
 /// The world-x-y convex polygon of region `region_id` that holds `touchdown_world` (the one
 /// nearest it when the touchdown lies in none, as a planner's rounding can leave it a hair
-/// outside); `None` when `regions` has no such region or it has no polygon.
-pub fn region_polygon_world(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>) -> Option<ConvexPolygon> {
+/// outside); `None` when `regions` has no such region, it has no polygon, or none lies within
+/// `max_offset_m` of the touchdown: a region of that id so far off is another surface than
+/// the one the step was planned on (a restarted perception numbers its regions afresh), and
+/// holding the step to it would drag the foothold there.
+pub fn region_polygon_world(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>, max_offset_m: f64) -> Option<ConvexPolygon> {
     let region = live(regions).iter().find(|r| r.id == region_id)?;
     let target = touchdown_world.xy();
     let mut best: Option<(f64, ConvexPolygon)> = None;
@@ -34,7 +37,7 @@ pub fn region_polygon_world(regions: &PlanarRegions, region_id: u32, touchdown_w
             best = Some((score, world));
         }
     }
-    best.map(|(_, p)| p)
+    best.filter(|(score, _)| *score >= -max_offset_m).map(|(_, p)| p)
 }
 
 /// The most walls a step keeps ([`walls_near`]).
@@ -46,15 +49,18 @@ pub type Walls = [Option<ConvexPolygon>; MAX_WALLS];
 /// No walls.
 pub const NO_WALLS: Walls = [None; MAX_WALLS];
 
-/// Which walls a step keeps: those within `reach_m` of its touchdown (in x-y, the polygon's
-/// edge lines: a little nearer than the true distance at a corner) whose plane stands more
-/// than `rise_m` above it.
+/// How a step's regions are looked up. Its own: the polygon of the region it names within
+/// `max_region_offset_m` of its touchdown ([`region_polygon_world`]). Its walls: those within
+/// `reach_m` of its touchdown (in x-y, the polygon's edge lines: a little nearer than the true
+/// distance at a corner) whose plane stands more than `rise_m` above it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WallQuery {
+pub struct RegionQuery {
     /// How far from the touchdown a wall may be, m.
     pub reach_m: f64,
     /// How much higher than the touchdown a surface must be to be a wall, m.
     pub rise_m: f64,
+    /// How far (x-y) from the touchdown the step's own region may lie, m.
+    pub max_region_offset_m: f64,
 }
 
 /// Each region's plane and the radius of its polygons about its origin, found once for all
@@ -102,7 +108,7 @@ impl RegionBounds {
 /// touchdown at `touchdown_world` (`query`), the nearest [`MAX_WALLS`] of them; `bounds` are
 /// `regions`' ([`RegionBounds::of`]). A piece over the touchdown is none (the planner put the
 /// foot under it: the regions disagree, and the step's own region decides).
-pub fn walls_near(regions: &PlanarRegions, bounds: &RegionBounds, region_id: u32, touchdown_world: &Vector3<f64>, query: &WallQuery) -> Walls {
+pub fn walls_near(regions: &PlanarRegions, bounds: &RegionBounds, region_id: u32, touchdown_world: &Vector3<f64>, query: &RegionQuery) -> Walls {
     let target = touchdown_world.xy();
     let mut walls = NO_WALLS;
     let mut distances = [f64::INFINITY; MAX_WALLS];
@@ -178,7 +184,7 @@ mod tests {
     fn the_polygon_under_the_touchdown_comes_back_in_world_x_y() {
         let r = regions();
         // Region point (1.5, 0.5) is world (1 - 0.5, 2 + 1.5): inside the second square.
-        let p = region_polygon_world(&r, 7, &Vector3::new(0.5, 3.5, 0.3)).expect("region 7");
+        let p = region_polygon_world(&r, 7, &Vector3::new(0.5, 3.5, 0.3), 0.05).expect("region 7");
         assert!((p.area() - 1.0).abs() < 1e-9);
         let mut xs: Vec<f64> = p.vertices().iter().map(|v| v.x).collect();
         let mut ys: Vec<f64> = p.vertices().iter().map(|v| v.y).collect();
@@ -187,16 +193,24 @@ mod tests {
         assert!((xs[0] - 0.0).abs() < 1e-6 && (xs[3] - 1.0).abs() < 1e-6, "{xs:?}");
         assert!((ys[0] - 3.0).abs() < 1e-6 && (ys[3] - 4.0).abs() < 1e-6, "{ys:?}");
         // Region point (0.5, 0.5), world (0.5, 2.5): the first square.
-        let q = region_polygon_world(&r, 7, &Vector3::new(0.5, 2.5, 0.3)).unwrap();
+        let q = region_polygon_world(&r, 7, &Vector3::new(0.5, 2.5, 0.3), 0.05).unwrap();
         assert!(q.inner_distance(Vector2::new(0.5, 2.5)) > 0.4);
     }
 
     #[test]
     fn a_touchdown_just_outside_gets_the_nearest_polygon_and_an_unknown_region_none() {
         let r = regions();
-        let p = region_polygon_world(&r, 7, &Vector3::new(0.5, 4.01, 0.3)).unwrap();
+        let p = region_polygon_world(&r, 7, &Vector3::new(0.5, 4.01, 0.3), 0.05).unwrap();
         assert!(p.inner_distance(Vector2::new(0.5, 3.9)) > 0.0, "the second square, nearest the point");
-        assert!(region_polygon_world(&r, 8, &Vector3::new(0.5, 3.5, 0.3)).is_none());
+        assert!(region_polygon_world(&r, 8, &Vector3::new(0.5, 3.5, 0.3), 0.05).is_none());
+    }
+
+    #[test]
+    fn a_region_of_the_steps_id_far_from_its_touchdown_is_not_its_region() {
+        let r = regions();
+        // The squares span world y 2..4: 0.1 m beyond the far edge is another surface.
+        assert!(region_polygon_world(&r, 7, &Vector3::new(0.5, 4.1, 0.3), 0.05).is_none());
+        assert!(region_polygon_world(&r, 7, &Vector3::new(0.5, 4.1, 0.3), 0.15).is_some());
     }
 
     #[test]
@@ -216,7 +230,7 @@ mod tests {
         r.regions[1] = square(1, -3.0, -3.0, 0.0);
         r.regions[2] = square(9, 1.05, 3.0, 0.32);
         r.len = 3;
-        let query = WallQuery { reach_m: 0.27, rise_m: 0.03 };
+        let query = RegionQuery { reach_m: 0.27, rise_m: 0.03, max_region_offset_m: 0.05 };
         // On the ground 5 cm short of region 7's second square (world x from 0 to 1, y 3 to
         // 4; the first square y 2 to 3, 0.2 m off by its edge lines): both of its squares are
         // walls, nearest first; the ledge 1.1 m off is out of reach, the ground is lower.
@@ -228,7 +242,7 @@ mod tests {
         // On region 7 itself nothing near is higher by a riser: the ledge stands 2 cm above it.
         let top = Vector3::new(-0.5, 3.5, 0.3);
         assert_eq!(walls_near(&r, &bounds, 7, &top, &query), NO_WALLS);
-        let low = WallQuery { rise_m: 0.01, reach_m: 2.0 };
+        let low = RegionQuery { rise_m: 0.01, reach_m: 2.0, max_region_offset_m: 0.05 };
         assert!(walls_near(&r, &bounds, 7, &top, &low)[0].is_some(), "a lower riser height makes the ledge one");
     }
 }

@@ -20,7 +20,7 @@ use shared_types::{FootstepPlan, PlanarRegions, MAX_STEPS, NO_REGION};
 
 use crate::contact::{Step, LEGS};
 use crate::contact_detection::Touchdown;
-use crate::foothold_region::{region_polygon_world, walls_near, RegionBounds, WallQuery, Walls, NO_WALLS};
+use crate::foothold_region::{region_polygon_world, walls_near, RegionBounds, RegionQuery, Walls, NO_WALLS};
 use crate::polygon::ConvexPolygon;
 use crate::step_adjustment::StepAdjuster;
 use crate::swing::FootState;
@@ -44,8 +44,8 @@ pub struct PlanStep {
 
 /// The steps of `plan` (validated) in absolute time, and how many there are: a surface normal
 /// too short to be one is taken as flat ground; a step's region is looked up in `regions` when
-/// the plan names one, and its walls (`walls`) in them.
-pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>, walls: &WallQuery) -> ([PlanStep; MAX_STEPS], usize) {
+/// the plan names one and lies near it, and its walls in them (both by `query`).
+pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>, query: &RegionQuery) -> ([PlanStep; MAX_STEPS], usize) {
     let start_s = plan.start_ns as f64 * 1e-9;
     let n = (plan.len as usize).min(MAX_STEPS);
     let mut steps = [PlanStep { step: Step { leg: 0, start_s: 0.0, end_s: 0.0, touchdown_world: Vector3::zeros() }, normal: Vector3::z(), region: None, region_id: NO_REGION, walls: NO_WALLS }; MAX_STEPS];
@@ -56,9 +56,9 @@ pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>, walls: &
         steps[k] = PlanStep {
             step: Step { leg: usize::from(s.quadrant), start_s: start_s + s.start_time_s, end_s: start_s + s.end_time_s, touchdown_world },
             normal: if normal.norm() > 0.5 { normal.normalize() } else { Vector3::z() },
-            region: regions.and_then(|r| step_region(r, s.region_id, &touchdown_world)),
+            region: regions.and_then(|r| step_region(r, s.region_id, &touchdown_world, query)),
             region_id: s.region_id,
-            walls: regions.zip(bounds.as_ref()).map_or(NO_WALLS, |(r, b)| walls_near(r, b, s.region_id, &touchdown_world, walls)),
+            walls: regions.zip(bounds.as_ref()).map_or(NO_WALLS, |(r, b)| walls_near(r, b, s.region_id, &touchdown_world, query)),
         };
     }
     // Steps that lift off together are taken in leg order, whatever order the plan lists them
@@ -71,9 +71,9 @@ pub fn plan_steps(plan: &FootstepPlan, regions: Option<&PlanarRegions>, walls: &
 }
 
 /// The polygon of region `region_id` under `touchdown_world`, `None` for [`NO_REGION`] or a
-/// region `regions` does not have.
-fn step_region(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>) -> Option<ConvexPolygon> {
-    (region_id != NO_REGION).then(|| region_polygon_world(regions, region_id, touchdown_world)).flatten()
+/// region `regions` does not have near it.
+fn step_region(regions: &PlanarRegions, region_id: u32, touchdown_world: &Vector3<f64>, query: &RegionQuery) -> Option<ConvexPolygon> {
+    (region_id != NO_REGION).then(|| region_polygon_world(regions, region_id, touchdown_world, query.max_region_offset_m)).flatten()
 }
 
 /// A leg's swing in progress.
@@ -241,12 +241,12 @@ impl GaitSchedule {
     /// Resolves every planned step's region again in `regions` (a new map while a plan runs:
     /// adjusted steps then stay on the regions as now perceived; a region the new map lacks
     /// leaves the step free).
-    pub fn resolve_regions(&mut self, regions: &PlanarRegions, walls: &WallQuery) {
+    pub fn resolve_regions(&mut self, regions: &PlanarRegions, query: &RegionQuery) {
         let bounds = RegionBounds::of(regions);
         let planned = self.plan.iter_mut().chain(self.legs.iter_mut().filter_map(|l| l.swing.as_mut()).map(|sw| &mut sw.planned));
         for p in planned {
-            p.region = step_region(regions, p.region_id, &p.step.touchdown_world);
-            p.walls = walls_near(regions, &bounds, p.region_id, &p.step.touchdown_world, walls);
+            p.region = step_region(regions, p.region_id, &p.step.touchdown_world, query);
+            p.walls = walls_near(regions, &bounds, p.region_id, &p.step.touchdown_world, query);
         }
     }
 
@@ -411,7 +411,7 @@ mod tests {
     }
 
     /// Walls within the default adjustment's reach.
-    const QUERY: WallQuery = WallQuery { reach_m: 0.27, rise_m: 0.03 };
+    const QUERY: RegionQuery = RegionQuery { reach_m: 0.27, rise_m: 0.03, max_region_offset_m: 0.05 };
 
     /// One square region `id` of half-width `half_m` centred on (x, y) at height 0.
     fn square(id: u32, x: f64, y: f64, half_m: f32) -> Box<PlanarRegions> {
@@ -447,6 +447,8 @@ mod tests {
         assert!(s.plan[4].region.is_some(), "the region the step names, now on the map");
         s.resolve_regions(&square(8, 1.0, 0.0, 0.1), &QUERY);
         assert!(s.plan[4].region.is_none(), "a map without it leaves the step free");
+        s.resolve_regions(&square(7, 3.0, 0.0, 0.1), &QUERY);
+        assert!(s.plan[4].region.is_none(), "a region of its id 2 m away (a restarted perception's) is not its region");
     }
 
     #[test]

@@ -10,7 +10,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::Deserialize;
 
-use crate::foothold_region::{WallQuery, Walls};
+use crate::foothold_region::{RegionQuery, Walls};
 use crate::polygon::ConvexPolygon;
 
 /// Step-adjustment parameters (`[step_adjustment]` of the controller config).
@@ -35,6 +35,13 @@ pub struct StepAdjustmentConfig {
     /// m radius, wider than the 0.025 m foot) then touched the riser's edge, or the next swing
     /// caught it.
     pub riser_clearance_m: f64,
+    /// A step is held to the region it names only where a polygon of that region lies within
+    /// this (x-y) of its planned touchdown, m: a region of that id farther off is another
+    /// surface (a restarted perception numbers its regions afresh: measured, a plan's steps on
+    /// the old map's ground, id 2, bound to the new map's region 2 a metre away toppled the
+    /// trot). Default 0.05: the planners place steps inside their regions, and a new sweep
+    /// moves a region's edge by centimetres.
+    pub max_region_offset_m: f64,
     /// A region this much higher than a step's touchdown is a wall for it, m. Default 0.03, the
     /// streaming planner's `riser_height_m` (below it, the swing's ordinary apex clears it).
     pub riser_height_m: f64,
@@ -64,7 +71,7 @@ pub struct StepAdjustmentConfig {
 
 impl Default for StepAdjustmentConfig {
     fn default() -> Self {
-        Self { gain: 1.0, rate_limit_m_s: 5.0, constrain_to_region: true, region_margin_m: 0.02, riser_clearance_m: 0.07, riser_height_m: 0.03, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
+        Self { gain: 1.0, rate_limit_m_s: 5.0, constrain_to_region: true, region_margin_m: 0.02, riser_clearance_m: 0.07, max_region_offset_m: 0.05, riser_height_m: 0.03, speedup_error_threshold_m: [0.08, 0.06], min_swing_remaining_s: 0.05, dead_band_m: 0.0, max_adjustment_m: 0.2 }
     }
 }
 
@@ -128,9 +135,9 @@ impl StepAdjuster {
     }
 }
 
-/// The wall query of `config`: walls within the largest adjustment plus the clearance.
-pub fn wall_query(config: &StepAdjustmentConfig) -> WallQuery {
-    WallQuery { reach_m: config.max_adjustment_m + config.riser_clearance_m, rise_m: config.riser_height_m }
+/// The region query of `config`: walls within the largest adjustment plus the clearance.
+pub fn region_query(config: &StepAdjustmentConfig) -> RegionQuery {
+    RegionQuery { reach_m: config.max_adjustment_m + config.riser_clearance_m, rise_m: config.riser_height_m, max_region_offset_m: config.max_region_offset_m }
 }
 
 /// Bisection steps of [`off_walls`]: the kept offset to 1/1000 of its length.
