@@ -7,7 +7,9 @@
 //! the processes' logs and the recording ([`verdict`]). The summary table gives runs and
 //! passes per fault; `faults.json` in the runs folder holds every check's figures; the folders
 //! of failed runs are kept (logs in `logs/`, the recording, the configs), the others removed
-//! unless `--keep`.
+//! unless `--keep`. With `--standing` the robot stands through the fault instead of walking:
+//! the fault's handling alone, without the walk's own real-time failures on a machine that
+//! does not hold the 1 kHz loop's timing (the baseline row counts those).
 //!
 //! For the run the controller's command deadline in the supervisor is the driver's command
 //! timeout (20 periods in the demo's driver config, where the robot's own is 2: this machine's
@@ -74,6 +76,9 @@ pub struct FaultsArgs {
     /// simulator on CPU 0, memory locked (needs the privilege; refused steps are logged).
     #[arg(long)]
     pub robot_scheduling: bool,
+    /// The robot stands through the fault (and the time before it) instead of walking.
+    #[arg(long)]
+    pub standing: bool,
     /// Keep the folders of passed runs too.
     #[arg(long)]
     pub keep: bool,
@@ -100,7 +105,8 @@ pub struct FaultRun {
     pub inject_after_s: f64,
     /// Every check held.
     pub passed: bool,
-    /// The walk failed before the fault came: the run says nothing of the fault.
+    /// The walk failed before the fault came, the robot never stood up, or a failure followed
+    /// a stall of the simulator: the run says nothing of the fault.
     #[serde(default)]
     pub void: bool,
     /// The checks (or the one saying why the run could not be made).
@@ -113,7 +119,7 @@ pub struct FaultRun {
 
 /// The faults' runs failed: a failure of the suite (exit 1), not of the arguments.
 #[derive(Debug, thiserror::Error)]
-#[error("{failed} of {runs} fault runs failed (details in {}; void runs, whose walk failed before the fault, are not counted)", json.display())]
+#[error("{failed} of {runs} fault runs failed (details in {}; void runs, whose walk failed before the fault or whose simulator stalled, are not counted)", json.display())]
 pub struct FaultsFailedError {
     /// Failed runs.
     pub failed: usize,
@@ -195,6 +201,7 @@ fn run_one(args: &FaultsArgs, fault: Fault, seed: u64) -> anyhow::Result<FaultRu
         .args(["faults", "--fault", fault.name(), "--seed", &seed.to_string(), "--course", &args.course])
         .args(["--inject-from-s", &args.inject_from_s.to_string(), "--inject-to-s", &args.inject_to_s.to_string()])
         .args(args.robot_scheduling.then_some("--robot-scheduling"))
+        .args(args.standing.then_some("--standing"))
         .arg("--launch")
         .arg(&args.launch)
         .arg("--run-folder")
@@ -228,7 +235,7 @@ fn run_here(args: &FaultsArgs, fault: Fault, seed: u64, folder: &Path) -> FaultR
         Err(e) => (vec![Check { name: "run".into(), passed: false, detail: format!("{e:#}") }], e.chain().any(|c| c.is::<operator::NeverStood>())),
     };
     let passed = checks.iter().all(|c| c.passed);
-    let void = never_stood || checks.iter().any(|c| c.name == verdict::BEFORE_FAULT);
+    let void = never_stood || checks.iter().any(|c| verdict::VOID_CHECKS.contains(&c.name.as_str()));
     FaultRun { fault, seed, inject_after_s, passed, void, checks, wall_s: 0.0, folder: folder.to_path_buf() }
 }
 
@@ -244,14 +251,14 @@ fn attempt(args: &FaultsArgs, timing: &PlannerTiming, fault: Fault, seed: u64, i
         let edits = [("bus_faults.drop_rate", drop.into()), ("bus_faults.corrupt_rate", corrupt.into()), ("bus_faults.start_s", start.into()), ("bus_faults.stop_s", stop.into())];
         plan.extra_edits.extend(edits.into_iter().map(|e| ("sim", e)));
     }
-    // Short: iceoryx2's event sockets live under a path named after it, and a Unix socket's
-    // path has at most 107 bytes.
     if args.robot_scheduling {
         for (process, priority, cpu) in ROBOT_SCHEDULING {
             let cpus = toml::Value::Array(vec![toml::Value::Integer(cpu)]);
             plan.extra_edits.extend([(process, ("realtime.fifo_priority", i64::from(priority).into())), (process, ("realtime.cpu_affinity", cpus)), (process, ("realtime.lock_memory", true.into()))]);
         }
     }
+    // Short: iceoryx2's event sockets live under a path named after it, and a Unix socket's
+    // path has at most 107 bytes.
     let deployment = format!("fault-{}", std::process::id());
     let search: Vec<PathBuf> = std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf)).into_iter().collect();
     let mut run = demo_setup::prepare(&plan, &args.launch, folder, &deployment, &search)?;
@@ -261,16 +268,18 @@ fn attempt(args: &FaultsArgs, timing: &PlannerTiming, fault: Fault, seed: u64, i
     let timeout = toml_value(&config_of(folder, "driver"), "command_timeout_periods")?.as_integer().context("command_timeout_periods is not an integer")? as u32;
     let robot = toml_value(&config_of(folder, "controller"), "robot_config")?;
     let robot = PathBuf::from(robot.as_str().context("robot_config is not a path")?);
-    tighten_command_deadline(&mut run.launch, timeout);
+    let command_deadline_ns = tighten_command_deadline(&mut run.launch, timeout);
     let setup = Setup {
         fault,
         deployment: deployment.clone(),
         inject_after_s,
         inject_sim_s,
+        walk: !args.standing,
         speed_m_s: plan.speed_m_s,
         gait: plan.gait as u8,
         torque_limits_nm: operator::torque_limits(&robot)?,
         command_timeout_periods: timeout,
+        command_deadline_s: command_deadline_ns as f64 * 1e-9,
         perception: plan.perception,
     };
     let shutdown = Shutdown::install()?;
@@ -289,15 +298,17 @@ fn attempt(args: &FaultsArgs, timing: &PlannerTiming, fault: Fault, seed: u64, i
     Ok(verdict::judge(fault, &operated.trace, &left))
 }
 
-/// The supervisor holds the controller's commands to the driver's command timeout.
-fn tighten_command_deadline(launch: &mut cairn_supervisor::launch::Launch, timeout_periods: u32) {
+/// The supervisor holds the controller's commands to the driver's command timeout; returns that
+/// deadline, ns.
+fn tighten_command_deadline(launch: &mut cairn_supervisor::launch::Launch, timeout_periods: u32) -> u64 {
     let command = &shared_types::channels::JOINT_COMMAND.spec;
-    let period_ns = (1e9 / command.rate_hz) as u64;
+    let deadline_ns = u64::from(timeout_periods) * (1e9 / command.rate_hz) as u64;
     for w in launch.processes.iter_mut().filter(|p| p.entry.name == "controller").flat_map(|p| p.publishes.iter_mut()) {
         if w.channel.name == command.name {
-            w.deadline_ns = u64::from(timeout_periods) * period_ns;
+            w.deadline_ns = deadline_ns;
         }
     }
+    deadline_ns
 }
 
 /// Reads what the run left: the logs' refusals and bus counters, the killed recording.
@@ -402,6 +413,7 @@ mod tests {
             inject_from_s: 1.5,
             inject_to_s: 4.0,
             robot_scheduling: false,
+            standing: false,
             launch: PathBuf::new(),
             runs_dir: PathBuf::new(),
             keep: false,

@@ -56,6 +56,8 @@ pub struct Setup {
     /// A fault the simulator starts by itself (the bus faults' `start_s`): its simulated time,
     /// s, in place of the walk time.
     pub inject_sim_s: Option<f64>,
+    /// Whether the robot walks (or stands) once it has stood for `STAND_S`.
+    pub walk: bool,
     /// Commanded speed, m/s, and gait code.
     pub speed_m_s: f64,
     pub gait: u8,
@@ -63,6 +65,8 @@ pub struct Setup {
     pub torque_limits_nm: Vec<f64>,
     /// The driver's command timeout, periods.
     pub command_timeout_periods: u32,
+    /// The supervisor's deadline on the controller's commands, s.
+    pub command_deadline_s: f64,
     /// Whether the perception runs (its first sweep is waited for).
     pub perception: bool,
 }
@@ -126,7 +130,7 @@ impl Look {
             let [x, y, _, _] = g.world_pose_base.orientation_xyzw;
             let up_z = (1.0 - 2.0 * (x * x + y * y)).clamp(-1.0, 1.0);
             self.now_s = g.sim_time_ns as f64 * 1e-9;
-            self.trace.truth.push(TruthPoint { t_s: self.now_s, z_m: g.world_pose_base.position_m[2], tilt_rad: up_z.acos(), fallen: g.fallen != 0 });
+            self.trace.truth.push(TruthPoint { t_s: self.now_s, stamp_ns: g.header.stamp_ns, z_m: g.world_pose_base.position_m[2], tilt_rad: up_z.acos(), fallen: g.fallen != 0 });
         }
         let t = self.now_s;
         while let Some(s) = ch.states.receive() {
@@ -207,7 +211,7 @@ fn requested_ratio(c: &JointCommand, js: &JointState, limits: &[f64]) -> f64 {
 pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -> anyhow::Result<Operated> {
     let rt = Runtime::new(Deployment::new(&setup.deployment)?, "faults-operator").context("joining the run's deployment")?;
     let mut ch = Channels::open(&rt)?;
-    let mut look = Look { trace: Trace { command_timeout_periods: setup.command_timeout_periods, ..Trace::default() }, now_s: 0.0, state: None, health: None, mode: None, stood_since_s: None, injected_at: None, signalled: None, back_since_s: None };
+    let mut look = Look { trace: Trace { command_timeout_periods: setup.command_timeout_periods, command_deadline_s: setup.command_deadline_s, ..Trace::default() }, now_s: 0.0, state: None, health: None, mode: None, stood_since_s: None, injected_at: None, signalled: None, back_since_s: None };
     let mut nan = if setup.fault == Fault::NanInputs { Some(NanInjector::open(&rt)?) } else { None };
     let (mut walk_start, mut last_velocity_s, mut last_rearm_s) = (None::<f64>, f64::NEG_INFINITY, f64::NEG_INFINITY);
     let wall = Instant::now();
@@ -232,7 +236,9 @@ pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -
             look.stood_since_s = if standing { look.stood_since_s.or(Some(t)) } else { None };
             let terrain = !setup.perception || !look.trace.sweeps.is_empty();
             if look.stood_since_s.is_some_and(|s| t - s >= STAND_S) && terrain {
-                ch.mode.publish(|m| m.mode = OperatorModeKind::Walk as u8).context("asking the controller to walk")?;
+                if setup.walk {
+                    ch.mode.publish(|m| m.mode = OperatorModeKind::Walk as u8).context("asking the controller to walk")?;
+                }
                 look.trace.walk_start_s = t;
                 look.trace.standing_z_m = look.trace.truth.last().map_or(0.0, |p| p.z_m);
                 walk_start = Some(t);
@@ -241,7 +247,7 @@ pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -
             }
             continue;
         };
-        if t - last_velocity_s >= VELOCITY_PERIOD_S {
+        if setup.walk && t - last_velocity_s >= VELOCITY_PERIOD_S {
             let (speed, gait) = (setup.speed_m_s, setup.gait);
             ch.velocity.publish(|c| (c.linear_body_m_s, c.gait) = ([speed, 0.0], gait)).context("sending a velocity command")?;
             last_velocity_s = t;

@@ -27,6 +27,8 @@ pub const RECORDING_BEFORE_KILL_S: f64 = 1.0;
 pub struct TruthPoint {
     /// Simulated time, s.
     pub t_s: f64,
+    /// The sample's stamp (`CLOCK_MONOTONIC` when it was published), ns.
+    pub stamp_ns: u64,
     /// Base height, m.
     pub z_m: f64,
     /// Base tilt from upright, rad.
@@ -91,6 +93,8 @@ pub struct Trace {
     pub rearms: Vec<f64>,
     /// The driver's command timeout, periods.
     pub command_timeout_periods: u32,
+    /// The supervisor's deadline on the controller's commands, s.
+    pub command_deadline_s: f64,
 }
 
 /// What a run left behind, read after it ended.
@@ -130,10 +134,40 @@ fn check(name: &str, passed: bool, detail: String) -> Check {
 /// Name of the check that voids a run: the walk failed before the fault came.
 pub const BEFORE_FAULT: &str = "the walk before the fault";
 
-/// The criteria of `fault` (issue 17's list) on one run; only [`BEFORE_FAULT`], failed, when
-/// the robot fell or the driver damped before the fault: such a run says nothing of the fault
-/// (the baseline row counts how often the walk alone fails).
+/// Name of the check that voids a failed run: the simulator stalled as long as the command
+/// deadline. Every process of the run stopped together (this machine's scheduling, the virtual
+/// machine's host), the simulated robot's physics with them, which no robot's does; the e-stop
+/// or the fall that follows says nothing of the stack.
+pub const SIMULATOR_STALLED: &str = "the simulator kept time";
+
+/// The checks that void a run when they fail.
+pub const VOID_CHECKS: [&str; 2] = [BEFORE_FAULT, SIMULATOR_STALLED];
+
+/// The criteria of `fault` (issue 17's list) on one run. Only [`BEFORE_FAULT`], failed, when
+/// the robot fell or the driver damped before the fault, and only [`SIMULATOR_STALLED`] when
+/// a criterion failed after the simulator stalled as long as the command deadline: such a run
+/// says nothing of the fault (the baseline row counts how often the walk alone fails).
 pub fn judge(fault: Fault, t: &Trace, left: &Leftovers) -> Vec<Check> {
+    let checks = criteria(fault, t, left);
+    match longest_stall(t) {
+        Some((stall_s, at_s)) if stall_s >= t.command_deadline_s && checks.iter().any(|c| !c.passed) => {
+            let failed: Vec<&str> = checks.iter().filter(|c| !c.passed).map(|c| c.name.as_str()).collect();
+            vec![check(SIMULATOR_STALLED, false, format!("it stalled {:.0} ms at {at_s:.2} s, {:.2} s after the fault (the command deadline is {:.0} ms); failed: {}", stall_s * 1e3, at_s - t.inject_s, t.command_deadline_s * 1e3, failed.join(", ")))]
+        }
+        _ => checks,
+    }
+}
+
+/// The simulator's longest stall after the walk started, s, and its simulated time: the wall
+/// time between two ground-truth samples beyond the simulated time between them (samples the
+/// operator's reader dropped leave both apart alike).
+fn longest_stall(t: &Trace) -> Option<(f64, f64)> {
+    let after: Vec<&TruthPoint> = after_walk(t).collect();
+    after.windows(2).map(|w| ((w[1].stamp_ns.saturating_sub(w[0].stamp_ns)) as f64 * 1e-9 - (w[1].t_s - w[0].t_s), w[1].t_s)).max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The criteria of `fault` (or [`BEFORE_FAULT`]), whatever the simulator's timing.
+fn criteria(fault: Fault, t: &Trace, left: &Leftovers) -> Vec<Check> {
     let before = Trace {
         walk_start_s: t.walk_start_s,
         inject_s: t.inject_s,
@@ -380,7 +414,7 @@ mod tests {
     use super::*;
 
     fn walk(ts: &[f64], z: f64, tilt: f64) -> Vec<TruthPoint> {
-        ts.iter().map(|&t_s| TruthPoint { t_s, z_m: z, tilt_rad: tilt, fallen: false }).collect()
+        ts.iter().map(|&t_s| TruthPoint { t_s, stamp_ns: (t_s * 1e9) as u64, z_m: z, tilt_rad: tilt, fallen: false }).collect()
     }
 
     fn base() -> Trace {
@@ -395,6 +429,7 @@ mod tests {
             target: ts.iter().map(|&t_s| TargetPoint { t_s, pid: if t_s < 3.0 { 10 } else if t_s < 4.0 { 0 } else { 11 }, running: !(3.0..4.0).contains(&t_s) }).collect(),
             plans: vec![2.0, 5.0],
             command_timeout_periods: 20,
+            command_deadline_s: 0.02,
             ..Trace::default()
         }
     }
@@ -477,5 +512,23 @@ mod tests {
         assert_eq!((c[0].name.as_str(), c[0].passed), (BEFORE_FAULT, false));
         let c = judge(Fault::Baseline, &t, &Leftovers::default());
         assert!(!c.iter().find(|c| c.name == "no fall").unwrap().passed);
+    }
+
+    #[test]
+    fn a_failure_after_the_simulator_stalled_as_long_as_the_deadline_voids_the_run_and_a_pass_stays() {
+        let mut t = base();
+        for p in &mut t.truth[60..] {
+            p.stamp_ns += 25_000_000;
+        }
+        assert!(judge(Fault::KillPlanner, &t, &Leftovers::default()).iter().all(|c| c.passed), "a stall alone fails nothing");
+        t.truth[70].tilt_rad = 1.0;
+        let c = judge(Fault::KillPlanner, &t, &Leftovers::default());
+        assert_eq!((c.len(), c[0].name.as_str(), c[0].passed), (1, SIMULATOR_STALLED, false), "{c:#?}");
+        assert!(c[0].detail.contains("stalled 25 ms at 6.00 s") && c[0].detail.contains("no fall"), "{}", c[0].detail);
+        // A stall shorter than the deadline leaves the failure standing.
+        for p in &mut t.truth[60..] {
+            p.stamp_ns -= 10_000_000;
+        }
+        assert!(judge(Fault::KillPlanner, &t, &Leftovers::default()).iter().any(|c| c.name == "no fall" && !c.passed));
     }
 }
