@@ -282,6 +282,7 @@ impl ValidateConfig for ControllerConfig {
         }
         positive("modes.transition_duration_s", self.modes.transition_duration_s)?;
         non_negative("modes.gain_ramp_s", self.modes.gain_ramp_s)?;
+        positive("modes.max_balance_tilt_rad", self.modes.max_balance_tilt_rad)?;
         let p = &self.posture;
         non_negative("posture.transition_kp_nm_per_rad", p.transition_kp_nm_per_rad)?;
         non_negative("posture.transition_kd_nm_s_per_rad", p.transition_kd_nm_s_per_rad)?;

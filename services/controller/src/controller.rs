@@ -140,6 +140,9 @@ pub struct ControllerCounters {
     pub touchdowns: u64,
     /// Touchdowns declared because the foot was later than `balance.max_late_touchdown_s`.
     pub forced_touchdowns: u64,
+    /// Stand-ups that ended tilted beyond `modes.max_balance_tilt_rad` and damped instead of
+    /// balancing.
+    pub balance_refused: u64,
 }
 
 /// What a tick produces.
@@ -437,9 +440,9 @@ impl Controller {
         }
         let before = self.modes.mode();
         let blend = self.modes.tick(&self.config.modes, now_s, &mut self.posture_target);
-        let mode = self.modes.mode();
+        let mut mode = self.modes.mode();
         if before == Mode::StandUp && mode == Mode::Stand {
-            self.enter_balance(now_s, input.imu);
+            mode = self.enter_balance_if_upright(now_s, input.imu);
         }
         if !matches!(mode, Mode::Stand | Mode::Walk) {
             no_estimate(input.imu, out);
@@ -487,6 +490,22 @@ impl Controller {
             self.tau_joints[m] = tau;
         }
         true
+    }
+
+    /// The end of a stand-up: balance, unless the base tilts more than
+    /// `modes.max_balance_tilt_rad` from upright (a stand-up from a robot lying askew, which the
+    /// joint-space blend does not level): balancing then would throw the robot over, so it
+    /// damps instead and waits for the operator. Returns the mode.
+    fn enter_balance_if_upright(&mut self, now_s: f64, imu: &Imu) -> Mode {
+        let orientation = quaternion_xyzw(imu.orientation_world_xyzw);
+        let tilt_rad = (orientation * Vector3::z()).z.clamp(-1.0, 1.0).acos();
+        if tilt_rad > self.config.modes.max_balance_tilt_rad {
+            self.counters.balance_refused += 1;
+            let q = self.measured_posture();
+            return self.modes.request(ModeRequest::Damp, now_s, &q, &self.stance, &self.sitting);
+        }
+        self.enter_balance(now_s, imu);
+        Mode::Stand
     }
 
     fn enter_balance(&mut self, now_s: f64, imu: &Imu) {
@@ -731,5 +750,34 @@ mod tests {
         assert!(matches!(c.place_on_map([f64::NAN, 0.0], 0.0), Err(PlaceOnMapError::OutOfRange { .. })));
         assert!(matches!(c.place_on_map([0.0, 0.0], 1e9), Err(PlaceOnMapError::OutOfRange { .. })));
         assert_eq!(c.place_on_map([1.0, 2.0], 0.0), Ok(()));
+    }
+
+    /// Stands `c` up with every IMU sample at `tilt_rad` about x; the mode after the stand-up.
+    fn stand_up_tilted(c: &mut Controller, tilt_rad: f64) -> Mode {
+        let mut js: JointState = bytemuck::Zeroable::zeroed();
+        js.len = c.n as u32;
+        for (b, &m) in c.bus_to_model.iter().enumerate() {
+            js.q_rad[b] = c.stance[m];
+        }
+        let mut imu: Imu = bytemuck::Zeroable::zeroed();
+        let (s, w) = (0.5 * tilt_rad).sin_cos();
+        imu.orientation_world_xyzw = [s, 0.0, 0.0, w];
+        let mut out = ControllerOutput::default();
+        c.request_mode(OperatorModeKind::StandUp, 0);
+        let ticks = (c.config.modes.transition_duration_s / c.period_s) as u64 + 2;
+        for k in 0..ticks {
+            c.tick(&ControllerInput { now_ns: k * c.period_ns, joint_state: &js, imu: &imu }, &mut out);
+        }
+        c.mode()
+    }
+
+    #[test]
+    fn a_stand_up_that_ends_tilted_past_the_limit_damps_instead_of_balancing() {
+        let mut c = controller();
+        assert_eq!(stand_up_tilted(&mut c, 1.0), Mode::Damp);
+        assert_eq!(c.counters().balance_refused, 1);
+        let mut c = controller();
+        assert_eq!(stand_up_tilted(&mut c, 0.3), Mode::Stand, "a stand on a slope's tilt balances");
+        assert_eq!(c.counters().balance_refused, 0);
     }
 }

@@ -34,11 +34,16 @@ pub struct ModeConfig {
     /// Time over which the joint gains ramp from zero to full at the start of a transition, s.
     /// Default 0.5.
     pub gain_ramp_s: f64,
+    /// A stand-up that ends with the base tilted more than this from upright damps instead of
+    /// balancing, rad. Default 0.6 (34 deg, the fault suite's topple limit): measured, a
+    /// re-armed stand-up from a robot lying askew ended at 1.0 rad, and the balance controller
+    /// entered there turned the robot over within 0.7 s.
+    pub max_balance_tilt_rad: f64,
 }
 
 impl Default for ModeConfig {
     fn default() -> Self {
-        Self { transition_duration_s: 2.0, gain_ramp_s: 0.5 }
+        Self { transition_duration_s: 2.0, gain_ramp_s: 0.5, max_balance_tilt_rad: 0.6 }
     }
 }
 
