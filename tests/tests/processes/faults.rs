@@ -7,8 +7,8 @@
 //! The robot stands through the fault (`--standing`): what these tests check is the stack's
 //! handling of the fault, and this shared 2-core machine does not hold the 1 kHz loop's timing
 //! well enough for a walk to be certain (the baseline row of `docs/faults.md`: the walk alone
-//! fails about 1 run in 10 in real time here, with or without a fault). The walking figures
-//! are the sweep's, `cairn faults --runs 20`, in the docs.
+//! fails now and then in real time here, with or without a fault). The walking figures are the
+//! sweep's (`cairn faults --runs N`, `docs/faults.md`).
 //!
 //! A run whose robot fell or damped before the fault came, or never stood up, says nothing of
 //! the fault: it is void, and the next seed is tried, at most [`ATTEMPTS`] in all. A failure
