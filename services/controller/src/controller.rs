@@ -172,9 +172,6 @@ pub struct Controller {
     bus_to_model: Vec<usize>,
     n: usize,
     mass_kg: f64,
-    /// The control period, s and ns.
-    period_s: f64,
-    period_ns: u64,
     /// The plans' clock at the last tick, ns (`None` before the first).
     last_tick_ns: Option<u64>,
     /// Nominal stance and sitting posture, model order (padded to MAX_JOINTS).
@@ -288,8 +285,6 @@ impl Controller {
         let com_height_m = kinematics.com_height_over_feet_m(&model, &mut data, &feet).map_err(ControllerCreateError::StanceCenterOfMass)?;
         let leg_reach = LegReach::of_stance(&model, &data, &feet)?;
         Ok(Self {
-            period_s: config.period_s(),
-            period_ns: config.period_ns(),
             last_tick_ns: None,
             mass_kg: model.total_mass(),
             estimator: Estimator::new(&model, feet, RollingFoot::of_robot(robot)),
@@ -469,12 +464,11 @@ impl Controller {
     /// period when the stamps are one period apart, so that `clock = "ticks"` integrates the
     /// configured period bit for bit.
     fn tick_interval_s(&mut self, now_ns: u64) -> f64 {
-        match self.last_tick_ns.replace(now_ns) {
-            Some(last) if now_ns.wrapping_sub(last) != self.period_ns => {
-                let measured_s = now_ns.saturating_sub(last) as f64 * 1e-9;
-                measured_s.clamp(0.1 * self.period_s, self.config.max_tick_interval_periods * self.period_s)
-            }
-            _ => self.period_s,
+        let period_s = self.config.period_s();
+        let elapsed_ns = self.last_tick_ns.replace(now_ns).map(|last| now_ns.saturating_sub(last));
+        match elapsed_ns {
+            Some(ns) if ns != self.config.period_ns() => (ns as f64 * 1e-9).clamp(0.1 * period_s, self.config.max_tick_interval_periods * period_s),
+            _ => period_s,
         }
     }
 
@@ -764,9 +758,9 @@ mod tests {
         imu.orientation_world_xyzw = [s, 0.0, 0.0, w];
         let mut out = ControllerOutput::default();
         c.request_mode(OperatorModeKind::StandUp, 0);
-        let ticks = (c.config.modes.transition_duration_s / c.period_s) as u64 + 2;
+        let ticks = (c.config.modes.transition_duration_s / c.config.period_s()) as u64 + 2;
         for k in 0..ticks {
-            c.tick(&ControllerInput { now_ns: k * c.period_ns, joint_state: &js, imu: &imu }, &mut out);
+            c.tick(&ControllerInput { now_ns: k * c.config.period_ns(), joint_state: &js, imu: &imu }, &mut out);
         }
         c.mode()
     }

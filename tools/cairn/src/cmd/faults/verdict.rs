@@ -162,8 +162,8 @@ pub fn judge(fault: Fault, t: &Trace, left: &Leftovers) -> Vec<Check> {
 /// time between two ground-truth samples beyond the simulated time between them (samples the
 /// operator's reader dropped leave both apart alike).
 fn longest_stall(t: &Trace) -> Option<(f64, f64)> {
-    let after: Vec<&TruthPoint> = after_walk(t).collect();
-    after.windows(2).map(|w| ((w[1].stamp_ns.saturating_sub(w[0].stamp_ns)) as f64 * 1e-9 - (w[1].t_s - w[0].t_s), w[1].t_s)).max_by(|a, b| a.0.total_cmp(&b.0))
+    let walk = t.truth.partition_point(|p| p.t_s < t.walk_start_s);
+    t.truth[walk..].windows(2).map(|w| (w[1].stamp_ns.saturating_sub(w[0].stamp_ns) as f64 * 1e-9 - (w[1].t_s - w[0].t_s), w[1].t_s)).max_by(|a, b| a.0.total_cmp(&b.0))
 }
 
 /// The criteria of `fault` (or [`BEFORE_FAULT`]), whatever the simulator's timing.
