@@ -41,6 +41,9 @@ const NOMINAL_HEIGHT_M: f64 = 0.5942;
 const HEIGHT_TOLERANCE_M: f64 = 0.03;
 /// ... for this many consecutive ground-truth samples (simulated periods), with status Stand.
 const SETTLED_PERIODS: usize = 200;
+/// The operator's re-arm after the new controller's first command, simulated s: later than its
+/// 2 s stand-up.
+const REARM_AFTER_S: f64 = 3.0;
 /// How long the driver damps before the new controller starts, simulated s.
 const DAMP_S: f64 = 0.5;
 /// Down: the base below this, m (as the closed-loop tests judge a fall on flat ground).
@@ -255,25 +258,15 @@ fn spawn_controller(scope: &mut Scope, config: &Path, log: &str) -> u32 {
     scope.spawn(c)
 }
 
-
-#[test]
-fn after_kill_9_of_the_controller_the_driver_damps_and_a_new_controller_stands_the_robot_up_again() {
-    restart(0.0);
-}
-
-/// As above, with the operator's re-arm later than the new controller's stand-up would take
-/// (2 s). While every joint state says `DAMPING` the controller holds its stand-up at the start
-/// (from the measured posture, at no gain), so the late re-arm still finds a stand-up beginning
-/// where the robot lies, not a full-gain stand command (which, before the controller held it,
-/// threw the robot: base tilted 1.4 rad within 0.6 s of a re-arm 3 s late).
+/// kill -9 the standing controller and re-arm later than the new controller's stand-up would
+/// take (2 s). While every joint state says `DAMPING` the controller holds its stand-up at the
+/// start (from the measured posture, at no gain), so the late re-arm still finds a stand-up
+/// beginning where the robot lies, not a full-gain stand command (which, before the controller
+/// held it, threw the robot: base tilted 1.4 rad within 0.6 s of a re-arm 3 s late). The prompt
+/// re-arm is the fault suite's `kill-controller` (`faults.rs`), with the whole stack in real
+/// time.
 #[test]
 fn a_re_arm_after_the_stand_up_duration_still_stands_the_robot_up_without_a_fall() {
-    restart(3.0);
-}
-
-/// kill -9 the standing controller, let the driver damp, start a new controller and re-arm
-/// `rearm_after_s` (simulated) after its first command.
-fn restart(rearm_after_s: f64) {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let started = Instant::now();
     let mut scope = Scope::new("controller-restart");
@@ -368,10 +361,8 @@ fn restart(rearm_after_s: f64) {
     watch.until(Duration::from_secs(20), "the new controller's first status", &dir, |w| w.status.is_some_and(|s| s.header.writer_id != first_writer));
     let second_writer = watch.status.unwrap().header.writer_id;
     let first_command_s = watch.now_s();
-    if rearm_after_s > 0.0 {
-        watch.until(Duration::from_secs(60), "the operator's delay before the re-arm", &dir, |w| w.now_s() >= first_command_s + rearm_after_s);
-        assert!(watch.damping.last().copied().unwrap_or(false), "the driver re-armed by itself");
-    }
+    watch.until(Duration::from_secs(60), "the operator's delay before the re-arm", &dir, |w| w.now_s() >= first_command_s + REARM_AFTER_S);
+    assert!(watch.damping.last().copied().unwrap_or(false), "the driver re-armed by itself");
     // A re-arm needs a current valid command at the driver: repeat until it is honoured.
     let states_at_rearm = watch.damping.len();
     let mut rearms = 0;
@@ -388,7 +379,7 @@ fn restart(rearm_after_s: f64) {
     let rearmed_s = watch.now_s();
     let truths_at_rearm = watch.truths.len();
     println!(
-        "new controller: started at {restart_s:.3} s, first status {:.3} s later, re-armed {:.3} s after that ({rearms} request(s); operator delay {rearm_after_s} s)",
+        "new controller: started at {restart_s:.3} s, first status {:.3} s later, re-armed {:.3} s after that ({rearms} request(s); operator delay {REARM_AFTER_S} s)",
         first_command_s - restart_s,
         rearmed_s - first_command_s
     );

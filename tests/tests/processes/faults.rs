@@ -1,14 +1,19 @@
-//! Issue 17, acceptance 3 (the fault-injection suite), its representative cases in CI: `cairn
-//! faults` runs the whole stack under the supervisor in real time and injects one fault at a
-//! time drawn from the seed; here the killed controller (the driver damps, the supervisor
-//! restarts it, the operator re-arms, the robot stands again without a torque spike) and broken
-//! samples on every input channel of every process (refused, counted, the robot balances on).
+//! Issue 17, acceptance 3 (the fault-injection suite), in CI: `cairn faults` runs the whole
+//! stack under the supervisor in real time and injects one fault at a time drawn from the seed.
+//! Each fault of the suite has a test here, at its own injection time: the killed planner,
+//! perception and recorder (restarted and heard again, the recording kept), the killed or
+//! stopped controller and the killed driver (the driver damps, the operator re-arms, the robot
+//! stands again without a torque spike), the broken bus at 1 % and 10 % (refused and counted),
+//! and broken samples on every input channel of every process (refused, counted, the robot
+//! balances on).
 //!
-//! The robot stands through the fault (`--standing`): what these tests check is the stack's
-//! handling of the fault, and this shared 2-core machine does not hold the 1 kHz loop's timing
-//! well enough for a walk to be certain (the baseline row of `docs/faults.md`: the walk alone
-//! fails now and then in real time here, with or without a fault). The walking figures are the
-//! sweep's (`cairn faults --runs N`, `docs/faults.md`).
+//! The robot stands through the fault (`--standing`; the planner streams all the same): what
+//! these tests check is the stack's handling of the fault, and this shared 2-core machine does
+//! not hold the 1 kHz loop's timing well enough for a walk to be certain (the baseline row of
+//! `docs/faults.md`: the walk alone fails now and then in real time here, with or without a
+//! fault). The walking figures are the sweep's (`cairn faults --runs N`, `docs/faults.md`).
+//! The fault comes 0.5-1.5 s into the stand and the faults that do not damp are watched for
+//! 4 s after it (the sweep's defaults: 1.5-4 s and 6 s), so that the nine runs fit CI's time.
 //!
 //! A run whose robot fell or damped before the fault came, or never stood up, says nothing of
 //! the fault: it is void, and the next seed is tried, at most [`ATTEMPTS`] in all. A failure
@@ -35,7 +40,8 @@ fn passes(fault: &str, first_seed: u64) {
     for seed in first_seed..first_seed + ATTEMPTS {
         let out = Command::new(binary_path("cairn"))
             .current_dir(workspace())
-            .args(["faults", "--standing", "--fault", fault, "--runs", "1", "--seed", &seed.to_string(), "--json", "--runs-dir"])
+            .args(["faults", "--standing", "--fault", fault, "--runs", "1", "--seed", &seed.to_string(), "--json"])
+            .args(["--inject-from-s", "0.5", "--inject-to-s", "1.5", "--observe-s", "4", "--runs-dir"])
             .arg(scope.dir.join(format!("s{seed}")))
             .output()
             .expect("cairn faults runs");
@@ -58,8 +64,43 @@ fn passes(fault: &str, first_seed: u64) {
 }
 
 #[test]
+fn a_killed_planner_is_restarted_and_plans_again() {
+    passes("kill-planner", 1);
+}
+
+#[test]
+fn a_killed_perception_is_restarted_and_maps_again() {
+    passes("kill-perception", 1);
+}
+
+#[test]
+fn a_killed_recorder_is_restarted_and_its_file_holds_the_second_before_the_kill() {
+    passes("kill-recorder", 1);
+}
+
+#[test]
 fn a_killed_controller_is_restarted_and_the_re_armed_robot_stands_again() {
     passes("kill-controller", 1);
+}
+
+#[test]
+fn a_controller_stopped_for_50_ms_misses_its_deadline_the_driver_damps_and_the_re_armed_robot_stands_again() {
+    passes("stop-controller", 1);
+}
+
+#[test]
+fn a_killed_driver_leaves_the_motors_to_their_own_timeout_and_is_restarted() {
+    passes("kill-driver", 1);
+}
+
+#[test]
+fn one_percent_of_bus_frames_broken_are_refused_and_counted() {
+    passes("bus-1", 1);
+}
+
+#[test]
+fn ten_percent_of_bus_frames_broken_are_refused_and_counted() {
+    passes("bus-10", 1);
 }
 
 #[test]

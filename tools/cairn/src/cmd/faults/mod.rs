@@ -44,6 +44,10 @@ const ROBOT_SCHEDULING: [(&str, u8, i64); 3] = [("controller", 70, 1), ("motor-d
 /// simulator's bus faults, which it starts by itself, start this much before their walk time.
 const WALK_STARTS_S: f64 = 4.5;
 
+/// The shortest `--observe-s`: the supervisor's restart of a killed process and its first
+/// samples take about 1.5 s here.
+const MIN_OBSERVE_S: f64 = 3.0;
+
 /// Arguments of `cairn faults`.
 #[derive(clap::Args, Debug)]
 pub struct FaultsArgs {
@@ -65,6 +69,10 @@ pub struct FaultsArgs {
     /// Latest walk time of the fault, s.
     #[arg(long, default_value_t = 4.0)]
     pub inject_to_s: f64,
+    /// How long a fault that does not damp is watched after it (and the bus faults last, to
+    /// 1 s before that), s; the faults that damp are watched until the robot stands again.
+    #[arg(long, default_value_t = 6.0)]
+    pub observe_s: f64,
     /// Launch file the runs' deployments are built from.
     #[arg(long, default_value = "deploy/launch/demo.toml")]
     pub launch: PathBuf,
@@ -134,6 +142,9 @@ pub fn run(args: FaultsArgs) -> anyhow::Result<()> {
     if !(args.inject_from_s > 0.0 && args.inject_to_s >= args.inject_from_s) {
         anyhow::bail!("--inject-from-s and --inject-to-s must satisfy 0 < from <= to, got {} and {}", args.inject_from_s, args.inject_to_s);
     }
+    if !(args.observe_s >= MIN_OBSERVE_S && args.observe_s.is_finite()) {
+        anyhow::bail!("--observe-s must be at least {MIN_OBSERVE_S} s (a restart and its first samples), got {}", args.observe_s);
+    }
     let faults: Vec<Fault> = if args.faults.is_empty() { Fault::ALL.to_vec() } else { args.faults.clone() };
     if let Some(folder) = &args.run_folder {
         let r = run_here(&args, faults[0], args.seed, folder);
@@ -200,6 +211,7 @@ fn run_one(args: &FaultsArgs, fault: Fault, seed: u64) -> anyhow::Result<FaultRu
     let out = Command::new(&exe)
         .args(["faults", "--fault", fault.name(), "--seed", &seed.to_string(), "--course", &args.course])
         .args(["--inject-from-s", &args.inject_from_s.to_string(), "--inject-to-s", &args.inject_to_s.to_string()])
+        .args(["--observe-s", &args.observe_s.to_string()])
         .args(args.robot_scheduling.then_some("--robot-scheduling"))
         .args(args.standing.then_some("--standing"))
         .arg("--launch")
@@ -247,7 +259,7 @@ fn attempt(args: &FaultsArgs, timing: &PlannerTiming, fault: Fault, seed: u64, i
     if let (Some((drop, corrupt)), Some(start)) = (fault.bus_rates(), inject_sim_s) {
         // Clean again before the run ends, so that every corrupted frame reaches a receiver
         // that is still running and counting.
-        let stop = start + operator::OBSERVE_S - 1.0;
+        let stop = start + args.observe_s - 1.0;
         let edits = [("bus_faults.drop_rate", drop.into()), ("bus_faults.corrupt_rate", corrupt.into()), ("bus_faults.start_s", start.into()), ("bus_faults.stop_s", stop.into())];
         plan.extra_edits.extend(edits.into_iter().map(|e| ("sim", e)));
     }
@@ -274,6 +286,7 @@ fn attempt(args: &FaultsArgs, timing: &PlannerTiming, fault: Fault, seed: u64, i
         deployment: deployment.clone(),
         inject_after_s,
         inject_sim_s,
+        observe_s: args.observe_s,
         walk: !args.standing,
         speed_m_s: plan.speed_m_s,
         gait: plan.gait as u8,
@@ -412,6 +425,7 @@ mod tests {
             course: "flat-trot".into(),
             inject_from_s: 1.5,
             inject_to_s: 4.0,
+            observe_s: 6.0,
             robot_scheduling: false,
             standing: false,
             launch: PathBuf::new(),

@@ -24,8 +24,6 @@ const POLL: Duration = Duration::from_millis(5);
 const VELOCITY_PERIOD_S: f64 = 0.1;
 /// How long the robot stands balanced before it walks, s.
 const STAND_S: f64 = 2.0;
-/// Faults that do not damp: the run goes on this long after the fault, s.
-pub const OBSERVE_S: f64 = 6.0;
 /// Faults that damp: the longest wait from the fault to the robot standing again, s.
 const RECOVER_S: f64 = 25.0;
 /// ... and how long it is watched once it stands again, s.
@@ -56,6 +54,8 @@ pub struct Setup {
     /// A fault the simulator starts by itself (the bus faults' `start_s`): its simulated time,
     /// s, in place of the walk time.
     pub inject_sim_s: Option<f64>,
+    /// Faults that do not damp: the run goes on this long after the fault, s.
+    pub observe_s: f64,
     /// Whether the robot walks (or stands) once it has stood for `STAND_S`.
     pub walk: bool,
     /// Commanded speed, m/s, and gait code.
@@ -247,7 +247,9 @@ pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -
             }
             continue;
         };
-        if setup.walk && t - last_velocity_s >= VELOCITY_PERIOD_S {
+        // Standing too, so that the planner streams (a controller that stands keeps the plan
+        // without walking it) and a restarted planner is seen to plan again.
+        if t - last_velocity_s >= VELOCITY_PERIOD_S {
             let (speed, gait) = (setup.speed_m_s, setup.gait);
             ch.velocity.publish(|c| (c.linear_body_m_s, c.gait) = ([speed, 0.0], gait)).context("sending a velocity command")?;
             last_velocity_s = t;
@@ -273,7 +275,7 @@ pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -
             }
             last_rearm_s = t;
         }
-        if ended(setup.fault, &look, t) {
+        if ended(setup, &look, t) {
             break;
         }
     }
@@ -295,11 +297,11 @@ fn inject(setup: &Setup, look: &Look) -> anyhow::Result<Option<u32>> {
 }
 
 /// Whether the run has seen enough.
-fn ended(fault: Fault, look: &Look, t: f64) -> bool {
-    let since = t - look.trace.inject_s;
+fn ended(setup: &Setup, look: &Look, t: f64) -> bool {
+    let (fault, since) = (setup.fault, t - look.trace.inject_s);
     if !fault.needs_rearm() {
         // The bus faults run to their end (a safe stop included), so their counts are whole.
-        return since >= OBSERVE_S || (look.fallen() && fault.bus_rates().is_none());
+        return since >= setup.observe_s || (look.fallen() && fault.bus_rates().is_none());
     }
     since >= RECOVER_S || stood_again_at(&look.trace).is_some_and(|s| t - s >= STAND_AFTER_S)
 }
