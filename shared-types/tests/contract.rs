@@ -49,7 +49,7 @@ fn layouts_are_pinned_and_fully_described() {
         GroundTruth: 24 + 16 + 56 + 48 + 256 + 192, 8;
         SupervisorHealth: 24 + 16 + 16 * 64 + 32 * 112, 8;
         EStop: 24 + 72, 8;
-        SupervisorRequest: 24 + 16 + 64, 8;
+        SupervisorRequest: 24 + 16 + 64 + 256, 8;
         SupervisorReply: 24 + 16 + 128, 8;
         RecorderStats: 24 + 24 + 32 * 72, 8;
         Pulse: 24 + 72, 8;

@@ -234,22 +234,50 @@ impl Shell<'_> {
                 self.reply(id, true, &format!("stopping {name}"));
             }
             Some(SupervisorAction::Swap) => {
+                let executable = text::as_str(&req.executable).unwrap_or("");
+                let new = if executable.is_empty() { new } else {
+                    match self.member_running(i, executable) {
+                        Ok(j) => Some(j),
+                        Err(why) => return self.reply(id, false, &why),
+                    }
+                };
                 let Some(j) = new else {
                     return self.reply(id, false, &format!("no replacement `{new_name}` in the launch file"));
                 };
-                let new_name = self.table.processes[j].spec.entry.name.clone();
-                if i == j || self.table.processes[i].spec.entry.role != self.table.processes[j].spec.entry.role {
-                    return self.reply(id, false, &format!("`{new_name}` is not an alternative to `{name}` (roles differ)"));
-                }
-                let old_writers = self.table.writers_of(i);
-                if self.table.processes[j].pid.is_none() && !self.start(j, now) {
-                    return self.reply(id, false, &format!("could not start {new_name}"));
-                }
-                info!("swap {name} -> {new_name}: waiting for {new_name} to publish");
-                self.swaps.push(Swap { request_id: id, old: i, new: j, since_ns: now, old_writers });
+                self.begin_swap(id, i, j, now);
             }
             _ => self.reply(id, false, &format!("unknown action code {}", req.action)),
         }
+    }
+
+    /// Starts the swap of `i` by `j` (request `id`): `j` starts, and is made active once it
+    /// publishes ([`Self::progress_swaps`]).
+    fn begin_swap(&mut self, id: u64, i: usize, j: usize, now: u64) {
+        let (name, new_name) = (self.table.processes[i].spec.entry.name.clone(), self.table.processes[j].spec.entry.name.clone());
+        if i == j || self.table.processes[i].spec.entry.role != self.table.processes[j].spec.entry.role {
+            return self.reply(id, false, &format!("`{new_name}` is not an alternative to `{name}` (roles differ)"));
+        }
+        let old_writers = self.table.writers_of(i);
+        if self.table.processes[j].pid.is_none() && !self.start(j, now) {
+            return self.reply(id, false, &format!("could not start {new_name}"));
+        }
+        info!("swap {name} -> {new_name}: waiting for {new_name} to publish");
+        self.swaps.push(Swap { request_id: id, old: i, new: j, since_ns: now, old_writers });
+    }
+
+    /// The member of `i`'s role that runs `executable` (a swap to a binary), added to the table
+    /// when there is none yet; the reason when it cannot be.
+    fn member_running(&mut self, i: usize, executable: &str) -> Result<usize, String> {
+        let path = std::path::Path::new(executable);
+        if !path.is_absolute() || !launch::is_executable(path) {
+            return Err(format!("`{executable}` is not an executable file (give an absolute path)"));
+        }
+        let j = self.table.member_running(i, path).map_err(|e| e.to_string())?;
+        if j == self.children.len() {
+            self.children.push(None);
+            info!(process = %self.table.processes[j].spec.entry.name, executable, "added for a swap to a binary");
+        }
+        Ok(j)
     }
 
     fn progress_swaps(&mut self, now: u64) {

@@ -5,7 +5,9 @@
 //! decisions go out as return values for the shell in `lib.rs` to carry out. That is what lets
 //! the unit tests below drive every timing rule exactly.
 
-use shared_types::{text, ChannelSpec, Header, ProcessState, SupervisorHealth};
+use std::path::Path;
+
+use shared_types::{text, ChannelSpec, Header, ProcessState, SupervisorHealth, MAX_PROCESSES, PROCESS_NAME_CAPACITY};
 
 use crate::launch::{Launch, ProcessSpec, RestartMode};
 
@@ -33,6 +35,29 @@ impl ExitKind {
     fn is_failure(self) -> bool {
         self != ExitKind::Code(0)
     }
+}
+
+/// A swap to a binary could not add the member that runs it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AddMemberError {
+    /// The process replaced has no role, so nothing tells the controller which is active.
+    #[error("`{process}` has no role: only a role's member can be swapped to a binary")]
+    NoRole {
+        /// The process.
+        process: String,
+    },
+    /// The table holds as many processes as a health sample can.
+    #[error("the deployment already has {capacity} processes, as many as health can report")]
+    Full {
+        /// [`MAX_PROCESSES`].
+        capacity: usize,
+    },
+    /// The role's name leaves no room for the member's.
+    #[error("the member's name `{name}` is longer than a process name may be")]
+    NameTooLong {
+        /// The name.
+        name: String,
+    },
 }
 
 /// What the shell must do after a process exited.
@@ -136,61 +161,88 @@ pub struct Table {
 impl Table {
     /// A table for `launch`, every process stopped.
     pub fn new(launch: &Launch) -> Self {
-        let mut channels: Vec<ChannelWatch> = Vec::new();
-        let processes = launch
-            .processes
-            .iter()
-            .enumerate()
-            .map(|(i, spec)| {
-                for w in &spec.publishes {
-                    match channels.iter_mut().find(|c| c.spec.name == w.channel.name) {
-                        Some(c) => {
-                            c.owners.push(i);
-                            // The tightest deadline any owner gives; 0 is none.
-                            c.deadline_ns = match (c.deadline_ns, w.deadline_ns) {
-                                (0, d) | (d, 0) => d,
-                                (a, b) => a.min(b),
-                            };
-                            c.critical |= w.critical;
-                        }
-                        None => channels.push(ChannelWatch {
-                            spec: w.channel,
-                            deadline_ns: w.deadline_ns,
-                            critical: w.critical,
-                            owners: vec![i],
-                            last_sample_ns: 0,
-                            samples: 0,
-                            gaps: 0,
-                            misses: 0,
-                            late: false,
-                            last_miss_ns: 0,
-                            writers: Vec::with_capacity(WRITERS_REMEMBERED),
-                            window_samples: 0,
-                            window_start_ns: 0,
-                            rate_hz: 0.0,
-                        }),
-                    }
+        let mut table = Self { processes: Vec::with_capacity(launch.processes.len()), channels: Vec::new() };
+        for (i, spec) in launch.processes.iter().enumerate() {
+            let role_taken = spec.entry.role.as_ref().is_some_and(|r| {
+                launch.processes[..i].iter().any(|p| p.entry.autostart && p.entry.role.as_ref() == Some(r))
+            });
+            table.add(spec.clone(), spec.entry.autostart && !role_taken);
+        }
+        table
+    }
+
+    /// Appends `spec`, stopped, and its channels' watches; returns its index.
+    fn add(&mut self, spec: ProcessSpec, active: bool) -> usize {
+        let i = self.processes.len();
+        for w in &spec.publishes {
+            match self.channels.iter_mut().find(|c| c.spec.name == w.channel.name) {
+                Some(c) => {
+                    c.owners.push(i);
+                    // The tightest deadline any owner gives; 0 is none.
+                    c.deadline_ns = match (c.deadline_ns, w.deadline_ns) {
+                        (0, d) | (d, 0) => d,
+                        (a, b) => a.min(b),
+                    };
+                    c.critical |= w.critical;
                 }
-                let role_taken = spec.entry.role.as_ref().is_some_and(|r| {
-                    launch.processes[..i].iter().any(|p| p.entry.autostart && p.entry.role.as_ref() == Some(r))
-                });
-                ProcessSlot {
-                    spec: spec.clone(),
-                    state: ProcessState::Stopped,
-                    pid: None,
-                    started_ns: 0,
-                    restarts: 0,
-                    backoff_ns: secs(spec.entry.restart_policy().initial_backoff_s),
-                    next_start_ns: 0,
-                    last_exit: 0,
-                    active: spec.entry.autostart && !role_taken,
-                    kill_at_ns: None,
-                    deadline_misses: 0,
-                    last_deadline_miss_ns: 0,
-                }
-            })
-            .collect();
-        Self { processes, channels }
+                None => self.channels.push(ChannelWatch {
+                    spec: w.channel,
+                    deadline_ns: w.deadline_ns,
+                    critical: w.critical,
+                    owners: vec![i],
+                    last_sample_ns: 0,
+                    samples: 0,
+                    gaps: 0,
+                    misses: 0,
+                    late: false,
+                    last_miss_ns: 0,
+                    writers: Vec::with_capacity(WRITERS_REMEMBERED),
+                    window_samples: 0,
+                    window_start_ns: 0,
+                    rate_hz: 0.0,
+                }),
+            }
+        }
+        self.processes.push(ProcessSlot {
+            backoff_ns: secs(spec.entry.restart_policy().initial_backoff_s),
+            spec,
+            state: ProcessState::Stopped,
+            pid: None,
+            started_ns: 0,
+            restarts: 0,
+            next_start_ns: 0,
+            last_exit: 0,
+            active,
+            kill_at_ns: None,
+            deadline_misses: 0,
+            last_deadline_miss_ns: 0,
+        });
+        i
+    }
+
+    /// The member of `like`'s role that runs `executable` with `like`'s arguments, environment
+    /// and channels (the end of a swap to a binary): one added before, stopped, or a new one,
+    /// `ROLE-binK`, added stopped and inactive.
+    pub fn member_running(&mut self, like: usize, executable: &Path) -> Result<usize, AddMemberError> {
+        let spec = &self.processes[like].spec;
+        let role = spec.entry.role.clone().ok_or_else(|| AddMemberError::NoRole { process: spec.entry.name.clone() })?;
+        let same = |p: &ProcessSlot| p.spec.entry.role.as_deref() == Some(role.as_str()) && p.spec.executable.as_deref() == Some(executable) && p.spec.entry.args == spec.entry.args && p.spec.entry.env == spec.entry.env;
+        if let Some(j) = self.processes.iter().position(|p| same(p) && p.pid.is_none()) {
+            return Ok(j);
+        }
+        if self.processes.len() >= MAX_PROCESSES {
+            return Err(AddMemberError::Full { capacity: MAX_PROCESSES });
+        }
+        let name = (1..).map(|k| format!("{role}-bin{k}")).find(|n| self.process_index(n).is_none()).expect("a free name");
+        if name.len() >= PROCESS_NAME_CAPACITY {
+            return Err(AddMemberError::NameTooLong { name });
+        }
+        let mut added = spec.clone();
+        added.entry.name = name;
+        added.entry.command = executable.display().to_string();
+        added.entry.autostart = false;
+        added.executable = Some(executable.to_path_buf());
+        Ok(self.add(added, false))
     }
 
     /// Index of the process called `name`.
@@ -478,6 +530,29 @@ mod tests {
         assert_eq!(t.swap_ends("planner", "fast"), (astar, t.process_index("fast")), "a process of another role is found; the caller refuses it");
         assert_eq!(t.swap_ends("planner", "dstar"), (astar, None));
         assert_eq!(t.swap_ends("mapper", "xgait"), (None, None));
+    }
+
+    #[test]
+    fn a_swap_to_a_binary_adds_a_member_like_the_active_one_once_and_reuses_it() {
+        let planner = "[[process]]\nname = \"planner-astar\"\ncommand = \"/bin/true\"\nargs = [\"--config\", \"p.toml\"]\nrole = \"planner\"\n[[process.publishes]]\nchannel = \"test/pulse_slow\"\nat_start = false\n";
+        let mut t = table(&format!("\n{planner}"));
+        let astar = t.process_index("planner-astar").unwrap();
+        let watched = |t: &Table| t.channels.iter().find(|c| c.spec.name == "test/pulse_slow").unwrap().owners.clone();
+        let j = t.member_running(astar, Path::new("/bin/sh")).unwrap();
+        let added = &t.processes[j];
+        assert_eq!(added.spec.entry.name, "planner-bin1");
+        assert_eq!((added.spec.executable.as_deref(), added.spec.entry.args.as_slice()), (Some(Path::new("/bin/sh")), ["--config".to_string(), "p.toml".to_string()].as_slice()));
+        assert_eq!((added.state, added.active, added.spec.entry.role.as_deref()), (ProcessState::Stopped, false, Some("planner")));
+        assert_eq!(watched(&t), [astar, j], "the added member's plans are watched as its model's");
+        assert_eq!(t.member_running(astar, Path::new("/bin/sh")), Ok(j), "the same binary again: the same member");
+        t.on_spawned(j, 99, 0, false);
+        assert_eq!(t.member_running(astar, Path::new("/bin/sh")).map(|k| t.processes[k].spec.entry.name.clone()), Ok("planner-bin2".into()), "the member runs: another");
+        assert_eq!(t.member_running(t.process_index("fast").unwrap(), Path::new("/bin/sh")), Err(AddMemberError::NoRole { process: "fast".into() }));
+        while t.processes.len() < MAX_PROCESSES {
+            let k = t.member_running(astar, Path::new("/bin/sh")).unwrap();
+            t.on_spawned(k, 100 + k as u32, 0, false);
+        }
+        assert_eq!(t.member_running(astar, Path::new("/bin/sh")), Err(AddMemberError::Full { capacity: MAX_PROCESSES }));
     }
 
     #[test]

@@ -11,6 +11,8 @@ use crate::Header;
 pub const MAX_PROCESSES: usize = 16;
 /// Channels in a health or recorder-stats sample.
 pub const MAX_CHANNELS: usize = 32;
+/// Capacity of an executable's path in a [`SupervisorRequest`], bytes including the NUL.
+pub const EXECUTABLE_PATH_CAPACITY: usize = 256;
 /// Capacity of a process name, bytes including the NUL.
 pub const PROCESS_NAME_CAPACITY: usize = 32;
 /// Capacity of a channel name, bytes including the NUL.
@@ -184,7 +186,7 @@ impl Validate for EStop {
 /// A request to the supervisor (`cairn` CLI or a test).
 #[derive(Debug, Clone, Copy, Pod, Zeroable, ZeroCopySend)]
 #[repr(C)]
-#[type_name("cairn/SupervisorRequest/v1")]
+#[type_name("cairn/SupervisorRequest/v2")]
 pub struct SupervisorRequest {
     /// Sample header.
     pub header: Header,
@@ -198,16 +200,20 @@ pub struct SupervisorRequest {
     pub process: [u8; PROCESS_NAME_CAPACITY],
     /// For a swap: the process that replaces `process`.
     pub replacement: [u8; PROCESS_NAME_CAPACITY],
+    /// For a swap to a binary (`replacement` empty): the absolute path of the executable that
+    /// replaces `process`'s, run with its arguments, environment and channels.
+    pub executable: [u8; EXECUTABLE_PATH_CAPACITY],
 }
-crate::describe_struct!(SupervisorRequest { header, request_id, action, _pad, process (text), replacement (text) });
-crate::impl_sample!(SupervisorRequest, "cairn/SupervisorRequest/v1");
+crate::describe_struct!(SupervisorRequest { header, request_id, action, _pad, process (text), replacement (text), executable (text) });
+crate::impl_sample!(SupervisorRequest, "cairn/SupervisorRequest/v2");
 
 impl Validate for SupervisorRequest {
     fn validate(&self) -> Result<(), SampleValidateError> {
         let c = Check::new("SupervisorRequest");
         c.code("action", None, self.action, SupervisorAction::COUNT)?;
         c.text("process", &self.process)?;
-        c.text("replacement", &self.replacement)
+        c.text("replacement", &self.replacement)?;
+        c.text("executable", &self.executable)
     }
 }
 

@@ -200,7 +200,27 @@ fn killing_the_supervisor_leaves_no_child_and_the_next_start_no_stale_memory() {
 #[test]
 fn a_hot_swap_starts_the_replacement_waits_for_it_and_stops_the_old_without_a_missed_deadline() {
     let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut scope = Scope::new("sup-swap");
+    // As `cairn swap planner --to b` asks: the role's active process, the member `b`.
+    hot_swap(Scope::new("sup-swap"), "b", "", "planner-b");
+}
+
+/// `cairn swap planner --to PATH`: the supervisor adds a member of the role that runs PATH with
+/// the active member's arguments and channels, and swaps to it as to a named one. PATH is a
+/// copy of the pulse binary, as a newly built planner would be (the same path as a member's
+/// would find that member).
+#[test]
+fn a_hot_swap_to_a_binary_runs_it_as_a_new_member_of_the_role_without_a_missed_deadline() {
+    let _serial = crate::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let scope = Scope::new("sup-swap-bin");
+    let new_binary = std::path::absolute(scope.dir.join("cairn-pulse-new")).unwrap();
+    std::fs::copy(cairn_tests::binary_path("cairn-pulse"), &new_binary).unwrap();
+    hot_swap(scope, "", new_binary.to_str().unwrap(), "planner-bin1");
+}
+
+/// Swaps the role `planner` (`planner-a` active, `planner-b` its alternative) to `member` or
+/// `executable`; checks that `expect` runs and is active, `planner-a` stopped, and that the
+/// watched channel never went quiet.
+fn hot_swap(mut scope: Scope, member: &str, executable: &str, expect: &str) {
     let launch = r#"
 deployment = "placeholder"
 [[process]]
@@ -233,18 +253,18 @@ channel = "test/pulse_medium"
         .publish(|r| {
             r.request_id = 42;
             r.action = SupervisorAction::Swap.code();
-            // As `cairn swap planner --to b` asks: the role's active process, the member `b`.
             text::set(&mut r.process, "planner");
-            text::set(&mut r.replacement, "b");
+            text::set(&mut r.replacement, member);
+            text::set(&mut r.executable, executable);
         })
         .unwrap();
     let reply = poll(Duration::from_secs(12), || replies.receive().map(|r| *r)).expect("swap reply");
     assert_eq!(reply.request_id, 42);
     assert_eq!(reply.ok, 1, "{}", text::as_str(&reply.message).unwrap_or(""));
     let after = health
-        .until(Duration::from_secs(5), |h| state(h, "planner-a").0 == ProcessState::Stopped && state(h, "planner-b").0 == ProcessState::Running)
-        .expect("a stopped, b running");
-    assert_eq!((after.process("planner-a").unwrap().active, after.process("planner-b").unwrap().active), (0, 1));
+        .until(Duration::from_secs(5), |h| state(h, "planner-a").0 == ProcessState::Stopped && h.process(expect).is_some_and(|p| p.state == ProcessState::Running.code()))
+        .unwrap_or_else(|| panic!("a stopped, the replacement running; reply `{}`", text::as_str(&reply.message).unwrap_or("")));
+    assert_eq!((after.process("planner-a").unwrap().active, after.process(expect).unwrap().active), (0, 1));
     assert_eq!(after.channel("test/pulse_medium").unwrap().deadline_misses, 0, "the channel went quiet during the swap");
     println!("swap: {}", text::as_str(&reply.message).unwrap_or(""));
 }

@@ -87,6 +87,11 @@ fn the_cli_runs_a_deployment_and_looks_inside_it() {
     let unknown = cairn(&scope, &["request", "stop", "nobody"]);
     assert_eq!(unknown.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("no process `nobody` in the launch file"));
+    // A swap to a binary: only a role's member can be swapped (the supervisor says why).
+    let pulse = std::path::absolute(cairn_tests::binary_path("cairn-pulse")).unwrap();
+    let roleless = cairn(&scope, &["swap", "medium", "--to", pulse.to_str().unwrap()]);
+    assert_eq!(roleless.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&roleless.stderr).contains("`medium` has no role"), "{}", String::from_utf8_lossy(&roleless.stderr));
 
     signal(up_pid, libc::SIGINT);
     let status = scope.wait_exit(up_pid, Duration::from_secs(10)).expect("cairn up stops on Ctrl-C");
@@ -103,6 +108,9 @@ fn unknown_channels_and_missing_files_are_refused_clearly() {
     let o = cairn(&scope, &["info", "/nonexistent/file.mcap"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/file.mcap"));
+    let o = cairn(&scope, &["swap", "planner", "--to", "/nonexistent/cairn-planner"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`/nonexistent/cairn-planner` is not a file"), "{}", String::from_utf8_lossy(&o.stderr));
     let o = cairn(&scope, &["replay", "/nonexistent/file.mcap", "--config", DEMO_CONTROLLER]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/file.mcap"));

@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::bail;
+use anyhow::{bail, Context};
 
 use super::SupervisorSilentError;
 use shared_types::channels::{SUPERVISOR_REPLY, SUPERVISOR_REQUEST};
@@ -37,7 +37,8 @@ pub enum Action {
     Swap {
         /// The running process.
         process: String,
-        /// The alternative of the same role that replaces it.
+        /// The alternative of the same role that replaces it, or an executable's path (as
+        /// `cairn swap --to`).
         replacement: String,
     },
     /// Release the e-stop.
@@ -50,7 +51,10 @@ pub struct SwapArgs {
     /// The role whose active process is replaced (`planner`), or a process name.
     pub role: String,
     /// The replacement: a member of the role by its name less the role's prefix (`astar`,
-    /// `xgait` for `planner-astar`, `planner-xgait`), or a process name.
+    /// `xgait` for `planner-astar`, `planner-xgait`), a process name, or the path of an
+    /// executable (anything with a `/`: `./target/release/cairn-planner`), which the supervisor
+    /// runs with the active member's arguments, environment and channels as the role's member
+    /// `ROLE-binK`.
     #[arg(long)]
     pub to: String,
     /// How long to wait for the supervisor's reply, s (it waits up to its swap timeout for the
@@ -80,8 +84,10 @@ pub fn run_swap(args: SwapArgs, deployment: Option<&str>) -> anyhow::Result<()> 
 }
 
 /// Sends one request to the supervisor of `deployment` and waits up to `timeout_s` for its
-/// reply: the reply's message when it agreed, an error saying why when it refused.
+/// reply: the reply's message when it agreed, an error saying why when it refused. A
+/// `replacement` with a `/` is an executable's path (made absolute here).
 pub fn ask(deployment: Option<&str>, action: SupervisorAction, process: &str, replacement: &str, timeout_s: f64) -> anyhow::Result<String> {
+    let (replacement, executable) = if replacement.contains('/') { ("", executable_path(replacement)?) } else { (replacement, String::new()) };
     for (what, name) in [("process", process), ("replacement", replacement)] {
         if name.len() >= shared_types::PROCESS_NAME_CAPACITY {
             bail!("{what} name `{name}` is longer than {} bytes", shared_types::PROCESS_NAME_CAPACITY - 1);
@@ -104,6 +110,7 @@ pub fn ask(deployment: Option<&str>, action: SupervisorAction, process: &str, re
         r.action = action.code();
         text::set(&mut r.process, process);
         text::set(&mut r.replacement, replacement);
+        text::set(&mut r.executable, &executable);
     })?;
     while Instant::now() < end {
         while let Some(r) = replies.receive() {
@@ -118,4 +125,17 @@ pub fn ask(deployment: Option<&str>, action: SupervisorAction, process: &str, re
         replies.wait(Duration::from_millis(100));
     }
     Err(SupervisorSilentError::NoReply { timeout_s }.into())
+}
+
+/// `path` made absolute, refused when it is no file or too long for a request.
+fn executable_path(path: &str) -> anyhow::Result<String> {
+    let absolute = std::path::absolute(path).with_context(|| format!("making `{path}` absolute"))?;
+    if !absolute.is_file() {
+        bail!("`{}` is not a file", absolute.display());
+    }
+    let text = absolute.to_str().with_context(|| format!("`{}` is not UTF-8", absolute.display()))?.to_string();
+    if text.len() >= shared_types::EXECUTABLE_PATH_CAPACITY {
+        bail!("the executable's path `{text}` is longer than {} bytes", shared_types::EXECUTABLE_PATH_CAPACITY - 1);
+    }
+    Ok(text)
 }
