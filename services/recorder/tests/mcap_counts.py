@@ -3,7 +3,9 @@
 Usage: python3 mcap_counts.py FILE
 
 Prints one JSON object: {"end": "complete" | "truncated: <why>", "topics": {topic: {"count": n,
-"seqs": [header seq of each message, in file order]}}}.
+"seqs": [header seq of each message, in file order], "writers": [header writer_id of each, in
+the same order]}}}. A sequence runs per writer: a channel that changed writers (a restarted or
+hot-swapped process) has one run of seqs for each.
 
 It reads with `mcap.stream_reader.StreamReader`, which walks the file from the start and never
 needs the summary, so it also reads a file cut short by `kill -9`: every record before the cut is
@@ -43,7 +45,7 @@ def field_offset(layout, path):
 
 
 def main(path):
-    seq_field = {}  # schema id -> (offset, format) of header.seq
+    seq_field = {}  # schema id -> ((offset, format) of header.seq, of header.writer_id)
     topic_of = {}  # channel id -> (topic, schema id)
     topics = {}
     end = "truncated: no footer"
@@ -56,18 +58,19 @@ def main(path):
                         continue
                     if record.encoding != "cairn-layout+json":
                         raise ValueError(f"schema {record.name}: unexpected encoding {record.encoding}")
-                    seq_field[record.id] = field_offset(json.loads(record.data), ["header", "seq"])
+                    layout = json.loads(record.data)
+                    seq_field[record.id] = (field_offset(layout, ["header", "seq"]), field_offset(layout, ["header", "writer_id"]))
                 elif isinstance(record, Channel):
                     topic_of[record.id] = (record.topic, record.schema_id)
-                    topics.setdefault(record.topic, {"count": 0, "seqs": []})
+                    topics.setdefault(record.topic, {"count": 0, "seqs": [], "writers": []})
                 elif isinstance(record, Message):
                     topic, schema_id = topic_of[record.channel_id]
                     topics[topic]["count"] += 1
                     if seq_field[schema_id] is None:  # a viewer channel: no Cairn header
                         continue
-                    offset, fmt = seq_field[schema_id]
-                    (seq,) = struct.unpack_from(fmt, record.data, offset)
-                    topics[topic]["seqs"].append(seq)
+                    for (offset, fmt), key in zip(seq_field[schema_id], ["seqs", "writers"]):
+                        (value,) = struct.unpack_from(fmt, record.data, offset)
+                        topics[topic][key].append(value)
                 elif isinstance(record, Footer):
                     end = "complete"
         except Exception as e:  # the cut of a crashed recording, whatever form it takes

@@ -9,6 +9,10 @@
 //! and the perception run on the wall clock beside the lockstep loop, so one run on a loaded CI
 //! machine is no measure of a success rate (`cairn courses` is). The test asks that the robot
 //! stood, walked a metre towards the goal, and that the run was recorded whole.
+//!
+//! The A* planner is hot-swapped with its standby every 2 s of the walk (`--swap-every 2`,
+//! issue 17): every swap is done, no deadline is missed, and the plan channel's samples run on
+//! without a gap from each planner that wrote them.
 
 use std::collections::BTreeSet;
 use std::process::{Command, Stdio};
@@ -29,7 +33,7 @@ fn the_demo_stands_the_robot_up_walks_it_and_records_every_channel_whole() {
     let out_path = scope.dir.join("outcome.json");
     let mut demo = Command::new(env!("CARGO_BIN_EXE_cairn"));
     demo.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
-    demo.args(["--deployment", scope.deployment.name(), "demo", "gym-platform", "--quiet", "--json", "--timeout-s", "60", "--runs-dir"]).arg(&runs);
+    demo.args(["--deployment", scope.deployment.name(), "demo", "gym-platform", "--swap-every", "2", "--quiet", "--json", "--timeout-s", "60", "--runs-dir"]).arg(&runs);
     demo.stdout(Stdio::from(std::fs::File::create(&out_path).unwrap())).stderr(Stdio::null());
     let pid = scope.spawn(demo);
     let status = scope.wait_exit(pid, Duration::from_secs(240)).expect("the demo ends by itself");
@@ -40,6 +44,9 @@ fn the_demo_stands_the_robot_up_walks_it_and_records_every_channel_whole() {
     assert!(outcome["walk_s"].as_f64().unwrap() > 0.0, "the robot stood up and was sent walking: {outcome}");
     assert!(outcome["distance_m"].as_f64().unwrap() > 1.0, "it walked a metre or more: {outcome}");
     assert!(outcome["plans"].as_u64().unwrap() >= 1 && outcome["sweeps"].as_u64().unwrap() >= 1, "planned on perceived terrain: {outcome}");
+    let swaps = &outcome["swaps"];
+    assert!(swaps["asked"].as_u64().unwrap() >= 2 && swaps["done"] == swaps["asked"], "every hot-swap done: {swaps}");
+    assert_eq!(outcome["deadline_misses"], 0, "no deadline missed during the swaps: {outcome}");
     let folder = std::path::PathBuf::from(outcome["folder"].as_str().unwrap());
     for f in ["outcome.json", "report.json", "plots/top_view.png", "plots/gait_timing.png", "plots/dcm_com_height.png", "launch.toml", "config/sim.toml", "config/driver.toml", "config/controller.toml", "config/perception.toml", "config/planner-astar.toml"] {
         assert!(folder.join(f).is_file(), "{f} in the run folder");
@@ -53,11 +60,17 @@ fn the_demo_stands_the_robot_up_walks_it_and_records_every_channel_whole() {
     let missing: Vec<_> = stack_channels().into_iter().filter(|c| !topics.contains(c)).collect();
     assert!(missing.is_empty(), "channels missing from the recording: {missing:?}");
     for (topic, t) in counts["topics"].as_object().unwrap() {
-        let seqs: Vec<u64> = t["seqs"].as_array().unwrap().iter().filter_map(|v| v.as_u64()).collect();
-        let gaps: u64 = seqs.windows(2).map(|w| w[1].saturating_sub(w[0] + 1)).sum();
-        // One writer per channel here but the supervisor's request and reply channels (none).
-        assert_eq!(gaps, 0, "{topic}: {gaps} samples missing between the first and the last recorded");
+        let numbers = |key: &str| -> Vec<u64> { t[key].as_array().unwrap().iter().filter_map(|v| v.as_u64()).collect() };
+        let (seqs, writers) = (numbers("seqs"), numbers("writers"));
+        // Each writer numbers its own samples: the swapped planners each have a run of seqs.
+        let gaps: u64 = writers.iter().collect::<BTreeSet<_>>().into_iter().map(|w| {
+            let own: Vec<u64> = seqs.iter().zip(&writers).filter(|(_, v)| *v == w).map(|(s, _)| *s).collect();
+            own.windows(2).map(|p| p[1].saturating_sub(p[0] + 1)).sum::<u64>()
+        }).sum();
+        assert_eq!(gaps, 0, "{topic}: {gaps} samples missing between the first and the last recorded of a writer");
     }
+    let planners = counts["topics"]["planner/footstep_plan"]["writers"].as_array().unwrap().iter().filter_map(serde_json::Value::as_u64).collect::<BTreeSet<_>>().len();
+    assert!(planners >= 2, "plans from the swapped planners: {planners} writer(s)");
     foxglove_check(recording);
 }
 
