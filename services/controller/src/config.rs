@@ -283,6 +283,12 @@ impl ValidateConfig for ControllerConfig {
         positive("modes.transition_duration_s", self.modes.transition_duration_s)?;
         non_negative("modes.gain_ramp_s", self.modes.gain_ramp_s)?;
         positive("modes.max_balance_tilt_rad", self.modes.max_balance_tilt_rad)?;
+        non_negative("modes.recovery_after_s", self.modes.recovery_after_s)?;
+        positive("modes.settled_joint_speed_rad_s", self.modes.settled_joint_speed_rad_s)?;
+        positive("modes.settled_body_rate_rad_s", self.modes.settled_body_rate_rad_s)?;
+        non_negative("modes.settled_for_s", self.modes.settled_for_s)?;
+        non_negative("modes.settle_max_s", self.modes.settle_max_s)?;
+        positive("modes.tuck_duration_s", self.modes.tuck_duration_s)?;
         let p = &self.posture;
         non_negative("posture.transition_kp_nm_per_rad", p.transition_kp_nm_per_rad)?;
         non_negative("posture.transition_kd_nm_s_per_rad", p.transition_kd_nm_s_per_rad)?;

@@ -45,7 +45,7 @@ use crate::joint_impedance::{joint_impedance_command, JointCommand};
 use crate::kinematics::RobotKinematics;
 use crate::leaky_integration::LeakyIntegrator;
 use crate::leg_reach::{LegReach, LegReachCreateError};
-use crate::modes::{Mode, ModeMachine, ModeRequest};
+use crate::modes::{Measured, Mode, ModeMachine, ModeRequest};
 use crate::momentum::{momentum_rate, MomentumInput, MomentumOutput};
 use crate::step_adjustment::region_query;
 
@@ -141,7 +141,8 @@ pub struct ControllerCounters {
     /// Touchdowns declared because the foot was later than `balance.max_late_touchdown_s`.
     pub forced_touchdowns: u64,
     /// Stand-ups that ended tilted beyond `modes.max_balance_tilt_rad` and damped instead of
-    /// balancing.
+    /// balancing, and recoveries that found the robot at rest tilted beyond it and damped
+    /// instead of rising.
     pub balance_refused: u64,
 }
 
@@ -238,6 +239,11 @@ pub fn mode_request(kind: OperatorModeKind) -> ModeRequest {
     }
 }
 
+/// The base's tilt from upright by the IMU's orientation, rad.
+fn tilt_rad(imu: &Imu) -> f64 {
+    (quaternion_xyzw(imu.orientation_world_xyzw) * Vector3::z()).z.clamp(-1.0, 1.0).acos()
+}
+
 fn yaw_of(q: &UnitQuaternion<f64>) -> f64 {
     q.euler_angles().2
 }
@@ -275,6 +281,11 @@ impl Controller {
                 stance[k]
             };
         }
+        // A recovery's tuck folds the knees as far as sitting does and leaves the hips be.
+        let mut tuck = [None; MAX_JOINTS];
+        for (k, name) in names.iter().enumerate() {
+            tuck[k] = name.ends_with("knee").then_some(config.posture.sitting_knee_rad);
+        }
         let qp = InverseDynamicsQp::new(&model, &feet, config.inverse_dynamics_qp.clone())?;
         let qp_out = qp.new_output();
         // The nominal CoM height over the feet: the height the balance modes hold.
@@ -305,7 +316,7 @@ impl Controller {
             sitting,
             com_height_m,
             leg_reach,
-            modes: ModeMachine::new(),
+            modes: ModeMachine::with_tuck(tuck),
             posture_target: stance,
             detector: ContactDetector::default(),
             qp,
@@ -429,13 +440,19 @@ impl Controller {
         // than the bus latency means the driver is not following it (a command timeout, an
         // e-stop, or not re-armed yet after a restart).
         let damped = js.status[..self.n].iter().all(|s| s & joint_status::DAMPING != 0);
+        let q = self.measured_posture();
         if damped && self.impedance_ticks >= 2 {
-            let q = self.measured_posture();
-            self.modes.motors_not_following(now_s, &q, &self.stance);
+            self.modes.motors_not_following(&self.config.modes, now_s, &q);
+        } else if !damped {
+            self.modes.motors_following();
         }
         let before = self.modes.mode();
-        let blend = self.modes.tick(&self.config.modes, now_s, &mut self.posture_target);
+        let measured = Measured { q: &q, max_joint_speed_rad_s: self.qd_joints.iter().take(self.n).fold(0.0, |m: f64, v| m.max(v.abs())), body_rate_rad_s: Vector3::from(input.imu.angular_velocity_imu_rad_s).norm(), tilt_rad: tilt_rad(input.imu) };
+        let blend = self.modes.tick(&self.config.modes, now_s, &measured, &mut self.posture_target);
         let mut mode = self.modes.mode();
+        if before == Mode::StandUp && mode == Mode::Damp {
+            self.counters.balance_refused += 1;
+        }
         if before == Mode::StandUp && mode == Mode::Stand {
             mode = self.enter_balance_if_upright(now_s, input.imu);
         }
@@ -491,9 +508,7 @@ impl Controller {
     /// joint-space blend does not level): balancing then would throw the robot over, so it
     /// damps instead and waits for the operator. Returns the mode.
     fn enter_balance_if_upright(&mut self, now_s: f64, imu: &Imu) -> Mode {
-        let orientation = quaternion_xyzw(imu.orientation_world_xyzw);
-        let tilt_rad = (orientation * Vector3::z()).z.clamp(-1.0, 1.0).acos();
-        if tilt_rad > self.config.modes.max_balance_tilt_rad {
+        if tilt_rad(imu) > self.config.modes.max_balance_tilt_rad {
             self.counters.balance_refused += 1;
             let q = self.measured_posture();
             return self.modes.request(ModeRequest::Damp, now_s, &q, &self.stance, &self.sitting);

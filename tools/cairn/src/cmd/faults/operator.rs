@@ -22,6 +22,9 @@ use crate::cmd::request::ask;
 const POLL: Duration = Duration::from_millis(5);
 /// How often velocity commands are repeated, s simulated (the planner drops them after 0.5 s).
 const VELOCITY_PERIOD_S: f64 = 0.1;
+/// A run whose robot has not stood (and seen the perception's first map) by this simulated
+/// time is void, s: the stand-up takes about 3 s, and one that hangs never ends.
+const STAND_UP_WITHIN_S: f64 = 20.0;
 /// How long the robot stands balanced before it walks, s.
 const STAND_S: f64 = 2.0;
 /// Faults that damp: the longest wait from the fault to the robot standing again, s.
@@ -40,7 +43,7 @@ const WALL_LIMIT: Duration = Duration::from_secs(180);
 
 /// The robot did not stand up to walk: the run never came to its fault.
 #[derive(Debug, thiserror::Error)]
-#[error("the robot did not stand up within 60 s")]
+#[error("the robot did not stand up within {STAND_UP_WITHIN_S} s")]
 pub struct NeverStood;
 
 /// What the run was set up with.
@@ -242,7 +245,7 @@ pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -
                 look.trace.walk_start_s = t;
                 look.trace.standing_z_m = look.trace.truth.last().map_or(0.0, |p| p.z_m);
                 walk_start = Some(t);
-            } else if t > 60.0 {
+            } else if t > STAND_UP_WITHIN_S {
                 return Err(NeverStood.into());
             }
             continue;
