@@ -281,11 +281,6 @@ impl Controller {
                 stance[k]
             };
         }
-        // A recovery's tuck folds the knees as far as sitting does and leaves the hips be.
-        let mut tuck = [None; MAX_JOINTS];
-        for (k, name) in names.iter().enumerate() {
-            tuck[k] = name.ends_with("knee").then_some(config.posture.sitting_knee_rad);
-        }
         let qp = InverseDynamicsQp::new(&model, &feet, config.inverse_dynamics_qp.clone())?;
         let qp_out = qp.new_output();
         // The nominal CoM height over the feet: the height the balance modes hold.
@@ -316,7 +311,7 @@ impl Controller {
             sitting,
             com_height_m,
             leg_reach,
-            modes: ModeMachine::with_tuck(tuck),
+            modes: ModeMachine::new(),
             posture_target: stance,
             detector: ContactDetector::default(),
             qp,

@@ -10,12 +10,12 @@
 //!
 //! A stand-up after the motors stopped following for a while (the driver damped: a killed or
 //! stalled controller, a killed driver, an e-stop) is a recovery, in three phases: it settles
-//! (damping only) until the robot has come to rest, folds the knees where the legs lie (the
-//! tuck: the feet come up off the ground, the robot rests on its knees as when lying), then
-//! rises from there as from lying. A blend straight from where a collapse left the legs tilted
-//! the robot over in the fault suite (from a level collapse too), one begun while the robot was
-//! still falling threw it on its back, and a tuck into the sitting posture (hips swung under,
-//! the body lifted onto the feet) levered a robot lying on its belly over.
+//! (damping only) until the robot has come to rest, tucks the legs into the sitting posture,
+//! then rises from there. In the fault suite a blend straight from where a collapse left the
+//! legs tilted the robot over (from a level collapse too), and one begun while the robot was
+//! still falling threw it on its back. Folding only the knees, the hips left where they lay,
+//! passed 21 of 30 recoveries against 43 of 45 for the tuck into the sitting posture. A robot
+//! found at rest on its side is not stood up: the machine damps.
 
 use serde::Deserialize;
 
@@ -53,15 +53,17 @@ pub struct ModeConfig {
     /// tuck, rise), s. Default 0.1: longer than a re-arm's bus latency (a few periods), shorter
     /// than any collapse.
     pub recovery_after_s: f64,
-    /// A recovery settles until every joint turns slower than this, rad/s. Default 0.3.
+    /// A recovery settles until every joint turns slower than this, rad/s. Default 1.5: the
+    /// joint speeds of LLAMA's simulated motors at rest read up to 0.9 rad/s (their replies'
+    /// resolution), a collapsing robot's several rad/s.
     pub settled_joint_speed_rad_s: f64,
-    /// ... and the body turns slower than this (IMU), rad/s. Default 0.2.
+    /// ... and the body turns slower than this (IMU), rad/s. Default 0.4 (at rest: up to 0.19).
     pub settled_body_rate_rad_s: f64,
     /// ... both for this long, s. Default 0.2.
     pub settled_for_s: f64,
     /// ... or at most this long, s. Default 3.
     pub settle_max_s: f64,
-    /// Duration of a recovery's tuck (the knees folded), s. Default 1.0.
+    /// Duration of a recovery's tuck into the sitting posture, s. Default 1.0.
     pub tuck_duration_s: f64,
 }
 
@@ -72,8 +74,8 @@ impl Default for ModeConfig {
             gain_ramp_s: 0.5,
             max_balance_tilt_rad: 0.6,
             recovery_after_s: 0.1,
-            settled_joint_speed_rad_s: 0.3,
-            settled_body_rate_rad_s: 0.2,
+            settled_joint_speed_rad_s: 1.5,
+            settled_body_rate_rad_s: 0.4,
             settled_for_s: 0.2,
             settle_max_s: 3.0,
             tuck_duration_s: 1.0,
@@ -113,7 +115,7 @@ pub enum StandUpPhase {
         /// When every joint and the body were last seen still, s.
         still_since_s: Option<f64>,
     },
-    /// A recovery folding the knees.
+    /// A recovery folding the legs into the sitting posture.
     Tuck,
     /// Rising to the nominal stance.
     Rise,
@@ -142,8 +144,7 @@ pub struct ModeMachine<const N: usize> {
     ramp_start_s: f64,
     from: [f64; N],
     to: [f64; N],
-    /// The tuck's target per joint: folded to this angle, or (`None`) held where it lies.
-    tuck: [Option<f64>; N],
+    sitting: [f64; N],
     stance: [f64; N],
     /// Since when the motors have not followed, s.
     not_following_since_s: Option<f64>,
@@ -158,13 +159,7 @@ fn min_jerk(s: f64) -> f64 {
 impl<const N: usize> ModeMachine<N> {
     /// A machine in damping (how every controller instance starts, including after a restart).
     pub fn new() -> Self {
-        Self::with_tuck([None; N])
-    }
-
-    /// A machine in damping whose recoveries tuck the joints given to those angles (the knees,
-    /// folded) and hold the others where they lie.
-    pub fn with_tuck(tuck: [Option<f64>; N]) -> Self {
-        Self { mode: Mode::Damp, phase: StandUpPhase::Rise, start_s: 0.0, ramp_start_s: 0.0, from: [0.0; N], to: [0.0; N], tuck, stance: [0.0; N], not_following_since_s: None }
+        Self { mode: Mode::Damp, phase: StandUpPhase::Rise, start_s: 0.0, ramp_start_s: 0.0, from: [0.0; N], to: [0.0; N], sitting: [0.0; N], stance: [0.0; N], not_following_since_s: None }
     }
 
     /// Where a stand-up is (`Rise` outside stand-ups).
@@ -180,7 +175,7 @@ impl<const N: usize> ModeMachine<N> {
     /// Handles `request` at `now_s` with the measured joint positions `q` and the postures the
     /// transitions aim at. Returns the mode after the request.
     pub fn request(&mut self, request: ModeRequest, now_s: f64, q: &[f64; N], stance: &[f64; N], sitting: &[f64; N]) -> Mode {
-        self.stance = *stance;
+        (self.stance, self.sitting) = (*stance, *sitting);
         let next = match (self.mode, request) {
             (_, ModeRequest::Damp) => Mode::Damp,
             (Mode::Damp | Mode::SitDown, ModeRequest::StandUp) => {
@@ -282,11 +277,8 @@ impl<const N: usize> ModeMachine<N> {
         if settled && measured.tilt_rad > config.max_balance_tilt_rad {
             self.mode = Mode::Damp;
         } else if settled {
-            let mut tucked = *measured.q;
-            for (q, fold) in tucked.iter_mut().zip(&self.tuck) {
-                *q = fold.unwrap_or(*q);
-            }
-            self.begin(now_s, measured.q, &tucked);
+            let sitting = self.sitting;
+            self.begin(now_s, measured.q, &sitting);
             self.phase = StandUpPhase::Tuck;
         } else {
             self.phase = StandUpPhase::Settle { still_since_s };
@@ -391,8 +383,7 @@ mod tests {
     #[test]
     fn after_a_collapse_the_stand_up_settles_until_still_tucks_then_rises() {
         let cfg = ModeConfig::default();
-        // The knee folds; hip roll and pitch stay where they lie.
-        let mut m = ModeMachine::<3>::with_tuck([None, None, Some(-2.05)]);
+        let mut m = ModeMachine::<3>::new();
         let mut q = [0.0; 3];
         m.request(ModeRequest::StandUp, 0.0, &STANCE, &STANCE, &SIT);
         m.tick(&cfg, 3.0, &still(&STANCE), &mut q);
@@ -426,7 +417,7 @@ mod tests {
             assert!(q.iter().zip(&prev).all(|(a, b)| (a - b).abs() < 0.01), "smooth targets at {t:.3}: {prev:?} to {q:?}");
             if m.phase() == StandUpPhase::Rise && rose_at.is_none() {
                 rose_at = Some(t);
-                assert!(q.iter().zip([0.2, -0.3, -2.05]).all(|(a, b)| (a - b).abs() < 1e-9), "the rise starts from the tuck, the knee folded: {q:?}");
+                assert!(q.iter().zip(SIT).all(|(a, b)| (a - b).abs() < 1e-9), "the rise starts from the sitting posture: {q:?}");
                 assert_eq!(b.gain_fraction, 1.0, "the gains' ramp carried on from the tuck");
             }
             prev = q;
