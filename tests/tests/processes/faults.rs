@@ -12,8 +12,9 @@
 //! not hold the 1 kHz loop's timing well enough for a walk to be certain (the baseline row of
 //! `docs/faults.md`: the walk alone fails now and then in real time here, with or without a
 //! fault). The walking figures are the sweep's (`cairn faults --runs N`, `docs/faults.md`).
-//! The fault comes 0.5-1.5 s into the stand and the faults that do not damp are watched for
-//! 4 s after it (the sweep's defaults: 1.5-4 s and 6 s), so that the nine runs fit CI's time.
+//! The robot stands 1 s, the fault comes 0.3-1 s after that, and the faults that do not damp
+//! are watched for 3 s after it (the sweep's defaults: 2 s, 1.5-4 s and 6 s), so that the nine
+//! runs fit CI's time.
 //!
 //! A run whose robot fell or damped before the fault came, or never stood up, says nothing of
 //! the fault: it is void, and the next seed is tried, at most [`ATTEMPTS`] in all. A failure
@@ -41,7 +42,7 @@ fn passes(fault: &str, first_seed: u64) {
         let out = Command::new(binary_path("cairn"))
             .current_dir(workspace())
             .args(["faults", "--standing", "--fault", fault, "--runs", "1", "--seed", &seed.to_string(), "--json"])
-            .args(["--inject-from-s", "0.5", "--inject-to-s", "1.5", "--observe-s", "4", "--runs-dir"])
+            .args(["--stand-s", "1", "--inject-from-s", "0.3", "--inject-to-s", "1", "--observe-s", "3", "--runs-dir"])
             .arg(scope.dir.join(format!("s{seed}")))
             .output()
             .expect("cairn faults runs");

@@ -40,9 +40,10 @@ use super::demo::setup::{self as demo_setup, PlannerTiming, RunPlan};
 /// `--robot-scheduling`: process, SCHED_FIFO priority, CPU (`deploy/systemd/cairn-*.service`).
 const ROBOT_SCHEDULING: [(&str, u8, i64); 3] = [("controller", 70, 1), ("motor-driver", 80, 1), ("sim", 60, 0)];
 
-/// About when the walk starts, s of simulated time (the stand-up, then 2 s standing): the
-/// simulator's bus faults, which it starts by itself, start this much before their walk time.
-const WALK_STARTS_S: f64 = 4.5;
+/// About when the robot has stood up, s of simulated time: the walk starts `--stand-s` later,
+/// and the simulator's bus faults, which it starts by itself, start that much before their
+/// walk time.
+const STOOD_UP_S: f64 = 2.5;
 
 /// The shortest `--observe-s`: the supervisor's restart of a killed process and its first
 /// samples take about 1.5 s here.
@@ -69,6 +70,10 @@ pub struct FaultsArgs {
     /// Latest walk time of the fault, s.
     #[arg(long, default_value_t = 4.0)]
     pub inject_to_s: f64,
+    /// How long the robot stands balanced before it walks (or, with `--standing`, before the
+    /// fault's walk time starts to count), s.
+    #[arg(long, default_value_t = 2.0)]
+    pub stand_s: f64,
     /// How long a fault that does not damp is watched after it (and the bus faults last, to
     /// 1 s before that), s; the faults that damp are watched until the robot stands again.
     #[arg(long, default_value_t = 6.0)]
@@ -142,6 +147,9 @@ pub fn run(args: FaultsArgs) -> anyhow::Result<()> {
     if !(args.inject_from_s > 0.0 && args.inject_to_s >= args.inject_from_s) {
         anyhow::bail!("--inject-from-s and --inject-to-s must satisfy 0 < from <= to, got {} and {}", args.inject_from_s, args.inject_to_s);
     }
+    if !(args.stand_s >= 0.5 && args.stand_s.is_finite()) {
+        anyhow::bail!("--stand-s must be at least 0.5 s, got {}", args.stand_s);
+    }
     if !(args.observe_s >= MIN_OBSERVE_S && args.observe_s.is_finite()) {
         anyhow::bail!("--observe-s must be at least {MIN_OBSERVE_S} s (a restart and its first samples), got {}", args.observe_s);
     }
@@ -211,7 +219,7 @@ fn run_one(args: &FaultsArgs, fault: Fault, seed: u64) -> anyhow::Result<FaultRu
     let out = Command::new(&exe)
         .args(["faults", "--fault", fault.name(), "--seed", &seed.to_string(), "--course", &args.course])
         .args(["--inject-from-s", &args.inject_from_s.to_string(), "--inject-to-s", &args.inject_to_s.to_string()])
-        .args(["--observe-s", &args.observe_s.to_string()])
+        .args(["--stand-s", &args.stand_s.to_string(), "--observe-s", &args.observe_s.to_string()])
         .args(args.robot_scheduling.then_some("--robot-scheduling"))
         .args(args.standing.then_some("--standing"))
         .arg("--launch")
@@ -255,7 +263,7 @@ fn run_here(args: &FaultsArgs, fault: Fault, seed: u64, folder: &Path) -> FaultR
 fn attempt(args: &FaultsArgs, timing: &PlannerTiming, fault: Fault, seed: u64, inject_after_s: f64, folder: &Path) -> anyhow::Result<Vec<Check>> {
     let mut plan = RunPlan::new(&args.course, seed, None, true, None, None, Some(false), timing)?;
     plan.perception = true;
-    let inject_sim_s = fault.bus_rates().map(|_| WALK_STARTS_S + inject_after_s);
+    let inject_sim_s = fault.bus_rates().map(|_| STOOD_UP_S + args.stand_s + inject_after_s);
     if let (Some((drop, corrupt)), Some(start)) = (fault.bus_rates(), inject_sim_s) {
         // Clean again before the run ends, so that every corrupted frame reaches a receiver
         // that is still running and counting.
@@ -287,6 +295,7 @@ fn attempt(args: &FaultsArgs, timing: &PlannerTiming, fault: Fault, seed: u64, i
         inject_after_s,
         inject_sim_s,
         observe_s: args.observe_s,
+        stand_s: args.stand_s,
         walk: !args.standing,
         speed_m_s: plan.speed_m_s,
         gait: plan.gait as u8,
@@ -425,6 +434,7 @@ mod tests {
             course: "flat-trot".into(),
             inject_from_s: 1.5,
             inject_to_s: 4.0,
+            stand_s: 2.0,
             observe_s: 6.0,
             robot_scheduling: false,
             standing: false,

@@ -25,8 +25,6 @@ const VELOCITY_PERIOD_S: f64 = 0.1;
 /// A run whose robot has not stood (and seen the perception's first map) by this simulated
 /// time is void, s: the stand-up takes about 3 s, and one that hangs never ends.
 const STAND_UP_WITHIN_S: f64 = 20.0;
-/// How long the robot stands balanced before it walks, s.
-const STAND_S: f64 = 2.0;
 /// Faults that damp: the longest wait from the fault to the robot standing again, s.
 const RECOVER_S: f64 = 25.0;
 /// ... and how long it is watched once it stands again, s.
@@ -43,8 +41,18 @@ const WALL_LIMIT: Duration = Duration::from_secs(180);
 
 /// The robot did not stand up to walk: the run never came to its fault.
 #[derive(Debug, thiserror::Error)]
-#[error("the robot did not stand up within {STAND_UP_WITHIN_S} s")]
-pub struct NeverStood;
+pub enum NeverStood {
+    /// Not standing by [`STAND_UP_WITHIN_S`].
+    #[error("the robot did not stand up within {STAND_UP_WITHIN_S} s")]
+    TimedOut,
+    /// The supervisor engaged the e-stop (a missed deadline at start-up): nobody re-arms
+    /// before the fault.
+    #[error("the supervisor e-stopped before the fault, at {at_s:.2} s")]
+    EStopped {
+        /// Simulated time, s.
+        at_s: f64,
+    },
+}
 
 /// What the run was set up with.
 pub struct Setup {
@@ -59,7 +67,9 @@ pub struct Setup {
     pub inject_sim_s: Option<f64>,
     /// Faults that do not damp: the run goes on this long after the fault, s.
     pub observe_s: f64,
-    /// Whether the robot walks (or stands) once it has stood for `STAND_S`.
+    /// How long the robot stands balanced before it walks (or the fault's time counts), s.
+    pub stand_s: f64,
+    /// Whether the robot walks (or stands) once it has stood for `stand_s`.
     pub walk: bool,
     /// Commanded speed, m/s, and gait code.
     pub speed_m_s: f64,
@@ -238,15 +248,17 @@ pub fn operate(setup: &Setup, shutdown: &Shutdown, stopped: &dyn Fn() -> bool) -
             let standing = look.mode == Some(OperatorModeKind::Stand.code());
             look.stood_since_s = if standing { look.stood_since_s.or(Some(t)) } else { None };
             let terrain = !setup.perception || !look.trace.sweeps.is_empty();
-            if look.stood_since_s.is_some_and(|s| t - s >= STAND_S) && terrain {
+            if look.stood_since_s.is_some_and(|s| t - s >= setup.stand_s) && terrain {
                 if setup.walk {
                     ch.mode.publish(|m| m.mode = OperatorModeKind::Walk as u8).context("asking the controller to walk")?;
                 }
                 look.trace.walk_start_s = t;
                 look.trace.standing_z_m = look.trace.truth.last().map_or(0.0, |p| p.z_m);
                 walk_start = Some(t);
+            } else if look.health.as_ref().is_some_and(|h| h.estop != 0) {
+                return Err(NeverStood::EStopped { at_s: t }.into());
             } else if t > STAND_UP_WITHIN_S {
-                return Err(NeverStood.into());
+                return Err(NeverStood::TimedOut.into());
             }
             continue;
         };
