@@ -45,9 +45,10 @@ pub struct ModeConfig {
     pub gain_ramp_s: f64,
     /// A stand-up that ends with the base tilted more than this from upright damps instead of
     /// balancing, and a recovery that finds the robot at rest tilted more than this damps
-    /// instead of rising (it lies on its side: rising turned it further), rad. Default 0.6 (34 deg, the fault suite's topple limit): measured, a
-    /// re-armed stand-up from a robot lying askew ended at 1.0 rad, and the balance controller
-    /// entered there turned the robot over within 0.7 s.
+    /// instead of rising (it lies on its side: rising turned it further), rad. Default 0.6
+    /// (34 deg, the fault suite's topple limit): measured, a re-armed stand-up from a robot
+    /// lying askew ended at 1.0 rad, and the balance controller entered there turned the robot
+    /// over within 0.7 s.
     pub max_balance_tilt_rad: f64,
     /// The motors not following for this long makes the next stand-up a recovery (settle,
     /// tuck, rise), s. Default 0.1: longer than a re-arm's bus latency (a few periods), shorter
